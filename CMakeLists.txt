@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.16)
+project(silk_web VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SILK_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(SILK_BUILD_CLI "Build the silk command-line tool" ON)
+option(SILK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(SILK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(glm REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Skeleton profiles are data (core/profiles/*.json); they are compiled into the library so
+# the native tools and the WebAssembly module carry the same ones without a file system.
+file(GLOB SILK_PROFILE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/profiles/*.json)
+set(SILK_PROFILES_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/profiles_data.cpp)
+add_custom_command(
+  OUTPUT ${SILK_PROFILES_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${SILK_PROFILES_CPP} "-DINPUTS=${SILK_PROFILE_FILES}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/core/embed_profiles.cmake
+  DEPENDS ${SILK_PROFILE_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/core/embed_profiles.cmake
+  COMMENT "Embedding skeleton profiles")
+
+file(GLOB SILK_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.cpp)
+add_library(silk_core STATIC ${SILK_CORE_SOURCES} ${SILK_PROFILES_CPP})
+target_include_directories(silk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+target_link_libraries(silk_core PUBLIC glm::glm Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_compile_definitions(silk_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
+target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+if(SILK_BUILD_CLI)
+  file(GLOB SILK_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/tools/*.cpp)
+  add_executable(silk ${SILK_CLI_SOURCES})
+  target_link_libraries(silk PRIVATE silk_core)
+  target_compile_options(silk PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Werror)
+endif()
+
+if(SILK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/native)
+endif()
+
+option(SILK_BUILD_BENCH "Build the speed benchmarks under bench/" ON)
+if(SILK_BUILD_BENCH)
+  file(GLOB SILK_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  foreach(src IN LISTS SILK_BENCH_SOURCES)
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE silk_core)
+    target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+  endforeach()
+endif()

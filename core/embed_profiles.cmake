@@ -1,0 +1,11 @@
+# Writes every profile JSON file into one C++ source as raw string literals.
+set(body "// Generated from core/profiles/*.json by core/embed_profiles.cmake. Do not edit.\n")
+string(APPEND body "#include <string_view>\n#include <vector>\nnamespace silk::detail {\n")
+string(APPEND body "const std::vector<std::string_view>& builtin_profile_texts() {\n")
+string(APPEND body "  static const std::vector<std::string_view> texts = {\n")
+foreach(f IN LISTS INPUTS)
+  file(READ ${f} text)
+  string(APPEND body "    R\"silkjson(${text})silkjson\",\n")
+endforeach()
+string(APPEND body "  };\n  return texts;\n}\n}\n")
+file(WRITE ${OUT} "${body}")

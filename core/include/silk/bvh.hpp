@@ -1,0 +1,37 @@
+// BVH files: reading with errors that name the line, and writing that keeps the layout.
+#pragma once
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include "silk/clip.hpp"
+
+namespace silk {
+
+struct BvhReadOptions {
+  std::size_t max_bytes = std::size_t(512) << 20;  // larger files are refused before reading
+  int max_joints = 1024;
+};
+
+/// Parses BVH text. `source_name` names the input in error messages ("walk.bvh:12: ...").
+/// Accepts any rotation order, 3 or 6 channels on any joint, End Sites, tabs or spaces, CRLF,
+/// exponents and trailing blank lines. Throws silk::Error naming the line and what was
+/// expected for: a truncated header, an unknown channel, a non-numeric value, a motion line
+/// with the wrong number of values, a Frames: count that disagrees with the motion lines, a
+/// frame time that is not positive, duplicate joint names, too many joints, a non-finite
+/// value, and text longer than options.max_bytes.
+Clip parse_bvh(std::string_view text, const std::string& source_name,
+               const BvhReadOptions& options = {});
+
+/// Reads and parses a file; the size limit is checked before the file is read.
+Clip read_bvh_file(const std::string& path, const BvhReadOptions& options = {});
+
+/// BVH text of the clip with its own hierarchy and channel layout, values printed with 6
+/// decimals, so read -> write -> read gives the same numbers to that precision.
+std::string write_bvh(const Clip& clip);
+
+/// Writes to `path` through a temporary file in the same folder and a rename, so an error
+/// never leaves a half-written file. Refuses to replace an existing file unless `overwrite`.
+void write_bvh_file(const Clip& clip, const std::string& path, bool overwrite = false);
+
+}  // namespace silk

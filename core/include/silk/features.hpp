@@ -1,0 +1,112 @@
+// SILK's root-space features (paper §3.1; DESIGN.md "SILK features"; facts §4.3) and the
+// reconstruction of poses from predicted output features (facts §4.4).
+//
+// Per frame t, with the trajectory joint r_t = hips projected on the ground and θ_t the yaw
+// of the hips' forward axis (R_y(θ_t) e_x = forward, so θ_t = atan2(−f_z, f_x)), both
+// expressed in the window's reference frame (the last context frame at the origin, facing +X):
+//
+//   static block (9J + 4):  r_t.x, r_t.z, cos θ_t, sin θ_t,
+//                           p_j = R_y(θ_t)ᵀ (P_j − r_t)     for every joint (3J),
+//                           6D of R_y(θ_t)ᵀ G_j              for every joint (6J)
+//   input frame (18J + 8):  root (4), root velocity (4), joints (9J), joint velocity (9J)
+//   output frame (9J + 4):  the static block
+//
+// A velocity is the frame difference of the matching static numbers. Velocity modes:
+//   paper:  v_t = s_{t+1} − s_t at every known frame (the start key's uses the first missing
+//           frame: the paper's literal reading, which leaks ground truth).
+//   causal: v_t = s_t − s_{t−1} at context frames 1..C−1, v_0 = s_1 − s_0, and
+//           v_T = s_{T+1} − s_T at the target (leak-free).
+// Both modes use the frame after the target; it is never a token.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "silk/clip.hpp"
+#include "silk/profile.hpp"
+
+namespace silk {
+
+enum class VelocityMode { Paper, Causal };
+std::string to_string(VelocityMode mode);
+VelocityMode parse_velocity_mode(const std::string& text);  // "paper" | "causal"
+
+struct FeatureLayout {
+  int joints = 0;
+  int static_size() const { return 9 * joints + 4; }
+  int input_size() const { return 18 * joints + 8; }
+  int output_size() const { return static_size(); }
+};
+
+/// Where a window's root features are measured from: a ground position and a yaw.
+struct Trajectory {
+  double x = 0.0, z = 0.0;  // hips projected on the ground
+  double yaw = 0.0;         // radians, R_y(yaw) e_x = forward
+};
+
+/// The trajectory joint of `frame` in world coordinates.
+Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& profile);
+
+/// Static features of frames [first, first + count) of `global`, relative to `reference`:
+/// count rows of layout.static_size() numbers.
+std::vector<double> static_features(const Poses& global, int first, int count,
+                                    const SkeletonProfile& profile, const Trajectory& reference);
+
+/// A window of C context frames, M missing frames and 1 target: C + M + 1 tokens, built from
+/// C + M + 2 frames (the last one feeds only the target's velocity).
+struct WindowShape {
+  int context = 10;
+  int missing = 0;
+  int tokens() const { return context + missing + 1; }
+  int frames() const { return context + missing + 2; }
+  int target() const { return context + missing; }
+};
+
+/// Input features of every token with every frame known (for statistics and training): rows
+/// of layout.input_size() numbers. `statics` holds shape.frames() static rows.
+std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
+                                   const WindowShape& shape, VelocityMode mode);
+
+/// z-score statistics of the input and output features. std is epsilon-guarded: a feature
+/// whose std is below kMinStd is divided by kMinStd (the hips' own root-space x and z are
+/// identically 0, LaFAN1's toes never move).
+struct FeatureStats {
+  static constexpr double kMinStd = 1e-3;
+  std::vector<double> input_mean, input_std, output_mean, output_std;
+};
+
+/// Accumulates feature statistics over many windows (population std, double precision).
+class FeatureStatsAccumulator {
+ public:
+  explicit FeatureStatsAccumulator(const FeatureLayout& layout);
+  /// Adds `rows` input rows and the matching output (static) rows.
+  void add(const double* inputs, const double* outputs, int rows);
+  FeatureStats finish() const;
+
+ private:
+  FeatureLayout layout_;
+  long long count_ = 0;
+  std::vector<double> in_sum_, in_sq_, out_sum_, out_sq_;
+};
+
+/// The network's input: normalised input features, missing tokens all zero (in normalised
+/// space). tokens() rows of layout.input_size() floats.
+std::vector<float> normalised_input(const std::vector<double>& statics, const FeatureLayout& layout,
+                                    const WindowShape& shape, VelocityMode mode,
+                                    const FeatureStats& stats);
+/// The training target: normalised static features of every token.
+std::vector<float> normalised_output(const std::vector<double>& statics, const FeatureLayout& layout,
+                                     const WindowShape& shape, const FeatureStats& stats);
+/// Undoes the output normalisation of `rows` rows.
+std::vector<double> denormalise_output(const float* rows, int count, const FeatureLayout& layout,
+                                       const FeatureStats& stats);
+
+/// Reconstruction: static feature rows (denormalised, relative to `reference`) back to
+/// local poses. Root yaw from atan2 of (sin, cos); global rotations R_y(θ) · GS(6D); the hip's
+/// global position R_y(θ) p_hip + r; local rotations through the parent inverse. Every joint
+/// but the hip takes its local position from `offsets` (one per joint); the hip's is solved
+/// from its predicted global position.
+Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
+                  const SkeletonProfile& profile, const Trajectory& reference,
+                  const std::vector<dvec3>& offsets);
+
+}  // namespace silk

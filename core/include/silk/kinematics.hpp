@@ -1,0 +1,20 @@
+// Forward kinematics and its inverse (the global -> local step the SILK paper calls "IK").
+//
+// With p(j) the parent of joint j: G_j = G_p(j) · L_j and P_j = P_p(j) + G_p(j) · o_j, where
+// o_j is the joint's local position; the root's global transform is its local one.
+#pragma once
+#include "silk/clip.hpp"
+
+namespace silk {
+
+/// Global poses of every frame.
+Poses forward_kinematics(const Skeleton& skeleton, const Poses& local);
+
+/// Local poses from global ones: L_j = G_p(j)⁻¹ G_j, o_j = G_p(j)⁻¹ (P_j − P_p(j)).
+Poses global_to_local(const Skeleton& skeleton, const Poses& global);
+
+/// Applies the sign chain (make_continuous) to every joint's local rotations over the
+/// frames, as LaFAN1 does once per whole file before windowing.
+void make_rotations_continuous(Poses& local);
+
+}  // namespace silk

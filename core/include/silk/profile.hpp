@@ -1,0 +1,34 @@
+// Skeleton profiles: which joint is the hip and which of its local axes points forward.
+//
+// The built-in profiles are data (core/profiles/*.json, compiled in) and are matched by
+// joint names. A skeleton that matches none gets a profile from the across-hips heuristic,
+// with known = false: no trained model fits it, but interpolation still works.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "silk/clip.hpp"
+
+namespace silk {
+
+struct SkeletonProfile {
+  std::string name;      // "lafan1", "bandai-namco", ... or "heuristic"
+  bool known = false;    // true for a built-in profile
+  int hip = -1;          // joint index of the hip (the trajectory joint's source)
+  dvec3 forward{0.0};    // the hip's local axis that points where the character faces
+  std::string message;   // for a heuristic profile: why no model fits and how it was guessed
+};
+
+/// The built-in profile whose joint names equal the skeleton's (same order), else the
+/// heuristic one: the hip is the highest joint with position channels that has a left and a
+/// right leg below it (names marked Left/L/l and Right/R/r), and forward = up × (left hip −
+/// right hip) in the rest pose. Throws silk::Error when even that cannot be found.
+SkeletonProfile match_profile(const Skeleton& skeleton);
+
+/// The built-in profile called `name`, resolved against `skeleton` (names must match).
+SkeletonProfile builtin_profile(const std::string& name, const Skeleton& skeleton);
+
+/// Names of every built-in profile.
+std::vector<std::string> builtin_profile_names();
+
+}  // namespace silk

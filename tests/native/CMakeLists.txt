@@ -1,0 +1,25 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# Tests find the project's data through these paths: the shared motion capture (read-only)
+# and the folder where scripts/unpack-data unpacks the Bandai Namco archives.
+get_filename_component(SILK_SHARED_DATA ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
+set(SILK_UNPACKED_DATA ${CMAKE_SOURCE_DIR}/.data CACHE PATH "Unpacked data folder")
+
+add_library(silk_catch_main OBJECT catch_main.cpp)
+target_link_libraries(silk_catch_main PUBLIC Catch2::Catch2)
+
+# One executable per test file: a module's tests build and run on their own.
+file(GLOB SILK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src IN LISTS SILK_TEST_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} test_support.cpp $<TARGET_OBJECTS:silk_catch_main>)
+  target_link_libraries(${name} PRIVATE silk_core Catch2::Catch2)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+  target_compile_definitions(${name} PRIVATE
+    SILK_SHARED_DATA="${SILK_SHARED_DATA}"
+    SILK_UNPACKED_DATA="${SILK_UNPACKED_DATA}"
+    SILK_TEST_DATA="${CMAKE_SOURCE_DIR}/tests/data"
+    SILK_CLI_PATH="$<TARGET_FILE:silk>")
+  catch_discover_tests(${name} TEST_PREFIX "${name}: ")
+endforeach()
