@@ -20,6 +20,7 @@ foreach(src IN LISTS SILK_TEST_SOURCES)
     SILK_SHARED_DATA="${SILK_SHARED_DATA}"
     SILK_UNPACKED_DATA="${SILK_UNPACKED_DATA}"
     SILK_TEST_DATA="${CMAKE_SOURCE_DIR}/tests/data"
+    SILK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SILK_CLI_PATH="$<TARGET_FILE:silk>")
   catch_discover_tests(${name} TEST_PREFIX "${name}: ")
 endforeach()

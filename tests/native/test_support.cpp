@@ -11,6 +11,7 @@ namespace silk::test {
 std::string shared_data(const std::string& relative) { return std::string(SILK_SHARED_DATA) + "/" + relative; }
 std::string unpacked_data(const std::string& relative) { return std::string(SILK_UNPACKED_DATA) + "/" + relative; }
 std::string test_data(const std::string& relative) { return std::string(SILK_TEST_DATA) + "/" + relative; }
+std::string source_path(const std::string& relative) { return std::string(SILK_SOURCE_DIR) + "/" + relative; }
 
 std::vector<std::string> list_files(const std::string& folder, const std::string& suffix) {
   std::vector<std::string> out;

@@ -1,0 +1,110 @@
+// The in-betweening benchmarks: LaFAN1 exactly as RMIB defines it (facts §1-2), and the same
+// protocol on Bandai Namco with the split of data/README.md.
+//
+// Protocol: every clip gets the sign chain once, then windows i = 0, off, 2·off, ... while
+// i + W < frames. Each window is mean-centred (hips xz averaged over all its frames) and
+// turned so that the hips face +X at the last context frame. Statistics (L2P's σ and the
+// bone offsets) come from the training clips at W = 50, off = 20; test windows are W = 65,
+// off = 40. For each L, a method fills frames [10, 10 + L) of the first 10 + L + 2 frames of
+// every test window, and L2P, L2Q and NPSS score those frames.
+#pragma once
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "silk/clip.hpp"
+#include "silk/profile.hpp"
+
+namespace silk {
+
+struct Protocol {
+  std::string name;  // "lafan1" or "bandai"
+  int context = 10;
+  std::vector<int> lengths = {5, 15, 30, 45};
+  int stats_window = 50, stats_offset = 20;
+  int test_window = 65, test_offset = 40;
+};
+
+/// Start frames of the windows of a clip: i = 0, offset, ... while i + window < frames.
+std::vector<int> window_starts(int frames, int window, int offset);
+
+/// LaFAN1's subject of a file name: the token after the last underscore ("subject5").
+std::string lafan1_subject(const std::string& file_name);
+
+enum class BandaiSplit { Train, TestTakes, TestStyles };
+/// The fixed split of data/README.md for a file named dataset-N_{content}_{style}_{ID}.bvh.
+BandaiSplit bandai_split(const std::string& file_name);
+std::string to_string(BandaiSplit split);          // "train", "test-takes", "test-styles"
+BandaiSplit parse_bandai_split(const std::string& text);
+
+/// RMIB's X-forward normalisation of one window of local poses: the root joint's transform is
+/// moved so that the hips' mean ground position is the origin and the hips' forward axis
+/// points along +X at `facing_frame`. Every other joint's local transform is unchanged.
+void normalise_window(Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
+                      int facing_frame);
+
+/// What the training clips give the benchmark.
+struct BenchmarkStats {
+  std::vector<dvec3> mean, std;  // of every joint's global position (σ guarded: 0 -> 1)
+  std::vector<dvec3> offsets;    // local positions of the first window's first frame
+  long long windows = 0;
+};
+
+/// Gets told about long work: a short label, items done, items in all.
+using Progress = std::function<void(const std::string& what, int done, int total)>;
+
+/// Skeleton, profile and clips of a benchmark, read from `paths` in sorted name order. Every
+/// clip must have the same skeleton as the first (joint names and parents).
+struct Dataset {
+  Skeleton skeleton;
+  SkeletonProfile profile;
+  std::vector<std::string> names;  // file names, sorted
+  std::vector<Clip> clips;         // rotations made continuous over the whole clip
+};
+Dataset load_dataset(std::vector<std::string> paths, const Progress& progress = {});
+
+/// Statistics over the training windows of `paths` (read one file at a time).
+BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& protocol,
+                             const Progress& progress = {});
+
+/// The normalised test windows of a dataset: local rotations of every joint; local positions
+/// per frame for the root and the joints down to the hip, the statistics' offsets elsewhere.
+std::vector<Poses> test_windows(const Dataset& test, const Protocol& protocol,
+                                const BenchmarkStats& stats);
+
+/// An in-betweening method as the benchmark calls it: fill frames [context, target) of the
+/// window's local poses, reading only frames before `context`, the target and the frame
+/// after it. Frames outside the gap must be left as they are.
+using Method = std::function<void(Poses& window, int context, int target)>;
+
+struct Scores {
+  double l2p = 0, l2q = 0, npss = 0;
+};
+struct MethodScores {
+  std::string method;
+  std::map<int, Scores> by_length;
+};
+struct BenchmarkResult {
+  std::string protocol;
+  int windows = 0;
+  std::vector<MethodScores> methods;
+};
+
+/// Scores every method at every length of the protocol.
+BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
+                         const BenchmarkStats& stats, const Protocol& protocol,
+                         const std::vector<std::pair<std::string, Method>>& methods,
+                         const Progress& progress = {});
+
+/// The two official baselines as Methods ("zerov", "interp") for this skeleton.
+std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfile& profile);
+
+/// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp".
+std::string format_table(const BenchmarkResult& result);
+/// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, ...}, ...}}
+nlohmann::json to_json(const BenchmarkResult& result);
+
+}  // namespace silk

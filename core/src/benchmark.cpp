@@ -1,0 +1,364 @@
+#include "silk/benchmark.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "silk/baselines.hpp"
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/metrics.hpp"
+
+namespace silk {
+namespace {
+
+std::string file_name(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+std::string stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
+
+// Files are taken in sorted name order: the statistics' offsets come from the first window.
+void sort_by_name(std::vector<std::string>& paths) {
+  std::sort(paths.begin(), paths.end(), [](const std::string& a, const std::string& b) {
+    const std::string na = file_name(a), nb = file_name(b);
+    return na != nb ? na < nb : a < b;
+  });
+}
+
+bool same_skeleton(const Skeleton& a, const Skeleton& b) {
+  return a.names() == b.names() && a.parents() == b.parents();
+}
+
+Clip read_continuous(const std::string& path) {
+  Clip clip = read_bvh_file(path);
+  make_rotations_continuous(clip.local);
+  return clip;
+}
+
+void check_skeleton(const Skeleton& expected, const Clip& clip, const std::string& path,
+                    const std::string& first) {
+  if (!same_skeleton(expected, clip.skeleton))
+    throw Error(path + ": its skeleton differs from " + first +
+                "'s; a benchmark needs one skeleton for all its clips");
+}
+
+// The joints whose local position changes from frame to frame in a benchmark window: the
+// root (it carries the window's normalisation) and every joint down to the hip.
+std::vector<bool> joints_on_hip_path(const Skeleton& skeleton, int hip) {
+  std::vector<bool> on(skeleton.size(), false);
+  for (int j = hip; j >= 0; j = skeleton.joints[j].parent) on[j] = true;
+  return on;
+}
+
+// One window's frames [first, first + count) appended to `out` at frame `at`.
+void copy_frames(const Poses& from, int first, int count, Poses& out, int at) {
+  for (int f = 0; f < count; ++f)
+    for (int j = 0; j < from.joints; ++j) {
+      out.rotation(at + f, j) = from.rotation(first + f, j);
+      out.position(at + f, j) = from.position(first + f, j);
+    }
+}
+
+bool frames_equal(const Poses& a, const Poses& b, int f) {
+  for (int j = 0; j < a.joints; ++j)
+    if (a.rotation(f, j) != b.rotation(f, j) || a.position(f, j) != b.position(f, j)) return false;
+  return true;
+}
+
+// What a method predicts: every joint's rotation and the hip's position in the gap. Blanking
+// them with NaN makes sure the truth cannot leak into a method and that a method fills it all.
+void blank_gap(Poses& w, int hip, int first, int end) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int f = first; f < end; ++f) {
+    for (int j = 0; j < w.joints; ++j) w.rotation(f, j) = dquat(nan, nan, nan, nan);
+    w.position(f, hip) = dvec3(nan);
+  }
+}
+
+bool gap_filled(const Poses& w, int hip, int first, int end) {
+  for (int f = first; f < end; ++f) {
+    for (int j = 0; j < w.joints; ++j) {
+      const dquat& q = w.rotation(f, j);
+      if (!std::isfinite(q.w + q.x + q.y + q.z)) return false;
+    }
+    const dvec3& p = w.position(f, hip);
+    if (!std::isfinite(p.x + p.y + p.z)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<int> window_starts(int frames, int window, int offset) {
+  if (window <= 0 || offset <= 0) throw Error("window length and offset must be positive");
+  std::vector<int> starts;
+  for (int i = 0; i + window < frames; i += offset) starts.push_back(i);  // strict, as RMIB
+  return starts;
+}
+
+std::string lafan1_subject(const std::string& path) {
+  const std::string s = stem(path);
+  const std::size_t underscore = s.rfind('_');
+  if (underscore == std::string::npos || s.compare(underscore + 1, 7, "subject") != 0)
+    throw Error(file_name(path) + ": a LaFAN1 file name ends with _subjectN (like walk1_subject5.bvh)");
+  return s.substr(underscore + 1);
+}
+
+BandaiSplit bandai_split(const std::string& path) {
+  // dataset-N_{content}_{style}_{ID}: content may hold hyphens, never underscores.
+  const std::string s = stem(path);
+  std::vector<std::string> parts;
+  std::stringstream ss(s);
+  for (std::string part; std::getline(ss, part, '_');) parts.push_back(part);
+  const bool id_ok = parts.size() == 4 && !parts[3].empty() &&
+                     std::all_of(parts[3].begin(), parts[3].end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!id_ok || (parts[0] != "dataset-1" && parts[0] != "dataset-2"))
+    throw Error(file_name(path) +
+                ": a Bandai Namco file name has the form dataset-N_{content}_{style}_{ID}.bvh "
+                "(pass other clips with --test-files)");
+  if (parts[0] == "dataset-1") {
+    const std::string& style = parts[2];
+    return style == "angry" || style == "childish" ? BandaiSplit::TestStyles : BandaiSplit::Train;
+  }
+  return std::stoi(parts[3]) % 10 == 1 ? BandaiSplit::TestTakes : BandaiSplit::Train;
+}
+
+std::string to_string(BandaiSplit split) {
+  switch (split) {
+    case BandaiSplit::Train: return "train";
+    case BandaiSplit::TestTakes: return "test-takes";
+    case BandaiSplit::TestStyles: return "test-styles";
+  }
+  return "?";
+}
+
+BandaiSplit parse_bandai_split(const std::string& text) {
+  for (BandaiSplit s : {BandaiSplit::Train, BandaiSplit::TestTakes, BandaiSplit::TestStyles})
+    if (text == to_string(s)) return s;
+  throw Error("unknown split '" + text + "': expected test-takes, test-styles or train");
+}
+
+void normalise_window(Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
+                      int facing_frame) {
+  const Poses global = forward_kinematics(skeleton, local);
+  const int hip = profile.hip;
+  double mx = 0, mz = 0;
+  for (int f = 0; f < local.frames; ++f) {
+    mx += global.position(f, hip).x;
+    mz += global.position(f, hip).z;
+  }
+  mx /= local.frames;
+  mz /= local.frames;
+
+  // RMIB builds the shortest arc from +X to the ground-projected forward axis; for two
+  // horizontal vectors that is the yaw below (and it stays defined when forward is -X).
+  const dvec3 f = global.rotation(facing_frame, hip) * profile.forward;
+  const dquat turn_back = glm::inverse(yaw_quat(std::atan2(-f.z, f.x)));
+
+  // The root's local transform is its global one, so moving it moves the whole window.
+  for (int t = 0; t < local.frames; ++t) {
+    local.rotation(t, 0) = turn_back * local.rotation(t, 0);
+    local.position(t, 0) = turn_back * (local.position(t, 0) - dvec3(mx, 0.0, mz));
+  }
+}
+
+Dataset load_dataset(std::vector<std::string> paths, const Progress& progress) {
+  sort_by_name(paths);
+  Dataset data;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    Clip clip = read_continuous(paths[i]);
+    if (i == 0) {
+      data.skeleton = clip.skeleton;
+      data.profile = match_profile(clip.skeleton);
+    } else {
+      check_skeleton(data.skeleton, clip, paths[i], paths[0]);
+    }
+    data.names.push_back(file_name(paths[i]));
+    data.clips.push_back(std::move(clip));
+    if (progress) progress("reading test clips", static_cast<int>(i + 1), static_cast<int>(paths.size()));
+  }
+  return data;
+}
+
+BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& protocol,
+                             const Progress& progress) {
+  if (paths.empty()) throw Error("no training clips to compute the benchmark statistics from");
+  sort_by_name(paths);
+  Skeleton skeleton;
+  SkeletonProfile profile;
+  BenchmarkStats stats;
+  std::vector<dvec3> sum, sum_sq;
+  long long samples = 0;
+
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const Clip clip = read_continuous(paths[i]);
+    if (i == 0) {
+      skeleton = clip.skeleton;
+      profile = match_profile(skeleton);
+      sum.assign(skeleton.size(), dvec3(0.0));
+      sum_sq.assign(skeleton.size(), dvec3(0.0));
+    } else {
+      check_skeleton(skeleton, clip, paths[i], paths[0]);
+    }
+    for (int start : window_starts(clip.frames(), protocol.stats_window, protocol.stats_offset)) {
+      Poses window = clip.local.slice(start, protocol.stats_window);
+      normalise_window(window, skeleton, profile, protocol.context - 1);
+      if (stats.windows == 0)
+        for (int j = 0; j < skeleton.size(); ++j) stats.offsets.push_back(window.position(0, j));
+      const Poses global = forward_kinematics(skeleton, window);
+      for (int f = 0; f < global.frames; ++f)
+        for (int j = 0; j < global.joints; ++j) {
+          const dvec3& p = global.position(f, j);
+          sum[j] += p;
+          sum_sq[j] += p * p;
+        }
+      samples += global.frames;
+      ++stats.windows;
+    }
+    if (progress) progress("statistics from training clips", static_cast<int>(i + 1), static_cast<int>(paths.size()));
+  }
+  if (stats.windows == 0)
+    throw Error("the training clips are too short for a single statistics window of " +
+                std::to_string(protocol.stats_window + 1) + " frames");
+  for (std::size_t j = 0; j < sum.size(); ++j) {
+    const dvec3 mean = sum[j] / double(samples);
+    dvec3 sd = glm::sqrt(glm::max(sum_sq[j] / double(samples) - mean * mean, dvec3(0.0)));  // ddof = 0
+    // A coordinate that never moves (Bandai Namco's joint_Root height) scores 0 either way.
+    for (int k = 0; k < 3; ++k)
+      if (sd[k] < 1e-9) sd[k] = 1.0;
+    stats.mean.push_back(mean);
+    stats.std.push_back(sd);
+  }
+  return stats;
+}
+
+std::vector<Poses> test_windows(const Dataset& test, const Protocol& protocol, const BenchmarkStats& stats) {
+  const std::vector<bool> moving = joints_on_hip_path(test.skeleton, test.profile.hip);
+  std::vector<Poses> windows;
+  for (const Clip& clip : test.clips)
+    for (int start : window_starts(clip.frames(), protocol.test_window, protocol.test_offset)) {
+      Poses window = clip.local.slice(start, protocol.test_window);
+      normalise_window(window, test.skeleton, test.profile, protocol.context - 1);
+      for (int f = 0; f < window.frames; ++f)
+        for (int j = 0; j < window.joints; ++j)
+          if (!moving[j]) window.position(f, j) = stats.offsets[j];
+      windows.push_back(std::move(window));
+    }
+  return windows;
+}
+
+BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows, const BenchmarkStats& stats,
+                         const Protocol& protocol, const std::vector<std::pair<std::string, Method>>& methods,
+                         const Progress& progress) {
+  BenchmarkResult result;
+  result.protocol = protocol.name;
+  result.windows = static_cast<int>(windows.size());
+  if (windows.empty()) throw Error("no test windows: every test clip is shorter than " +
+                                   std::to_string(protocol.test_window + 1) + " frames");
+  const int C = protocol.context;
+  const int J = test.skeleton.size();
+  const int S = result.windows;
+  int done = 0;
+  const int total = static_cast<int>(methods.size() * protocol.lengths.size());
+
+  for (const auto& [name, method] : methods) {
+    MethodScores scores{name, {}};
+    for (int L : protocol.lengths) {
+      if (C + L + 2 > protocol.test_window)
+        throw Error("transition length " + std::to_string(L) + " does not fit a test window of " +
+                    std::to_string(protocol.test_window) + " frames");
+      Poses truth(S * L, J), prediction(S * L, J);
+      std::vector<dquat> reference(J);
+      for (int s = 0; s < S; ++s) {
+        const Poses window = windows[s].slice(0, C + L + 2);
+        Poses filled = window;
+        blank_gap(filled, test.profile.hip, C, C + L);
+        method(filled, C, C + L);
+        for (int f = 0; f < window.frames; ++f)
+          if ((f < C || f >= C + L) && !frames_equal(window, filled, f))
+            throw Error("method '" + name + "' changed frame " + std::to_string(f) +
+                        ", which lies outside the gap it was asked to fill");
+        if (!gap_filled(filled, test.profile.hip, C, C + L))
+          throw Error("method '" + name + "' left part of the gap unfilled (or not finite)");
+        const Poses truth_global = forward_kinematics(test.skeleton, window);
+        Poses predicted_global = forward_kinematics(test.skeleton, filled).slice(C, L);
+        for (int j = 0; j < J; ++j) reference[j] = truth_global.rotation(C - 1, j);
+        align_signs(predicted_global, reference);
+        copy_frames(truth_global, C, L, truth, s * L);
+        copy_frames(predicted_global, 0, L, prediction, s * L);
+      }
+      scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L)};
+      if (progress) progress("scoring", ++done, total);
+    }
+    result.methods.push_back(std::move(scores));
+  }
+  return result;
+}
+
+std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfile& profile) {
+  const int hip = profile.hip;
+  return {
+      {"zerov", [hip](Poses& w, int context, int target) { fill_zero_velocity(w, hip, context - 1, target); }},
+      {"interp", [hip](Poses& w, int context, int target) { fill_interpolation(w, hip, context - 1, target); }},
+  };
+}
+
+std::string format_table(const BenchmarkResult& result) {
+  const MethodScores* interp = nullptr;
+  for (const auto& m : result.methods)
+    if (m.method == "interp") interp = &m;
+  std::ostringstream out;
+  out << result.protocol << " benchmark, " << result.windows << " test windows"
+      << (interp ? " (ratio to interp in brackets)" : "") << "\n";
+  const struct {
+    const char* name;
+    double Scores::*field;
+    const char* format;
+  } metrics[] = {{"L2Q", &Scores::l2q, "%.4f"}, {"L2P", &Scores::l2p, "%.4f"}, {"NPSS", &Scores::npss, "%.5f"}};
+  for (const auto& metric : metrics) {
+    char cell[64];
+    std::snprintf(cell, sizeof cell, "\n%-8s", metric.name);
+    out << cell;
+    if (!result.methods.empty())
+      for (const auto& [L, s] : result.methods.front().by_length) {
+        std::snprintf(cell, sizeof cell, "%18s", ("L=" + std::to_string(L)).c_str());
+        out << cell;
+      }
+    out << "\n";
+    for (const auto& m : result.methods) {
+      std::snprintf(cell, sizeof cell, "%-8s", m.method.c_str());
+      out << cell;
+      for (const auto& [L, s] : m.by_length) {
+        char value[32], ratio[32] = "";
+        std::snprintf(value, sizeof value, metric.format, s.*metric.field);
+        if (interp && interp->by_length.count(L)) {
+          const double base = interp->by_length.at(L).*metric.field;
+          std::snprintf(ratio, sizeof ratio, " (%.2fx)", base > 0 ? s.*metric.field / base : 0.0);
+        }
+        std::snprintf(cell, sizeof cell, "%18s", (std::string(value) + ratio).c_str());
+        out << cell;
+      }
+      out << "\n";
+    }
+  }
+  return out.str();
+}
+
+nlohmann::json to_json(const BenchmarkResult& result) {
+  nlohmann::json methods = nlohmann::json::object();
+  for (const auto& m : result.methods) {
+    nlohmann::json l2p_j, l2q_j, npss_j;
+    for (const auto& [L, s] : m.by_length) {
+      l2p_j[std::to_string(L)] = s.l2p;
+      l2q_j[std::to_string(L)] = s.l2q;
+      npss_j[std::to_string(L)] = s.npss;
+    }
+    methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}};
+  }
+  return {{"protocol", result.protocol}, {"windows", result.windows}, {"methods", methods}};
+}
+
+}  // namespace silk

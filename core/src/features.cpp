@@ -1,0 +1,272 @@
+// SILK's root-space features and the reconstruction of poses from them (features.hpp).
+//
+// Notation as in facts §4.3: P_j, G_j the global position and rotation of joint j; the
+// trajectory joint r = (P_hip.x, 0, P_hip.z) with yaw θ; the root transform T = [R_y(θ) | r].
+#include "silk/features.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+
+#include "silk/error.hpp"
+#include "silk/rotation.hpp"
+
+namespace silk {
+namespace {
+
+constexpr int kRoot = 4;  // root numbers of a static row: x, z, cos θ, sin θ
+
+dvec3 ground(const Trajectory& t) { return {t.x, 0.0, t.z}; }
+
+std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
+
+void require(bool ok, const std::string& message) {
+  if (!ok) throw Error(message);
+}
+
+void check_shape(const WindowShape& shape) {
+  require(shape.context >= 1 && shape.missing >= 0,
+          "a window needs at least one context frame and no negative number of missing frames");
+}
+
+void check_stats(const FeatureStats& stats, const FeatureLayout& layout) {
+  const auto in = static_cast<std::size_t>(layout.input_size());
+  const auto out = static_cast<std::size_t>(layout.output_size());
+  require(stats.input_mean.size() == in && stats.input_std.size() == in &&
+              stats.output_mean.size() == out && stats.output_std.size() == out,
+          "feature statistics do not fit a skeleton of " + std::to_string(layout.joints) +
+              " joints (expected " + std::to_string(in) + " input and " + std::to_string(out) +
+              " output features)");
+}
+
+float normalise(double x, double mean, double std) { return static_cast<float>((x - mean) / std); }
+
+}  // namespace
+
+std::string to_string(VelocityMode mode) { return mode == VelocityMode::Paper ? "paper" : "causal"; }
+
+VelocityMode parse_velocity_mode(const std::string& text) {
+  if (text == "paper") return VelocityMode::Paper;
+  if (text == "causal") return VelocityMode::Causal;
+  throw Error("unknown velocity mode '" + text + "' (expected 'paper' or 'causal')");
+}
+
+Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& profile) {
+  require(frame >= 0 && frame < global.frames, "frame " + std::to_string(frame) + " is outside the clip");
+  require(profile.hip >= 0 && profile.hip < global.joints, "the skeleton profile has no valid hip joint");
+  const dvec3 hip = global.position(frame, profile.hip);
+  const dvec3 f = global.rotation(frame, profile.hip) * profile.forward;
+  // R_y(θ) e_x = (cos θ, 0, −sin θ) ∥ proj_xz(f); atan2 needs no normalisation of f.
+  return {hip.x, hip.z, std::atan2(-f.z, f.x)};
+}
+
+std::vector<double> static_features(const Poses& global, int first, int count,
+                                    const SkeletonProfile& profile, const Trajectory& reference) {
+  require(first >= 0 && count >= 0 && first + count <= global.frames,
+          "frames [" + std::to_string(first) + ", " + std::to_string(first + count) +
+              ") are outside a clip of " + std::to_string(global.frames) + " frames");
+  const int J = global.joints;
+  const FeatureLayout layout{J};
+  const int S = layout.static_size();
+  std::vector<double> out(at(count, S));
+  const dmat3 reference_inv = glm::transpose(yaw_mat(reference.yaw));
+  for (int i = 0; i < count; ++i) {
+    const int f = first + i;
+    const Trajectory t = trajectory(global, f, profile);
+    double* row = out.data() + at(i, S);
+    // The root in the reference frame: x_rel = R_y(θ_ref)ᵀ (r − r_ref), θ_rel = θ − θ_ref.
+    const dvec3 r = reference_inv * (ground(t) - ground(reference));
+    row[0] = r.x;
+    row[1] = r.z;
+    row[2] = std::cos(t.yaw - reference.yaw);
+    row[3] = std::sin(t.yaw - reference.yaw);
+    // Joints in root space, T⁻¹ [G_j | P_j]; these do not depend on the reference.
+    const dmat3 root_inv = glm::transpose(yaw_mat(t.yaw));
+    double* position = row + kRoot;
+    double* rotation = row + kRoot + 3 * J;
+    for (int j = 0; j < J; ++j) {
+      const dvec3 p = root_inv * (global.position(f, j) - ground(t));
+      const std::array<double, 6> six = mat_to_6d(root_inv * quat_to_mat(global.rotation(f, j)));
+      for (int k = 0; k < 3; ++k) position[3 * j + k] = p[k];
+      for (int k = 0; k < 6; ++k) rotation[6 * j + k] = six[static_cast<std::size_t>(k)];
+    }
+  }
+  return out;
+}
+
+std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
+                                   const WindowShape& shape, VelocityMode mode) {
+  check_shape(shape);
+  const int S = layout.static_size();
+  const int I = layout.input_size();
+  const int joints = S - kRoot;  // 9J joint numbers
+  require(statics.size() == at(shape.frames(), S),
+          "a window of " + std::to_string(shape.frames()) + " frames needs " +
+              std::to_string(at(shape.frames(), S)) + " static features, got " +
+              std::to_string(statics.size()));
+  std::vector<double> out(at(shape.tokens(), I));
+  for (int t = 0; t < shape.tokens(); ++t) {
+    // v_t = s_b − s_a. Forward differences everywhere, except the causal mode's context
+    // frames 1..C−1, which look back. A missing token's velocity (seen by the statistics,
+    // zeroed in the network's input) is the forward difference in both modes.
+    int a = t, b = t + 1;
+    if (mode == VelocityMode::Causal && t >= 1 && t < shape.context) {
+      a = t - 1;
+      b = t;
+    }
+    const double* s = statics.data() + at(t, S);
+    const double* sa = statics.data() + at(a, S);
+    const double* sb = statics.data() + at(b, S);
+    double* row = out.data() + at(t, I);
+    // [root 4][root velocity 4][joints 9J][joint velocity 9J]
+    for (int k = 0; k < kRoot; ++k) {
+      row[k] = s[k];
+      row[kRoot + k] = sb[k] - sa[k];
+    }
+    for (int k = 0; k < joints; ++k) {
+      row[2 * kRoot + k] = s[kRoot + k];
+      row[2 * kRoot + joints + k] = sb[kRoot + k] - sa[kRoot + k];
+    }
+  }
+  return out;
+}
+
+FeatureStatsAccumulator::FeatureStatsAccumulator(const FeatureLayout& layout)
+    : layout_(layout),
+      in_sum_(static_cast<std::size_t>(layout.input_size())),
+      in_sq_(static_cast<std::size_t>(layout.input_size())),
+      out_sum_(static_cast<std::size_t>(layout.output_size())),
+      out_sq_(static_cast<std::size_t>(layout.output_size())) {}
+
+void FeatureStatsAccumulator::add(const double* inputs, const double* outputs, int rows) {
+  require(rows >= 0, "cannot add a negative number of feature rows");
+  const auto accumulate = [rows](const double* x, std::vector<double>& sum, std::vector<double>& sq) {
+    const std::size_t n = sum.size();
+    for (std::size_t r = 0; r < static_cast<std::size_t>(rows); ++r)
+      for (std::size_t k = 0; k < n; ++k) {
+        const double v = x[r * n + k];
+        sum[k] += v;
+        sq[k] += v * v;
+      }
+  };
+  accumulate(inputs, in_sum_, in_sq_);
+  accumulate(outputs, out_sum_, out_sq_);
+  count_ += rows;
+}
+
+FeatureStats FeatureStatsAccumulator::finish() const {
+  require(count_ > 0, "feature statistics need at least one feature row");
+  const double n = static_cast<double>(count_);
+  // Population moments from sums in double: var = E[x²] − E[x]². For features whose mean is
+  // large against their spread (the hip height, ~90 cm) the cancellation stays far below
+  // kMinStd²; rounding can still make var slightly negative, hence the max.
+  const auto moments = [n](const std::vector<double>& sum, const std::vector<double>& sq,
+                           std::vector<double>& mean, std::vector<double>& std) {
+    mean.resize(sum.size());
+    std.resize(sum.size());
+    for (std::size_t k = 0; k < sum.size(); ++k) {
+      mean[k] = sum[k] / n;
+      const double sd = std::sqrt(std::max(0.0, sq[k] / n - mean[k] * mean[k]));
+      std[k] = sd < FeatureStats::kMinStd ? FeatureStats::kMinStd : sd;
+    }
+  };
+  FeatureStats stats;
+  moments(in_sum_, in_sq_, stats.input_mean, stats.input_std);
+  moments(out_sum_, out_sq_, stats.output_mean, stats.output_std);
+  return stats;
+}
+
+std::vector<float> normalised_input(const std::vector<double>& statics, const FeatureLayout& layout,
+                                    const WindowShape& shape, VelocityMode mode,
+                                    const FeatureStats& stats) {
+  check_stats(stats, layout);
+  const std::vector<double> x = input_features(statics, layout, shape, mode);
+  const int I = layout.input_size();
+  std::vector<float> out(x.size(), 0.0f);  // missing tokens stay 0: the mean, in raw units
+  for (int t = 0; t < shape.tokens(); ++t) {
+    if (t >= shape.context && t < shape.target()) continue;
+    for (int k = 0; k < I; ++k)
+      out[at(t, I) + k] = normalise(x[at(t, I) + k], stats.input_mean[k], stats.input_std[k]);
+  }
+  return out;
+}
+
+std::vector<float> normalised_output(const std::vector<double>& statics, const FeatureLayout& layout,
+                                     const WindowShape& shape, const FeatureStats& stats) {
+  check_shape(shape);
+  check_stats(stats, layout);
+  const int O = layout.output_size();
+  require(statics.size() >= at(shape.tokens(), O),
+          "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens");
+  std::vector<float> out(at(shape.tokens(), O));
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t k = i % static_cast<std::size_t>(O);
+    out[i] = normalise(statics[i], stats.output_mean[k], stats.output_std[k]);
+  }
+  return out;
+}
+
+std::vector<double> denormalise_output(const float* rows, int count, const FeatureLayout& layout,
+                                       const FeatureStats& stats) {
+  check_stats(stats, layout);
+  require(count >= 0, "cannot denormalise a negative number of rows");
+  const int O = layout.output_size();
+  std::vector<double> out(at(count, O));
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t k = i % static_cast<std::size_t>(O);
+    out[i] = static_cast<double>(rows[i]) * stats.output_std[k] + stats.output_mean[k];
+  }
+  return out;
+}
+
+Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
+                  const SkeletonProfile& profile, const Trajectory& reference,
+                  const std::vector<dvec3>& offsets) {
+  const int J = skeleton.size();
+  require(count >= 0, "cannot reconstruct a negative number of frames");
+  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
+  require(offsets.size() == static_cast<std::size_t>(J),
+          "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " +
+              std::to_string(offsets.size()));
+  const FeatureLayout layout{J};
+  const int S = layout.static_size();
+  const std::vector<int> parent = skeleton.parents();
+  const dmat3 reference_yaw = yaw_mat(reference.yaw);
+  Poses local(count, J);
+  std::vector<dmat3> G(static_cast<std::size_t>(J));  // global rotations of the frame
+  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions, by FK
+  for (int f = 0; f < count; ++f) {
+    const double* row = static_rows + at(f, S);
+    // Root back to the world: θ = θ_ref + atan2(ŝ, ĉ) (atan2 is blind to the length of
+    // (ĉ, ŝ), so it renormalises), r = R_y(θ_ref) r̂ + r_ref.
+    const double yaw = reference.yaw + std::atan2(row[3], row[2]);
+    const dvec3 r = reference_yaw * dvec3(row[0], 0.0, row[1]) + ground(reference);
+    const dmat3 root = yaw_mat(yaw);
+    const double* position = row + kRoot;
+    const double* rotation = row + kRoot + 3 * J;
+    for (int j = 0; j < J; ++j) {  // parents come first
+      const int p = parent[static_cast<std::size_t>(j)];
+      const dmat3 parent_inv = p < 0 ? dmat3(1.0) : glm::transpose(G[static_cast<std::size_t>(p)]);
+      const dvec3 parent_position = p < 0 ? dvec3(0.0) : P[static_cast<std::size_t>(p)];
+      dmat3& g = G[static_cast<std::size_t>(j)];
+      dvec3& pos = P[static_cast<std::size_t>(j)];
+      g = root * mat_from_6d(rotation + 6 * j);  // R̂_j = R_y(θ̂) GS(6D̂_j)
+      local.rotation(f, j) = mat_to_quat(parent_inv * g);  // L_j = G_p(j)ᵀ G_j
+      if (j == profile.hip) {
+        // The hip is placed where it was predicted, P̂_hip = R_y(θ̂) p̂_hip + r, and its local
+        // position solved through its (static) ancestors: o = G_pᵀ (P̂_hip − P_p).
+        const dvec3 p_hip(position[3 * j], position[3 * j + 1], position[3 * j + 2]);
+        pos = root * p_hip + r;
+        local.position(f, j) = parent_inv * (pos - parent_position);
+      } else {
+        const dvec3& o = offsets[static_cast<std::size_t>(j)];
+        pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
+        local.position(f, j) = o;
+      }
+    }
+  }
+  return local;
+}
+
+}  // namespace silk

@@ -1,0 +1,67 @@
+// Forward kinematics and its inverse (facts §1.2), one forward loop over the joints: the
+// skeleton lists parents before their children, so a parent's global pose is always ready.
+#include "silk/kinematics.hpp"
+
+#include <cstddef>
+
+#include "silk/error.hpp"
+
+namespace silk {
+namespace {
+
+void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what) {
+  if (poses.joints != skeleton.size() ||
+      poses.rotations.size() != static_cast<std::size_t>(poses.frames) * poses.joints ||
+      poses.positions.size() != poses.rotations.size())
+    throw Error(std::string(what) + ": the poses have " + std::to_string(poses.joints) +
+                " joints but the skeleton has " + std::to_string(skeleton.size()));
+}
+
+}  // namespace
+
+Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
+  check_shape(skeleton, local, "forward_kinematics");
+  Poses global(local.frames, local.joints);
+  for (int f = 0; f < local.frames; ++f)
+    for (int j = 0; j < local.joints; ++j) {
+      const int p = skeleton.joints[j].parent;
+      if (p < 0) {
+        global.rotation(f, j) = local.rotation(f, j);
+        global.position(f, j) = local.position(f, j);
+      } else {
+        // G_j = G_p · L_j,  P_j = P_p + G_p · o_j
+        const dquat& gp = global.rotation(f, p);
+        global.rotation(f, j) = gp * local.rotation(f, j);
+        global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
+      }
+    }
+  return global;
+}
+
+Poses global_to_local(const Skeleton& skeleton, const Poses& global) {
+  check_shape(skeleton, global, "global_to_local");
+  Poses local(global.frames, global.joints);
+  for (int f = 0; f < global.frames; ++f)
+    for (int j = 0; j < global.joints; ++j) {
+      const int p = skeleton.joints[j].parent;
+      if (p < 0) {
+        local.rotation(f, j) = global.rotation(f, j);
+        local.position(f, j) = global.position(f, j);
+      } else {
+        // L_j = G_p⁻¹ · G_j,  o_j = G_p⁻¹ (P_j − P_p). Rotations are unit quaternions (as
+        // FK's q · v assumes too), so the inverse is the conjugate.
+        const dquat inv = glm::conjugate(global.rotation(f, p));
+        local.rotation(f, j) = inv * global.rotation(f, j);
+        local.position(f, j) = inv * (global.position(f, j) - global.position(f, p));
+      }
+    }
+  return local;
+}
+
+void make_rotations_continuous(Poses& local) {
+  // Joint j's rotations over time sit `joints` elements apart in the frame-major storage.
+  for (int j = 0; j < local.joints; ++j)
+    make_continuous(local.rotations.data() + j, local.frames, local.joints);
+}
+
+}  // namespace silk

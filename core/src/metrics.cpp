@@ -1,0 +1,166 @@
+// The LaFAN1 benchmark metrics (facts §2.2) and the sign fix for predictions (facts §2.5-3).
+#include "silk/metrics.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <string>
+
+#include "silk/error.hpp"
+
+namespace silk {
+namespace {
+
+std::size_t count(const Poses& p) {
+  return static_cast<std::size_t>(p.frames) * static_cast<std::size_t>(p.joints);
+}
+
+// Every metric compares frame by frame and joint by joint, so the two inputs must agree in
+// shape, hold data for that shape, and not be empty (a mean over no frames is undefined).
+void require_same_shape(const Poses& truth, const Poses& prediction, const char* metric) {
+  const std::string name(metric);
+  if (truth.frames != prediction.frames || truth.joints != prediction.joints)
+    throw Error(name + ": the truth has " + std::to_string(truth.frames) + " frames of " +
+                std::to_string(truth.joints) + " joints but the prediction has " +
+                std::to_string(prediction.frames) + " frames of " +
+                std::to_string(prediction.joints) + " joints.");
+  if (truth.frames <= 0 || truth.joints <= 0)
+    throw Error(name + ": there are no frames to score.");
+  if (truth.rotations.size() != count(truth) || prediction.rotations.size() != count(prediction))
+    throw Error(name + ": a pose's rotation count does not match its frames times joints.");
+}
+
+double squared_distance(const dquat& a, const dquat& b) {
+  const double dw = a.w - b.w, dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+  return dw * dw + dx * dx + dy * dy + dz * dz;
+}
+
+// The four components of a quaternion as NPSS dimensions; their order does not matter.
+double component(const dquat& q, int c) {
+  switch (c) {
+    case 0: return q.w;
+    case 1: return q.x;
+    case 2: return q.y;
+    default: return q.z;
+  }
+}
+
+// cos(2π k t / L) for k = 0..⌊L/2⌋ and t = 0..L−1, row k at k·L. The argument is reduced to
+// (k·t mod L) first, so every entry is the cosine of an angle in [0, 2π).
+std::vector<double> cos_table(int L) {
+  const double pi = std::acos(-1.0);
+  const int rows = L / 2 + 1;
+  std::vector<double> table(static_cast<std::size_t>(rows) * static_cast<std::size_t>(L));
+  for (int k = 0; k < rows; ++k)
+    for (int t = 0; t < L; ++t)
+      table[static_cast<std::size_t>(k * L + t)] =
+          std::cos(2.0 * pi * static_cast<double>((k * t) % L) / static_cast<double>(L));
+  return table;
+}
+
+// The cumulative normalised power spectrum C of x[0..L) (facts §2.2): F_k = Re DFT(x)_k =
+// Σ_t x_t cos(2π k t / L), P_k = F_k², C_k = Σ_{i ≤ k} P_i / Σ_i P_i. Returns Σ_k P_k.
+// For real x, F_{L−k} = F_k, so only k ≤ L/2 is summed. A signal with no power has no
+// spectrum to normalise: C is then left 0 everywhere.
+double cumulative_spectrum(const std::vector<double>& x, const std::vector<double>& table,
+                           std::vector<double>& c) {
+  const int L = static_cast<int>(x.size());
+  for (int k = 0; k <= L / 2; ++k) {
+    double f = 0.0;
+    for (int t = 0; t < L; ++t) f += x[t] * table[static_cast<std::size_t>(k * L + t)];
+    c[k] = f * f;
+  }
+  for (int k = L / 2 + 1; k < L; ++k) c[k] = c[L - k];
+  double power = 0.0;
+  for (int k = 0; k < L; ++k) power += c[k];
+  double cumulative = 0.0;
+  for (int k = 0; k < L; ++k) {
+    cumulative += power > 0.0 ? c[k] / power : 0.0;
+    c[k] = cumulative;
+  }
+  return power;
+}
+
+}  // namespace
+
+double l2q(const Poses& truth, const Poses& prediction) {
+  require_same_shape(truth, prediction, "L2Q");
+  double sum = 0.0;
+  for (int f = 0; f < truth.frames; ++f) {
+    double d2 = 0.0;  // squared distance of the frame's 4J-vectors
+    for (int j = 0; j < truth.joints; ++j)
+      d2 += squared_distance(prediction.rotation(f, j), truth.rotation(f, j));
+    sum += std::sqrt(d2);
+  }
+  return sum / static_cast<double>(truth.frames);
+}
+
+double l2p(const Poses& truth, const Poses& prediction, const std::vector<dvec3>& std) {
+  require_same_shape(truth, prediction, "L2P");
+  if (truth.positions.size() != count(truth) || prediction.positions.size() != count(prediction))
+    throw Error("L2P: a pose's position count does not match its frames times joints.");
+  if (std.size() != static_cast<std::size_t>(truth.joints))
+    throw Error("L2P: " + std::to_string(std.size()) + " standard deviations given for " +
+                std::to_string(truth.joints) + " joints.");
+  for (const dvec3& s : std)
+    for (int i = 0; i < 3; ++i)
+      if (!(s[i] > 0.0) || !std::isfinite(s[i]))
+        throw Error("L2P: every standard deviation must be positive and finite.");
+  double sum = 0.0;
+  for (int f = 0; f < truth.frames; ++f) {
+    double d2 = 0.0;  // squared norm of the frame's z-scored 3J-vector difference
+    for (int j = 0; j < truth.joints; ++j) {
+      const dvec3 z = (prediction.position(f, j) - truth.position(f, j)) / std[j];
+      d2 += z.x * z.x + z.y * z.y + z.z * z.z;
+    }
+    sum += std::sqrt(d2);
+  }
+  return sum / static_cast<double>(truth.frames);
+}
+
+double npss(const Poses& truth, const Poses& prediction, int window_length) {
+  require_same_shape(truth, prediction, "NPSS");
+  const int L = window_length;
+  if (L <= 0) throw Error("NPSS: the window length must be positive.");
+  if (truth.frames % L != 0)
+    throw Error("NPSS: " + std::to_string(truth.frames) + " frames are not a whole number of " +
+                std::to_string(L) + "-frame windows.");
+  const std::vector<double> table = cos_table(L);
+  std::vector<double> x(L), x_hat(L), c(L), c_hat(L);
+  double weighted_emd = 0.0, total_weight = 0.0;
+  for (int s = 0; s < truth.frames / L; ++s)
+    for (int j = 0; j < truth.joints; ++j)
+      for (int comp = 0; comp < 4; ++comp) {
+        for (int t = 0; t < L; ++t) {
+          x[t] = component(truth.rotation(s * L + t, j), comp);
+          x_hat[t] = component(prediction.rotation(s * L + t, j), comp);
+        }
+        // The weight is the truth's total power: a dimension without any contributes nothing.
+        const double weight = cumulative_spectrum(x, table, c);
+        if (weight == 0.0) continue;
+        cumulative_spectrum(x_hat, table, c_hat);
+        double emd = 0.0;
+        for (int k = 0; k < L; ++k) emd += std::abs(c_hat[k] - c[k]);
+        weighted_emd += weight * emd;
+        total_weight += weight;
+      }
+  // Unit quaternions always have power (their first frame is not all zero), so this only
+  // rejects inputs that are not rotations.
+  if (total_weight == 0.0) throw Error("NPSS: the truth has no power in any dimension.");
+  return weighted_emd / total_weight;
+}
+
+void align_signs(Poses& prediction, const std::vector<dquat>& reference) {
+  if (reference.size() != static_cast<std::size_t>(prediction.joints))
+    throw Error("align_signs: " + std::to_string(reference.size()) +
+                " reference rotations given for " + std::to_string(prediction.joints) +
+                " joints.");
+  if (prediction.rotations.size() != count(prediction))
+    throw Error("align_signs: the rotation count does not match frames times joints.");
+  if (prediction.frames == 0) return;
+  // Frame-major storage: one joint's rotations are `joints` apart.
+  for (int j = 0; j < prediction.joints; ++j)
+    make_continuous(&prediction.rotations[static_cast<std::size_t>(j)], prediction.frames,
+                    prediction.joints, reference[j]);
+}
+
+}  // namespace silk

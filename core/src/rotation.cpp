@@ -1,0 +1,207 @@
+// Rotations: Euler angles, quaternions, matrices, 6D.
+//
+// GLM stores a matrix column-major and indexes it m[column][row]. Every formula below is
+// written in the maths' row/column order through at(m, row, col), so it reads like the paper
+// and never depends on that storage. Quaternions are built with dquat(w, x, y, z) and read
+// through .w .x .y .z, never through their memory layout.
+#include "silk/rotation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace silk {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegToRad = kPi / 180.0;
+constexpr double kRadToDeg = 180.0 / kPi;
+
+double& at(dmat3& m, int row, int col) { return m[col][row]; }
+double at(const dmat3& m, int row, int col) { return m[col][row]; }
+
+int index(Axis a) { return static_cast<int>(a); }
+
+dvec3 unit(Axis a) {
+  dvec3 v(0.0);
+  v[index(a)] = 1.0;
+  return v;
+}
+
+dmat3 axis_mat(Axis axis, double degrees) {
+  // Right-handed rotation about one axis: for X, (y, z) turns by +θ, and cyclically.
+  const int i = index(axis), j = (i + 1) % 3, k = (i + 2) % 3;
+  const double c = std::cos(degrees * kDegToRad), s = std::sin(degrees * kDegToRad);
+  dmat3 m(1.0);
+  at(m, j, j) = c;
+  at(m, j, k) = -s;
+  at(m, k, j) = s;
+  at(m, k, k) = c;
+  return m;
+}
+
+// atan2 in degrees, folded into (-180, 180]: atan2(-0, x<0) gives -180.
+double angle_deg(double y, double x) {
+  const double a = std::atan2(y, x) * kRadToDeg;
+  return a <= -180.0 ? a + 360.0 : a;
+}
+
+}  // namespace
+
+dquat axis_quat(Axis axis, double degrees) {
+  const double h = 0.5 * degrees * kDegToRad;
+  const dvec3 v = std::sin(h) * unit(axis);
+  return dquat(std::cos(h), v.x, v.y, v.z);
+}
+
+dquat euler_to_quat(const dvec3& angles, const EulerOrder& order) {
+  return axis_quat(order[0], angles[0]) * axis_quat(order[1], angles[1]) *
+         axis_quat(order[2], angles[2]);
+}
+
+dmat3 euler_to_mat(const dvec3& angles, const EulerOrder& order) {
+  return axis_mat(order[0], angles[0]) * axis_mat(order[1], angles[1]) *
+         axis_mat(order[2], angles[2]);
+}
+
+// General Tait-Bryan decomposition of R = R_i(a) R_j(b) R_k(c) for the axes (i, j, k) of
+// `order`. With s = +1 when (i, j, k) is a cyclic permutation of (X, Y, Z) and -1 otherwise:
+//   R_ik = s sin b,   R_jk = -s sin a cos b,   R_kk = cos a cos b,
+//                     R_ij = -s cos b sin c,   R_ii = cos b cos c.
+// (For XYZ: R_02 = sin b, R_12 = -sin a cos b, R_22 = cos a cos b, R_01 = -cos b sin c.)
+// At gimbal lock (cos b = 0) only a ± c is defined; we set c = 0, so R = R_i(a) R_j(b), whose
+// column j is R_i(a) e_j = cos a e_j + s sin a e_k: a = atan2(s R_kj, R_jj).
+dvec3 mat_to_euler(const dmat3& m, const EulerOrder& order) {
+  const int i = index(order[0]), j = index(order[1]), k = index(order[2]);
+  const double s = (j == (i + 1) % 3) ? 1.0 : -1.0;
+  const double cos_b = std::hypot(at(m, i, i), at(m, i, j));  // |cos b| >= 0: b in [-90, 90]
+  const double b = angle_deg(s * at(m, i, k), cos_b);
+  // Below sqrt(machine epsilon) the atan2s of a and c would divide rounding noise by cos b;
+  // the locked branch instead errs by O(cos b): both stay near 1e-8.
+  if (cos_b < 1e-8) return {angle_deg(s * at(m, k, j), at(m, j, j)), b, 0.0};
+  const double a = angle_deg(-s * at(m, j, k), at(m, k, k));
+  const double c = angle_deg(-s * at(m, i, j), at(m, i, i));
+  return {a, b, c};
+}
+
+dvec3 quat_to_euler(const dquat& q, const EulerOrder& order) {
+  return mat_to_euler(quat_to_mat(q), order);
+}
+
+dmat3 quat_to_mat(const dquat& q_in) {
+  const dquat q = glm::normalize(q_in);
+  const double w = q.w, x = q.x, y = q.y, z = q.z;
+  dmat3 m;
+  at(m, 0, 0) = 1 - 2 * (y * y + z * z);
+  at(m, 0, 1) = 2 * (x * y - w * z);
+  at(m, 0, 2) = 2 * (x * z + w * y);
+  at(m, 1, 0) = 2 * (x * y + w * z);
+  at(m, 1, 1) = 1 - 2 * (x * x + z * z);
+  at(m, 1, 2) = 2 * (y * z - w * x);
+  at(m, 2, 0) = 2 * (x * z - w * y);
+  at(m, 2, 1) = 2 * (y * z + w * x);
+  at(m, 2, 2) = 1 - 2 * (x * x + y * y);
+  return m;
+}
+
+// Shepperd's method: take the square root of the largest of 4w², 4x², 4y², 4z² (read off
+// the trace and diagonal), so the division below is always by a well-conditioned number.
+dquat mat_to_quat(const dmat3& m) {
+  const double m00 = at(m, 0, 0), m11 = at(m, 1, 1), m22 = at(m, 2, 2);
+  const double trace = m00 + m11 + m22;
+  double w, x, y, z;
+  if (trace >= m00 && trace >= m11 && trace >= m22) {
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + trace));  // 4w
+    w = 0.25 * r;
+    x = (at(m, 2, 1) - at(m, 1, 2)) / r;
+    y = (at(m, 0, 2) - at(m, 2, 0)) / r;
+    z = (at(m, 1, 0) - at(m, 0, 1)) / r;
+  } else if (m00 >= m11 && m00 >= m22) {
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + m00 - m11 - m22));  // 4x
+    w = (at(m, 2, 1) - at(m, 1, 2)) / r;
+    x = 0.25 * r;
+    y = (at(m, 0, 1) + at(m, 1, 0)) / r;
+    z = (at(m, 0, 2) + at(m, 2, 0)) / r;
+  } else if (m11 >= m22) {
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 + m11 - m22));  // 4y
+    w = (at(m, 0, 2) - at(m, 2, 0)) / r;
+    x = (at(m, 0, 1) + at(m, 1, 0)) / r;
+    y = 0.25 * r;
+    z = (at(m, 1, 2) + at(m, 2, 1)) / r;
+  } else {
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 - m11 + m22));  // 4z
+    w = (at(m, 1, 0) - at(m, 0, 1)) / r;
+    x = (at(m, 0, 2) + at(m, 2, 0)) / r;
+    y = (at(m, 1, 2) + at(m, 2, 1)) / r;
+    z = 0.25 * r;
+  }
+  const dquat q = glm::normalize(dquat(w, x, y, z));
+  return q.w < 0.0 ? -q : q;
+}
+
+std::array<double, 6> mat_to_6d(const dmat3& m) {
+  return {at(m, 0, 0), at(m, 0, 1), at(m, 1, 0), at(m, 1, 1), at(m, 2, 0), at(m, 2, 1)};
+}
+
+dmat3 mat_from_6d(const double* six) {
+  const dvec3 a(six[0], six[2], six[4]);  // column 0
+  const dvec3 b(six[1], six[3], six[5]);  // column 1
+  const double a_len = glm::length(a);
+  if (!(a_len > 1e-12)) return dmat3(1.0);
+  const dvec3 c0 = a / a_len;
+  const dvec3 b_perp = b - glm::dot(c0, b) * c0;
+  const double b_len = glm::length(b_perp);
+  if (!(b_len > 1e-12)) return dmat3(1.0);
+  const dvec3 c1 = b_perp / b_len;
+  return dmat3(c0, c1, glm::cross(c0, c1));  // GLM's constructor takes columns
+}
+
+dmat3 yaw_mat(double radians) {
+  const double c = std::cos(radians), s = std::sin(radians);
+  dmat3 m(1.0);
+  at(m, 0, 0) = c;
+  at(m, 0, 2) = s;
+  at(m, 2, 0) = -s;
+  at(m, 2, 2) = c;
+  return m;
+}
+
+dquat yaw_quat(double radians) {
+  return dquat(std::cos(0.5 * radians), 0.0, std::sin(0.5 * radians), 0.0);
+}
+
+// LaFAN1's utils.quat_slerp, preceded by the normalisation of benchmarks.py and followed by
+// its renormalisation.
+dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {
+  const dquat a = glm::normalize(a_in);
+  dquat b = glm::normalize(b_in);
+  double d = glm::dot(a, b);
+  if (d < 0.0) {
+    d = -d;
+    b = -b;
+  }
+  double wa, wb;
+  if (1.0 - d < 0.01) {
+    wa = 1.0 - t;
+    wb = t;
+  } else {
+    const double omega = std::acos(d), sin_omega = std::sin(omega);
+    wa = std::sin((1.0 - t) * omega) / sin_omega;
+    wb = std::sin(t * omega) / sin_omega;
+  }
+  return glm::normalize(wa * a + wb * b);
+}
+
+void make_continuous(dquat* q, int count, int stride, dquat reference) {
+  for (int i = 0; i < count; ++i) {
+    dquat& cur = q[static_cast<std::ptrdiff_t>(i) * stride];
+    if (glm::dot(reference, cur) < 0.0) cur = -cur;
+    reference = cur;
+  }
+}
+
+void make_continuous(dquat* q, int count, int stride) {
+  if (count > 0) make_continuous(q, count, stride, q[0]);
+}
+
+}  // namespace silk

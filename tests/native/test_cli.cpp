@@ -1,0 +1,95 @@
+// The silk command-line tool, run as a user runs it.
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "test_support.hpp"
+
+namespace {
+
+struct Run {
+  int status;
+  std::string out;  // stdout and stderr together
+};
+
+Run run(const std::string& args, bool with_stderr = true) {
+  const std::string command = std::string("'") + SILK_CLI_PATH + "' " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
+  FILE* pipe = popen(command.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string quoted(const std::string& path) { return "'" + path + "'"; }
+
+}  // namespace
+
+TEST_CASE("silk info describes a clip and its skeleton profile") {
+  const Run lafan = run("info " + quoted(silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh")));
+  CHECK(lafan.status == 0);
+  CHECK_THAT(lafan.out, Catch::Contains("frames      1800") && Catch::Contains("lafan1") &&
+                            Catch::Contains("LeftUpLeg") && Catch::Contains("Zrotation"));
+
+  const Run cmu = run("info " + quoted(silk::test::shared_data("cmu/131_01.bvh")));
+  CHECK(cmu.status == 0);
+  CHECK_THAT(cmu.out, Catch::Contains("joints      31") && Catch::Contains("heuristic"));
+
+  const Run bandai = run("info " + quoted(silk::test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")));
+  CHECK(bandai.status == 0);
+  CHECK_THAT(bandai.out, Catch::Contains("bandai-namco") && Catch::Contains("joint_Root"));
+}
+
+TEST_CASE("silk refuses bad input and bad usage with a message and an exit code") {
+  const Run missing = run("info no-such-file.bvh");
+  CHECK(missing.status == 1);
+  CHECK_THAT(missing.out, Catch::Contains("no-such-file.bvh"));
+
+  const std::vector<std::string> malformed = silk::test::list_files(silk::test::test_data("malformed"), ".bvh");
+  REQUIRE(!malformed.empty());
+  for (const std::string& f : malformed) {
+    const Run r = run("info " + quoted(f));
+    INFO(f << "\n" << r.out);
+    CHECK(r.status == 1);
+    CHECK_THAT(r.out, Catch::StartsWith("silk: ") && Catch::Contains(f.substr(f.rfind('/') + 1)));
+  }
+
+  CHECK(run("").status == 2);
+  CHECK(run("frobnicate").status == 2);
+  CHECK(run("benchmark").status == 2);
+  CHECK(run("benchmark lafan1").status == 2);
+  const Run split = run("benchmark bandai --data " + quoted(silk::test::source_path("samples/bandai")) + " --split train");
+  CHECK(split.status == 2);
+  CHECK_THAT(split.out, Catch::Contains("test-takes"));
+  CHECK(run("benchmark bandai --data " + quoted(silk::test::source_path("samples/bandai")) + " --frobnicate").status == 2);
+  const Run no_test = run("benchmark lafan1 --data " + quoted(silk::test::source_path("samples/bandai")));
+  CHECK(no_test.status == 1);
+}
+
+TEST_CASE("silk benchmark bandai on the bundled sample prints the table and the JSON") {
+  const std::string data = quoted(silk::test::source_path("samples/bandai"));
+  const Run table = run("benchmark bandai --data " + data);
+  CHECK(table.status == 0);
+  CHECK_THAT(table.out, Catch::Contains("interp") && Catch::Contains("zerov") && Catch::Contains("L=45"));
+
+  const Run json = run("benchmark bandai --data " + data + " --json", false);
+  REQUIRE(json.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  CHECK(j["protocol"] == "bandai");
+  CHECK(j["windows"].get<int>() > 0);
+  for (const char* method : {"zerov", "interp"})
+    for (const char* metric : {"L2P", "L2Q", "NPSS"})
+      for (const char* L : {"5", "15", "30", "45"}) CHECK(j["methods"][method][metric][L].is_number());
+  CHECK(j["methods"].size() == 2);
+
+  // --test-files scores any clip with the train split's statistics.
+  const Run other = run("benchmark bandai --data " + data + " --json --test-files " +
+                            quoted(silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh")));
+  CHECK(other.status == 1);  // a LaFAN1 clip does not have the Bandai Namco skeleton
+  CHECK_THAT(other.out, Catch::Contains("skeleton"));
+}

@@ -1,0 +1,191 @@
+// The benchmark metrics on inputs whose answers are known by hand (facts §2.2, §2.5).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "silk/error.hpp"
+#include "silk/metrics.hpp"
+
+using silk::dquat;
+using silk::dvec3;
+using silk::Poses;
+
+namespace {
+
+const double kPi = std::acos(-1.0);
+
+dquat wxyz(double w, double x, double y, double z) {
+  dquat q;
+  q.w = w;
+  q.x = x;
+  q.y = y;
+  q.z = z;
+  return q;
+}
+
+// A smooth motion: joint j turns steadily about its own axis and its position drifts, so
+// consecutive quaternions of a joint are close and their dot products positive.
+Poses smooth_motion(int frames, int joints) {
+  Poses p(frames, joints);
+  for (int f = 0; f < frames; ++f)
+    for (int j = 0; j < joints; ++j) {
+      const dvec3 axis = glm::normalize(dvec3(1.0, j, 2.0 - j));
+      p.rotation(f, j) = glm::angleAxis(0.9 + 0.1 * f + 0.7 * j, axis);
+      p.position(f, j) = dvec3(3.0 * f, 10.0 * j, -0.5 * f * j);
+    }
+  return p;
+}
+
+// One joint whose quaternion at frame f is q(f); NPSS only sees the four components.
+template <class F>
+Poses one_joint(int frames, F q) {
+  Poses p(frames, 1);
+  for (int f = 0; f < frames; ++f) p.rotation(f, 0) = q(f);
+  return p;
+}
+
+// cos(2π k t / L): its real DFT is L/2 at k and at L − k (0 < k < L/2) and 0 elsewhere, so
+// its normalised power is 1/2 at each, and its cumulative spectrum C is 0 below k, 1/2 on
+// [k, L − k) and 1 from L − k on.
+double wave(int k, int t, int L) { return std::cos(2.0 * kPi * k * t / L); }
+
+}  // namespace
+
+TEST_CASE("identical sequences score 0 on every metric") {
+  const Poses truth = smooth_motion(30, 3);
+  CHECK(silk::l2q(truth, truth) == 0.0);
+  CHECK(silk::l2p(truth, truth, std::vector<dvec3>(3, dvec3(2.0))) == 0.0);
+  CHECK(silk::npss(truth, truth, 15) == 0.0);
+}
+
+TEST_CASE("L2Q is the mean over frames of one norm over the whole 4J-vector") {
+  const Poses truth = smooth_motion(3, 2);
+  Poses prediction = truth;
+  prediction.rotation(0, 0).x += 0.3;  // frame 0: a 3-4-5 error spread over two joints
+  prediction.rotation(0, 1).y += 0.4;
+  prediction.rotation(2, 1).w += 1.0;  // frame 1 exact, frame 2 off by 1
+  // (0.5 + 0 + 1) / 3; a per-joint norm averaged over joints would give something else.
+  CHECK(silk::l2q(truth, prediction) == Approx(0.5).margin(1e-12));
+}
+
+TEST_CASE("align_signs undoes sign flips from the truth's last context frame") {
+  const int joints = 4;
+  const Poses motion = smooth_motion(21, joints);
+  const Poses truth = motion.slice(1, 20);  // frame 0 plays the last context frame
+  std::vector<dquat> reference;
+  for (int j = 0; j < joints; ++j) reference.push_back(motion.rotation(0, j));
+
+  SECTION("every quaternion negated") {
+    Poses prediction = truth;
+    for (dquat& q : prediction.rotations) q = -q;
+    // Each frame is off by −2q per joint: ‖·‖ = 2·√J.
+    CHECK(silk::l2q(truth, prediction) == Approx(2.0 * std::sqrt(double(joints))).epsilon(1e-12));
+    silk::align_signs(prediction, reference);
+    CHECK(silk::l2q(truth, prediction) == 0.0);
+  }
+  SECTION("an irregular pattern of negations") {
+    Poses prediction = truth;
+    for (int f = 0; f < prediction.frames; ++f)
+      for (int j = 0; j < joints; ++j)
+        if ((7 * f + 3 * j) % 5 < 2) prediction.rotation(f, j) = -prediction.rotation(f, j);
+    CHECK(silk::l2q(truth, prediction) > 1.0);
+    silk::align_signs(prediction, reference);
+    CHECK(silk::l2q(truth, prediction) == 0.0);
+  }
+  SECTION("a reference per joint is required") {
+    Poses prediction = truth;
+    reference.pop_back();
+    CHECK_THROWS_AS(silk::align_signs(prediction, reference), silk::Error);
+  }
+}
+
+TEST_CASE("L2P measures one norm per frame in units of the per-coordinate std") {
+  const int joints = 3;
+  const std::vector<dvec3> std{{47.1, 2.0, 23.9}, {0.5, 1.0, 4.0}, {3.0, 0.25, 10.0}};
+  const Poses truth = smooth_motion(4, joints);
+  Poses prediction = truth;
+
+  SECTION("one std on every coordinate gives sqrt(3J)") {
+    for (int f = 0; f < truth.frames; ++f)
+      for (int j = 0; j < joints; ++j)
+        prediction.position(f, j) += (f % 2 == 0 ? 1.0 : -1.0) * std[j];
+    CHECK(silk::l2p(truth, prediction, std) == Approx(std::sqrt(3.0 * joints)).epsilon(1e-12));
+  }
+  SECTION("the per-frame norms are averaged over frames") {
+    for (int f = 0; f < truth.frames; ++f)
+      for (int j = 0; j < joints; ++j) prediction.position(f, j) += double(f) * std[j];
+    // (0 + 1 + 2 + 3) / 4 · sqrt(3J)
+    CHECK(silk::l2p(truth, prediction, std) == Approx(1.5 * std::sqrt(9.0)).epsilon(1e-12));
+  }
+  SECTION("the std must fit the skeleton and be positive") {
+    CHECK_THROWS_AS(silk::l2p(truth, prediction, std::vector<dvec3>(2, dvec3(1.0))), silk::Error);
+    std::vector<dvec3> zero = std;
+    zero[1].y = 0.0;
+    CHECK_THROWS_AS(silk::l2p(truth, prediction, zero), silk::Error);
+  }
+}
+
+TEST_CASE("NPSS of sinusoids follows from their real-part spectra") {
+  const int L = 16;
+  // Truth: w = cos(2π·2t/L) (power 2·(L/2)² = L²/2), x = 1 (power L² at k = 0, C = 1
+  // everywhere), y = z = 0 (no power: weight 0, skipped).
+  const Poses truth = one_joint(L, [&](int t) { return wxyz(wave(2, t, L), 1.0, 0.0, 0.0); });
+
+  SECTION("a shift in frequency") {
+    // w = cos(2π·5t/L): C and Ĉ differ by 1/2 on [2, 5) and on [11, 14), so emd = 5 − 2 = 3;
+    // x matches. NPSS = (L²/2 · 3 + L² · 0) / (L²/2 + L²) = 1.
+    const Poses prediction =
+        one_joint(L, [&](int t) { return wxyz(wave(5, t, L), 1.0, 0.0, 0.0); });
+    CHECK(silk::npss(truth, prediction, L) == Approx(1.0).margin(1e-12));
+  }
+  SECTION("a shift in phase leaves the real-part spectrum's shape unchanged") {
+    // cos(θ + φ) = cos φ cos θ − sin φ sin θ, and the odd sin θ has no real DFT, so the
+    // prediction's real spectrum is cos φ times the truth's: the same after normalising.
+    const double phi = 0.7;
+    const Poses prediction = one_joint(L, [&](int t) {
+      return wxyz(std::cos(2.0 * kPi * 2 * t / L + phi), 1.0, 0.0, 0.0);
+    });
+    CHECK(silk::l2q(truth, prediction) > 0.1);
+    CHECK(silk::npss(truth, prediction, L) == Approx(0.0).margin(1e-12));
+  }
+  SECTION("a prediction dimension without power where the truth has some") {
+    // x = 0 has no spectrum to normalise: Ĉ is taken as 0, so emd_x = Σ_k C_k = L.
+    // NPSS = L² · L / (L²/2 + L²) = 2L/3, finite.
+    const Poses prediction =
+        one_joint(L, [&](int t) { return wxyz(wave(2, t, L), 0.0, 0.0, 0.0); });
+    const double value = silk::npss(truth, prediction, L);
+    CHECK(std::isfinite(value));
+    CHECK(value == Approx(2.0 * L / 3.0).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("NPSS is one average over all windows weighted by the truth's power") {
+  const int L = 15;  // odd: the mirrored half of the spectrum has no middle bin
+  // Window 0: truth cos(k=1), prediction cos(k=2): emd 1, weight L²/2.
+  // Window 1: truth 3·cos(k=1), prediction cos(k=4): emd 3, weight 9·L²/2.
+  // x, y, z are 0 in both: no power, no weight, and no NaN from dividing by it.
+  // NPSS = (1·1 + 9·3) / (1 + 9) = 2.8; the plain mean of the two windows would be 2.
+  const Poses truth = one_joint(2 * L, [&](int f) {
+    return wxyz((f < L ? 1.0 : 3.0) * wave(1, f % L, L), 0.0, 0.0, 0.0);
+  });
+  const Poses prediction =
+      one_joint(2 * L, [&](int f) { return wxyz(wave(f < L ? 2 : 4, f % L, L), 0.0, 0.0, 0.0); });
+  const double value = silk::npss(truth, prediction, L);
+  CHECK(std::isfinite(value));
+  CHECK(value == Approx(2.8).margin(1e-12));
+}
+
+TEST_CASE("the metrics refuse inputs that do not fit") {
+  const Poses truth = smooth_motion(16, 2);
+  const Poses fewer_joints = smooth_motion(16, 1);
+  const Poses fewer_frames = smooth_motion(15, 2);
+  const std::vector<dvec3> std(2, dvec3(1.0));
+  CHECK_THROWS_AS(silk::l2q(truth, fewer_joints), silk::Error);
+  CHECK_THROWS_AS(silk::l2q(truth, fewer_frames), silk::Error);
+  CHECK_THROWS_AS(silk::l2p(truth, fewer_frames, std), silk::Error);
+  CHECK_THROWS_AS(silk::npss(truth, fewer_joints, 8), silk::Error);
+  CHECK_THROWS_AS(silk::npss(truth, truth, 5), silk::Error);  // 16 frames, not 5-frame windows
+  CHECK_THROWS_AS(silk::npss(truth, truth, 0), silk::Error);
+  CHECK_THROWS_AS(silk::l2q(Poses(0, 2), Poses(0, 2)), silk::Error);
+}
