@@ -30,7 +30,7 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -DOUT=${SILK_PROFILES_CPP} "-DINPUTS=${SILK_PROFILE_FILES}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/core/embed_profiles.cmake
   DEPENDS ${SILK_PROFILE_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/core/embed_profiles.cmake
-  COMMENT "Embedding skeleton profiles")
+  COMMENT "Embedding skeleton profiles" VERBATIM)
 
 file(GLOB SILK_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.cpp)
 add_library(silk_core STATIC ${SILK_CORE_SOURCES} ${SILK_PROFILES_CPP})

@@ -18,7 +18,8 @@ void require_gap(const Poses& local, int hip, int last_known, int target, const 
     throw Error(name + ": the frames " + std::to_string(last_known) + " and " +
                 std::to_string(target) + " must be increasing and within the " +
                 std::to_string(local.frames) + " frames.");
-  const std::size_t n = static_cast<std::size_t>(local.frames) * static_cast<std::size_t>(local.joints);
+  const std::size_t n =
+      static_cast<std::size_t>(local.frames) * static_cast<std::size_t>(local.joints);
   if (local.rotations.size() != n || local.positions.size() != n)
     throw Error(name + ": the pose's data does not match its frames times joints.");
 }

@@ -196,7 +196,7 @@ BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& pro
   for (std::size_t i = 0; i < paths.size(); ++i) {
     const Clip clip = read_continuous(paths[i]);
     if (i == 0) {
-      skeleton = clip.skeleton;
+      skeleton = stats.skeleton = clip.skeleton;
       profile = match_profile(skeleton);
       sum.assign(skeleton.size(), dvec3(0.0));
       sum_sq.assign(skeleton.size(), dvec3(0.0));
@@ -236,6 +236,10 @@ BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& pro
 }
 
 std::vector<Poses> test_windows(const Dataset& test, const Protocol& protocol, const BenchmarkStats& stats) {
+  if (!same_skeleton(stats.skeleton, test.skeleton))
+    throw Error(test.names.front() + ": its skeleton differs from the training clips' (" +
+                std::to_string(test.skeleton.size()) + " joints against " +
+                std::to_string(stats.skeleton.size()) + ")");
   const std::vector<bool> moving = joints_on_hip_path(test.skeleton, test.profile.hip);
   std::vector<Poses> windows;
   for (const Clip& clip : test.clips)

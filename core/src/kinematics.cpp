@@ -3,6 +3,7 @@
 #include "silk/kinematics.hpp"
 
 #include <cstddef>
+#include <string>
 
 #include "silk/error.hpp"
 
@@ -10,11 +11,14 @@ namespace silk {
 namespace {
 
 void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what) {
-  if (poses.joints != skeleton.size() ||
-      poses.rotations.size() != static_cast<std::size_t>(poses.frames) * poses.joints ||
-      poses.positions.size() != poses.rotations.size())
+  if (poses.joints != skeleton.size())
     throw Error(std::string(what) + ": the poses have " + std::to_string(poses.joints) +
                 " joints but the skeleton has " + std::to_string(skeleton.size()));
+  const std::size_t n = static_cast<std::size_t>(poses.frames) * poses.joints;
+  if (poses.rotations.size() != n || poses.positions.size() != n)
+    throw Error(std::string(what) + ": the poses hold " + std::to_string(poses.rotations.size()) +
+                " rotations and " + std::to_string(poses.positions.size()) +
+                " positions, expected " + std::to_string(n) + " of each");
 }
 
 }  // namespace

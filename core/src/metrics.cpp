@@ -44,16 +44,13 @@ double component(const dquat& q, int c) {
   }
 }
 
-// cos(2π k t / L) for k = 0..⌊L/2⌋ and t = 0..L−1, row k at k·L. The argument is reduced to
-// (k·t mod L) first, so every entry is the cosine of an angle in [0, 2π).
+// cos(2π m / L) for m = 0..L−1: every cosine the length-L DFT needs, since
+// cos(2π k t / L) = cos(2π ((k t) mod L) / L).
 std::vector<double> cos_table(int L) {
   const double pi = std::acos(-1.0);
-  const int rows = L / 2 + 1;
-  std::vector<double> table(static_cast<std::size_t>(rows) * static_cast<std::size_t>(L));
-  for (int k = 0; k < rows; ++k)
-    for (int t = 0; t < L; ++t)
-      table[static_cast<std::size_t>(k * L + t)] =
-          std::cos(2.0 * pi * static_cast<double>((k * t) % L) / static_cast<double>(L));
+  std::vector<double> table(static_cast<std::size_t>(L));
+  for (int m = 0; m < L; ++m)
+    table[m] = std::cos(2.0 * pi * static_cast<double>(m) / static_cast<double>(L));
   return table;
 }
 
@@ -66,7 +63,7 @@ double cumulative_spectrum(const std::vector<double>& x, const std::vector<doubl
   const int L = static_cast<int>(x.size());
   for (int k = 0; k <= L / 2; ++k) {
     double f = 0.0;
-    for (int t = 0; t < L; ++t) f += x[t] * table[static_cast<std::size_t>(k * L + t)];
+    for (int t = 0, m = 0; t < L; ++t, m = (m + k) % L) f += x[t] * table[m];  // m = k t mod L
     c[k] = f * f;
   }
   for (int k = L / 2 + 1; k < L; ++k) c[k] = c[L - k];

@@ -95,7 +95,8 @@ TEST_CASE("interpolation: hip position by exact LERP, nothing outside the gap ch
 
 TEST_CASE("interpolation takes the shorter arc for every joint") {
   // From the identity to a quarter turn about +Y, given as +q on joint 0 and as −q on joint 1
-  // (the same rotation): both must turn by w · 90° the short way, (cos(w·45°), 0, sin(w·45°), 0).
+  // (the same rotation): both must turn by w · 90° the short way, so the result at weight w
+  // is (cos(w·45°), 0, sin(w·45°), 0).
   const int last_known = 1, L = 5, target = last_known + L + 1;
   Poses poses(target + 1, 2);
   const dquat quarter = glm::angleAxis(kPi / 2.0, dvec3(0.0, 1.0, 0.0));

@@ -88,7 +88,9 @@ TEST_CASE("normalise_window centres the hips and faces +X at the last context fr
                                   test::unpacked_data("bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk-turn-left_normal_003.bvh")}) {
     const Clip clip = read_bvh_file(file);
     const SkeletonProfile profile = match_profile(clip.skeleton);
-    for (int start : {0, 40, 80}) {
+    const std::vector<int> starts = window_starts(clip.frames(), 65, 40);
+    REQUIRE(starts.size() >= 2);
+    for (int start : starts) {
       Poses window = clip.local.slice(start, 65);
       const Poses before = forward_kinematics(clip.skeleton, window);
       normalise_window(window, clip.skeleton, profile, 9);

@@ -23,9 +23,10 @@ using namespace silk;
 
 const std::string kLafan = "lafan1-excerpts/run1_subject5__frames0-1799.bvh";
 const std::vector<std::string> kBandai = {
-    "Bandai-Namco-Research-Motiondataset-1/data/dataset-1_run_active_001.bvh",
+    "Bandai-Namco-Research-Motiondataset-1/data/dataset-1_run_happy_001.bvh",
+    "Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk-back_proud_001.bvh",
     "Bandai-Namco-Research-Motiondataset-1/data/dataset-1_bow_active_001.bvh",
-    "Bandai-Namco-Research-Motiondataset-2/data/dataset-2_raise-up-both-hands_active_001.bvh",
+    "Bandai-Namco-Research-Motiondataset-2/data/dataset-2_run_elderly_001.bvh",
 };
 
 struct Motion {
@@ -375,7 +376,7 @@ TEST_CASE("normalised input and output; missing tokens are exactly zero") {
     const Poses local = reconstruct(back.data(), kShape.tokens(), m.clip.skeleton, m.profile,
                                     window_reference(m), own_offsets(m.clip));
     CHECK(max_position_error(forward_kinematics(m.clip.skeleton, local),
-                             m.global.slice(kFirst, kShape.tokens())) < 0.05);
+                             m.global.slice(kFirst, kShape.tokens())) < 1e-4);
   }
   // Velocity statistics depend on the mode, static ones do not.
   const FeatureStats paper = clip_stats(m, VelocityMode::Paper), causal = clip_stats(m, VelocityMode::Causal);

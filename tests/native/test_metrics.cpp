@@ -2,6 +2,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <complex>
+#include <random>
 #include <vector>
 
 #include "silk/error.hpp"
@@ -174,6 +176,53 @@ TEST_CASE("NPSS is one average over all windows weighted by the truth's power") 
   const double value = silk::npss(truth, prediction, L);
   CHECK(std::isfinite(value));
   CHECK(value == Approx(2.8).margin(1e-12));
+}
+
+TEST_CASE("NPSS equals the formula evaluated with a full complex DFT") {
+  // An independent evaluation of facts §2.2 on noisy signals: F = Re(Σ_t x_t e^{−2πikt/L})
+  // for every k (no mirroring, no cosine table), P = F², C = cumsum(P / ΣP).
+  auto cumulative = [](const std::vector<double>& x, std::vector<double>& c) {
+    const int L = static_cast<int>(x.size());
+    double total = 0.0;
+    for (int k = 0; k < L; ++k) {
+      std::complex<double> f = 0.0;
+      for (int t = 0; t < L; ++t)
+        f += x[t] * std::exp(std::complex<double>(0.0, -2.0 * kPi * k * t / L));
+      c[k] = f.real() * f.real();
+      total += c[k];
+    }
+    double running = 0.0;
+    for (int k = 0; k < L; ++k) c[k] = running += c[k] / total;
+    return total;
+  };
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> noise(-1.0, 1.0);
+  for (int L : {5, 15, 30, 45}) {
+    const int windows = 3;
+    const Poses truth = one_joint(windows * L, [&](int) {
+      return wxyz(noise(rng), noise(rng), noise(rng), noise(rng));
+    });
+    const Poses prediction = one_joint(windows * L, [&](int) {
+      return wxyz(noise(rng), noise(rng), noise(rng), noise(rng));
+    });
+    double weighted = 0.0, weights = 0.0;
+    std::vector<double> x(L), x_hat(L), c(L), c_hat(L);
+    for (int s = 0; s < windows; ++s)
+      for (int d = 0; d < 4; ++d) {
+        for (int t = 0; t < L; ++t) {
+          x[t] = truth.rotation(s * L + t, 0)[d];
+          x_hat[t] = prediction.rotation(s * L + t, 0)[d];
+        }
+        const double w = cumulative(x, c);
+        cumulative(x_hat, c_hat);
+        double emd = 0.0;
+        for (int k = 0; k < L; ++k) emd += std::abs(c_hat[k] - c[k]);
+        weighted += w * emd;
+        weights += w;
+      }
+    INFO("L = " << L);
+    CHECK(silk::npss(truth, prediction, L) == Approx(weighted / weights).epsilon(1e-10));
+  }
 }
 
 TEST_CASE("the metrics refuse inputs that do not fit") {

@@ -48,6 +48,7 @@ void normalise_window(Poses& local, const Skeleton& skeleton, const SkeletonProf
 
 /// What the training clips give the benchmark.
 struct BenchmarkStats {
+  Skeleton skeleton;             // of the training clips: test clips must have the same
   std::vector<dvec3> mean, std;  // of every joint's global position (σ guarded: 0 -> 1)
   std::vector<dvec3> offsets;    // local positions of the first window's first frame
   long long windows = 0;

@@ -20,9 +20,10 @@ struct SkeletonProfile {
 };
 
 /// The built-in profile whose joint names equal the skeleton's (same order), else the
-/// heuristic one: the hip is the highest joint with position channels that has a left and a
-/// right leg below it (names marked Left/L/l and Right/R/r), and forward = up × (left hip −
-/// right hip) in the rest pose. Throws silk::Error when even that cannot be found.
+/// heuristic one: the hip is the highest joint (preferring one with position channels) that
+/// has a left and a right leg below it (names marked Left/L/l and Right/R/r), and forward =
+/// (left hip − right hip) × up in the rest pose, up pointing along the hip's spine (+Y when it
+/// has none). Throws silk::Error when even that cannot be found.
 SkeletonProfile match_profile(const Skeleton& skeleton);
 
 /// The built-in profile called `name`, resolved against `skeleton` (names must match).
