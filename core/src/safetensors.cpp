@@ -79,7 +79,7 @@ Safetensors parse_safetensors(std::string_view bytes, const std::string& source_
   return out;
 }
 
-Safetensors read_safetensors(const std::string& path, std::size_t max_bytes) {
+std::string read_model_bytes(const std::string& path, std::size_t max_bytes) {
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error(path + ": cannot open the model file");
   const std::streamoff size = in.tellg();
@@ -90,7 +90,11 @@ Safetensors read_safetensors(const std::string& path, std::size_t max_bytes) {
   std::string bytes(static_cast<std::size_t>(size), '\0');
   in.seekg(0);
   if (!in.read(bytes.data(), size)) throw Error(path + ": cannot read the model file");
-  return parse_safetensors(bytes, path);
+  return bytes;
+}
+
+Safetensors read_safetensors(const std::string& path, std::size_t max_bytes) {
+  return parse_safetensors(read_model_bytes(path, max_bytes), path);
 }
 
 }  // namespace silk

@@ -22,7 +22,12 @@ struct Safetensors {
 /// not finite (naming the tensor and the element).
 Safetensors parse_safetensors(std::string_view bytes, const std::string& source_name);
 
-/// Reads and parses a file; refuses files larger than `max_bytes` before reading them.
-Safetensors read_safetensors(const std::string& path, std::size_t max_bytes = std::size_t(2) << 30);
+constexpr std::size_t kMaxModelBytes = std::size_t(2) << 30;
+
+/// A model file's bytes; refuses a file larger than `max_bytes` before reading it.
+std::string read_model_bytes(const std::string& path, std::size_t max_bytes = kMaxModelBytes);
+
+/// read_model_bytes, then parse_safetensors.
+Safetensors read_safetensors(const std::string& path, std::size_t max_bytes = kMaxModelBytes);
 
 }  // namespace silk
