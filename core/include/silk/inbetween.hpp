@@ -1,0 +1,61 @@
+// The in-betweening pipeline: a clip and a set of keys -> the clip with every gap between
+// two keys filled by SILK, interpolation or zero-velocity.
+//
+// A gap is the frames strictly between two consecutive keys a < b (b − a > 1). Gaps are
+// filled from the first to the last, each as one window of the network (model_io.hpp):
+//   context  the C frames a − C + 1 .. a of the clip as filled so far (C = the model's
+//            context, 10). Before the clip's first frame there is nothing: those context
+//            frames repeat frame 0, as if the character had stood still before the clip began.
+//   target   key b;
+//   after    frame b + 1 of the input clip (it gives the target's velocity; the input's frame,
+//            even when it lies in the next gap); past the clip's end, key b again.
+// Frames outside the gaps are returned exactly as they came.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "silk/clip.hpp"
+#include "silk/model_file.hpp"
+
+namespace silk {
+
+enum class InbetweenMethod { Silk, Interp, Zero };
+std::string to_string(InbetweenMethod method);
+InbetweenMethod parse_inbetween_method(const std::string& text);  // "silk" | "interp" | "zero"
+
+/// Parses keys such as "0-9,40,80" for a clip of `frames` frames: comma-separated frame
+/// numbers (from 0) and inclusive ranges, in increasing order. Throws silk::Error naming the
+/// offending item for: a non-number, a range that runs backwards, a frame outside the clip,
+/// keys out of order or repeated, fewer than two keys.
+std::vector<int> parse_keys(const std::string& text, int frames);
+
+struct Gap {
+  int start_key = 0;  // a: the last key before the gap
+  int target = 0;     // b: the key after it; the gap is frames (a, b)
+  int length() const { return target - start_key - 1; }
+};
+
+/// The gaps between consecutive keys (keys sorted, unique).
+std::vector<Gap> find_gaps(const std::vector<int>& keys);
+
+struct InbetweenOptions {
+  InbetweenMethod method = InbetweenMethod::Silk;
+  const SilkModel* model = nullptr;  // required for Silk
+  // The longest gap SILK fills. Its relative positional encoding is a function of the offset,
+  // so it runs past the 30 frames it was trained on; the paper evaluates 45. Beyond this the
+  // user is told to add a key.
+  int max_gap = 120;
+};
+
+struct InbetweenResult {
+  Clip clip;
+  std::vector<Gap> gaps;
+  std::vector<bool> filled;  // per frame: true where the clip was in-betweened
+};
+
+/// Fills every gap. Throws silk::Error when Silk has no model, the clip's skeleton is not the
+/// model's, the model's velocity mode cannot in-between new keys (paper mode reads the first
+/// missing frame), or a gap is longer than options.max_gap.
+InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options);
+
+}  // namespace silk

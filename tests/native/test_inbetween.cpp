@@ -1,0 +1,138 @@
+// The in-betweening pipeline on real clips: keys, gaps, methods, and what is left untouched.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "silk/baselines.hpp"
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/model_file.hpp"
+#include "test_support.hpp"
+
+using namespace silk;
+
+namespace {
+
+Clip bandai_test_clip() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")); }
+
+SilkModel tiny_model() { return read_model_file(test::source_path("models/fixtures/tiny.safetensors")); }
+
+bool frame_equal(const Poses& a, const Poses& b, int f) {
+  for (int j = 0; j < a.joints; ++j)
+    if (a.rotation(f, j) != b.rotation(f, j) || a.position(f, j) != b.position(f, j)) return false;
+  return true;
+}
+
+double frame_difference(const Poses& a, const Poses& b, int f) {
+  double d = 0;
+  for (int j = 0; j < a.joints; ++j) d += std::abs(std::abs(glm::dot(a.rotation(f, j), b.rotation(f, j))) - 1.0);
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("keys parse as frame numbers and ranges, and bad keys are refused by name") {
+  CHECK(parse_keys("0-9,40,80", 100) == std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 40, 80});
+  CHECK(parse_keys(" 3 , 50 ", 51) == std::vector<int>{3, 50});
+  const struct {
+    const char* keys;
+    const char* message;
+  } bad[] = {{"0,x", "expected a frame number, found 'x'"}, {"0-9,5-3", "runs backwards"},
+             {"0,100", "past the clip's last frame (99)"},   {"10,5", "does not come after frame 10"},
+             {"5,5", "does not come after frame 5"},         {"7", "at least two keys"},
+             {"", "expected a frame number"},                {"1,,2", "expected a frame number, found ''"},
+             {"-3,5", "expected a frame number"},            {"0,99999999999", "expected a frame number"}};
+  for (const auto& b : bad) {
+    INFO(b.keys);
+    CHECK_THROWS_WITH(parse_keys(b.keys, 100), Catch::Contains(b.message));
+  }
+  const std::vector<Gap> gaps = find_gaps({0, 1, 2, 9, 10, 40});
+  REQUIRE(gaps.size() == 2);
+  CHECK(gaps[0].start_key == 2);
+  CHECK(gaps[0].target == 9);
+  CHECK(gaps[0].length() == 6);
+  CHECK(gaps[1].length() == 29);
+}
+
+TEST_CASE("interpolation fills exactly the gaps and leaves every other frame as it was") {
+  const Clip clip = bandai_test_clip();
+  const std::vector<int> keys = parse_keys("0-9,40,80", clip.frames());
+  InbetweenOptions options;
+  options.method = InbetweenMethod::Interp;
+  const InbetweenResult r = inbetween(clip, keys, options);
+  REQUIRE(r.gaps.size() == 2);
+  for (int f = 0; f < clip.frames(); ++f) {
+    const bool in_gap = (f > 9 && f < 40) || (f > 40 && f < 80);
+    CHECK(r.filled[static_cast<std::size_t>(f)] == in_gap);
+    if (!in_gap) CHECK(frame_equal(r.clip.local, clip.local, f));
+  }
+  // The gap between 9 and 40 is the official baseline between those two frames.
+  Poses expected = clip.local;
+  fill_interpolation(expected, 1, 9, 40);
+  for (int f = 10; f < 40; ++f) CHECK(frame_equal(r.clip.local, expected, f));
+  CHECK(frame_difference(r.clip.local, clip.local, 25) > 1e-4);  // it did change something
+
+  options.method = InbetweenMethod::Zero;
+  const InbetweenResult z = inbetween(clip, keys, options);
+  for (int f = 41; f < 80; ++f)
+    for (int j = 0; j < clip.skeleton.size(); ++j) CHECK(z.clip.local.rotation(f, j) == clip.local.rotation(40, j));
+}
+
+TEST_CASE("SILK fills the gaps with the network, finite, different from interpolation") {
+  const Clip clip = bandai_test_clip();
+  const SilkModel model = tiny_model();
+  const std::vector<int> keys = parse_keys("0-9,40,41,80,150", clip.frames());
+  InbetweenOptions options;
+  options.model = &model;
+  const InbetweenResult silk = inbetween(clip, keys, options);
+  options.method = InbetweenMethod::Interp;
+  const InbetweenResult interp = inbetween(clip, keys, options);
+  REQUIRE(silk.gaps.size() == 3);
+  double differs = 0;
+  for (int f = 0; f < clip.frames(); ++f) {
+    if (!silk.filled[static_cast<std::size_t>(f)]) {
+      CHECK(frame_equal(silk.clip.local, clip.local, f));
+      continue;
+    }
+    for (int j = 0; j < clip.skeleton.size(); ++j) {
+      const dquat& q = silk.clip.local.rotation(f, j);
+      REQUIRE(std::isfinite(q.w + q.x + q.y + q.z));
+      CHECK(glm::length(q) == Approx(1.0).margin(1e-6));
+    }
+    differs += frame_difference(silk.clip.local, interp.clip.local, f);
+  }
+  CHECK(differs > 1e-3);
+}
+
+TEST_CASE("context before the clip's first frame, and a target on its last frame, work") {
+  const Clip clip = bandai_test_clip();
+  const SilkModel model = tiny_model();
+  InbetweenOptions options;
+  options.model = &model;
+  const int last = clip.frames() - 1;
+  const InbetweenResult r = inbetween(clip, {2, 30, 120, last - 50, last}, options);
+  REQUIRE(r.gaps.size() == 4);
+  for (int f : {0, 1, 2, 30, 120, last - 50, last}) CHECK(frame_equal(r.clip.local, clip.local, f));
+  for (int f = 3; f < 30; ++f) CHECK(r.filled[static_cast<std::size_t>(f)]);
+}
+
+TEST_CASE("the pipeline refuses what it cannot do, saying why") {
+  const Clip clip = bandai_test_clip();
+  SilkModel model = tiny_model();
+  InbetweenOptions options;
+  CHECK_THROWS_WITH(inbetween(clip, {0, 20}, options), Catch::Contains("needs a model"));
+  options.model = &model;
+  options.max_gap = 20;
+  CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("30 frames") && Catch::Contains("add a key"));
+  options.max_gap = 120;
+  const Clip lafan = read_bvh_file(test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh"));
+  CHECK_THROWS_WITH(inbetween(lafan, {0, 9, 40}, options), Catch::Contains("--method interp"));
+  model.velocity_mode = VelocityMode::Paper;
+  CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("causal"));
+  // Interpolation works on any skeleton, the CMU one included.
+  const Clip cmu = read_bvh_file(test::shared_data("cmu/131_01.bvh"));
+  InbetweenOptions interp;
+  interp.method = InbetweenMethod::Interp;
+  CHECK_NOTHROW(inbetween(cmu, {0, 60, 200}, interp));
+}
