@@ -1,0 +1,67 @@
+// The bridge between a window of local poses and the network: tokens in, poses out.
+//
+// A window holds shape.frames() = C + M + 2 frames of local poses: C context frames, M missing
+// frames, the target and the frame after it (that last one feeds only the target's velocity).
+// Its reference frame is the trajectory joint of the last context frame (features.hpp), so
+// everything here depends only on the window itself, wherever it stands in a clip or a world.
+// The trainer (through the Python extension), the benchmark and the in-betweening pipeline
+// all go through these functions, so they cannot disagree on a token.
+//
+// Which frames are read. Causal mode reads frames [0, C), the target and the frame after it;
+// the missing frames may hold anything, NaN included. Paper mode also reads frame C (the
+// start key's forward velocity is s_C − s_{C−1}, the paper's literal reading), so it can only
+// be used where the ground truth of the first missing frame exists: training and evaluation
+// on recorded motion. model_input refuses a paper-mode window whose frame C is not finite.
+#pragma once
+#include <vector>
+
+#include "silk/clip.hpp"
+#include "silk/features.hpp"
+#include "silk/profile.hpp"
+
+namespace silk {
+
+/// The window's reference: the trajectory joint of frame shape.context − 1, from FK of the
+/// context frames only.
+Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
+                            const SkeletonProfile& profile, const WindowShape& shape);
+
+/// Static features of frames [0, shape.frames()) of the window, relative to its reference:
+/// shape.frames() rows of 9J + 4. Frames past shape.frames() are ignored; a non-finite frame
+/// gives non-finite rows and nothing else.
+std::vector<double> window_statics(const Poses& local, const Skeleton& skeleton,
+                                   const SkeletonProfile& profile, const WindowShape& shape);
+
+/// The network's input for the window: shape.tokens() rows of 18J + 8 floats, normalised,
+/// missing tokens zero (normalised_input of window_statics). Throws silk::Error when a frame
+/// it reads (see above) is not finite; in paper mode frame C is one of them.
+std::vector<float> model_input(const Poses& local_window, const Skeleton& skeleton,
+                               const SkeletonProfile& profile, const WindowShape& shape,
+                               VelocityMode mode, const FeatureStats& stats);
+
+/// Writes the network's prediction into the missing frames [C, C + M) of the window.
+/// `output_rows` holds shape.tokens() rows of 9J + 4 normalised floats (the network's whole
+/// output; only the missing tokens' rows are read). Each missing frame is reconstructed
+/// (features.hpp) relative to the window's reference, and every joint's local rotation and
+/// the hip's local position are written; every other local position is kept, and the hip's
+/// is solved against the window's own positions of its ancestors in that frame, so FK of the
+/// window puts the hip where the network said. The written rotations continue the sign chain
+/// of frame C − 1 (make_continuous), as the clips the windows come from do. Frames outside
+/// the gap are not touched. Throws silk::Error when the window is shorter than
+/// shape.frames() or an ancestor of the hip has a non-finite position in the gap.
+void apply_model_output(Poses& local_window, const Skeleton& skeleton,
+                        const SkeletonProfile& profile, const WindowShape& shape,
+                        const float* output_rows, const FeatureStats& stats);
+
+/// Re-expresses `count` static rows relative to the trajectory of row `reference_row`, in
+/// place: the same numbers window_statics gives a window whose last context frame is that
+/// row. Only the root's four numbers change; the joints are in root space already. A training
+/// window cropped at a random start inside a longer window is re-referenced this way.
+void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row);
+
+/// Adds one fully known window (shape.frames() static rows) to feature statistics: the input
+/// features of all its tokens, missing ones included, and the static rows of those tokens.
+void accumulate_window(FeatureStatsAccumulator& stats, const std::vector<double>& statics,
+                       const FeatureLayout& layout, const WindowShape& shape, VelocityMode mode);
+
+}  // namespace silk

@@ -1,0 +1,153 @@
+// Windows of local poses to network tokens and back (model_io.hpp).
+#include "silk/model_io.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "silk/error.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/rotation.hpp"
+
+namespace silk {
+namespace {
+
+std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
+
+void require(bool ok, const std::string& message) {
+  if (!ok) throw Error(message);
+}
+
+void check_window(const Poses& local, const Skeleton& skeleton, const WindowShape& shape) {
+  require(shape.context >= 1 && shape.missing >= 0,
+          "a window needs at least one context frame and no negative number of missing frames");
+  require(local.joints == skeleton.size(),
+          "the window has " + std::to_string(local.joints) + " joints, its skeleton " +
+              std::to_string(skeleton.size()));
+  require(local.frames >= shape.frames(),
+          "a window of " + std::to_string(shape.context) + " context, " +
+              std::to_string(shape.missing) + " missing frames and a target needs " +
+              std::to_string(shape.frames()) + " frames (the last one for the target's velocity), got " +
+              std::to_string(local.frames));
+}
+
+bool row_finite(const std::vector<double>& rows, int row, int width) {
+  for (std::size_t k = at(row, width); k < at(row + 1, width); ++k)
+    if (!std::isfinite(rows[k])) return false;
+  return true;
+}
+
+bool finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+}  // namespace
+
+Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
+                            const SkeletonProfile& profile, const WindowShape& shape) {
+  require(shape.context >= 1 && local.frames >= shape.context,
+          "the window has fewer frames than its " + std::to_string(shape.context) + " context frames");
+  const Poses context = forward_kinematics(skeleton, local.slice(0, shape.context));
+  return trajectory(context, shape.context - 1, profile);
+}
+
+std::vector<double> window_statics(const Poses& local, const Skeleton& skeleton,
+                                   const SkeletonProfile& profile, const WindowShape& shape) {
+  check_window(local, skeleton, shape);
+  // FK works frame by frame, so a blanked gap stays in its own rows.
+  const Poses global = forward_kinematics(skeleton, local.slice(0, shape.frames()));
+  const Trajectory reference = trajectory(global, shape.context - 1, profile);
+  return static_features(global, 0, shape.frames(), profile, reference);
+}
+
+std::vector<float> model_input(const Poses& local_window, const Skeleton& skeleton,
+                               const SkeletonProfile& profile, const WindowShape& shape,
+                               VelocityMode mode, const FeatureStats& stats) {
+  const std::vector<double> statics = window_statics(local_window, skeleton, profile, shape);
+  const FeatureLayout layout{skeleton.size()};
+  const int S = layout.static_size();
+  // The reference frame first: when it is broken every row is, and it is the one to name.
+  std::vector<int> read = {shape.context - 1};
+  for (int f = 0; f < shape.frames(); ++f)
+    if (f < shape.context - 1 || f >= shape.target()) read.push_back(f);
+  for (int f : read) {
+    if (!row_finite(statics, f, S))
+      throw Error("frame " + std::to_string(f) + " of the window is not finite; the network reads its " +
+                  std::to_string(shape.context) + " context frames, the target (frame " +
+                  std::to_string(shape.target()) + ") and the frame after it");
+  }
+  if (mode == VelocityMode::Paper && !row_finite(statics, shape.context, S))
+    throw Error("the paper velocity mode reads the first missing frame (frame " +
+                std::to_string(shape.context) +
+                ") for the start key's velocity, and this window does not have it: the paper mode "
+                "works only where that frame is recorded (training, evaluation); in-betweening new "
+                "keys needs a causal-mode model");
+  return normalised_input(statics, layout, shape, mode, stats);
+}
+
+void apply_model_output(Poses& local_window, const Skeleton& skeleton,
+                        const SkeletonProfile& profile, const WindowShape& shape,
+                        const float* output_rows, const FeatureStats& stats) {
+  check_window(local_window, skeleton, shape);
+  const int J = skeleton.size();
+  const int hip = profile.hip;
+  require(hip >= 0 && hip < J, "the skeleton profile has no valid hip joint");
+  const FeatureLayout layout{J};
+  const int C = shape.context, M = shape.missing;
+  const Trajectory reference = window_reference(local_window, skeleton, profile, shape);
+  require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw),
+          "the window's last context frame (frame " + std::to_string(C - 1) +
+              ") is not finite: the prediction is placed relative to it");
+  const std::vector<double> rows = denormalise_output(output_rows + at(C, layout.output_size()), M, layout, stats);
+
+  // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;
+  // giving it the frame's own positions keeps the hip's ancestors (Bandai's joint_Root, which
+  // carries the benchmark window's normalisation) exactly where FK of the window will put them.
+  // Checked before anything is written, so a refused window is left as it was.
+  for (int f = C; f < C + M; ++f)
+    for (int a = skeleton.joints[static_cast<std::size_t>(hip)].parent; a >= 0;
+         a = skeleton.joints[static_cast<std::size_t>(a)].parent)
+      require(finite(local_window.position(f, a)),
+              "joint " + skeleton.joints[static_cast<std::size_t>(a)].name + " has no finite position in frame " +
+                  std::to_string(f) + ": the hip's position is solved against it");
+  std::vector<dvec3> offsets(static_cast<std::size_t>(J));
+  for (int i = 0; i < M; ++i) {
+    const int f = C + i;
+    for (int j = 0; j < J; ++j) offsets[static_cast<std::size_t>(j)] = local_window.position(f, j);
+    const Poses pose = reconstruct(rows.data() + at(i, layout.output_size()), 1, skeleton, profile, reference, offsets);
+    for (int j = 0; j < J; ++j) local_window.rotation(f, j) = pose.rotation(0, j);
+    local_window.position(f, hip) = pose.position(0, hip);
+  }
+  if (M > 0)
+    for (int j = 0; j < J; ++j)
+      make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));
+}
+
+void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row) {
+  require(reference_row >= 0 && reference_row < count,
+          "reference row " + std::to_string(reference_row) + " is outside the " + std::to_string(count) + " rows");
+  const int S = layout.static_size();
+  // The new reference b in the old frame: position (xb, zb) and yaw θb as (cb, sb), renormalised
+  // because rows stored in float32 are unit only to ~1e-7.
+  const double* b = rows + at(reference_row, S);
+  const double xb = b[0], zb = b[1];
+  const double norm = std::hypot(b[2], b[3]);
+  require(norm > 0.0 && std::isfinite(norm), "the reference row has no finite root orientation");
+  const double cb = b[2] / norm, sb = b[3] / norm;
+  for (int t = 0; t < count; ++t) {
+    double* row = rows + at(t, S);
+    // r' = R_y(θb)ᵀ (r − r_b) with R_y(θ)ᵀ (x, 0, z) = (c x − s z, 0, s x + c z), and
+    // θ' = θ − θb through the angle-difference formulas (no atan2: (1, 0) stays exact).
+    const double dx = row[0] - xb, dz = row[1] - zb;
+    const double c = row[2], s = row[3];
+    row[0] = cb * dx - sb * dz;
+    row[1] = sb * dx + cb * dz;
+    row[2] = c * cb + s * sb;
+    row[3] = s * cb - c * sb;
+  }
+}
+
+void accumulate_window(FeatureStatsAccumulator& stats, const std::vector<double>& statics,
+                       const FeatureLayout& layout, const WindowShape& shape, VelocityMode mode) {
+  const std::vector<double> inputs = input_features(statics, layout, shape, mode);
+  stats.add(inputs.data(), statics.data(), shape.tokens());
+}
+
+}  // namespace silk

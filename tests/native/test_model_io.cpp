@@ -1,0 +1,261 @@
+// Windows to tokens and back (model_io.hpp): which frames the input reads, the ground truth's
+// output reproducing the missing frames, re-referencing, and the round trip as a benchmark
+// method scoring ~0.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "silk/benchmark.hpp"
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/features.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/model_io.hpp"
+#include "silk/profile.hpp"
+#include "test_support.hpp"
+
+using namespace silk;
+
+namespace {
+
+const std::string kBandai =
+    "bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk-turn-left_normal_003.bvh";
+const std::string kLafan = "lafan1-excerpts/run1_subject5__frames0-1799.bvh";
+const WindowShape kShape{10, 20};
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Motion {
+  Clip clip;
+  SkeletonProfile profile;
+  FeatureLayout layout;
+};
+
+Motion load(const std::string& path) {
+  Clip clip = read_bvh_file(path);
+  make_rotations_continuous(clip.local);
+  const SkeletonProfile profile = match_profile(clip.skeleton);
+  const FeatureLayout layout{clip.skeleton.size()};
+  return {std::move(clip), profile, layout};
+}
+std::vector<Motion> both_skeletons() {
+  std::vector<Motion> out;
+  out.push_back(load(test::unpacked_data(kBandai)));
+  out.push_back(load(test::shared_data(kLafan)));
+  return out;
+}
+
+// Statistics over the clip's windows of kShape at offset 5, as the trainer gathers them.
+FeatureStats clip_stats(const Motion& m, VelocityMode mode) {
+  FeatureStatsAccumulator acc(m.layout);
+  for (int first : window_starts(m.clip.frames(), kShape.frames(), 5))
+    accumulate_window(acc, window_statics(m.clip.local.slice(first, kShape.frames()), m.clip.skeleton, m.profile, kShape),
+                      m.layout, kShape, mode);
+  return acc.finish();
+}
+
+// Every number of frames [first, end) replaced by NaN.
+void poison(Poses& w, int first, int end) {
+  for (int f = first; f < end; ++f)
+    for (int j = 0; j < w.joints; ++j) {
+      w.rotation(f, j) = dquat(kNaN, kNaN, kNaN, kNaN);
+      w.position(f, j) = dvec3(kNaN);
+    }
+}
+
+bool same_frame(const Poses& a, const Poses& b, int f) {
+  for (int j = 0; j < a.joints; ++j)
+    if (a.rotation(f, j) != b.rotation(f, j) || a.position(f, j) != b.position(f, j)) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("window_statics: the clip's features relative to the last context frame") {
+  for (const Motion& m : both_skeletons()) {
+    INFO(m.profile.name);
+    const int first = 40;
+    const Poses global = forward_kinematics(m.clip.skeleton, m.clip.local);
+    const Trajectory reference = trajectory(global, first + kShape.context - 1, m.profile);
+    const std::vector<double> expected = static_features(global, first, kShape.frames(), m.profile, reference);
+    // Frames past the window's shape are ignored.
+    const Poses window = m.clip.local.slice(first, kShape.frames() + 7);
+    CHECK(window_statics(window, m.clip.skeleton, m.profile, kShape) == expected);
+    const Trajectory r = window_reference(window, m.clip.skeleton, m.profile, kShape);
+    CHECK(r.x == reference.x);
+    CHECK(r.yaw == reference.yaw);
+    CHECK_THROWS_WITH(window_statics(m.clip.local.slice(first, kShape.frames() - 1), m.clip.skeleton, m.profile, kShape),
+                      Catch::Contains("needs 32 frames"));
+  }
+}
+
+TEST_CASE("model_input reads only the context, the target and the frame after it") {
+  const Motion m = load(test::unpacked_data(kBandai));
+  const Skeleton& sk = m.clip.skeleton;
+  const Poses window = m.clip.local.slice(30, kShape.frames());
+  const int C = kShape.context, T = kShape.target();
+  for (VelocityMode mode : {VelocityMode::Causal, VelocityMode::Paper}) {
+    INFO(to_string(mode));
+    const FeatureStats stats = clip_stats(m, mode);
+    const std::vector<float> clean = model_input(window, sk, m.profile, kShape, mode, stats);
+    REQUIRE(clean.size() == static_cast<std::size_t>(kShape.tokens() * m.layout.input_size()));
+    CHECK(clean == normalised_input(window_statics(window, sk, m.profile, kShape), m.layout, kShape, mode, stats));
+
+    // The paper mode reads frame C by definition (the start key's forward velocity).
+    Poses blanked = window;
+    poison(blanked, mode == VelocityMode::Paper ? C + 1 : C, T);
+    CHECK(model_input(blanked, sk, m.profile, kShape, mode, stats) == clean);
+
+    for (int f : {0, C - 1, T, T + 1}) {
+      Poses broken = window;
+      poison(broken, f, f + 1);
+      CHECK_THROWS_WITH(model_input(broken, sk, m.profile, kShape, mode, stats),
+                        Catch::Contains("frame " + std::to_string(f) + " of the window is not finite"));
+    }
+  }
+  // Without frame C the paper mode refuses, saying why; the causal mode does not need it.
+  Poses gap = window;
+  poison(gap, C, T);
+  CHECK_THROWS_WITH(model_input(gap, sk, m.profile, kShape, VelocityMode::Paper, clip_stats(m, VelocityMode::Paper)),
+                    Catch::Contains("paper velocity mode") && Catch::Contains("frame 10") &&
+                        Catch::Contains("causal"));
+  CHECK_NOTHROW(model_input(gap, sk, m.profile, kShape, VelocityMode::Causal, clip_stats(m, VelocityMode::Causal)));
+}
+
+TEST_CASE("the ground truth's output written by apply_model_output reproduces the missing frames") {
+  for (const Motion& m : both_skeletons()) {
+    INFO(m.profile.name);
+    const Skeleton& sk = m.clip.skeleton;
+    const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
+    const int C = kShape.context, T = kShape.target(), hip = m.profile.hip;
+    for (int first : {0, 55, 100}) {
+      INFO("window at frame " << first);
+      const Poses truth = m.clip.local.slice(first, kShape.frames());
+      const std::vector<float> output =
+          normalised_output(window_statics(truth, sk, m.profile, kShape), m.layout, kShape, stats);
+      // What a method gets: the gap's rotations and the hip's position blanked (benchmark.cpp).
+      Poses w = truth;
+      for (int f = C; f < T; ++f) {
+        for (int j = 0; j < w.joints; ++j) w.rotation(f, j) = dquat(kNaN, kNaN, kNaN, kNaN);
+        w.position(f, hip) = dvec3(kNaN);
+      }
+      apply_model_output(w, sk, m.profile, kShape, output.data(), stats);
+
+      double rotation_error = 0, position_error = 0;
+      for (int f = 0; f < w.frames; ++f) {
+        if (f < C || f >= T) {
+          REQUIRE(same_frame(w, truth, f));
+          continue;
+        }
+        for (int j = 0; j < w.joints; ++j) {
+          // The sign chain continues the one of the clip: the same quaternion, not its negative.
+          rotation_error = std::max(rotation_error, glm::length(w.rotation(f, j) - truth.rotation(f, j)));
+          if (j != hip) REQUIRE(w.position(f, j) == truth.position(f, j));
+        }
+        position_error = std::max(position_error, glm::distance(w.position(f, hip), truth.position(f, hip)));
+      }
+      INFO("rotation error " << rotation_error << ", hip position error " << position_error << " cm");
+      CHECK(rotation_error < 1e-5);   // float32 tokens: ~1e-7 relative
+      CHECK(position_error < 1e-3);
+      // And FK of the filled window is the truth's, the whole skeleton.
+      const Poses a = forward_kinematics(sk, w), b = forward_kinematics(sk, truth);
+      for (std::size_t i = 0; i < a.positions.size(); ++i) REQUIRE(glm::distance(a.positions[i], b.positions[i]) < 1e-3);
+    }
+  }
+}
+
+TEST_CASE("apply_model_output refuses a short window and a hip without finite ancestors") {
+  const Motion m = load(test::unpacked_data(kBandai));
+  const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
+  const std::vector<float> zeros(static_cast<std::size_t>(kShape.tokens() * m.layout.output_size()), 0.0f);
+  Poses short_window = m.clip.local.slice(0, kShape.frames() - 1);
+  CHECK_THROWS_AS(apply_model_output(short_window, m.clip.skeleton, m.profile, kShape, zeros.data(), stats), Error);
+  Poses w = m.clip.local.slice(0, kShape.frames());
+  REQUIRE(m.clip.skeleton.joints[m.profile.hip].parent == 0);  // Bandai: Hips below joint_Root
+  w.position(kShape.context + 3, 0) = dvec3(kNaN);
+  CHECK_THROWS_WITH(apply_model_output(w, m.clip.skeleton, m.profile, kShape, zeros.data(), stats),
+                    Catch::Contains("joint_Root") && Catch::Contains("frame 13"));
+  Poses no_reference = m.clip.local.slice(0, kShape.frames());
+  no_reference.rotation(kShape.context - 1, 0) = dquat(kNaN, kNaN, kNaN, kNaN);
+  CHECK_THROWS_WITH(apply_model_output(no_reference, m.clip.skeleton, m.profile, kShape, zeros.data(), stats),
+                    Catch::Contains("frame 9"));
+  // Zeros (the mean pose) with a mismatched statistics size are refused too.
+  FeatureStats wrong = stats;
+  wrong.output_std.pop_back();
+  Poses ok = m.clip.local.slice(0, kShape.frames());
+  CHECK_THROWS_AS(apply_model_output(ok, m.clip.skeleton, m.profile, kShape, zeros.data(), wrong), Error);
+}
+
+TEST_CASE("rebase_statics gives the features of a window cropped at another start") {
+  for (const Motion& m : both_skeletons()) {
+    INFO(m.profile.name);
+    const WindowShape big{10, 38};  // 50 frames, as the facts' training windows
+    const int first = 20;
+    const std::vector<double> statics = window_statics(m.clip.local.slice(first, big.frames()), m.clip.skeleton, m.profile, big);
+    const int S = m.layout.static_size();
+    for (int crop : {0, 7, 18}) {
+      INFO("crop at " << crop);
+      std::vector<double> rebased(statics.begin() + crop * S, statics.begin() + (crop + kShape.frames()) * S);
+      rebase_statics(rebased.data(), kShape.frames(), m.layout, kShape.context - 1);
+      const std::vector<double> direct =
+          window_statics(m.clip.local.slice(first + crop, kShape.frames()), m.clip.skeleton, m.profile, kShape);
+      double e = 0;
+      for (std::size_t i = 0; i < direct.size(); ++i) e = std::max(e, std::abs(rebased[i] - direct[i]));
+      CHECK(e < 1e-9);
+      if (crop == 0) CHECK(rebased == direct);  // the identity is exact
+    }
+  }
+  std::vector<double> rows(static_cast<std::size_t>(FeatureLayout{2}.static_size()), 0.0);
+  CHECK_THROWS_AS(rebase_statics(rows.data(), 1, FeatureLayout{2}, 1), Error);
+  CHECK_THROWS_WITH(rebase_statics(rows.data(), 1, FeatureLayout{2}, 0), Catch::Contains("root orientation"));
+}
+
+TEST_CASE("the ground truth through model_input and apply_model_output scores ~0 on the Bandai benchmark") {
+  // The sample clips: 002 and 003 train, 001 test (takes), as `silk benchmark bandai` splits them.
+  std::vector<std::string> train, test_files;
+  for (const std::string& f : test::list_files(test::source_path("samples/bandai"), ".bvh"))
+    (bandai_split(f) == BandaiSplit::Train ? train : test_files).push_back(f);
+  REQUIRE(train.size() == 4);
+  REQUIRE(test_files.size() == 2);
+  Protocol protocol;
+  protocol.name = "bandai";
+  const BenchmarkStats bstats = compute_stats(train, protocol);
+  const Dataset test = load_dataset(test_files);
+  const std::vector<Poses> windows = test_windows(test, protocol, bstats);
+  REQUIRE(windows.size() >= 4);
+
+  // Feature statistics of the truth windows themselves (any valid statistics would do).
+  const FeatureLayout layout{test.skeleton.size()};
+  FeatureStatsAccumulator acc(layout);
+  const WindowShape full{protocol.context, protocol.test_window - protocol.context - 2};
+  for (const Poses& w : windows)
+    accumulate_window(acc, window_statics(w, test.skeleton, test.profile, full), layout, full, VelocityMode::Causal);
+  const FeatureStats stats = acc.finish();
+
+  // The oracle finds its window by the root's frame-0 position (every window has its own),
+  // checks that the input it would give a network can be built, and writes the truth's output.
+  const Method oracle = [&](Poses& w, int context, int target) {
+    const WindowShape shape{context, target - context};
+    for (const Poses& truth : windows)
+      if (truth.position(0, 0) == w.position(0, 0)) {
+        const Poses known = truth.slice(0, shape.frames());
+        REQUIRE(model_input(w, test.skeleton, test.profile, shape, VelocityMode::Causal, stats).size() ==
+                static_cast<std::size_t>(shape.tokens() * layout.input_size()));
+        const std::vector<float> out =
+            normalised_output(window_statics(known, test.skeleton, test.profile, shape), layout, shape, stats);
+        apply_model_output(w, test.skeleton, test.profile, shape, out.data(), stats);
+        return;
+      }
+    FAIL("no truth window matches");
+  };
+  const BenchmarkResult r = evaluate(test, windows, bstats, protocol, {{"truth", oracle}});
+  for (const auto& [L, s] : r.methods.at(0).by_length) {
+    INFO("L = " << L << ": L2P " << s.l2p << ", L2Q " << s.l2q << ", NPSS " << s.npss);
+    CHECK(s.l2p < 1e-3);
+    CHECK(s.l2q < 1e-3);
+    CHECK(s.npss < 1e-3);
+  }
+}
