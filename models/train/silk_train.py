@@ -1,0 +1,478 @@
+#!/usr/bin/python3
+"""SILK trainer: train the network, export model files, score them on the benchmark.
+
+    silk_train.py train  --data DIR --out RUN [--preset small] [--steps N] [--resume [CKPT]] ...
+    silk_train.py export CKPT_OR_MODEL --out FILE.safetensors [--onnx FILE.onnx]
+    silk_train.py eval   --model FILE.safetensors --data DIR --split test-takes|test-styles [--json]
+    silk_train.py fixture [--out models/fixtures] [--data samples/bandai]
+
+Several processes: /usr/bin/python3 -m torch.distributed.run --nproc_per_node N silk_train.py train ...
+(gloo on CPU, nccl on GPU; the global batch is split evenly over the processes).
+
+Every feature comes from the C++ core through its Python extension `silk_core` (built into
+<build>/python; --core-path or $SILK_PYTHON_BUILD, default build/release/python). Python only
+moves arrays, trains and writes files. Choices and their reasons: models/train/README.md.
+
+Training, in short (paper §3.2, §4; facts §3.4, §4.6):
+  data      Bandai Namco train split minus the validation files (dataset-2, ID ≡ 5 mod 10),
+            windows of 42 frames at offset 5 (10 context + up to 30 missing + target + 1).
+  batch     64 windows; one transition length L uniform in 5..30 per batch; the first
+            10 + L + 2 frames of each window; missing tokens zero in normalised space.
+  loss      one L1 over every output feature of the missing tokens (normalised space).
+  optimiser AdamW (0.9, 0.999), eps 1e-8, weight decay 0 by default; Noam schedule
+            lr = base · min(s · W^-1.5, s^-0.5) for optimiser step s = 1, 2, ...
+  order     batch contents and L are a function of (seed, step) alone, so a resumed run
+            sees exactly the batches the uninterrupted run would have seen.
+  selection every --val-every steps on the validation files with the core's benchmark
+            (L2P statistics from the remaining train files) at L = 5, 15, 30, 45; the best
+            checkpoint has the lowest L2P + L2Q + 10·NPSS at L = 30.
+"""
+import os
+
+# OpenMP threads that sleep while they wait: on a shared CPU, spinning threads of a busy
+# process slowed training by 3-8x (measured). Must be set before torch loads libgomp.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")  # deterministic cuBLAS (GPU)
+
+import argparse
+import csv
+import datetime
+import random
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+import export
+from model import PRESETS, SCHEDULES, SilkConfig, SilkTransformer, parameter_count
+
+CONTEXT = 10
+WINDOW = 42           # 10 context + 30 missing (at most) + target + the frame after it
+VAL_LENGTHS = (5, 15, 30, 45)
+SELECT_LENGTH = 30
+
+
+def log(*args):
+    print(*args, file=sys.stderr, flush=True)
+
+
+def import_core(path=None):
+    path = path or os.environ.get("SILK_PYTHON_BUILD") or os.path.join(ROOT, "build", "release", "python")
+    sys.path.insert(0, os.path.abspath(path))
+    try:
+        import silk_core
+    except ImportError as e:
+        sys.exit(f"silk_train: cannot import the core's extension silk_core from {path} ({e}); "
+                 "build it: cmake --build build/release --target silk_core_py")
+    return silk_core
+
+
+# ---- data ---------------------------------------------------------------------------------
+
+def bvh_files(folder):
+    """Every .bvh under folder (recursively), sorted by file name."""
+    found = [os.path.join(d, f) for d, _, fs in os.walk(folder) for f in fs if f.endswith(".bvh")]
+    if not found:
+        sys.exit(f"silk_train: no .bvh files under {folder}")
+    return sorted(found, key=lambda p: (os.path.basename(p), p))
+
+
+def is_validation(name):
+    """The held-out part of the train split: dataset-2 takes whose ID ≡ 5 (mod 10)."""
+    stem = os.path.splitext(os.path.basename(name))[0]
+    take = stem.rsplit("_", 1)[-1]
+    return stem.startswith("dataset-2_") and take.isdigit() and int(take) % 10 == 5
+
+
+def split_files(core, files):
+    """-> (train files, validation files): the core's bandai_split, then is_validation."""
+    train = [f for f in files if core.bandai_split(os.path.basename(f)) == "train"]
+    return [f for f in train if not is_validation(f)], [f for f in train if is_validation(f)]
+
+
+def batch_plan(seed, step, windows, batch, lengths=(5, 30)):
+    """Window indices and transition length of global batch `step` (0-based): one shuffle
+    per epoch from (seed, epoch), L from (seed, step); nothing else decides the data order."""
+    per_epoch = windows // batch
+    epoch, k = divmod(step, per_epoch)
+    order = np.random.default_rng([seed, epoch]).permutation(windows)
+    L = int(np.random.default_rng([seed, epoch, k, 7]).integers(lengths[0], lengths[1] + 1))
+    return order[k * batch:(k + 1) * batch], L, epoch
+
+
+def noam(warmup):
+    """LambdaLR factor: the optimiser's (k+1)-th step runs at base · min(s·W^-1.5, s^-0.5), s = k+1.
+    (TST's LambdaLR starts at s = 0, i.e. lr 0 for its first step; here it starts at s = 1.)"""
+    return lambda k: min((k + 1) * warmup ** -1.5, (k + 1) ** -0.5)
+
+
+def run_model(model, x, device, batch=256):
+    """Network outputs for float32 inputs (S, T, d_in) -> numpy (S, T, d_out), in chunks."""
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(x), batch):
+            out.append(model(torch.from_numpy(np.ascontiguousarray(x[i:i + batch])).to(device)).float().cpu())
+    return torch.cat(out).numpy()
+
+
+def validate(model, bench, stats, mode, device, lengths=VAL_LENGTHS):
+    was_training = model.training
+    model.eval()
+    scores = {L: bench.score(L, run_model(model, bench.model_inputs(L, mode, stats), device), stats)
+              for L in lengths}
+    model.train(was_training)
+    return scores
+
+
+def selection_score(scores):
+    s = scores[SELECT_LENGTH]
+    return s["L2P"] + s["L2Q"] + 10.0 * s["NPSS"]
+
+
+# ---- checkpoints ----------------------------------------------------------------------------
+
+def save_checkpoint(path, **state):
+    tmp = path + ".tmp"
+    torch.save(state, tmp)
+    os.replace(tmp, path)  # never a half-written checkpoint
+
+
+def rng_states():
+    return {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+
+
+def set_rng_states(s):
+    random.setstate(s["python"])
+    np.random.set_state(s["numpy"])
+    torch.set_rng_state(s["torch"])
+
+
+def trim_csv(path, last_step):
+    """On resume: drop the log rows past the checkpoint (written by the run that stopped)."""
+    if not os.path.exists(path):
+        return
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    keep = rows[:1] + [r for r in rows[1:] if r and int(r[0]) <= last_step]
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows(keep)
+
+
+class CsvLog:
+    def __init__(self, path, header):
+        self.path, fresh = path, not os.path.exists(path)
+        self.file = open(path, "a", newline="")
+        self.writer = csv.writer(self.file)
+        if fresh:
+            self.writer.writerow(header)
+
+    def row(self, values):
+        self.writer.writerow(values)
+        self.file.flush()
+
+
+# ---- train ----------------------------------------------------------------------------------
+
+def train(args):
+    rank, world = int(os.environ.get("RANK", 0)), int(os.environ.get("WORLD_SIZE", 1))
+    local_rank = int(os.environ.get("LOCAL_RANK", 0))
+    cuda = torch.cuda.is_available() and args.device != "cpu"
+    device = torch.device(f"cuda:{local_rank}" if cuda else "cpu")
+    if world > 1:
+        torch.distributed.init_process_group("nccl" if cuda else "gloo")
+    if cuda:
+        torch.cuda.set_device(device)
+    else:
+        local_world = int(os.environ.get("LOCAL_WORLD_SIZE", world))
+        torch.set_num_threads(args.threads or max(1, (os.cpu_count() or 1) // local_world))
+    torch.use_deterministic_algorithms(True, warn_only=cuda)
+    if args.batch % world:
+        sys.exit(f"silk_train: batch {args.batch} does not split over {world} processes")
+    lead = rank == 0
+    say = log if lead else (lambda *a: None)
+
+    # Resume: the checkpoint's settings win over the command line's (but --steps).
+    resume = None
+    if args.resume:
+        path = os.path.join(args.out, "last.pt") if args.resume == "auto" else args.resume
+        if not os.path.exists(path):
+            sys.exit(f"silk_train: no checkpoint {path} to resume from")
+        resume = torch.load(path, map_location="cpu", weights_only=False)
+        saved = resume["args"]
+        for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
+            setattr(args, k, saved[k])
+        say(f"resuming {path} at step {resume['step']}")
+
+    core = import_core(args.core_path)
+    train_files, val_files = split_files(core, bvh_files(args.data))
+    if args.max_files:
+        train_files, val_files = train_files[:args.max_files], val_files[:args.max_files]
+    if not train_files:
+        sys.exit(f"silk_train: no training files under {args.data}")
+    names = [os.path.basename(f) for f in train_files]
+    say(f"reading {len(train_files)} training files ({len(val_files)} validation files held out)")
+    t0 = time.time()
+    data = core.TrainingSet(train_files, window=WINDOW, offset=args.offset, context=CONTEXT)
+    statics = data.statics
+    windows = len(data)
+    if windows < args.batch:
+        sys.exit(f"silk_train: {windows} training windows, fewer than a batch of {args.batch}")
+    if resume:
+        if resume["data"]["files"] != names or resume["data"]["windows"] != windows:
+            sys.exit("silk_train: the data differ from the checkpoint's; cannot resume")
+        stats = core.FeatureStats.from_dict(resume["stats"])
+    else:
+        stats = data.feature_stats(args.mode)
+    say(f"{windows} windows of {WINDOW} frames at offset {args.offset}, {data.joints} joints, "
+        f"features in {time.time() - t0:.1f} s")
+
+    cfg = PRESETS[args.preset].with_joints(data.joints)
+    torch.manual_seed(args.seed)
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    model = SilkTransformer(cfg).to(device)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=args.base_lr, betas=(0.9, 0.999), eps=1e-8,
+                                  weight_decay=args.weight_decay)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, noam(args.warmup))
+    step, best = 0, None
+    if resume:
+        model.load_state_dict(resume["model"])
+        optimiser.load_state_dict(resume["optimizer"])
+        scheduler.load_state_dict(resume["scheduler"])
+        set_rng_states(resume["rng"])
+        step, best = resume["step"], resume["best"]
+    net = model
+    if world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[local_rank] if cuda else None)
+    say(f"preset {args.preset}: {parameter_count(cfg):,} parameters, {cfg.n_layer} layers, "
+        f"{cfg.n_head} heads, d_model {cfg.d_model}, d_ff {cfg.d_ff}; {world} process(es) on {device}")
+
+    skeleton = export.skeleton_config(data.profile, data.names, data.parents, data.offsets)
+    bench = None
+    if lead and val_files and args.val_every:
+        t0 = time.time()
+        bench = core.Benchmark(train_files, val_files)
+        say(f"validation: {len(val_files)} files, {bench.windows} windows ({time.time() - t0:.1f} s)")
+    os.makedirs(args.out, exist_ok=True)
+    train_csv, val_csv = os.path.join(args.out, "train_log.csv"), os.path.join(args.out, "val_log.csv")
+    if lead:
+        if resume:
+            trim_csv(train_csv, step)
+            trim_csv(val_csv, step)
+        train_log = CsvLog(train_csv, ["step", "epoch", "loss", "lr", "steps_per_s", "elapsed_s"])
+        val_log = CsvLog(val_csv, ["step"] + [f"{m}@{L}" for L in VAL_LENGTHS for m in ("L2P", "L2Q", "NPSS")]
+                         + ["score", "best"])
+
+    def checkpoint(path, step_done):
+        save_checkpoint(path, step=step_done, args=vars(args), config=cfg.__dict__, model=model.state_dict(),
+                        optimizer=optimiser.state_dict(), scheduler=scheduler.state_dict(), rng=rng_states(),
+                        data={"seed": args.seed, "files": names, "windows": windows, "offset": args.offset,
+                              "window": WINDOW, "batch": args.batch, "next_step": step_done},
+                        stats=stats.to_dict(), best=best, skeleton=skeleton,
+                        elapsed=time.time() - run_start)
+
+    per_rank = args.batch // world
+    loss_sum, loss_count = torch.zeros((), dtype=torch.float64, device=device), 0  # no sync per step
+    interval_start, interval_steps = time.time(), 0
+    run_start = time.time() - (resume["elapsed"] if resume else 0.0)  # training time, resumes included
+    net.train()
+    while step < args.steps:
+        index, L, epoch = batch_plan(args.seed, step, windows, args.batch)
+        mine = np.sort(index[rank * per_rank:(rank + 1) * per_rank])
+        crops = statics[mine]
+        x = torch.from_numpy(core.model_inputs(crops, L, args.mode, stats)).to(device)
+        y = torch.from_numpy(core.model_targets(crops, L, stats)).to(device)
+        out = net(x)
+        loss = F.l1_loss(out[:, CONTEXT:CONTEXT + L], y[:, CONTEXT:CONTEXT + L])
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        scheduler.step()
+        step += 1
+        loss_sum += loss.detach().double()
+        loss_count += 1
+        interval_steps += 1
+
+        if step % args.log_every == 0 or step == args.steps:
+            total = loss_sum.clone()
+            if world > 1:
+                torch.distributed.all_reduce(total)
+            mean_loss = total.item() / (loss_count * world)
+            elapsed = time.time() - interval_start
+            rate = interval_steps / max(elapsed, 1e-9)
+            lr = optimiser.param_groups[0]["lr"]
+            left = datetime.timedelta(seconds=round((args.steps - step) / max(rate, 1e-9)))
+            say(f"step {step}/{args.steps}  epoch {epoch}  loss {mean_loss:.4f}  lr {lr:.3e}  "
+                f"{rate:.2f} steps/s  left {left}")
+            if lead:
+                train_log.row([step, epoch, f"{mean_loss:.6f}", f"{lr:.6e}", f"{rate:.3f}",
+                               f"{time.time() - run_start:.1f}"])
+            loss_sum.zero_()
+            loss_count, interval_steps, interval_start = 0, 0, time.time()
+
+        if lead and bench is not None and (step % args.val_every == 0 or step == args.steps):
+            t0 = time.time()
+            scores = validate(model, bench, stats, args.mode, device)
+            score = selection_score(scores)
+            improved = best is None or score < best["score"]
+            if improved:
+                best = {"step": step, "score": score, "scores": {str(L): s for L, s in scores.items()}}
+                checkpoint(os.path.join(args.out, "best.pt"), step)
+            val_log.row([step] + [f"{scores[L][m]:.6f}" for L in VAL_LENGTHS for m in ("L2P", "L2Q", "NPSS")]
+                        + [f"{score:.6f}", int(improved)])
+            say(f"validation at step {step}: " + "  ".join(
+                f"L={L} L2P {s['L2P']:.3f} L2Q {s['L2Q']:.3f} NPSS {s['NPSS']:.4f}" for L, s in scores.items())
+                + f"  score {score:.4f}{'  (best)' if improved else ''}  [{time.time() - t0:.1f} s]")
+            interval_start += time.time() - t0  # keep steps/s about training
+
+        if lead and (step % args.checkpoint_every == 0 or step == args.steps):
+            checkpoint(os.path.join(args.out, "last.pt"), step)
+
+    if lead:
+        source = os.path.join(args.out, "best.pt" if best is not None else "last.pt")
+        export_checkpoint(source, os.path.join(args.out, "model.safetensors"))
+        say(f"wrote {os.path.join(args.out, 'model.safetensors')} from {source}")
+    if world > 1:
+        torch.distributed.barrier()
+        torch.distributed.destroy_process_group()
+
+
+# ---- export ---------------------------------------------------------------------------------
+
+def export_checkpoint(path, out, onnx=None):
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    a = ckpt["args"]
+    cfg = SilkConfig(**ckpt["config"])
+    model = SilkTransformer(cfg)
+    model.load_state_dict(ckpt["model"])
+    model.eval()
+    d = ckpt["data"]
+    training = {"dataset": "Bandai Namco Research Motion datasets 1 and 2, train split minus validation "
+                           "(dataset-2 takes with ID = 5 mod 10)",
+                "files": len(d["files"]), "windows": d["windows"], "window": d["window"], "offset": d["offset"],
+                "steps": ckpt["step"], "batch": d["batch"], "seed": d["seed"], "transition": [5, 30],
+                "loss": "L1 over the missing tokens' outputs, normalised space",
+                "optimizer": {"name": "AdamW", "betas": [0.9, 0.999], "eps": 1e-8,
+                              "weight_decay": a["weight_decay"]},
+                "schedule": {"name": "noam", "base_lr": a["base_lr"], "warmup": a["warmup"]},
+                "validation": ckpt["best"]}
+    config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training)
+    export.save_model(out, model, config)
+    if onnx:
+        export.export_onnx(model, onnx)
+    return model, config
+
+
+def cmd_export(args):
+    if args.source.endswith(".safetensors"):
+        model, _ = export.load_model(args.source)
+        if args.out:
+            sys.exit("silk_train: the source is a model file already; give --onnx only")
+    else:
+        if not args.out:
+            sys.exit("silk_train: export needs --out FILE.safetensors")
+        model, _ = export_checkpoint(args.source, args.out)
+        log(f"wrote {args.out}")
+    if args.onnx:
+        export.export_onnx(model, args.onnx)
+        log(f"wrote {args.onnx}: inputs {export.check_onnx(args.onnx)[0]}")
+
+
+# ---- eval -----------------------------------------------------------------------------------
+
+def cmd_eval(args):
+    core = import_core(args.core_path)
+    model, config = export.load_model(args.model)
+    files = bvh_files(args.data)
+    train_files = [f for f in files if core.bandai_split(os.path.basename(f)) == "train"]
+    test_files = [f for f in files if core.bandai_split(os.path.basename(f)) == args.split]
+    if not train_files or not test_files:
+        sys.exit(f"silk_train: {args.data} needs train and {args.split} files")
+    names = core.read_bvh(test_files[0]).names
+    if list(names) != config["skeleton"]["joints"]:
+        sys.exit(f"silk_train: {args.model} was trained on the skeleton {config['skeleton']['profile']}, "
+                 f"whose joints differ from {os.path.basename(test_files[0])}'s")
+    torch.set_num_threads(args.threads or os.cpu_count() or 1)
+    log(f"benchmark: statistics from {len(train_files)} train files, {len(test_files)} {args.split} files")
+    bench = core.Benchmark(train_files, test_files)
+    stats = core.FeatureStats.from_dict({k: np.asarray(v) for k, v in config["normalisation"].items()})
+    mode = config["features"]["velocity_mode"]
+    outputs = {L: run_model(model, bench.model_inputs(L, mode, stats), "cpu") for L in bench.lengths}
+    result = bench.evaluate({"silk": (stats, outputs)})
+    print(result.json() if args.json else result.table())
+
+
+def cmd_fixture(args):
+    core = import_core(args.core_path)
+    _, _, io = export.write_fixture(args.out, core, args.data)
+    for name in ("tiny.safetensors", "tiny.onnx", "tiny_io.json"):
+        p = os.path.join(args.out, name)
+        log(f"wrote {p} ({os.path.getsize(p) / 1024:.0f} KiB)")
+
+
+# ---- command line ---------------------------------------------------------------------------
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="silk_train.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--core-path", help="folder holding the silk_core extension (default build/release/python)")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train a network")
+    t.add_argument("--data", required=True, help="folder of Bandai Namco .bvh files (searched recursively)")
+    t.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, model.safetensors")
+    t.add_argument("--preset", choices=sorted(PRESETS), default="small")
+    t.add_argument("--mode", choices=["causal", "paper"], default="causal", help="velocity mode")
+    t.add_argument("--steps", type=int, help="total optimiser steps (default: the preset's)")
+    t.add_argument("--batch", type=int, default=64, help="global batch (split over processes)")
+    t.add_argument("--offset", type=int, default=5, help="training window offset")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--warmup", type=int, help="Noam warm-up steps (default: the preset's)")
+    t.add_argument("--base-lr", type=float, help="Noam base (default: the preset's)")
+    t.add_argument("--weight-decay", type=float, default=0.0, help="AdamW weight decay")
+    t.add_argument("--log-every", type=int, default=50)
+    t.add_argument("--val-every", type=int, default=1000, help="0: no validation")
+    t.add_argument("--checkpoint-every", type=int, default=500)
+    t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
+    t.add_argument("--max-files", type=int, help="use only the first N train (and validation) files")
+    t.add_argument("--threads", type=int, help="torch threads per process (CPU)")
+    t.add_argument("--device", choices=["auto", "cpu"], default="auto")
+
+    e = sub.add_parser("export", help="checkpoint -> model file (+ ONNX), or model file -> ONNX")
+    e.add_argument("source", help="a checkpoint (.pt) or a model file (.safetensors)")
+    e.add_argument("--out", help="the .safetensors model file to write (from a checkpoint)")
+    e.add_argument("--onnx", help="also write this ONNX file (opset 14, dynamic batch and sequence)")
+
+    v = sub.add_parser("eval", help="the benchmark table of `silk benchmark bandai` with the model's row")
+    v.add_argument("--model", required=True)
+    v.add_argument("--data", required=True)
+    v.add_argument("--split", choices=["test-takes", "test-styles"], default="test-takes")
+    v.add_argument("--json", action="store_true")
+    v.add_argument("--threads", type=int)
+
+    f = sub.add_parser("fixture", help="write the C++ engine's parity fixture (tiny preset, random init)")
+    f.add_argument("--out", default=os.path.join(ROOT, "models", "fixtures"))
+    f.add_argument("--data", default=os.path.join(ROOT, "samples", "bandai"))
+
+    args = p.parse_args(argv)
+    if args.command == "train":
+        sched = SCHEDULES[args.preset]
+        args.warmup = args.warmup or sched["warmup"]
+        args.base_lr = args.base_lr or sched["base_lr"]
+        args.steps = args.steps or sched["steps"]
+        train(args)
+    elif args.command == "export":
+        cmd_export(args)
+    elif args.command == "eval":
+        cmd_eval(args)
+    else:
+        cmd_fixture(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,417 @@
+"""Tests of the trainer and exporters in models/train/ (the network, training, resume, several
+processes, the model file, ONNX, the C++ engine's fixture, eval).
+
+Run with `/usr/bin/python3 -m pytest -p no:cacheprovider tests/python`. Features come from the
+silk_core extension: $SILK_PYTHON_BUILD, else build/release/python. Training runs use the
+bundled Bandai Namco samples (samples/bandai: four train clips, 106 windows).
+"""
+import csv
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+TRAIN_DIR = ROOT / "models" / "train"
+BUILD = Path(os.environ.get("SILK_PYTHON_BUILD", ROOT / "build" / "release" / "python")).resolve()
+SAMPLES = ROOT / "samples" / "bandai"
+FIXTURES = ROOT / "models" / "fixtures"
+TRAINER = TRAIN_DIR / "silk_train.py"
+PYTHON = "/usr/bin/python3"
+sys.path.insert(0, str(TRAIN_DIR))
+sys.path.insert(0, str(BUILD))
+
+import export  # noqa: E402
+import safetensors_io  # noqa: E402
+import silk_train  # noqa: E402
+from model import PRESETS, SilkTransformer, parameter_count  # noqa: E402
+
+ENV = dict(os.environ, SILK_PYTHON_BUILD=str(BUILD), OMP_NUM_THREADS="1")
+TINY = ["--preset", "tiny", "--batch", "16", "--log-every", "5", "--threads", "1"]
+
+
+def core():
+    try:
+        import silk_core
+    except ImportError as e:
+        pytest.fail(f"the silk_core extension is not built in {BUILD} ({e})")
+    return silk_core
+
+
+def run(*args, cwd=ROOT, timeout=120):
+    r = subprocess.run([PYTHON, *map(str, args)], cwd=cwd, env=ENV, capture_output=True, text=True,
+                       timeout=timeout)
+    assert r.returncode == 0, f"{args} failed:\n{r.stdout}\n{r.stderr}"
+    return r
+
+
+def train(out, *extra, data=SAMPLES):
+    return run(TRAINER, "train", "--data", data, "--out", out, *TINY, *extra)
+
+
+def torchrun(out, *extra, data=SAMPLES):
+    # --redirects/--tee: Debian's torch 1.13 launcher fails on Python 3.11 with their default "0"
+    # (IntFlag no longer iterates its zero member); 2 = stderr, teed to the console.
+    with socket.socket() as s:  # a free port for the static rendezvous (lighter than --standalone)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    return run("-m", "torch.distributed.run", "--nnodes", "1", "--master_addr", "127.0.0.1",
+               "--master_port", port, "--nproc_per_node", "2",
+               "--redirects", "2", "--tee", "2", TRAINER, "train", "--data", data, "--out", out,
+               *TINY, *extra, timeout=180)
+
+
+def losses(run_dir):
+    with open(Path(run_dir) / "train_log.csv") as f:
+        return [(int(r["step"]), float(r["loss"])) for r in csv.DictReader(f)]
+
+
+def assert_same_state(a, b):
+    a, b = torch.load(a, map_location="cpu", weights_only=False), torch.load(b, map_location="cpu", weights_only=False)
+    assert a["step"] == b["step"]
+    for k in a["model"]:
+        assert torch.equal(a["model"][k], b["model"][k]), k
+    sa, sb = a["optimizer"]["state"], b["optimizer"]["state"]
+    for i in sa:
+        for k in sa[i]:
+            assert torch.equal(torch.as_tensor(sa[i][k]), torch.as_tensor(sb[i][k])), (i, k)
+    assert a["scheduler"] == b["scheduler"]
+
+
+@pytest.fixture(scope="module")
+def data_with_validation(tmp_path_factory):
+    """The four train samples plus one copy named as a validation take (dataset-2, ID 005)."""
+    d = tmp_path_factory.mktemp("bandai")
+    for f in SAMPLES.glob("*.bvh"):
+        if core().bandai_split(f.name) == "train":
+            shutil.copy(f, d / f.name)
+    shutil.copy(SAMPLES / "dataset-2_walk_normal_002.bvh", d / "dataset-2_walk_normal_005.bvh")
+    return d
+
+
+# ---- the network ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("preset", ["tiny", "small"])
+def test_preset_shapes_and_parameter_count(preset):
+    cfg = PRESETS[preset]
+    model = SilkTransformer(cfg)
+    assert sum(p.numel() for p in model.parameters()) == parameter_count(cfg)
+    for T in (16, 41, 56):  # 56 tokens (L = 45) is longer than any training sequence
+        assert model(torch.zeros(2, T, cfg.d_in)).shape == (2, T, cfg.d_out)
+
+
+def test_paper_preset_size():
+    cfg = PRESETS["paper"]
+    assert (cfg.n_layer, cfg.n_head, cfg.d_model, cfg.d_ff, cfg.d_head) == (6, 8, 1024, 4096, 128)
+    assert (cfg.d_in, cfg.d_out) == (404, 202)
+    assert 75.5e6 < parameter_count(cfg) < 76.5e6  # the paper's "76 M" (facts §4.2)
+    # The analytic count is the module's (checked on a two-layer slice of the same widths).
+    two = type(cfg)(n_layer=2, n_head=8, d_model=1024, d_ff=4096)
+    assert sum(p.numel() for p in SilkTransformer(two).parameters()) == parameter_count(two)
+
+
+def test_relative_encoding_is_one_function_shared_by_every_layer():
+    torch.manual_seed(0)
+    model = SilkTransformer(PRESETS["tiny"]).eval()
+    rels = [m for m in model.modules() if type(m).__name__ == "RelativePosition"]
+    assert len(rels) == 1
+    calls, seen = [], []
+    rels[0].register_forward_hook(lambda m, i, o: calls.append(o))
+    for block in model.blocks:
+        block.attn.register_forward_hook(lambda m, i, o: seen.append(i[1]))
+    with torch.no_grad():
+        model(torch.randn(1, 20, PRESETS["tiny"].d_in))
+    assert len(calls) == 1 and len(seen) == PRESETS["tiny"].n_layer
+    assert all(r is calls[0] for r in seen)  # one tensor, every layer (and every head inside it)
+    R = calls[0]
+    assert R.shape == (20, 20, PRESETS["tiny"].d_head)
+    for i, j in [(0, 0), (3, 7), (7, 3), (0, 18), (18, 0)]:  # R[i, j] depends on j - i alone
+        assert torch.equal(R[i, j], R[i + 1, j + 1])
+        with torch.no_grad():
+            r = rels[0].fc2(rels[0].act(rels[0].fc1(torch.tensor([[float(j - i)]]))))[0]
+        assert torch.allclose(R[i, j], r, atol=1e-6)
+
+
+def test_no_mask_every_token_sees_every_token():
+    torch.manual_seed(0)
+    cfg = PRESETS["tiny"]
+    model = SilkTransformer(cfg).eval()
+    x = torch.randn(1, 26, cfg.d_in)
+    x[:, 10:25] = 0  # missing frames are zeros
+    with torch.no_grad():
+        base = model(x)
+        for k in (0, 9, 12, 25):
+            y = x.clone()
+            y[0, k] += 1.0
+            changed = (model(y) - base).abs().amax(dim=-1)[0]
+            assert bool((changed > 0).all()), f"perturbing token {k} left some outputs unchanged"
+
+
+def test_batch_plan_is_a_function_of_seed_and_step():
+    n, batch = 1000, 64
+    per_epoch = n // batch
+    seen = np.concatenate([silk_train.batch_plan(3, s, n, batch)[0] for s in range(per_epoch)])
+    assert len(np.unique(seen)) == per_epoch * batch  # an epoch visits windows without repeats
+    Ls = [silk_train.batch_plan(3, s, n, batch)[1] for s in range(400)]
+    assert min(Ls) == 5 and max(Ls) == 30
+    a, b = silk_train.batch_plan(3, 123, n, batch), silk_train.batch_plan(3, 123, n, batch)
+    assert np.array_equal(a[0], b[0]) and a[1] == b[1]
+    assert not np.array_equal(a[0], silk_train.batch_plan(4, 123, n, batch)[0])
+
+
+def test_noam_schedule():
+    f = silk_train.noam(100)
+    assert f(0) == pytest.approx(100 ** -1.5)            # first step: base · W^-1.5, not 0
+    assert f(99) == pytest.approx(100 ** -0.5)           # the peak at s = W
+    assert f(399) == pytest.approx(400 ** -0.5)          # then s^-0.5
+
+
+def test_validation_files_are_train_files_and_never_test_files():
+    sc = core()
+    files = [f"dataset-2_walk_normal_{i:03d}.bvh" for i in range(1, 60)] + \
+            [f"dataset-1_bow_{s}_001.bvh" for s in ("active", "angry", "childish", "happy")]
+    train, val = silk_train.split_files(sc, files)
+    assert val == [f"dataset-2_walk_normal_{i:03d}.bvh" for i in (5, 15, 25, 35, 45, 55)]
+    assert not set(train) & set(val)
+    for f in train + val:
+        assert sc.bandai_split(f) == "train"
+    assert "dataset-1_bow_angry_001.bvh" not in train and "dataset-2_walk_normal_011.bvh" not in train
+
+
+# ---- training ---------------------------------------------------------------------------------
+
+def test_loss_falls_on_real_windows(tmp_path):
+    train(tmp_path, "--steps", "30", "--warmup", "10")
+    log = losses(tmp_path)
+    assert [s for s, _ in log] == [5, 10, 15, 20, 25, 30]
+    first, last = log[0][1], np.mean([l for _, l in log[-2:]])
+    assert last < 0.85 * first, log
+    assert (tmp_path / "model.safetensors").exists()
+
+
+def test_resume_is_bit_for_bit(tmp_path):
+    a, b = tmp_path / "straight", tmp_path / "resumed"
+    train(a, "--steps", "16", "--checkpoint-every", "8")
+    train(b, "--steps", "8", "--checkpoint-every", "8")
+    train(b, "--steps", "16", "--checkpoint-every", "8", "--resume")
+    assert_same_state(a / "last.pt", b / "last.pt")
+    steps = [s for s, _ in losses(b)]
+    assert steps == sorted(set(steps)) and steps[-1] == 16  # the log goes on, no duplicate rows
+    assert losses(a)[-1] == losses(b)[-1]
+
+
+def test_two_processes_train_validate_and_resume(tmp_path, data_with_validation):
+    a, b = tmp_path / "straight", tmp_path / "resumed"
+    common = ["--val-every", "10", "--checkpoint-every", "10", "--warmup", "10"]
+    r = torchrun(a, "--steps", "20", *common, data=data_with_validation)
+    assert "2 process(es)" in r.stdout + r.stderr
+    log = losses(a)
+    assert log[-1][1] < 0.9 * log[0][1], log
+    with open(a / "val_log.csv") as f:
+        val = list(csv.DictReader(f))
+    assert [int(r["step"]) for r in val] == [10, 20]
+    assert all(float(r["L2P@30"]) > 0 for r in val)
+    best = torch.load(a / "best.pt", map_location="cpu", weights_only=False)["best"]
+    assert set(best["scores"]) == {"5", "15", "30", "45"}
+    torchrun(b, "--steps", "10", *common, data=data_with_validation)
+    torchrun(b, "--steps", "20", *common, "--resume", data=data_with_validation)
+    assert_same_state(a / "last.pt", b / "last.pt")
+    model, config = export.load_model(a / "model.safetensors")
+    assert config["training"]["steps"] == best["step"]
+    assert config["training"]["validation"]["step"] == best["step"]
+
+
+# ---- model file, ONNX, fixture ----------------------------------------------------------------
+
+def test_safetensors_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    tensors = {"a": rng.standard_normal((3, 4)).astype(np.float32), "b": np.arange(5, dtype=np.int64),
+               "c": rng.standard_normal(7), "scalar": np.array(2.5, dtype=np.float32),
+               "empty": np.zeros((0, 3), np.float32)}
+    meta = {"config": json.dumps({"x": [1, 2]}), "note": "ü"}
+    safetensors_io.save(tmp_path / "t.safetensors", tensors, meta)
+    blob = (tmp_path / "t.safetensors").read_bytes()
+    n = int.from_bytes(blob[:8], "little")
+    assert n % 8 == 0 and json.loads(blob[8:8 + n])["__metadata__"] == meta
+    back, meta_back = safetensors_io.load(tmp_path / "t.safetensors")
+    assert meta_back == meta and list(back) == list(tensors)
+    for k in tensors:
+        assert back[k].dtype == tensors[k].dtype and np.array_equal(back[k], tensors[k])
+    (tmp_path / "cut.safetensors").write_bytes(blob[:-4])
+    with pytest.raises(ValueError):
+        safetensors_io.load(tmp_path / "cut.safetensors")
+
+
+def tiny_model_file(path):
+    torch.manual_seed(5)
+    cfg = PRESETS["tiny"]
+    model = SilkTransformer(cfg).eval()
+    names = [f"j{i}" for i in range(22)]
+    skeleton = {"profile": "bandai-namco", "hip": 1, "forward": [0.0, 0.0, 1.0], "joints": names,
+                "parents": [-1] + list(range(21)), "offsets": [[0.0, 1.0, 0.0]] * 22}
+    stats = {"input_mean": np.zeros(404), "input_std": np.ones(404),
+             "output_mean": np.zeros(202), "output_std": np.ones(202)}
+    export.save_model(path, model, export.model_config(cfg, "tiny", "causal", skeleton, stats, {"steps": 0}))
+    return model
+
+
+def test_model_file_loads_back_to_identical_outputs(tmp_path):
+    model = tiny_model_file(tmp_path / "m.safetensors")
+    back, config = export.load_model(tmp_path / "m.safetensors")
+    assert config["format"] == "silk-model" and config["format_version"] == 1
+    assert config["features"] == {"layout": "silk-root-space", "layout_version": 1, "velocity_mode": "causal",
+                                  "context": 10, "joints": 22, "input_size": 404, "output_size": 202,
+                                  "min_std": 1e-3}
+    assert config["network"]["parameters"] == parameter_count(PRESETS["tiny"])
+    tensors, meta = safetensors_io.load(tmp_path / "m.safetensors")
+    assert list(meta) == ["config"] and all(v.dtype == np.float32 for v in tensors.values())
+    x = torch.randn(3, 41, 404)
+    with torch.no_grad():
+        assert torch.equal(model(x), back(x))
+    # A file whose tensors do not fit its config is refused.
+    tensors["head.bias"] = tensors["head.bias"][:-1]
+    safetensors_io.save(tmp_path / "bad.safetensors", tensors, meta)
+    with pytest.raises(ValueError, match="head.bias"):
+        export.load_model(tmp_path / "bad.safetensors")
+
+
+def run_onnx(proto, feeds):
+    """A reference evaluator for the few ONNX ops the exported graph uses (numpy, float32)."""
+    from onnx import helper, mapping, numpy_helper
+    v = {i.name: numpy_helper.to_array(i) for i in proto.graph.initializer}
+    v.update(feeds)
+    for n in proto.graph.node:
+        a = {x.name: helper.get_attribute_value(x) for x in n.attribute}
+        i = [v[k] if k else None for k in n.input]
+        op = n.op_type
+        if op == "Constant":
+            r = numpy_helper.to_array(a["value"])
+        elif op == "Identity":
+            r = i[0]
+        elif op == "Shape":
+            r = np.array(i[0].shape, dtype=np.int64)
+        elif op == "Gather":
+            r = np.take(i[0], i[1], axis=a.get("axis", 0))
+        elif op == "Cast":
+            r = i[0].astype(mapping.TENSOR_TYPE_TO_NP_TYPE[a["to"]])
+        elif op == "Range":
+            r = np.arange(i[0], i[1], i[2]).astype(i[0].dtype)
+        elif op == "Unsqueeze":
+            r = np.expand_dims(i[0], tuple(int(x) for x in i[1]))
+        elif op == "Concat":
+            r = np.concatenate(i, axis=a["axis"])
+        elif op == "Reshape":
+            shape = [d if d != 0 else i[0].shape[k] for k, d in enumerate(i[1])]
+            r = i[0].reshape(shape)
+        elif op == "Transpose":
+            r = np.transpose(i[0], a["perm"])
+        elif op == "Gemm":
+            assert a.get("transB") == 1 and not a.get("transA")
+            r = a.get("alpha", 1.0) * i[0] @ i[1].T + a.get("beta", 1.0) * i[2]
+        elif op == "Einsum":
+            r = np.einsum(a["equation"].decode(), *i)
+        elif op == "ReduceMean":
+            r = i[0].mean(axis=tuple(a["axes"]), keepdims=bool(a.get("keepdims", 1)))
+        elif op == "Softmax":
+            e = np.exp(i[0] - i[0].max(axis=a["axis"], keepdims=True))
+            r = e / e.sum(axis=a["axis"], keepdims=True)
+        elif op == "PRelu":
+            r = np.where(i[0] < 0, i[0] * i[1], i[0])
+        else:
+            r = {"Add": np.add, "Sub": np.subtract, "Mul": np.multiply, "Div": np.divide,
+                 "Pow": np.power, "MatMul": np.matmul, "Sqrt": np.sqrt,
+                 "Relu": lambda x: np.maximum(x, 0)}[op](*i)
+        v[n.output[0]] = np.asarray(r, dtype=r.dtype if op in ("Shape", "Cast", "Range") else None)
+    return v[proto.graph.output[0].name]
+
+
+def test_onnx_export_is_valid_with_a_dynamic_length(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    torch.manual_seed(2)
+    model = SilkTransformer(PRESETS["tiny"]).eval()
+    export.export_onnx(model, tmp_path / "m.onnx", sequence=41)
+    assert export.check_onnx(tmp_path / "m.onnx") == (["batch", "seq", 404], ["batch", "seq", 202])
+    proto = onnx.load(tmp_path / "m.onnx")
+    assert proto.opset_import[0].version == 14
+    for T in (16, 56):  # exported at 41 tokens, run at others
+        x = np.random.default_rng(T).standard_normal((2, T, 404)).astype(np.float32)
+        with torch.no_grad():
+            want = model(torch.from_numpy(x)).numpy()
+        got = run_onnx(proto, {"tokens": x})
+        assert got.shape == (2, T, 202)
+        assert np.abs(got - want).max() < 1e-4
+
+
+def have_onnx():
+    """python3-onnx checks the ONNX files; without it (not a build dependency) only that is skipped."""
+    try:
+        import onnx  # noqa: F401
+        return True
+    except ImportError:
+        return False
+
+
+def test_export_cli_checkpoint_to_model_file_and_onnx(tmp_path):
+    train(tmp_path, "--steps", "5")
+    run(TRAINER, "export", tmp_path / "last.pt", "--out", tmp_path / "e.safetensors", "--onnx", tmp_path / "e.onnx")
+    model, config = export.load_model(tmp_path / "e.safetensors")
+    ckpt = torch.load(tmp_path / "last.pt", map_location="cpu", weights_only=False)
+    for k, w in model.state_dict().items():
+        assert torch.equal(w, ckpt["model"][k])
+    assert config["preset"] == "tiny" and config["training"]["steps"] == 5
+    assert config["skeleton"]["profile"] == "bandai-namco" and len(config["skeleton"]["joints"]) == 22
+    assert config["skeleton"]["joints"][:2] == ["joint_Root", "Hips"] and config["skeleton"]["parents"][1] == 0
+    assert np.allclose(config["normalisation"]["input_std"], ckpt["stats"]["input_std"], rtol=0, atol=0)
+    assert (tmp_path / "e.onnx").stat().st_size > 0
+    if have_onnx():
+        assert export.check_onnx(tmp_path / "e.onnx")[0] == ["batch", "seq", 404]
+
+
+def test_fixture_for_the_engine(tmp_path):
+    run(TRAINER, "fixture", "--out", tmp_path)
+    written = {p.name: p.stat().st_size for p in tmp_path.iterdir()}
+    assert set(written) == {"tiny.safetensors", "tiny.onnx", "tiny_io.json"}
+    assert sum(written.values()) < 1024 * 1024
+    # The committed fixture: written by this code (same weights), and its outputs are the
+    # committed model's on the committed inputs.
+    assert FIXTURES.is_dir(), "models/fixtures is missing: run models/train/silk_train.py fixture"
+    new, _ = safetensors_io.load(tmp_path / "tiny.safetensors")
+    old, _ = safetensors_io.load(FIXTURES / "tiny.safetensors")
+    assert list(new) == list(old) and all(np.array_equal(new[k], old[k]) for k in new)
+    model, config = export.load_model(FIXTURES / "tiny.safetensors")
+    io = json.loads((FIXTURES / "tiny_io.json").read_text())
+    assert [c["tokens"] for c in io["cases"]] == [16, 26, 41, 56]
+    for c in io["cases"]:
+        x = torch.tensor([c["input"]], dtype=torch.float32)
+        assert x.shape == (1, c["tokens"], 404) and bool((x[0, 10:c["tokens"] - 1] == 0).all())
+        with torch.no_grad():
+            y = model(x)[0].numpy()
+        want = np.array(c["output"])
+        assert bool((np.abs(y - want) <= 1e-5 * (1 + np.abs(want))).all())  # six digits
+    if have_onnx():
+        assert export.check_onnx(FIXTURES / "tiny.onnx") == (["batch", "seq", 404], ["batch", "seq", 202])
+
+
+def test_eval_prints_the_benchmark_with_the_model_row(tmp_path):
+    r = run(TRAINER, "eval", "--model", FIXTURES / "tiny.safetensors", "--data", SAMPLES, "--split",
+            "test-takes", "--json")
+    result = json.loads(r.stdout)
+    assert set(result["methods"]) == {"zerov", "interp", "silk"}
+    assert result["protocol"] == "bandai" and result["windows"] > 0
+    for m in result["methods"].values():
+        assert set(m) == {"L2P", "L2Q", "NPSS"} and set(m["L2P"]) == {"5", "15", "30", "45"}
+    cli = BUILD.parent / "silk"
+    if cli.exists():  # the baselines are the CLI's, to the digit
+        ref = json.loads(subprocess.run([str(cli), "benchmark", "bandai", "--data", str(SAMPLES), "--json"],
+                                        capture_output=True, text=True, check=True).stdout)
+        assert ref["methods"]["interp"] == result["methods"]["interp"]
+        assert ref["methods"]["zerov"] == result["methods"]["zerov"]
+    table = run(TRAINER, "eval", "--model", FIXTURES / "tiny.safetensors", "--data", SAMPLES).stdout
+    assert "silk" in table and "interp" in table and "L2P" in table
