@@ -19,10 +19,25 @@
 #include <cstring>
 #include <filesystem>
 #include <initializer_list>
+#include <limits>
+#include <new>
 #include <set>
 #include <unordered_map>
 
 #include "silk/error.hpp"
+
+// write_bvh_file's no-overwrite case needs an operation that fails when the name exists:
+// renameat2(RENAME_NOREPLACE) on Linux, link() on POSIX systems (Emscripten's included).
+#if defined(__unix__) || defined(__APPLE__)
+#include <fcntl.h>
+#include <unistd.h>
+#define SILK_POSIX_FILES 1
+#if defined(__linux__) && defined(__GLIBC__) && defined(RENAME_NOREPLACE)
+#define SILK_HAVE_RENAMEAT2 1
+#endif
+#else
+#define SILK_POSIX_FILES 0
+#endif
 
 namespace silk {
 namespace {
@@ -196,7 +211,14 @@ class Parser {
   // Errors point at the last token read: at the end of the text, the last line with text.
   [[noreturn]] void fail(const std::string& what) const { fail_at(token_line_, what); }
   [[noreturn]] void fail_at(int line, const std::string& what) const {
-    throw Error(source_ + ":" + std::to_string(line) + ": " + what);
+    // Joint names can hold any byte but white space; a message shows control bytes as '?',
+    // as quoted() does, so that a NUL in a name cannot cut it short.
+    std::string said = what;
+    std::replace_if(said.begin(), said.end(), [](char c) {
+      const auto u = static_cast<unsigned char>(c);
+      return u < 0x20 || u == 0x7f;
+    }, '?');
+    throw Error(source_ + ":" + std::to_string(line) + ": " + said);
   }
 
   int line() const { return token_line_; }
@@ -281,25 +303,28 @@ void read_hierarchy(Parser& in, Skeleton& skeleton, int max_joints) {
   open_joint(-1);
   while (!open.empty()) {
     const int current = open.back().first;
-    const std::string owner = joint_label(skeleton.joints[static_cast<std::size_t>(current)]);
+    // Built only when needed: copying the name at every token would cost a joint's name
+    // length once per child, quadratic for a long-named root with many children.
+    const auto owner = [&] { return joint_label(skeleton.joints[static_cast<std::size_t>(current)]); };
     const std::string_view t = in.next();
     if (t == "JOINT") {
       open_joint(current);
     } else if (t == "End") {
       Joint& joint = skeleton.joints[static_cast<std::size_t>(current)];
-      if (joint.has_end_site) in.fail("expected at most one End Site in " + owner);
-      in.expect("Site", "after End in " + owner);
-      in.expect("{", "after End Site of " + owner);
-      joint.end_site = read_offset(in, "End Site of " + owner);
+      if (joint.has_end_site) in.fail("expected at most one End Site in " + owner());
+      const std::string label = owner();  // once per joint: End Site comes at most once
+      in.expect("Site", "after End in " + label);
+      in.expect("{", "after End Site of " + label);
+      joint.end_site = read_offset(in, "End Site of " + label);
       joint.has_end_site = true;
-      in.expect("}", "to close End Site of " + owner);
+      in.expect("}", "to close End Site of " + label);
     } else if (t == "}") {
       open.pop_back();
     } else if (t.empty()) {
-      in.fail("expected '}' to close " + owner + " (opened at line " +
+      in.fail("expected '}' to close " + owner() + " (opened at line " +
               std::to_string(open.back().second) + "), found end of file");
     } else {
-      in.fail("expected JOINT, End Site or '}' in " + owner + ", found " + quoted(t));
+      in.fail("expected JOINT, End Site or '}' in " + owner() + ", found " + quoted(t));
     }
   }
 }
@@ -374,6 +399,18 @@ int read_motion_line(const Parser& in, const char* begin, const char* eol, doubl
   return n;
 }
 
+// The lines of [p, end) with something other than white space: the motion lines there are.
+long long count_nonblank_lines(const char* p, const char* const end) {
+  long long n = 0;
+  while (p < end) {
+    const auto* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    const char* const eol = nl ? nl : end;
+    n += std::find_if_not(p, eol, is_space) != eol;
+    p = nl ? nl + 1 : end;
+  }
+  return n;
+}
+
 std::string motion_lines(int n) { return std::to_string(n) + (n == 1 ? " motion line" : " motion lines"); }
 
 void read_motion(Parser& in, Clip& clip) {
@@ -406,7 +443,18 @@ void read_motion(Parser& in, Clip& clip) {
                                   " values, more than the " + std::to_string(text.size() - pos) +
                                   " bytes that follow can hold");
   const int frames = static_cast<int>(h.frames);
-  clip.local = Poses(frames, skeleton.size());
+  // The poses are allocated for the non-blank lines that are there, not for the claim, which
+  // lines of white space alone can make pass the bound above (at 56 bytes per joint and
+  // frame, joints without channels included). A claim the lines do not meet fails below.
+  const int held = static_cast<int>(
+      std::min<long long>(frames, count_nonblank_lines(text.data() + pos, text.data() + text.size())));
+  try {
+    clip.local = Poses(held, skeleton.size());
+  } catch (const std::bad_alloc&) {
+    in.fail_at(h.frames_line, "cannot hold " + std::to_string(held) +
+                                  " frames of " + std::to_string(skeleton.size()) +
+                                  " joints in memory");
+  }
 
   std::vector<double> values(static_cast<std::size_t>(count));
   const char* p = text.data() + pos;
@@ -580,6 +628,36 @@ std::string shortest(double v) {
   return buf;
 }
 
+// One motion line, without its line ending: the channel values of frame f in file order.
+void put_frame(std::string& out, const Clip& clip, const std::vector<Layout>& layouts,
+               std::vector<double>& values, int f) {
+  const Skeleton& s = clip.skeleton;
+  const int count = static_cast<int>(values.size());
+  for (int j = 0; j < s.size(); ++j) {
+    const Layout& l = layouts[static_cast<std::size_t>(j)];
+    double* v = values.data() + l.first;
+    const auto invalid = [&](const char* what) {
+      refuse("expected a finite " + std::string(what) + " at frame " + std::to_string(f + 1) +
+             " of " + s.joints[static_cast<std::size_t>(j)].name);
+    };
+    if (l.has_position()) {
+      const dvec3& p = clip.local.position(f, j);
+      if (!all_finite({p.x, p.y, p.z})) invalid("position");
+      for (int a = 0; a < 3; ++a) v[l.position[a]] = p[a];
+    }
+    if (l.has_rotation()) {
+      const dquat& q = clip.local.rotation(f, j);
+      if (!all_finite({q.w, q.x, q.y, q.z}) || glm::length(q) < 1e-12) invalid("non-zero rotation");
+      const dvec3 angles = written_angles(q, l.order);
+      for (int k = 0; k < 3; ++k) v[l.rotation[k]] = angles[k];
+    }
+  }
+  for (int i = 0; i < count; ++i) {
+    if (i) out += ' ';
+    put_fixed(out, values[static_cast<std::size_t>(i)]);
+  }
+}
+
 }  // namespace
 
 Clip parse_bvh(std::string_view text, const std::string& source_name, const BvhReadOptions& options) {
@@ -596,7 +674,7 @@ Clip parse_bvh(std::string_view text, const std::string& source_name, const BvhR
   return clip;
 }
 
-Clip read_bvh_file(const std::string& path, const BvhReadOptions& options) {
+std::string read_bvh_text(const std::string& path, const BvhReadOptions& options) {
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (ec) throw Error(path + ": cannot read the file: " + ec.message());
@@ -610,7 +688,11 @@ Clip read_bvh_file(const std::string& path, const BvhReadOptions& options) {
   const bool failed = std::ferror(f) != 0;
   std::fclose(f);
   if (failed) throw Error(path + ": cannot read the file");
-  return parse_bvh(text, path, options);
+  return text;
+}
+
+Clip read_bvh_file(const std::string& path, const BvhReadOptions& options) {
+  return parse_bvh(read_bvh_text(path, options), path, options);
 }
 
 std::string write_bvh(const Clip& clip) {
@@ -627,40 +709,63 @@ std::string write_bvh(const Clip& clip) {
 
   std::vector<double> values(static_cast<std::size_t>(count));
   for (int f = 0; f < clip.frames(); ++f) {
-    for (int j = 0; j < s.size(); ++j) {
-      const Layout& l = layouts[static_cast<std::size_t>(j)];
-      double* v = values.data() + l.first;
-      const auto invalid = [&](const char* what) {
-        refuse("expected a finite " + std::string(what) + " at frame " + std::to_string(f + 1) +
-               " of " + s.joints[static_cast<std::size_t>(j)].name);
-      };
-      if (l.has_position()) {
-        const dvec3& p = clip.local.position(f, j);
-        if (!all_finite({p.x, p.y, p.z})) invalid("position");
-        for (int a = 0; a < 3; ++a) v[l.position[a]] = p[a];
-      }
-      if (l.has_rotation()) {
-        const dquat& q = clip.local.rotation(f, j);
-        if (!all_finite({q.w, q.x, q.y, q.z}) || glm::length(q) < 1e-12) invalid("non-zero rotation");
-        const dvec3 angles = written_angles(q, l.order);
-        for (int k = 0; k < 3; ++k) v[l.rotation[k]] = angles[k];
-      }
-    }
-    for (int i = 0; i < count; ++i) {
-      if (i) out += ' ';
-      put_fixed(out, values[static_cast<std::size_t>(i)]);
-    }
+    put_frame(out, clip, layouts, values, f);
     out += '\n';
   }
   return out;
 }
 
+std::string write_bvh_over(std::string_view source, const Clip& clip, const std::vector<bool>& rewrite) {
+  check_writable(clip);
+  if (rewrite.size() != static_cast<std::size_t>(clip.frames()))
+    refuse("expected one rewrite flag per frame (" + std::to_string(clip.frames()) + "), found " +
+           std::to_string(rewrite.size()));
+  // The source's own header, read as the reader reads it, tells where its motion lines begin.
+  const std::string name = "the source text";
+  Parser in(source, name);
+  Skeleton skeleton;
+  read_hierarchy(in, skeleton, std::numeric_limits<int>::max());
+  read_motion_header(in);
+  if (skeleton.names() != clip.skeleton.names() || skeleton.parents() != clip.skeleton.parents())
+    refuse("expected the clip to have the source text's skeleton");
+  const std::size_t newline = source.find('\n', in.pos());
+  std::size_t pos = newline == std::string_view::npos ? source.size() : newline + 1;
+
+  int count = 0;
+  const std::vector<Layout> layouts = layouts_of(clip.skeleton, count);
+  std::vector<double> values(static_cast<std::size_t>(count));
+  std::string out(source.substr(0, pos));
+  out.reserve(source.size() + source.size() / 8);
+  int f = 0;
+  while (pos < source.size()) {
+    const std::size_t nl = source.find('\n', pos);
+    const std::size_t end = nl == std::string_view::npos ? source.size() : nl + 1;
+    const std::string_view line = source.substr(pos, end - pos);
+    const bool blank = std::all_of(line.begin(), line.end(), is_space);
+    if (!blank && f >= clip.frames()) refuse("expected the source text to have the clip's frame count");
+    if (!blank && rewrite[static_cast<std::size_t>(f)]) {
+      put_frame(out, clip, layouts, values, f);
+      const std::size_t body = line.find_last_not_of("\r\n") + 1;
+      out.append(line.substr(body));  // the line's own ending, CRLF kept
+    } else {
+      out.append(line);
+    }
+    f += !blank;
+    pos = end;
+  }
+  if (f != clip.frames()) refuse("expected the source text to have the clip's frame count");
+  return out;
+}
+
 void write_bvh_file(const Clip& clip, const std::string& path, bool overwrite) {
+  write_file_atomically(path, write_bvh(clip), overwrite);  // a clip that cannot be written touches no file
+}
+
+void write_file_atomically(const std::string& path, std::string_view text, bool overwrite) {
   namespace fs = std::filesystem;
-  const std::string text = write_bvh(clip);  // a clip that cannot be written touches no file
   std::error_code ec;
-  if (!overwrite && fs::exists(path, ec))
-    throw Error(path + ": the file exists; pass overwrite = true to replace it");
+  const std::string exists = path + ": the file exists; pass overwrite = true to replace it";
+  if (!overwrite && fs::exists(fs::symlink_status(path, ec))) throw Error(exists);
 
   // The temporary file sits beside the target, so the rename stays on one file system.
   std::string temp;
@@ -674,21 +779,52 @@ void write_bvh_file(const Clip& clip, const std::string& path, bool overwrite) {
   }
   if (!f) throw Error(path + ": cannot create a temporary file beside it: " + std::strerror(errno));
   bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  ok = std::fflush(f) == 0 && ok;
+#if SILK_POSIX_FILES
+  ok = ok && ::fsync(::fileno(f)) == 0;  // on disk before the name points at it
+#endif
   ok = std::fclose(f) == 0 && ok;
   if (!ok) {
     fs::remove(temp, ec);
     throw Error(path + ": cannot write the temporary file " + temp);
   }
-  // Checked again: the file may have appeared while the text was being written.
-  if (!overwrite && fs::exists(path, ec)) {
+  const auto give_up = [&](const std::string& why) {
     fs::remove(temp, ec);
-    throw Error(path + ": the file exists; pass overwrite = true to replace it");
+    throw Error(why);
+  };
+  if (overwrite) {
+    fs::rename(temp, path, ec);  // atomic: readers see the old file or the new one
+    if (ec) give_up(path + ": cannot replace the file: " + ec.message());
+    return;
   }
+  // Without overwrite, the file may have appeared since the check above, and a rename would
+  // replace it silently. Taking the name must fail when it exists: renameat2 with
+  // RENAME_NOREPLACE; else a hard link (link() never replaces), then dropping the temporary
+  // name; else (a file system without hard links) an empty file created exclusively holds
+  // the name until the rename replaces it, so only our own placeholder can be replaced.
+#if defined(SILK_HAVE_RENAMEAT2)
+  if (::renameat2(AT_FDCWD, temp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) == 0) return;
+  if (errno == EEXIST) give_up(exists);
+  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP && errno != EPERM)
+    give_up(path + ": cannot create the file: " + std::strerror(errno));
+#endif
+#if SILK_POSIX_FILES
+  if (::link(temp.c_str(), path.c_str()) == 0) {
+    ::unlink(temp.c_str());
+    return;
+  }
+  if (errno == EEXIST) give_up(exists);
+  if (errno != EPERM && errno != ENOSYS && errno != ENOTSUP && errno != EOPNOTSUPP)
+    give_up(path + ": cannot create the file: " + std::strerror(errno));
+#endif
+  std::FILE* placeholder = std::fopen(path.c_str(), "wbx");
+  if (!placeholder) give_up(errno == EEXIST ? exists : path + ": cannot create the file: " + std::strerror(errno));
+  std::fclose(placeholder);
   fs::rename(temp, path, ec);
   if (ec) {
     const std::string why = ec.message();
-    fs::remove(temp, ec);
-    throw Error(path + ": cannot replace the file: " + why);
+    fs::remove(path, ec);
+    give_up(path + ": cannot create the file: " + why);
   }
 }
 

@@ -175,10 +175,20 @@ SilkModel read_model_file(const std::string& path) {
 }
 
 void check_skeleton_fits(const SilkModel& model, const Skeleton& skeleton, const std::string& clip_name) {
-  if (skeleton.names() != model.joints || skeleton.parents() != model.parents)
-    throw Error(clip_name + ": its skeleton (" + std::to_string(skeleton.size()) + " joints) is not the one " +
-                model.source + " was trained on (" + model.profile_name + ", " + std::to_string(model.joints.size()) +
-                " joints); use --method interp or a model trained on this skeleton");
+  const std::vector<std::string> names = skeleton.names();
+  const std::vector<int> parents = skeleton.parents();
+  std::string difference;
+  if (names.size() != model.joints.size()) {
+    difference = std::to_string(names.size()) + " joints, the model's " + std::to_string(model.joints.size());
+  } else {
+    for (std::size_t j = 0; j < names.size() && difference.empty(); ++j)
+      if (names[j] != model.joints[j] || parents[j] != model.parents[j])
+        difference = "joint " + std::to_string(j) + " is '" + names[j] + "', the model's is '" + model.joints[j] +
+                     "'" + (names[j] == model.joints[j] ? " with another parent" : "");
+  }
+  if (!difference.empty())
+    throw Error(clip_name + ": its skeleton is not the one " + model.source + " was trained on (" + model.profile_name +
+                ": " + difference + "); use --method interp or a model trained on this skeleton");
 }
 
 }  // namespace silk

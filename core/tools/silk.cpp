@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,8 @@
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/model_file.hpp"
 #include "silk/profile.hpp"
 
 namespace fs = std::filesystem;
@@ -24,6 +27,12 @@ const char* kUsage = R"(silk: SILK motion in-betweening
 usage:
   silk info FILE.bvh
       joints, frames, frame time and the skeleton profile of a clip
+  silk inbetween IN.bvh --keys 0-9,40,80 [--method silk|interp|zero] [--model FILE]
+                 -o OUT.bvh [--force] [--max-gap N]
+      fills every gap between consecutive keys (frames from 0; ranges inclusive) and writes
+      the clip; frames outside the gaps keep their lines of IN.bvh byte for byte. The
+      default model is the shipped one (SILK_MODEL overrides it). Never replaces an
+      existing OUT.bvh without --force.
   silk benchmark lafan1 --data DIR [--json]
       the LaFAN1 benchmark (RMIB) on a folder of LaFAN1 files (walk1_subject5.bvh, ...):
       statistics from subjects 1-4, test windows from subject 5
@@ -98,6 +107,84 @@ int cmd_info(const std::vector<std::string>& args) {
     std::printf("%4d  %-24s %-24s%s\n", j, joint.name.c_str(),
                 joint.parent < 0 ? "-" : sk.joints[joint.parent].name.c_str(), channels.c_str());
   }
+  return 0;
+}
+
+std::string default_model() {
+  if (const char* env = std::getenv("SILK_MODEL")) return env;
+  return SILK_DEFAULT_MODEL;
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
+}
+
+int cmd_inbetween(const std::vector<std::string>& args) {
+  std::string in, out, keys_text, model_path = default_model(), method_text = "silk";
+  bool force = false, model_given = false;
+  int max_gap = silk::InbetweenOptions{}.max_gap;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--keys") keys_text = value();
+    else if (a == "--method") method_text = value();
+    else if (a == "--model") model_path = value(), model_given = true;
+    else if (a == "-o" || a == "--output") out = value();
+    else if (a == "--force") force = true;
+    else if (a == "--max-gap") {
+      const std::string v = value();
+      try {
+        max_gap = std::stoi(v);
+      } catch (const std::exception&) {
+        throw UsageError("--max-gap expects a number of frames, found '" + v + "'");
+      }
+    } else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "' for inbetween");
+    else if (in.empty()) in = a;
+    else throw UsageError("inbetween takes one input clip, found a second: '" + a + "'");
+  }
+  if (in.empty()) throw UsageError("inbetween needs an input clip");
+  if (keys_text.empty()) throw UsageError("inbetween needs --keys (for example --keys 0-9,40,80)");
+  if (out.empty()) throw UsageError("inbetween needs -o OUT.bvh");
+  if (same_file(in, out)) throw silk::Error(out + ": the output would replace the input; choose another name");
+  if (!force && fs::exists(out)) throw silk::Error(out + ": the file exists; pass --force to replace it");
+
+  silk::InbetweenOptions options;
+  options.method = silk::parse_inbetween_method(method_text);
+  options.max_gap = max_gap;
+  const std::string source = silk::read_bvh_text(in);
+  const silk::Clip clip = silk::parse_bvh(source, in);
+  const std::vector<int> keys = silk::parse_keys(keys_text, clip.frames());
+  if (silk::find_gaps(keys).empty())
+    throw silk::Error("keys '" + keys_text + "' leave no gap to fill: every key is next to the one before it");
+  silk::SilkModel model;
+  if (options.method == silk::InbetweenMethod::Silk) {
+    if (!model_given && !fs::exists(model_path))
+      throw silk::Error("the shipped model is not at " + model_path + "; pass --model FILE or --method interp");
+    model = silk::read_model_file(model_path);
+    silk::check_skeleton_fits(model, clip.skeleton, in);
+    options.model = &model;
+  }
+
+  const auto started = std::chrono::steady_clock::now();
+  const silk::InbetweenResult result = silk::inbetween(clip, keys, options);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  silk::write_file_atomically(out, silk::write_bvh_over(source, result.clip, result.filled), force);
+
+  std::printf("%s: %d frames, %d joints\n", in.c_str(), clip.frames(), clip.skeleton.size());
+  std::printf("method %s%s\n", method_text.c_str(),
+              options.model ? (" (" + model_path + ", preset " + model.preset + ")").c_str() : "");
+  int filled = 0;
+  for (const silk::Gap& g : result.gaps) {
+    std::printf("  gap %d-%d: %d frames between keys %d and %d\n", g.start_key + 1, g.target - 1, g.length(),
+                g.start_key, g.target);
+    filled += g.length();
+  }
+  std::printf("in-betweened %d frames in %zu gaps in %.1f ms; wrote %s\n", filled, result.gaps.size(), ms, out.c_str());
   return 0;
 }
 
@@ -185,6 +272,7 @@ int main(int argc, char** argv) {
     const std::string command = args[0];
     args.erase(args.begin());
     if (command == "info") return cmd_info(args);
+    if (command == "inbetween") return cmd_inbetween(args);
     if (command == "benchmark") return cmd_benchmark(args);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {

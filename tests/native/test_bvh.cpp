@@ -551,3 +551,45 @@ TEST_CASE("Skeleton and Poses helpers") {
   CHECK(quat_distance(fresh.rotation(1, 2), dquat(1, 0, 0, 0)) == 0.0);
   CHECK_THROWS_AS(silk::Poses(-1, 3), silk::Error);
 }
+
+TEST_CASE("write_bvh_over keeps the source byte for byte except the frames it rewrites") {
+  const std::string path = silk::test::shared_data("lafan1-excerpts/dance1_subject2__frames0-9.bvh");
+  const std::string text = silk::test::read_text(path);
+  silk::Clip clip = silk::parse_bvh(text, path);
+  std::vector<bool> none(static_cast<std::size_t>(clip.frames()), false);
+  CHECK(silk::write_bvh_over(text, clip, none) == text);
+
+  // Change frame 4, rewrite it: only its line differs, and it is write_bvh's line for it.
+  clip.local.rotation(4, 3) = silk::dquat(std::cos(0.3), 0, std::sin(0.3), 0);
+  std::vector<bool> four = none;
+  four[4] = true;
+  const std::string over = silk::write_bvh_over(text, clip, four);
+  auto lines = [](const std::string& t) {
+    std::vector<std::string> v;
+    std::stringstream ss(t);
+    for (std::string l; std::getline(ss, l);) v.push_back(l);
+    return v;
+  };
+  const auto a = lines(text), b = lines(over), fresh = lines(silk::write_bvh(clip));
+  REQUIRE(a.size() == b.size());
+  int differing = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) differing += a[i] != b[i];
+  CHECK(differing == 1);
+  CHECK(b[b.size() - 10 + 4].substr(0, b[b.size() - 10 + 4].find_last_not_of('\r') + 1) == fresh[fresh.size() - 10 + 4]);
+  const silk::Clip back = silk::parse_bvh(over, "over.bvh");
+  CHECK(std::abs(std::abs(glm::dot(back.local.rotation(4, 3), clip.local.rotation(4, 3))) - 1) < 1e-9);
+
+  // CRLF sources keep their line endings.
+  std::string crlf;
+  for (char c : text)
+    if (c != '\r') crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  const std::string over_crlf = silk::write_bvh_over(crlf, silk::parse_bvh(crlf, "crlf.bvh"), four);
+  CHECK(over_crlf.find("\n") == over_crlf.find("\r\n") + 1);
+  CHECK(std::count(over_crlf.begin(), over_crlf.end(), '\n') == std::count(over_crlf.begin(), over_crlf.end(), '\r'));
+
+  // A clip that is not the source's is refused.
+  CHECK_THROWS_AS(silk::write_bvh_over(text, clip, std::vector<bool>(3, false)), silk::Error);
+  silk::Clip shorter = clip;
+  shorter.local = clip.local.slice(0, 5);
+  CHECK_THROWS_WITH(silk::write_bvh_over(text, shorter, std::vector<bool>(5, false)), Catch::Contains("frame count"));
+}

@@ -2,6 +2,11 @@
 #include <catch2/catch.hpp>
 
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
 
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -92,4 +97,59 @@ TEST_CASE("silk benchmark bandai on the bundled sample prints the table and the 
                             quoted(silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh")));
   CHECK(other.status == 1);  // a LaFAN1 clip does not have the Bandai Namco skeleton
   CHECK_THAT(other.out, Catch::Contains("skeleton"));
+}
+
+TEST_CASE("silk inbetween writes the clip with its gaps filled and every other line as it was") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("silk-cli-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string in = silk::test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh");
+  const std::string model = silk::test::source_path("models/fixtures/tiny.safetensors");
+  const std::string out = (dir / "out.bvh").string();
+
+  const Run r = run("inbetween " + quoted(in) + " --keys 0-9,40,80 --model " + quoted(model) + " -o " + quoted(out));
+  INFO(r.out);
+  REQUIRE(r.status == 0);
+  CHECK_THAT(r.out, Catch::Contains("gap 10-39: 30 frames") && Catch::Contains("gap 41-79: 39 frames") &&
+                        Catch::Contains("ms"));
+  const std::string source = silk::test::read_text(in), written = silk::test::read_text(out);
+  auto lines = [](const std::string& text) {
+    std::vector<std::string> v;
+    std::stringstream ss(text);
+    for (std::string line; std::getline(ss, line);) v.push_back(line);
+    return v;
+  };
+  const std::vector<std::string> a = lines(source), b = lines(written);
+  REQUIRE(a.size() == b.size());
+  const std::size_t first_frame = static_cast<std::size_t>(std::find_if(a.begin(), a.end(), [](const std::string& l) {
+                                    return l.rfind("Frame Time", 0) == 0;
+                                  }) - a.begin()) + 1;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const long f = static_cast<long>(i) - static_cast<long>(first_frame);
+    const bool in_gap = (f > 9 && f < 40) || (f > 40 && f < 80);
+    if (in_gap) CHECK(a[i] != b[i]);
+    else CHECK(a[i] == b[i]);
+  }
+
+  // Refusals: an existing output without --force, the input as output, no gap, bad keys.
+  CHECK(run("inbetween " + quoted(in) + " --keys 0-9,40 --method interp -o " + quoted(out)).status == 1);
+  CHECK(run("inbetween " + quoted(in) + " --keys 0-9,40 --method interp -o " + quoted(out) + " --force").status == 0);
+  CHECK_THAT(run("inbetween " + quoted(in) + " --keys 0,40 --method interp -o " + quoted(in)).out,
+             Catch::Contains("would replace the input"));
+  CHECK(silk::test::read_text(in) == source);
+  CHECK_THAT(run("inbetween " + quoted(in) + " --keys 0-9 --method interp -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("no gap"));
+  CHECK_THAT(run("inbetween " + quoted(in) + " --keys 0,9000 --method interp -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("past the clip's last frame"));
+  CHECK_THAT(run("inbetween " + quoted(in) + " --keys 40,9 --method interp -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("keys must increase"));
+  CHECK_THAT(run("inbetween " + quoted(in) + " --keys 0,200 --model " + quoted(model) + " -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("add a key"));
+  const std::string lafan = silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh");
+  CHECK_THAT(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --model " + quoted(model) + " -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("not the one") && Catch::Contains("--method interp"));
+  CHECK(!fs::exists(dir / "x.bvh"));
+  CHECK(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --method interp -o " + quoted((dir / "x.bvh").string())).status == 0);
+  CHECK(run("inbetween " + quoted(in) + " --keys 0,20 --method sideways -o " + quoted((dir / "y.bvh").string())).status == 1);
+  fs::remove_all(dir);
 }

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "silk/clip.hpp"
 
@@ -26,6 +27,9 @@ Clip parse_bvh(std::string_view text, const std::string& source_name,
 /// Reads and parses a file; the size limit is checked before the file is read.
 Clip read_bvh_file(const std::string& path, const BvhReadOptions& options = {});
 
+/// A BVH file's text, refused (before reading) when larger than options.max_bytes.
+std::string read_bvh_text(const std::string& path, const BvhReadOptions& options = {});
+
 /// BVH text of the clip with its own hierarchy and channel layout, values printed with 6
 /// decimals, so read -> write -> read gives the same numbers to that precision.
 std::string write_bvh(const Clip& clip);
@@ -33,5 +37,14 @@ std::string write_bvh(const Clip& clip);
 /// Writes to `path` through a temporary file in the same folder and a rename, so an error
 /// never leaves a half-written file. Refuses to replace an existing file unless `overwrite`.
 void write_bvh_file(const Clip& clip, const std::string& path, bool overwrite = false);
+
+/// The BVH text `source` (that `clip` was read from) with the motion lines of the frames
+/// where `rewrite` is true printed as write_bvh prints them; every other byte of the source,
+/// header and untouched frame lines included, is kept as it was.
+std::string write_bvh_over(std::string_view source, const Clip& clip, const std::vector<bool>& rewrite);
+
+/// Writes `text` to `path` as write_bvh_file does: a temporary file beside it and a rename,
+/// never replacing an existing file unless `overwrite`.
+void write_file_atomically(const std::string& path, std::string_view text, bool overwrite = false);
 
 }  // namespace silk
