@@ -46,6 +46,20 @@ double angle_deg(double y, double x) {
   return a <= -180.0 ? a + 360.0 : a;
 }
 
+// q / |q|, also where |q|² overflows or underflows: GLM's normalize turns a quaternion of norm
+// 1e200 into zero and one of norm 1e-170 into the identity. Those are scaled first; any other
+// quaternion is normalised exactly as GLM does. The zero quaternion gives the identity.
+dquat unit_quat(const dquat& q) {
+  const double d = glm::dot(q, q);
+  if (d > 1e-280 && d < 1e280) return glm::normalize(q);
+  const double m = std::max({std::abs(q.w), std::abs(q.x), std::abs(q.y), std::abs(q.z)});
+  if (!(m > 0.0) || !std::isfinite(m)) return glm::normalize(q);  // zero: identity; inf, NaN: NaN
+  return glm::normalize(q / m);
+}
+
+// The largest magnitude of a vector's components.
+double max_abs(const dvec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
+
 }  // namespace
 
 dquat axis_quat(Axis axis, double degrees) {
@@ -89,7 +103,7 @@ dvec3 quat_to_euler(const dquat& q, const EulerOrder& order) {
 }
 
 dmat3 quat_to_mat(const dquat& q_in) {
-  const dquat q = glm::normalize(q_in);
+  const dquat q = unit_quat(q_in);
   const double w = q.w, x = q.x, y = q.y, z = q.z;
   dmat3 m;
   at(m, 0, 0) = 1 - 2 * (y * y + z * z);
@@ -144,8 +158,12 @@ std::array<double, 6> mat_to_6d(const dmat3& m) {
 }
 
 dmat3 mat_from_6d(const double* six) {
-  const dvec3 a(six[0], six[2], six[4]);  // column 0
-  const dvec3 b(six[1], six[3], six[5]);  // column 1
+  dvec3 a(six[0], six[2], six[4]);  // column 0
+  dvec3 b(six[1], six[3], six[5]);  // column 1
+  // Only directions matter: columns whose squared length would overflow are scaled down
+  // first, or their normalisation would give zero columns rather than a rotation.
+  if (const double m = max_abs(a); m > 1e150 && std::isfinite(m)) a /= m;
+  if (const double m = max_abs(b); m > 1e150 && std::isfinite(m)) b /= m;
   const double a_len = glm::length(a);
   if (!(a_len > 1e-12)) return dmat3(1.0);
   const dvec3 c0 = a / a_len;
@@ -173,8 +191,8 @@ dquat yaw_quat(double radians) {
 // LaFAN1's utils.quat_slerp, preceded by the normalisation of benchmarks.py and followed by
 // its renormalisation.
 dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {
-  const dquat a = glm::normalize(a_in);
-  dquat b = glm::normalize(b_in);
+  const dquat a = unit_quat(a_in);  // a zero quaternion counts as the identity
+  dquat b = unit_quat(b_in);
   double d = glm::dot(a, b);
   if (d < 0.0) {
     d = -d;
@@ -196,7 +214,9 @@ void make_continuous(dquat* q, int count, int stride, dquat reference) {
   for (int i = 0; i < count; ++i) {
     dquat& cur = q[static_cast<std::ptrdiff_t>(i) * stride];
     if (glm::dot(reference, cur) < 0.0) cur = -cur;
-    reference = cur;
+    // A zero (or NaN) quaternion has no sign to pass on: the chain goes on from the last one
+    // that had, rather than leaving every later quaternion unchained.
+    if (glm::dot(cur, cur) > 0.0 || !(glm::dot(reference, reference) > 0.0)) reference = cur;
   }
 }
 

@@ -1,0 +1,218 @@
+// The properties the fuzz harnesses check, shared with the Catch2 test that replays their
+// findings (tests/native/test_fuzz_regressions.cpp): each check_* takes an input and returns
+// "" when the core kept its contract on it, else a sentence saying how it broke it.
+//
+// The contract: a core function given arbitrary bytes returns, or throws a silk::Error whose
+// message names the input. Any other exception, a crash, a hang or a huge allocation is a bug
+// (the last three are caught by libFuzzer and the sanitizers, not here).
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <new>
+#include <string>
+#include <string_view>
+#include <typeinfo>
+
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/profile.hpp"
+
+namespace silk::fuzz {
+
+// The name every harness gives its input; refusals must start with it.
+inline const std::string kSource = "fuzz.bvh";
+
+// Runs `call`. Returns true when it returned; false when it threw a silk::Error whose message
+// starts with `prefix` (a clean refusal; with a prefix, also free of control bytes). Anything
+// else is written to `problem`.
+template <class F>
+bool returns_or_refuses(const char* what, const std::string& prefix, std::string& problem, F&& call) {
+  try {
+    call();
+    return true;
+  } catch (const silk::Error& e) {
+    const std::string_view message = e.what();
+    if (message.substr(0, prefix.size()) != prefix)
+      problem = std::string(what) + " threw a silk::Error that does not name the input: " +
+                std::string(message.substr(0, 300));
+    // A reader's refusal (one with a prefix) is one sentence a person can read: no control
+    // bytes, which a NUL in a joint name would otherwise bring in and C APIs would cut at.
+    else if (!prefix.empty() && std::any_of(message.begin() + static_cast<std::ptrdiff_t>(prefix.size()), message.end(), [](char c) {
+               const auto u = static_cast<unsigned char>(c);
+               return u < 0x20 || u == 0x7f;
+             }))
+      problem = std::string(what) + " threw a silk::Error with control bytes in its message";
+  } catch (const std::bad_alloc&) {
+    problem = std::string(what) + " threw std::bad_alloc instead of a silk::Error";
+  } catch (const std::exception& e) {
+    problem = std::string(what) + " threw " + typeid(e).name() + " instead of a silk::Error: " + e.what();
+  } catch (...) {
+    problem = std::string(what) + " threw something that is not a std::exception";
+  }
+  return false;
+}
+
+inline bool finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+inline bool finite(const dquat& q) {
+  return std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+}
+inline double max_abs(const dvec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
+
+// What a clip parse_bvh returned must satisfy: a tree in depth-first order, poses of the
+// right shape, finite values and unit rotations.
+inline std::string clip_problem(const Clip& clip) {
+  const Skeleton& s = clip.skeleton;
+  const Poses& p = clip.local;
+  if (s.size() < 1) return "a clip without joints";
+  if (p.joints != s.size() || p.frames < 0 ||
+      p.rotations.size() != static_cast<std::size_t>(p.frames) * static_cast<std::size_t>(p.joints) ||
+      p.positions.size() != p.rotations.size())
+    return "poses of the wrong shape";
+  if (!(clip.frame_time > 0.0) || !std::isfinite(clip.frame_time)) return "a frame time that is not positive and finite";
+  for (int j = 0; j < s.size(); ++j) {
+    const Joint& joint = s.joints[static_cast<std::size_t>(j)];
+    if (joint.parent >= j || (j == 0) != (joint.parent < 0)) return "joint " + std::to_string(j) + " has parent " + std::to_string(joint.parent);
+    if (!finite(joint.offset) || !finite(joint.end_site)) return "a non-finite offset at joint " + std::to_string(j);
+  }
+  for (std::size_t i = 0; i < p.rotations.size(); ++i) {
+    if (!finite(p.positions[i])) return "a non-finite position at pose " + std::to_string(i);
+    if (!finite(p.rotations[i]) || std::abs(glm::length(p.rotations[i]) - 1.0) > 1e-9)
+      return "a rotation that is not a unit quaternion at pose " + std::to_string(i);
+  }
+  return "";
+}
+
+// Parses `text` as kSource. True with a checked clip; false with `problem` empty for a clean
+// refusal, or saying what went wrong.
+inline bool parse_checked(std::string_view text, Clip& clip, std::string& problem) {
+  if (!returns_or_refuses("parse_bvh", kSource + ":", problem, [&] { clip = parse_bvh(text, kSource); }))
+    return false;
+  problem = clip_problem(clip);
+  if (!problem.empty()) problem = "parse_bvh returned " + problem;
+  return problem.empty();
+}
+
+// Writes a clip parse_bvh returned and reads the text back; false with `problem` set when
+// either step refuses.
+inline bool write_and_read(const Clip& clip, std::string& written, Clip& again, std::string& problem) {
+  if (!returns_or_refuses("write_bvh", "", problem, [&] { written = write_bvh(clip); })) {
+    if (problem.empty()) problem = "write_bvh refused a clip that parse_bvh returned";
+    return false;
+  }
+  if (!returns_or_refuses("parse_bvh (of write_bvh's text)", "", problem,
+                          [&] { again = parse_bvh(written, "written.bvh"); })) {
+    if (problem.empty()) problem = "parse_bvh refused the text write_bvh wrote";
+    return false;
+  }
+  return true;
+}
+
+// fuzz_bvh_reader: parse_bvh returns or refuses; what it returns is a valid clip that
+// write_bvh takes and that reads back with the same joints and frames.
+inline std::string check_parse(std::string_view text) {
+  std::string problem, written;
+  Clip clip, again;
+  if (!parse_checked(text, clip, problem) || !write_and_read(clip, written, again, problem)) return problem;
+  if (again.frames() != clip.frames() || again.skeleton.size() != clip.skeleton.size())
+    return "read -> write -> read changed the clip from " + std::to_string(clip.frames()) + " frames of " +
+           std::to_string(clip.skeleton.size()) + " joints to " + std::to_string(again.frames()) +
+           " frames of " + std::to_string(again.skeleton.size()) + " joints";
+  return "";
+}
+
+// Sign-agnostic distance of two unit quaternions.
+inline double quat_distance(const dquat& a, const dquat& b) {
+  return std::min(glm::length(a - b), glm::length(a + b));
+}
+
+// Within half the last printed decimal (5e-7), plus the rounding of reading it back at x's
+// magnitude.
+inline bool within_print_precision(double x, double y) {
+  return std::abs(x - y) <= 5.000001e-7 + 4.5e-16 * std::abs(x);
+}
+
+// fuzz_bvh_roundtrip: everything of check_parse, and read -> write -> read keeps the
+// skeleton exactly, the frame time exactly, every number to print precision, and writing
+// is a fixed point: write(read(write(clip))) == write(clip).
+inline std::string check_round_trip(std::string_view text) {
+  std::string problem, written;
+  Clip clip, again;
+  if (!parse_checked(text, clip, problem) || !write_and_read(clip, written, again, problem)) return problem;
+  if (again.frames() != clip.frames()) return "read -> write -> read changed the frame count";
+  if (again.skeleton.names() != clip.skeleton.names() || again.skeleton.parents() != clip.skeleton.parents())
+    return "read -> write -> read changed the joint names or parents";
+  if (again.frame_time != clip.frame_time) return "read -> write -> read changed the frame time";
+  for (int j = 0; j < clip.skeleton.size(); ++j) {
+    const Joint &a = clip.skeleton.joints[static_cast<std::size_t>(j)], &b = again.skeleton.joints[static_cast<std::size_t>(j)];
+    const std::string at = " of joint " + std::to_string(j) + " (" + a.name + ")";
+    if (!(a.channels == b.channels) || a.has_end_site != b.has_end_site)
+      return "read -> write -> read changed the channels or End Site" + at;
+    for (int k = 0; k < 3; ++k)
+      if (!within_print_precision(a.offset[k], b.offset[k]) || !within_print_precision(a.end_site[k], b.end_site[k]))
+        return "read -> write -> read moved an offset" + at + " by more than print precision";
+    for (int f = 0; f < clip.frames(); ++f) {
+      const dvec3 &pa = clip.local.position(f, j), &pb = again.local.position(f, j);
+      for (int k = 0; k < 3; ++k)
+        if (!within_print_precision(pa[k], pb[k]))
+          return "read -> write -> read moved the position" + at + " at frame " + std::to_string(f + 1) +
+                 " by more than print precision";
+      if (quat_distance(clip.local.rotation(f, j), again.local.rotation(f, j)) >= 1e-6)
+        return "read -> write -> read turned the rotation" + at + " at frame " + std::to_string(f + 1) +
+               " by 1e-6 or more";
+    }
+  }
+  std::string rewritten;
+  if (!returns_or_refuses("write_bvh (of the clip read back)", "", problem, [&] { rewritten = write_bvh(again); }))
+    return problem.empty() ? "write_bvh refused the clip read back from its own text" : problem;
+  if (rewritten != written) {
+    std::size_t i = 0;
+    while (i < written.size() && i < rewritten.size() && written[i] == rewritten[i]) ++i;
+    const std::size_t line = static_cast<std::size_t>(std::count(written.begin(), written.begin() + static_cast<std::ptrdiff_t>(i), '\n')) + 1;
+    return "write(read(write(clip))) differs from write(clip) at line " + std::to_string(line);
+  }
+  return "";
+}
+
+// fuzz_bvh_info: what `silk info` does with a file it could read, and forward kinematics:
+// match_profile returns a profile with a valid hip and a finite unit forward axis, or
+// refuses; every built-in profile resolves or refuses; FK of finite poses is finite.
+inline std::string check_info(std::string_view text) {
+  std::string problem;
+  Clip clip;
+  if (!parse_checked(text, clip, problem)) return problem;
+  // Offsets add up along chains of up to 1024 joints, and the heuristic multiplies two such
+  // sums: below this bound nothing can overflow, so a non-finite result is a bug. Beyond it
+  // (offsets of 1e300 cm) the profile heuristic's arithmetic overflows: a known open problem.
+  double largest = 0.0;
+  for (const Joint& j : clip.skeleton.joints) largest = std::max({largest, max_abs(j.offset), max_abs(j.end_site)});
+  for (const dvec3& p : clip.local.positions) largest = std::max(largest, max_abs(p));
+  const bool bounded = largest < 1e100;
+
+  SkeletonProfile profile;
+  if (returns_or_refuses("match_profile", "", problem, [&] { profile = match_profile(clip.skeleton); })) {
+    if (profile.hip < 0 || profile.hip >= clip.skeleton.size())
+      return "match_profile returned the hip " + std::to_string(profile.hip) + " of " +
+             std::to_string(clip.skeleton.size()) + " joints";
+    if (bounded && (!finite(profile.forward) || std::abs(glm::length(profile.forward) - 1.0) > 1e-9))
+      return "match_profile returned a forward axis that is not a finite unit vector";
+  } else if (!problem.empty()) {
+    return problem;
+  }
+  for (const std::string& name : builtin_profile_names()) {
+    if (!returns_or_refuses("builtin_profile", "", problem, [&] { builtin_profile(name, clip.skeleton); }) &&
+        !problem.empty())
+      return problem;
+  }
+  Poses global;
+  if (!returns_or_refuses("forward_kinematics", "", problem, [&] { global = forward_kinematics(clip.skeleton, clip.local); }))
+    return problem.empty() ? "forward_kinematics refused the poses parse_bvh returned" : problem;
+  if (bounded)
+    for (std::size_t i = 0; i < global.positions.size(); ++i)
+      if (!finite(global.positions[i]) || !finite(global.rotations[i]))
+        return "forward_kinematics gave a non-finite pose from finite ones, at pose " + std::to_string(i);
+  return "";
+}
+
+}  // namespace silk::fuzz

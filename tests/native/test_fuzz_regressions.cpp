@@ -1,0 +1,91 @@
+// Replays tests/data/fuzz-regressions/<harness>/*: every input a fuzz harness (fuzz/) once
+// failed on, and inputs worth keeping that fuzzing turned up. Each folder is replayed with
+// its harness's own property (fuzz/fuzz_checks.hpp), so a regression fails here as it failed
+// under libFuzzer, and every file also with the reader's contract: parse_bvh returns or
+// throws a silk::Error. A folder named after no harness is an error: a new harness (a model
+// file reader, a keys parser, ...) adds its check to kHarnesses with its folder.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "../../fuzz/fuzz_checks.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Check = std::string (*)(std::string_view);
+
+const std::map<std::string, Check>& harnesses() {
+  static const std::map<std::string, Check> all = {
+      {"fuzz_bvh_reader", &silk::fuzz::check_parse},
+      {"fuzz_bvh_roundtrip", &silk::fuzz::check_round_trip},
+      {"fuzz_bvh_info", &silk::fuzz::check_info},
+  };
+  return all;
+}
+
+// The inputs in a harness's folder (everything but its README), sorted.
+std::vector<std::string> inputs(const fs::path& folder) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(folder))
+    if (e.is_regular_file() && e.path().filename() != "README.md") out.push_back(e.path().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("every fuzz regression keeps its harness's property and the reader's contract") {
+  const fs::path root = silk::test::test_data("fuzz-regressions");
+  REQUIRE(fs::is_directory(root));
+  int replayed = 0;
+  for (const auto& entry : fs::directory_iterator(root)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory()) {
+      CHECK(name == "README.md");
+      continue;
+    }
+    INFO("folder " << name);
+    const auto harness = harnesses().find(name);
+    REQUIRE(harness != harnesses().end());  // a folder for a harness this test does not know
+    for (const std::string& path : inputs(entry.path())) {
+      INFO(path);
+      const std::string text = silk::test::read_text(path);
+      CHECK(silk::fuzz::check_parse(text) == "");
+      CHECK(harness->second(text) == "");
+      ++replayed;
+    }
+  }
+  CHECK(replayed > 0);
+}
+
+TEST_CASE("the fuzz properties catch what they are meant to catch") {
+  // The harness checks themselves, on inputs whose outcome is known.
+  const std::string good = silk::test::read_text(silk::test::source_path("samples/bandai/dataset-2_run_normal_001.bvh"));
+  CHECK(silk::fuzz::check_parse(good) == "");
+  CHECK(silk::fuzz::check_round_trip(good) == "");
+  CHECK(silk::fuzz::check_info(good) == "");
+  CHECK(silk::fuzz::check_parse("") == "");            // refused: the empty file
+  CHECK(silk::fuzz::check_parse("HIERARCHY") == "");   // refused: truncated
+
+  std::string problem;
+  CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "in:", problem, [] { throw silk::Error("in:1: no"); }));
+  CHECK(problem.empty());
+  CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "in:", problem, [] { throw silk::Error("elsewhere: no"); }));
+  CHECK_THAT(problem, Catch::Contains("does not name the input"));
+  problem.clear();
+  CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "", problem, [] { throw std::out_of_range("vector"); }));
+  CHECK_THAT(problem, Catch::Contains("instead of a silk::Error"));
+  problem.clear();
+  CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "", problem, [] { throw std::bad_alloc(); }));
+  CHECK_THAT(problem, Catch::Contains("bad_alloc"));
+}
