@@ -13,6 +13,14 @@ option(SILK_BUILD_CLI "Build the silk command-line tool" ON)
 option(SILK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SILK_BUILD_FUZZ "Build the libFuzzer harnesses under fuzz/ (clang only, own build folder)" OFF)
 
+# Native builds are optimised for the CPU they are built on, as llama.cpp does: the network's
+# matrix products run about 3x faster with AVX2/FMA than with x86-64's baseline SSE2. Turn it
+# off to build binaries that run on other machines.
+option(SILK_NATIVE_ARCH "Optimise native builds for this CPU (-march=native)" ON)
+if(SILK_NATIVE_ARCH AND NOT EMSCRIPTEN)
+  add_compile_options(-march=native)
+endif()
+
 if(SILK_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
@@ -40,6 +48,8 @@ target_link_libraries(silk_core PUBLIC glm::glm Eigen3::Eigen nlohmann_json::nlo
 target_compile_definitions(silk_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
 target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# GCC 12 warns about its own AVX-512 intrinsics as Eigen inlines them (a known false positive).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 
 if(SILK_BUILD_CLI)
   file(GLOB SILK_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/tools/*.cpp)

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <memory>
 
 #include "silk/baselines.hpp"
 #include "silk/error.hpp"
@@ -84,34 +83,46 @@ std::vector<Gap> find_gaps(const std::vector<int>& keys) {
   return gaps;
 }
 
-InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options) {
+struct Inbetweener::Network {
+  Transformer transformer;
+  std::vector<float> prediction;
+};
+
+Inbetweener::Inbetweener(const InbetweenOptions& options) : options_(options) {
+  if (options.method != InbetweenMethod::Silk) return;
+  const SilkModel* model = options.model;
+  if (!model) throw Error("the silk method needs a model file");
+  if (model->velocity_mode == VelocityMode::Paper)
+    throw Error(model->source + " uses the paper's velocities, which read the first missing frame: it can be "
+                "evaluated on recorded motion but cannot in-between new keys (use a causal model)");
+  if (options.max_gap < 1) throw Error("the longest gap to fill must be at least one frame");
+  network_ = std::make_unique<Network>(
+      Network{Transformer(model->network, model->tensors, WindowShape{model->context, options.max_gap}.tokens()), {}});
+}
+
+Inbetweener::~Inbetweener() = default;
+Inbetweener::Inbetweener(Inbetweener&&) noexcept = default;
+Inbetweener& Inbetweener::operator=(Inbetweener&&) noexcept = default;
+
+InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys) {
   InbetweenResult result{clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false)};
   if (!keys.empty() && (keys.front() < 0 || keys.back() >= clip.frames()))
     throw Error("keys lie outside the clip's " + std::to_string(clip.frames()) + " frames");
   for (std::size_t i = 1; i < keys.size(); ++i)
     if (keys[i] <= keys[i - 1]) throw Error("keys must increase");
 
-  const bool silk = options.method == InbetweenMethod::Silk;
-  const SilkModel* model = options.model;
-  std::unique_ptr<Transformer> network;
+  const SilkModel* model = options_.model;
   SkeletonProfile profile;
   int context = 10;
-  if (silk) {
-    if (!model) throw Error("the silk method needs a model file");
+  if (options_.method == InbetweenMethod::Silk) {
     check_skeleton_fits(*model, clip.skeleton, "the clip");
-    if (model->velocity_mode == VelocityMode::Paper)
-      throw Error(model->source + " uses the paper's velocities, which read the first missing frame: it can be "
-                  "evaluated on recorded motion but cannot in-between new keys (use a causal model)");
     profile = model->profile();
     context = model->context;
     for (const Gap& g : result.gaps)
-      if (g.length() > options.max_gap)
+      if (g.length() > options_.max_gap)
         throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
-                    std::to_string(g.length()) + " frames; SILK fills at most " + std::to_string(options.max_gap) +
+                    std::to_string(g.length()) + " frames; SILK fills at most " + std::to_string(options_.max_gap) +
                     " (it was trained on up to 30): add a key inside it");
-    int longest = 0;
-    for (const Gap& g : result.gaps) longest = std::max(longest, g.length());
-    network = std::make_unique<Transformer>(model->network, model->tensors, WindowShape{context, longest}.tokens());
   } else {
     try {
       profile = match_profile(clip.skeleton);
@@ -121,15 +132,15 @@ InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const 
   }
 
   Poses& out = result.clip.local;
-  std::vector<float> prediction;
   for (const Gap& gap : result.gaps) {
     const WindowShape shape{context, gap.length()};
     Poses w = gap_window(out, clip.local, gap, context);
-    switch (options.method) {
+    switch (options_.method) {
       case InbetweenMethod::Silk: {
         const std::vector<float> tokens = model_input(w, clip.skeleton, profile, shape, model->velocity_mode, model->stats);
+        std::vector<float>& prediction = network_->prediction;
         prediction.resize(static_cast<std::size_t>(shape.tokens() * model->network.d_out));
-        network->forward(tokens.data(), shape.tokens(), prediction.data());
+        network_->transformer.forward(tokens.data(), shape.tokens(), prediction.data());
         apply_model_output(w, clip.skeleton, profile, shape, prediction.data(), model->stats);
         break;
       }
@@ -146,6 +157,10 @@ InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const 
     }
   }
   return result;
+}
+
+InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options) {
+  return Inbetweener(options).run(clip, keys);
 }
 
 }  // namespace silk

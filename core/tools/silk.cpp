@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "silk/inbetween.hpp"
 #include "silk/model_file.hpp"
 #include "silk/profile.hpp"
+#include "silk/transformer.hpp"
 
 namespace fs = std::filesystem;
 
@@ -33,6 +35,9 @@ usage:
       the clip; frames outside the gaps keep their lines of IN.bvh byte for byte. The
       default model is the shipped one (SILK_MODEL overrides it). Never replaces an
       existing OUT.bvh without --force.
+  silk forward --model FILE --tokens FILE.json
+      runs the network alone on normalised tokens ({"tokens": [[d_in floats], ...]}) and
+      prints {"output": [[d_out floats], ...]}: for parity checks against other engines
   silk benchmark lafan1 --data DIR [--json]
       the LaFAN1 benchmark (RMIB) on a folder of LaFAN1 files (walk1_subject5.bvh, ...):
       statistics from subjects 1-4, test windows from subject 5
@@ -188,6 +193,47 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   return 0;
 }
 
+int cmd_forward(const std::vector<std::string>& args) {
+  std::string model_path, tokens_path;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (i + 1 >= args.size()) throw UsageError(args[i] + " needs a value");
+    if (args[i] == "--model") model_path = args[++i];
+    else if (args[i] == "--tokens") tokens_path = args[++i];
+    else throw UsageError("unknown option '" + args[i] + "' for forward");
+  }
+  if (model_path.empty() || tokens_path.empty()) throw UsageError("forward needs --model FILE and --tokens FILE.json");
+  const silk::SilkModel model = silk::read_model_file(model_path);
+  nlohmann::json input;
+  try {
+    std::ifstream in(tokens_path);
+    if (!in) throw silk::Error(tokens_path + ": cannot open the file");
+    in >> input;
+  } catch (const nlohmann::json::exception& e) {
+    throw silk::Error(tokens_path + ": not valid JSON (" + e.what() + ")");
+  }
+  const int d_in = model.network.d_in, d_out = model.network.d_out;
+  if (!input.is_object() || !input.contains("tokens") || !input["tokens"].is_array() || input["tokens"].empty())
+    throw silk::Error(tokens_path + ": expected {\"tokens\": [[" + std::to_string(d_in) + " numbers], ...]}");
+  std::vector<float> tokens;
+  for (const auto& row : input["tokens"]) {
+    if (!row.is_array() || static_cast<int>(row.size()) != d_in)
+      throw silk::Error(tokens_path + ": every token must hold " + std::to_string(d_in) + " numbers");
+    for (const auto& v : row) {
+      if (!v.is_number()) throw silk::Error(tokens_path + ": a token holds something that is not a number");
+      tokens.push_back(v.get<float>());
+    }
+  }
+  const int T = static_cast<int>(input["tokens"].size());
+  silk::Transformer network(model.network, model.tensors, T);
+  std::vector<float> out(static_cast<std::size_t>(T * d_out));
+  network.forward(tokens.data(), T, out.data());
+  nlohmann::json rows = nlohmann::json::array();
+  for (int t = 0; t < T; ++t)
+    rows.push_back(std::vector<float>(out.begin() + t * d_out, out.begin() + (t + 1) * d_out));
+  std::cout << nlohmann::json{{"output", rows}}.dump() << "\n";
+  return 0;
+}
+
 struct BenchmarkArgs {
   std::string protocol, data, split = "test-takes";
   std::vector<std::string> test_files;
@@ -273,6 +319,7 @@ int main(int argc, char** argv) {
     args.erase(args.begin());
     if (command == "info") return cmd_info(args);
     if (command == "inbetween") return cmd_inbetween(args);
+    if (command == "forward") return cmd_forward(args);
     if (command == "benchmark") return cmd_benchmark(args);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {

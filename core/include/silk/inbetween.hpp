@@ -11,6 +11,7 @@
 //            even when it lies in the next gap); past the clip's end, key b again.
 // Frames outside the gaps are returned exactly as they came.
 #pragma once
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -53,9 +54,29 @@ struct InbetweenResult {
   std::vector<bool> filled;  // per frame: true where the clip was in-betweened
 };
 
-/// Fills every gap. Throws silk::Error when Silk has no model, the clip's skeleton is not the
-/// model's, the model's velocity mode cannot in-between new keys (paper mode reads the first
-/// missing frame), or a gap is longer than options.max_gap.
+/// Fills gaps again and again with one method: the network and its buffers are made once, for
+/// the longest gap allowed, so a run allocates nothing for them (an animator moving keys
+/// re-in-betweens many times). Throws silk::Error when Silk has no model or the model's
+/// velocity mode cannot in-between new keys (paper mode reads the first missing frame).
+class Inbetweener {
+ public:
+  explicit Inbetweener(const InbetweenOptions& options);
+  ~Inbetweener();
+  Inbetweener(Inbetweener&&) noexcept;
+  Inbetweener& operator=(Inbetweener&&) noexcept;
+
+  /// Fills every gap between the keys. Throws silk::Error when the keys are not increasing
+  /// frames of the clip, the clip's skeleton is not the model's, or a gap is longer than
+  /// options.max_gap.
+  InbetweenResult run(const Clip& clip, const std::vector<int>& keys);
+
+ private:
+  struct Network;
+  InbetweenOptions options_;
+  std::unique_ptr<Network> network_;
+};
+
+/// Inbetweener(options).run(clip, keys).
 InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options);
 
 }  // namespace silk

@@ -1,0 +1,85 @@
+// Latency of one in-between with the C++ engine: features + network + reconstruction, and the
+// network alone, single thread, at L = 5, 15, 30, 45. Prints one JSON object; the driver
+// bench/engine-speed runs it beside ONNX Runtime and PyTorch and prints the ratios.
+//
+//   engine_speed --model M.safetensors --clip C.bvh [--runs 200]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "silk/bvh.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/model_file.hpp"
+#include "silk/model_io.hpp"
+
+namespace {
+
+template <typename F>
+double median_ms(int runs, F&& f) {
+  for (int i = 0; i < std::max(5, runs / 10); ++i) f();  // warm caches and branch predictors
+  std::vector<double> ms;
+  for (int i = 0; i < runs; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::nth_element(ms.begin(), ms.begin() + runs / 2, ms.end());
+  return ms[static_cast<std::size_t>(runs / 2)];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string model_path, clip_path;
+  int runs = 200;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--model") model_path = argv[i + 1];
+    else if (a == "--clip") clip_path = argv[i + 1];
+    else if (a == "--runs") runs = std::atoi(argv[i + 1]);
+  }
+  if (model_path.empty() || clip_path.empty() || runs < 1) {
+    std::fprintf(stderr, "usage: engine_speed --model M.safetensors --clip C.bvh [--runs N]\n");
+    return 2;
+  }
+  try {
+    const silk::SilkModel model = silk::read_model_file(model_path);
+    const silk::Clip clip = silk::read_bvh_file(clip_path);
+    silk::InbetweenOptions options;
+    options.model = &model;
+    silk::Inbetweener inbetweener(options);
+    silk::Transformer network(model.network, model.tensors, 10 + 45 + 1);
+    nlohmann::json out = {{"engine", "silk C++ (Eigen)"}, {"threads", 1}, {"full_ms", {}}, {"network_ms", {}}};
+    for (int L : {5, 15, 30, 45}) {
+      // One gap at the start of the clip, on a clip cut to the window: exactly one in-between.
+      silk::Clip window = clip;
+      window.local = clip.local.slice(0, 10 + L + 2);
+      std::vector<int> keys;
+      for (int k = 0; k < 10; ++k) keys.push_back(k);
+      keys.push_back(10 + L);
+      out["full_ms"][std::to_string(L)] = median_ms(runs, [&] { inbetweener.run(window, keys); });
+
+      const silk::WindowShape shape{10, L};
+      const std::vector<float> tokens =
+          silk::model_input(window.local, clip.skeleton, model.profile(), shape, model.velocity_mode, model.stats);
+      std::vector<float> prediction(static_cast<std::size_t>(shape.tokens() * model.network.d_out));
+      out["network_ms"][std::to_string(L)] =
+          median_ms(runs, [&] { network.forward(tokens.data(), shape.tokens(), prediction.data()); });
+    }
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    out["peak_rss_mib"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
+    std::printf("%s\n", out.dump().c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "engine_speed: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

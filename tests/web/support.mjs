@@ -1,0 +1,26 @@
+// Paths and helpers shared by the Node tests: the native CLI they drive and the files they read.
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
+export const silkCli = process.env.SILK_CLI ?? path.join(root, 'build/release/silk');
+export const shippedModel = path.join(root, 'models/silk-small-bandai');
+
+/** Runs the silk CLI; returns stdout, throws with stderr on a non-zero exit. */
+export function silk(...args) {
+  return execFileSync(silkCli, args, { encoding: 'utf8', maxBuffer: 256 << 20, stdio: ['ignore', 'pipe', 'pipe'] });
+}
+
+export function tempDir() {
+  return fs.mkdtempSync(path.join(os.tmpdir(), 'silk-web-test-'));
+}
+
+/** A deterministic stream of normal numbers (Box-Muller on a 32-bit LCG). */
+export function normals(seed) {
+  let s = seed >>> 0;
+  const uniform = () => ((s = (Math.imul(s, 1664525) + 1013904223) >>> 0) + 0.5) / 4294967296;
+  return () => Math.sqrt(-2 * Math.log(uniform())) * Math.cos(2 * Math.PI * uniform());
+}
