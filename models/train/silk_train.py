@@ -90,9 +90,24 @@ def is_validation(name):
     return stem.startswith("dataset-2_") and take.isdigit() and int(take) % 10 == 5
 
 
-def split_files(core, files):
-    """-> (train files, validation files): the core's bandai_split, then is_validation."""
-    train = [f for f in files if core.bandai_split(os.path.basename(f)) == "train"]
+def benchmark_split(core, dataset, files, test_split="test-takes"):
+    """-> (train files, test files) of a benchmark: Bandai Namco by the core's bandai_split,
+    LaFAN1 by subject (1-4 train, 5 test; the LaFAN1 test set has one split)."""
+    if dataset == "lafan1":
+        subject = lambda f: core.lafan1_subject(os.path.basename(f))
+        return [f for f in files if subject(f) != "subject5"], [f for f in files if subject(f) == "subject5"]
+    split = lambda f: core.bandai_split(os.path.basename(f))
+    return [f for f in files if split(f) == "train"], [f for f in files if split(f) == test_split]
+
+
+def split_files(core, files, dataset="bandai"):
+    """-> (train files, validation files): the benchmark's train split, of which a held-out
+    part validates. Bandai Namco: is_validation; LaFAN1: every eighth file of subjects 1-4 in
+    name order (never subject 5, the test actor; facts §4.6 #11)."""
+    train, _ = benchmark_split(core, dataset, files)
+    if dataset == "lafan1":
+        train = sorted(train, key=os.path.basename)
+        return [f for i, f in enumerate(train) if i % 8 != 7], [f for i, f in enumerate(train) if i % 8 == 7]
     return [f for f in train if not is_validation(f)], [f for f in train if is_validation(f)]
 
 
@@ -207,10 +222,11 @@ def train(args):
         saved = resume["args"]
         for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
             setattr(args, k, saved[k])
+        args.dataset = saved.get("dataset", "bandai")
         say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
-    train_files, val_files = split_files(core, bvh_files(args.data))
+    train_files, val_files = split_files(core, bvh_files(args.data), args.dataset)
     if args.max_files:
         train_files, val_files = train_files[:args.max_files], val_files[:args.max_files]
     if not train_files:
@@ -257,7 +273,7 @@ def train(args):
     bench = None
     if lead and val_files and args.val_every:
         t0 = time.time()
-        bench = core.Benchmark(train_files, val_files)
+        bench = core.Benchmark(train_files, val_files, protocol=args.dataset)
         say(f"validation: {len(val_files)} files, {bench.windows} windows ({time.time() - t0:.1f} s)")
     os.makedirs(args.out, exist_ok=True)
     train_csv, val_csv = os.path.join(args.out, "train_log.csv"), os.path.join(args.out, "val_log.csv")
@@ -353,8 +369,10 @@ def export_checkpoint(path, out, onnx=None):
     model.load_state_dict(ckpt["model"])
     model.eval()
     d = ckpt["data"]
-    training = {"dataset": "Bandai Namco Research Motion datasets 1 and 2, train split minus validation "
+    described = {"bandai": "Bandai Namco Research Motion datasets 1 and 2, train split minus validation "
                            "(dataset-2 takes with ID = 5 mod 10)",
+                 "lafan1": "LaFAN1 subjects 1-4 minus validation (every eighth file in name order)"}
+    training = {"dataset": described[a.get("dataset", "bandai")],
                 "files": len(d["files"]), "windows": d["windows"], "window": d["window"], "offset": d["offset"],
                 "steps": ckpt["step"], "batch": d["batch"], "seed": d["seed"], "transition": [5, 30],
                 "loss": "L1 over the missing tokens' outputs, normalised space",
@@ -389,9 +407,7 @@ def cmd_export(args):
 def cmd_eval(args):
     core = import_core(args.core_path)
     model, config = export.load_model(args.model)
-    files = bvh_files(args.data)
-    train_files = [f for f in files if core.bandai_split(os.path.basename(f)) == "train"]
-    test_files = [f for f in files if core.bandai_split(os.path.basename(f)) == args.split]
+    train_files, test_files = benchmark_split(core, args.dataset, bvh_files(args.data), args.split)
     if not train_files or not test_files:
         sys.exit(f"silk_train: {args.data} needs train and {args.split} files")
     names = core.read_bvh(test_files[0]).names
@@ -400,7 +416,7 @@ def cmd_eval(args):
                  f"whose joints differ from {os.path.basename(test_files[0])}'s")
     torch.set_num_threads(args.threads or os.cpu_count() or 1)
     log(f"benchmark: statistics from {len(train_files)} train files, {len(test_files)} {args.split} files")
-    bench = core.Benchmark(train_files, test_files)
+    bench = core.Benchmark(train_files, test_files, protocol=args.dataset)
     stats = core.FeatureStats.from_dict({k: np.asarray(v) for k, v in config["normalisation"].items()})
     mode = config["features"]["velocity_mode"]
     outputs = {L: run_model(model, bench.model_inputs(L, mode, stats), "cpu") for L in bench.lengths}
@@ -424,7 +440,9 @@ def main(argv=None):
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train a network")
-    t.add_argument("--data", required=True, help="folder of Bandai Namco .bvh files (searched recursively)")
+    t.add_argument("--data", required=True, help="folder of .bvh files (searched recursively)")
+    t.add_argument("--dataset", choices=["bandai", "lafan1"], default="bandai",
+                   help="how the files split: Bandai Namco names, or LaFAN1 subjects (1-4 train)")
     t.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, model.safetensors")
     t.add_argument("--preset", choices=sorted(PRESETS), default="small")
     t.add_argument("--mode", choices=["causal", "paper"], default="causal", help="velocity mode")
@@ -451,7 +469,9 @@ def main(argv=None):
     v = sub.add_parser("eval", help="the benchmark table of `silk benchmark bandai` with the model's row")
     v.add_argument("--model", required=True)
     v.add_argument("--data", required=True)
-    v.add_argument("--split", choices=["test-takes", "test-styles"], default="test-takes")
+    v.add_argument("--dataset", choices=["bandai", "lafan1"], default="bandai")
+    v.add_argument("--split", choices=["test-takes", "test-styles"], default="test-takes",
+                   help="Bandai Namco's test split (LaFAN1 has one: subject 5)")
     v.add_argument("--json", action="store_true")
     v.add_argument("--threads", type=int)
 
