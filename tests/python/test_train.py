@@ -415,3 +415,27 @@ def test_eval_prints_the_benchmark_with_the_model_row(tmp_path):
         assert ref["methods"]["zerov"] == result["methods"]["zerov"]
     table = run(TRAINER, "eval", "--model", FIXTURES / "tiny.safetensors", "--data", SAMPLES).stdout
     assert "silk" in table and "interp" in table and "L2P" in table
+
+
+def test_lafan1_split_trains_on_subjects_1_to_4_and_scores_subject_5(tmp_path):
+    names = [f"{theme}{take}_subject{s}.bvh" for theme in ("walk", "run", "jumps") for take in (1, 2, 3) for s in range(1, 6)]
+    train_files, val_files = silk_train.split_files(core(), names, "lafan1")
+    train_all, test = silk_train.benchmark_split(core(), "lafan1", names)
+    assert all("subject5" in f for f in test) and len(test) == 9
+    assert not any("subject5" in f for f in train_files + val_files)
+    assert sorted(train_files + val_files) == sorted(train_all)
+    assert len(val_files) == len(train_all) // 8
+
+    # The real excerpts: a few tiny steps, then eval through silk benchmark lafan1's code.
+    lafan = tmp_path / "lafan1"
+    lafan.mkdir()
+    for f in (ROOT.parent / "shared" / "data" / "lafan1-excerpts").glob("*.bvh"):
+        shutil.copy(f, lafan / (f.name.split("__")[0] + ".bvh"))
+    out = tmp_path / "run"
+    train(out, "--dataset", "lafan1", "--steps", "6", "--val-every", "0", data=lafan)
+    r = run(TRAINER, "eval", "--model", out / "model.safetensors", "--data", lafan, "--dataset", "lafan1", "--json")
+    result = json.loads(r.stdout)
+    assert result["protocol"] == "lafan1" and set(result["methods"]) == {"zerov", "interp", "silk"}
+    cli = subprocess.run([str(ROOT / "build" / "release" / "silk"), "benchmark", "lafan1", "--data", str(lafan), "--json"],
+                         capture_output=True, text=True, check=True)
+    assert json.loads(cli.stdout)["methods"]["interp"] == result["methods"]["interp"]
