@@ -26,9 +26,15 @@ if(SILK_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-find_package(glm REQUIRED)
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(nlohmann_json 3 REQUIRED)
+if(EMSCRIPTEN)
+  # The WebAssembly build (scripts/build wasm): the core and the wasm module, nothing else.
+  # GLM, Eigen and nlohmann/json are the same header-only Debian packages as natively.
+  include(wasm/dependencies.cmake)
+else()
+  find_package(glm REQUIRED)
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  find_package(nlohmann_json 3 REQUIRED)
+endif()
 
 # Skeleton profiles are data (core/profiles/*.json); they are compiled into the library so
 # the native tools and the WebAssembly module carry the same ones without a file system.
@@ -46,10 +52,25 @@ add_library(silk_core STATIC ${SILK_CORE_SOURCES} ${SILK_PROFILES_CPP})
 target_include_directories(silk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
 target_link_libraries(silk_core PUBLIC glm::glm Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_compile_definitions(silk_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
+# More than one thread for the network's matrix products (Transformer::set_threads) comes from
+# Eigen's OpenMP path; without OpenMP the engine runs on one thread.
+if(NOT EMSCRIPTEN)
+  find_package(OpenMP)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(silk_core PUBLIC OpenMP::OpenMP_CXX)
+  endif()
+endif()
 target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # GCC 12 warns about its own AVX-512 intrinsics as Eigen inlines them (a known false positive).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+
+if(EMSCRIPTEN)
+  # clang has no -Wmaybe-uninitialized: the GCC workaround above does not apply.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES COMPILE_OPTIONS "")
+  add_subdirectory(wasm)
+  return()
+endif()
 
 if(SILK_BUILD_CLI)
   file(GLOB SILK_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/tools/*.cpp)

@@ -310,6 +310,17 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
   };
 }
 
+Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton) {
+  return [inbetweener, clip = Clip{skeleton, 1.0 / 30.0, {}}](Poses& window, int context, int target) mutable {
+    std::vector<int> keys;
+    for (int k = 0; k < context; ++k) keys.push_back(k);
+    keys.push_back(target);
+    clip.local = window;
+    const InbetweenResult r = inbetweener->run(clip, keys);
+    copy_frames(r.clip.local, context, target - context, window, context);
+  };
+}
+
 std::string format_table(const BenchmarkResult& result) {
   const MethodScores* interp = nullptr;
   for (const auto& m : result.methods)

@@ -35,6 +35,37 @@ Poses gap_window(const Poses& filled, const Poses& input, const Gap& gap, int co
   return w;
 }
 
+// Writes the gap's frames of the window `w` into the result and marks them filled.
+void take_gap(const Poses& w, const Gap& gap, int context, InbetweenResult& result) {
+  Poses& out = result.clip.local;
+  for (int i = 0; i < gap.length(); ++i) {
+    const int f = gap.start_key + 1 + i;
+    for (int j = 0; j < out.joints; ++j) {
+      out.rotation(f, j) = w.rotation(context + i, j);
+      out.position(f, j) = w.position(context + i, j);
+    }
+    result.filled[static_cast<std::size_t>(f)] = true;
+  }
+}
+
+void check_keys(const Clip& clip, const std::vector<int>& keys) {
+  if (!keys.empty() && (keys.front() < 0 || keys.back() >= clip.frames()))
+    throw Error("keys lie outside the clip's " + std::to_string(clip.frames()) + " frames");
+  for (std::size_t i = 1; i < keys.size(); ++i)
+    if (keys[i] <= keys[i - 1]) throw Error("keys must increase");
+}
+
+void check_model_inbetweens(const SilkModel& model, int max_gap) {
+  if (model.velocity_mode == VelocityMode::Paper)
+    throw Error(model.source + " uses the paper's velocities, which read the first missing frame: it can be "
+                "evaluated on recorded motion but cannot in-between new keys (use a causal model)");
+  if (max_gap < 1) throw Error("the longest gap to fill must be at least one frame");
+}
+
+InbetweenResult empty_result(const Clip& clip, const std::vector<int>& keys) {
+  return {clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false)};
+}
+
 }  // namespace
 
 std::string to_string(InbetweenMethod method) {
@@ -92,12 +123,10 @@ Inbetweener::Inbetweener(const InbetweenOptions& options) : options_(options) {
   if (options.method != InbetweenMethod::Silk) return;
   const SilkModel* model = options.model;
   if (!model) throw Error("the silk method needs a model file");
-  if (model->velocity_mode == VelocityMode::Paper)
-    throw Error(model->source + " uses the paper's velocities, which read the first missing frame: it can be "
-                "evaluated on recorded motion but cannot in-between new keys (use a causal model)");
-  if (options.max_gap < 1) throw Error("the longest gap to fill must be at least one frame");
+  check_model_inbetweens(*model, options.max_gap);
   network_ = std::make_unique<Network>(
       Network{Transformer(model->network, model->tensors, WindowShape{model->context, options.max_gap}.tokens()), {}});
+  network_->transformer.set_threads(options.threads);
 }
 
 Inbetweener::~Inbetweener() = default;
@@ -105,58 +134,74 @@ Inbetweener::Inbetweener(Inbetweener&&) noexcept = default;
 Inbetweener& Inbetweener::operator=(Inbetweener&&) noexcept = default;
 
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys) {
-  InbetweenResult result{clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false)};
-  if (!keys.empty() && (keys.front() < 0 || keys.back() >= clip.frames()))
-    throw Error("keys lie outside the clip's " + std::to_string(clip.frames()) + " frames");
-  for (std::size_t i = 1; i < keys.size(); ++i)
-    if (keys[i] <= keys[i - 1]) throw Error("keys must increase");
-
-  const SilkModel* model = options_.model;
-  SkeletonProfile profile;
-  int context = 10;
   if (options_.method == InbetweenMethod::Silk) {
-    check_skeleton_fits(*model, clip.skeleton, "the clip");
-    profile = model->profile();
-    context = model->context;
-    for (const Gap& g : result.gaps)
-      if (g.length() > options_.max_gap)
-        throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
-                    std::to_string(g.length()) + " frames; SILK fills at most " + std::to_string(options_.max_gap) +
-                    " (it was trained on up to 30): add a key inside it");
-  } else {
-    try {
-      profile = match_profile(clip.skeleton);
-    } catch (const Error&) {
-      profile.hip = 0;  // no legs found: the baselines only need the joint that carries the motion
+    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap);
+    std::vector<float>& prediction = network_->prediction;
+    while (!steps.done()) {
+      prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
+      network_->transformer.forward(steps.tokens().data(), steps.token_count(), prediction.data());
+      steps.apply(prediction.data());
     }
+    return steps.take_result();
   }
 
-  Poses& out = result.clip.local;
+  check_keys(clip, keys);
+  InbetweenResult result = empty_result(clip, keys);
+  SkeletonProfile profile;
+  try {
+    profile = match_profile(clip.skeleton);
+  } catch (const Error&) {
+    profile.hip = 0;  // no legs found: the baselines only need the joint that carries the motion
+  }
+  const int context = 10;
   for (const Gap& gap : result.gaps) {
     const WindowShape shape{context, gap.length()};
-    Poses w = gap_window(out, clip.local, gap, context);
-    switch (options_.method) {
-      case InbetweenMethod::Silk: {
-        const std::vector<float> tokens = model_input(w, clip.skeleton, profile, shape, model->velocity_mode, model->stats);
-        std::vector<float>& prediction = network_->prediction;
-        prediction.resize(static_cast<std::size_t>(shape.tokens() * model->network.d_out));
-        network_->transformer.forward(tokens.data(), shape.tokens(), prediction.data());
-        apply_model_output(w, clip.skeleton, profile, shape, prediction.data(), model->stats);
-        break;
-      }
-      case InbetweenMethod::Interp: fill_interpolation(w, profile.hip, context - 1, shape.target()); break;
-      case InbetweenMethod::Zero: fill_zero_velocity(w, profile.hip, context - 1, shape.target()); break;
-    }
-    for (int i = 0; i < gap.length(); ++i) {
-      const int f = gap.start_key + 1 + i;
-      for (int j = 0; j < out.joints; ++j) {
-        out.rotation(f, j) = w.rotation(context + i, j);
-        out.position(f, j) = w.position(context + i, j);
-      }
-      result.filled[static_cast<std::size_t>(f)] = true;
-    }
+    Poses w = gap_window(result.clip.local, clip.local, gap, context);
+    if (options_.method == InbetweenMethod::Interp)
+      fill_interpolation(w, profile.hip, context - 1, shape.target());
+    else
+      fill_zero_velocity(w, profile.hip, context - 1, shape.target());
+    take_gap(w, gap, context, result);
   }
   return result;
+}
+
+InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap)
+    : model_(model), input_(clip) {
+  check_model_inbetweens(model, max_gap);
+  check_keys(clip, keys);
+  check_skeleton_fits(model, clip.skeleton, "the clip");
+  profile_ = model.profile();
+  result_ = empty_result(clip, keys);
+  for (const Gap& g : result_.gaps)
+    if (g.length() > max_gap)
+      throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
+                  std::to_string(g.length()) + " frames; SILK fills at most " + std::to_string(max_gap) +
+                  " (it was trained on up to 30): add a key inside it");
+  prepare();
+}
+
+int InbetweenSteps::token_count() const {
+  return done() ? 0 : WindowShape{model_.context, result_.gaps[next_].length()}.tokens();
+}
+
+void InbetweenSteps::prepare() {
+  tokens_.clear();
+  if (done()) return;
+  const Gap& gap = result_.gaps[next_];
+  const WindowShape shape{model_.context, gap.length()};
+  window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
+  tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats);
+}
+
+void InbetweenSteps::apply(const float* output_rows) {
+  if (done()) throw Error("every gap is filled already");
+  const Gap& gap = result_.gaps[next_];
+  apply_model_output(window_, input_.skeleton, profile_, WindowShape{model_.context, gap.length()}, output_rows,
+                     model_.stats);
+  take_gap(window_, gap, model_.context, result_);
+  ++next_;
+  prepare();
 }
 
 InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options) {

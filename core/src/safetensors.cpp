@@ -89,7 +89,7 @@ std::string read_model_bytes(const std::string& path, std::size_t max_bytes) {
                 std::to_string(max_bytes));
   std::string bytes(static_cast<std::size_t>(size), '\0');
   in.seekg(0);
-  if (!in.read(bytes.data(), size)) throw Error(path + ": cannot read the model file");
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) throw Error(path + ": cannot read the model file");
   return bytes;
 }
 

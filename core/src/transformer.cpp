@@ -71,6 +71,11 @@ Transformer::Transformer(const TransformerConfig& config, const TensorMap& weigh
   logits_.resize(T, T);
 }
 
+void Transformer::set_threads(int threads) {
+  if (threads < 1) throw Error("the network needs at least one thread");
+  threads_ = threads;
+}
+
 void Transformer::linear(const Linear& l, const Rows& x, Rows& y, int T) const {
   y.topRows(T).noalias() = x.topRows(T) * l.weight_t;
   y.topRows(T).rowwise() += l.bias;
@@ -126,6 +131,7 @@ void Transformer::forward(const float* tokens, int T, float* out) {
   if (T < 1 || T > max_tokens_)
     throw Error("the network takes 1 to " + std::to_string(max_tokens_) + " tokens, got " + std::to_string(T));
   const TransformerConfig& c = config_;
+  Eigen::setNbThreads(threads_);
   x_.topRows(T).noalias() = Eigen::Map<const Rows>(tokens, T, c.d_in) * in_.weight_t;
   x_.topRows(T).rowwise() += in_.bias;
   relative_encoding(T);

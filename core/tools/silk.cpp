@@ -30,7 +30,7 @@ usage:
   silk info FILE.bvh
       joints, frames, frame time and the skeleton profile of a clip
   silk inbetween IN.bvh --keys 0-9,40,80 [--method silk|interp|zero] [--model FILE]
-                 -o OUT.bvh [--force] [--max-gap N]
+                 -o OUT.bvh [--force] [--max-gap N] [--threads N]
       fills every gap between consecutive keys (frames from 0; ranges inclusive) and writes
       the clip; frames outside the gaps keep their lines of IN.bvh byte for byte. The
       default model is the shipped one (SILK_MODEL overrides it). Never replaces an
@@ -41,9 +41,11 @@ usage:
   silk benchmark lafan1 --data DIR [--json]
       the LaFAN1 benchmark (RMIB) on a folder of LaFAN1 files (walk1_subject5.bvh, ...):
       statistics from subjects 1-4, test windows from subject 5
-  silk benchmark bandai --data DIR [--split test-takes|test-styles] [--test-files F...] [--json]
+  silk benchmark bandai --data DIR [--split test-takes|test-styles] [--test-files F...]
+                        [--model FILE] [--json]
       the same protocol on Bandai Namco (BVH files found below DIR); --test-files scores
-      other clips with the statistics of the train split
+      other clips with the statistics of the train split; --model adds the model's row
+      ("silk"), in-betweened exactly as silk inbetween does
 )";
 
 struct UsageError : silk::Error {
@@ -115,6 +117,18 @@ int cmd_info(const std::vector<std::string>& args) {
   return 0;
 }
 
+int count_option(const std::string& option, const std::string& value) {
+  std::size_t used = 0;
+  int n = 0;
+  try {
+    n = std::stoi(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != value.size() || n < 1) throw UsageError(option + " expects a whole number of 1 or more, found '" + value + "'");
+  return n;
+}
+
 std::string default_model() {
   if (const char* env = std::getenv("SILK_MODEL")) return env;
   return SILK_DEFAULT_MODEL;
@@ -129,7 +143,7 @@ bool same_file(const std::string& a, const std::string& b) {
 int cmd_inbetween(const std::vector<std::string>& args) {
   std::string in, out, keys_text, model_path = default_model(), method_text = "silk";
   bool force = false, model_given = false;
-  int max_gap = silk::InbetweenOptions{}.max_gap;
+  int max_gap = silk::InbetweenOptions{}.max_gap, threads = 1;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> std::string {
@@ -141,14 +155,8 @@ int cmd_inbetween(const std::vector<std::string>& args) {
     else if (a == "--model") model_path = value(), model_given = true;
     else if (a == "-o" || a == "--output") out = value();
     else if (a == "--force") force = true;
-    else if (a == "--max-gap") {
-      const std::string v = value();
-      try {
-        max_gap = std::stoi(v);
-      } catch (const std::exception&) {
-        throw UsageError("--max-gap expects a number of frames, found '" + v + "'");
-      }
-    } else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "' for inbetween");
+    else if (a == "--max-gap") max_gap = count_option(a, value());
+    else if (a == "--threads") threads = count_option(a, value()); else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "' for inbetween");
     else if (in.empty()) in = a;
     else throw UsageError("inbetween takes one input clip, found a second: '" + a + "'");
   }
@@ -161,6 +169,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   silk::InbetweenOptions options;
   options.method = silk::parse_inbetween_method(method_text);
   options.max_gap = max_gap;
+  options.threads = threads;
   const std::string source = silk::read_bvh_text(in);
   const silk::Clip clip = silk::parse_bvh(source, in);
   const std::vector<int> keys = silk::parse_keys(keys_text, clip.frames());
@@ -235,7 +244,7 @@ int cmd_forward(const std::vector<std::string>& args) {
 }
 
 struct BenchmarkArgs {
-  std::string protocol, data, split = "test-takes";
+  std::string protocol, data, split = "test-takes", model;
   std::vector<std::string> test_files;
   bool json = false;
 };
@@ -254,6 +263,7 @@ BenchmarkArgs parse_benchmark_args(const std::vector<std::string>& args) {
     };
     if (a == "--data") b.data = value();
     else if (a == "--json") b.json = true;
+    else if (a == "--model") b.model = value();
     else if (a == "--split" && b.protocol == "bandai") b.split = value();
     else if (a == "--test-files" && b.protocol == "bandai") {
       while (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) b.test_files.push_back(args[++i]);
@@ -292,8 +302,17 @@ int cmd_benchmark(const std::vector<std::string>& args) {
   const silk::BenchmarkStats stats = silk::compute_stats(train, protocol, progress);
   const silk::Dataset data = silk::load_dataset(test, progress);
   const std::vector<silk::Poses> windows = silk::test_windows(data, protocol, stats);
-  const silk::BenchmarkResult result =
-      silk::evaluate(data, windows, stats, protocol, silk::baseline_methods(data.profile), progress);
+  std::vector<std::pair<std::string, silk::Method>> methods = silk::baseline_methods(data.profile);
+  silk::SilkModel model;
+  if (!b.model.empty()) {
+    model = silk::read_model_file(b.model);
+    silk::check_skeleton_fits(model, data.skeleton, data.names.front());
+    silk::InbetweenOptions options;
+    options.model = &model;
+    options.max_gap = protocol.lengths.back();
+    methods.emplace_back("silk", silk::inbetweener_method(std::make_shared<silk::Inbetweener>(options), data.skeleton));
+  }
+  const silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
   if (b.json) {

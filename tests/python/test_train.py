@@ -439,3 +439,18 @@ def test_lafan1_split_trains_on_subjects_1_to_4_and_scores_subject_5(tmp_path):
     cli = subprocess.run([str(ROOT / "build" / "release" / "silk"), "benchmark", "lafan1", "--data", str(lafan), "--json"],
                          capture_output=True, text=True, check=True)
     assert json.loads(cli.stdout)["methods"]["interp"] == result["methods"]["interp"]
+
+
+def test_cli_benchmark_with_the_model_equals_the_python_evaluation():
+    """`silk benchmark bandai --model` (C++ engine) and `silk_train.py eval` (PyTorch) agree."""
+    model = FIXTURES / "tiny.safetensors"
+    py = json.loads(run(TRAINER, "eval", "--model", model, "--data", SAMPLES, "--json").stdout)
+    cli = subprocess.run([str(ROOT / "build" / "release" / "silk"), "benchmark", "bandai", "--data", str(SAMPLES),
+                          "--model", str(model), "--json"], capture_output=True, text=True, check=True)
+    cpp = json.loads(cli.stdout)
+    assert cpp["windows"] == py["windows"]
+    assert set(cpp["methods"]) == set(py["methods"]) == {"zerov", "interp", "silk"}
+    for method, metrics in py["methods"].items():
+        for metric, by_length in metrics.items():
+            for L, value in by_length.items():
+                assert abs(cpp["methods"][method][metric][L] - value) <= 1e-4, (method, metric, L)

@@ -10,12 +10,14 @@
 #pragma once
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "silk/clip.hpp"
+#include "silk/inbetween.hpp"
 #include "silk/profile.hpp"
 
 namespace silk {
@@ -102,6 +104,10 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
 
 /// The two official baselines as Methods ("zerov", "interp") for this skeleton.
 std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfile& profile);
+
+/// The in-betweening pipeline as a Method: each window is a clip whose frames before `context`
+/// and the target are keys, filled by `inbetweener` exactly as `silk inbetween` fills a gap.
+Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton);
 
 /// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp".
 std::string format_table(const BenchmarkResult& result);

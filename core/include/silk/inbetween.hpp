@@ -13,6 +13,7 @@
 #pragma once
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "silk/clip.hpp"
@@ -46,6 +47,7 @@ struct InbetweenOptions {
   // so it runs past the 30 frames it was trained on; the paper evaluates 45. Beyond this the
   // user is told to add a key.
   int max_gap = 120;
+  int threads = 1;  // for the network's matrix products
 };
 
 struct InbetweenResult {
@@ -74,6 +76,42 @@ class Inbetweener {
   struct Network;
   InbetweenOptions options_;
   std::unique_ptr<Network> network_;
+};
+
+/// One SILK run split at the network, for a network that runs outside the core (the npm
+/// package's ONNX Runtime backend, whose runs are asynchronous): the checks, windows and
+/// reconstruction of Inbetweener::run, one gap at a time.
+///   InbetweenSteps steps(model, clip, keys);
+///   while (!steps.done()) { output = network(steps.tokens()); steps.apply(output); }
+///   InbetweenResult result = steps.take_result();
+/// `model` and `clip` must outlive it.
+class InbetweenSteps {
+ public:
+  /// Throws silk::Error as Inbetweener's constructor and run() do for the Silk method.
+  InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
+                 int max_gap = InbetweenOptions{}.max_gap);
+
+  bool done() const { return next_ >= result_.gaps.size(); }
+  /// The current gap's network input: token_count() rows of the model's d_in floats.
+  const std::vector<float>& tokens() const { return tokens_; }
+  int token_count() const;
+  /// Fills the current gap from the network's output for tokens() (token_count() rows of the
+  /// model's d_out floats) and moves on to the next gap.
+  void apply(const float* output_rows);
+  /// The clip as filled so far: every gap once done().
+  const InbetweenResult& result() const { return result_; }
+  InbetweenResult take_result() { return std::move(result_); }
+
+ private:
+  void prepare();  // the window and tokens of gap next_
+
+  const SilkModel& model_;
+  const Clip& input_;
+  SkeletonProfile profile_;
+  InbetweenResult result_;
+  std::size_t next_ = 0;
+  Poses window_;
+  std::vector<float> tokens_;
 };
 
 /// Inbetweener(options).run(clip, keys).

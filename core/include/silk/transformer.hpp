@@ -41,6 +41,12 @@ class Transformer {
   /// 1 <= T <= max_tokens().
   void forward(const float* tokens, int T, float* out);
 
+  /// Threads for the matrix products (Eigen's, through OpenMP where the build has it; 1, the
+  /// default, where it has not). Eigen's setting is process-wide: forward() applies this
+  /// instance's before it runs.
+  void set_threads(int threads);
+  int threads() const { return threads_; }
+
   const TransformerConfig& config() const { return config_; }
   int max_tokens() const { return max_tokens_; }
 
@@ -65,6 +71,7 @@ class Transformer {
 
   TransformerConfig config_;
   int max_tokens_;
+  int threads_ = 1;
   Linear in_, head_, rel1_, rel2_;
   float rel_slope_ = 0.25f;
   std::vector<Layer> layers_;
