@@ -194,25 +194,6 @@ std::string chain(int joints) {
   return s;
 }
 
-// A folder under the system's temporary directory, removed with everything in it.
-struct TempFolder {
-  fs::path path;
-  TempFolder() {
-    path = fs::temp_directory_path() / ("silk-test-bvh-" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(path)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-  }
-};
-
 }  // namespace
 
 TEST_CASE("LaFAN1 excerpts: 22 joints, root XYZ position + ZYX rotation, ZYX elsewhere") {
@@ -486,7 +467,7 @@ TEST_CASE("write_bvh refuses clips the reader could not take back") {
 }
 
 TEST_CASE("write_bvh_file: through a temporary file, never over an existing one unless asked") {
-  const TempFolder dir;
+  const silk::test::TempFolder dir("silk-test-bvh");
   Clip clip = silk::read_bvh_file(silk::test::shared_data("lafan1-excerpts/dance1_subject2__frames0-9.bvh"));
   const std::string target = (dir.path / "out.bvh").string();
 

@@ -121,26 +121,6 @@ bool is_rotation(const dmat3& m) {
          std::abs(glm::determinant(m) - 1.0) < 1e-12;
 }
 
-// A folder under the system's temporary directory, removed with everything in it.
-struct TempFolder {
-  fs::path path;
-  TempFolder() {
-    path = fs::temp_directory_path() / ("silk-test-limits-" + std::to_string(::getpid()) + "-" +
-                                        std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(path)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
 
 Clip small_clip(int frames, double x) {
   Clip clip = silk::parse_bvh(two_joints(), "small.bvh");
@@ -467,7 +447,7 @@ TEST_CASE("mat_from_6d: degenerate input gives the identity, any finite scale a 
 // --- write_bvh_file never loses a file ------------------------------------------------------
 
 TEST_CASE("write_bvh_file without overwrite never replaces what is there") {
-  const TempFolder dir;
+  const silk::test::TempFolder dir("silk-test-limits");
   const Clip clip = small_clip(2, 1.0);
   const std::string target = dir.file("out.bvh");
   {
@@ -495,7 +475,7 @@ TEST_CASE("write_bvh_file without overwrite never replaces what is there") {
 TEST_CASE("write_bvh_file: a file that appears after the check is not replaced") {
   // The race of a check-then-rename, made certain: the file appears just before
   // write_bvh_file gives the temporary file its name (see the seam at the top).
-  const TempFolder dir;
+  const silk::test::TempFolder dir("silk-test-limits");
   const Clip clip = small_clip(50, 1.0);
   for (const Seam::Fail fail : {Seam::Fail::None, Seam::Fail::NoReplaceUnsupported, Seam::Fail::NoHardLinks}) {
     INFO("with the file system failing " << static_cast<int>(fail));
@@ -526,7 +506,7 @@ TEST_CASE("write_bvh_file: a file that appears after the check is not replaced")
 #endif
 
 TEST_CASE("write_bvh_file: of two writers racing for one new file, exactly one wins") {
-  const TempFolder dir;
+  const silk::test::TempFolder dir("silk-test-limits");
   const Clip a = small_clip(50, 1.0), b = small_clip(50, 2.0);
   const std::string text_a = silk::write_bvh(a), text_b = silk::write_bvh(b);
   int double_wins = 0, lost = 0;
@@ -557,7 +537,7 @@ TEST_CASE("write_bvh_file: of two writers racing for one new file, exactly one w
 }
 
 TEST_CASE("write_bvh_file: a failed write leaves neither a half-written file nor a changed one") {
-  const TempFolder dir;
+  const silk::test::TempFolder dir("silk-test-limits");
   const Clip clip = small_clip(2000, 1.0);  // about 100 KB of text
   const std::string target = dir.file("out.bvh");
   {

@@ -1,5 +1,6 @@
 // Where the tests find real motion capture, and small helpers shared by the test files.
 #pragma once
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -17,5 +18,17 @@ std::string source_path(const std::string& relative);
 std::vector<std::string> list_files(const std::string& folder, const std::string& suffix);
 /// Whole file as text; throws std::runtime_error when it cannot be read.
 std::string read_text(const std::string& path);
+
+/// A folder under the system's temporary directory, removed with everything in it.
+struct TempFolder {
+  std::filesystem::path path;
+  explicit TempFolder(const std::string& prefix = "silk-test");
+  ~TempFolder();
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+  /// Names of what the folder holds, sorted.
+  std::vector<std::string> entries() const;
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
 
 }  // namespace silk::test
