@@ -63,11 +63,11 @@ endif()
 target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # GCC 12 warns about its own AVX-512 intrinsics as Eigen inlines them (a known false positive).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+# clang (the fuzz and wasm builds) has no such warning, and -Werror refuses an unknown one.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES
+                            COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 if(EMSCRIPTEN)
-  # clang has no -Wmaybe-uninitialized: the GCC workaround above does not apply.
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES COMPILE_OPTIONS "")
   add_subdirectory(wasm)
   return()
 endif()

@@ -1,0 +1,80 @@
+// The npm package as a user gets it: `npm pack` gives a tarball with the API, the wasm module
+// and the model, which installs into an empty folder without the network (npm's cache holds
+// its one dependency, onnxruntime-web, after `npm ci`) and works from plain Node: a Bandai
+// Namco sample in-betweened with interp and with SILK, on both backends.
+// Needs `scripts/build wasm` (web/dist/).
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { test } from 'node:test';
+
+import { root, shippedModel, tempDir } from './support.mjs';
+
+// The shipped model when it is in the package; else the tiny fixture, handed over as bytes.
+const shipped = fs.existsSync(`${shippedModel}.safetensors`) && fs.existsSync(`${shippedModel}.onnx`);
+const fixture = path.join(root, 'models/fixtures/tiny');
+
+function npm(args, cwd) {
+  return execFileSync('npm', [...args, '--no-audit', '--no-fund', '--loglevel=error'], {
+    cwd, encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'],
+    env: { ...process.env, ONNXRUNTIME_NODE_INSTALL_CUDA: 'skip' },
+  });
+}
+
+// What the user's program does, in a folder of its own.
+const program = `
+import fs from 'node:fs';
+import { createSilk } from 'silk-web';
+
+const [clipFile, model] = process.argv.slice(2);
+const options = model ? { modelBytes: fs.readFileSync(model + '.safetensors') } : {};
+const silk = await createSilk(options);
+const ort = await createSilk({ ...options, backend: 'ort', ...(model && { onnxBytes: fs.readFileSync(model + '.onnx') }) });
+const clip = silk.parseBvh(fs.readFileSync(clipFile, 'utf8'), 'walk.bvh');
+const interp = await silk.inbetween(clip, '0-9,40,70', { method: 'interp' });
+const viaWasm = await silk.inbetween(clip, '0-9,40,70');
+const viaOrt = await ort.inbetween(clip, '0-9,40,70');
+let error = null;
+try { silk.parseBvh('HIERARCHY\\n', 'bad.bvh'); } catch (e) { error = e instanceof Error && e.message; }
+const a = viaWasm.clip.globalPositions(), b = viaOrt.clip.globalPositions();
+console.log(JSON.stringify({
+  frames: clip.frames, joints: clip.skeleton.names.length, profile: clip.profile.name, preset: silk.model.preset,
+  interpGaps: interp.gaps, silkGaps: viaWasm.gaps, filled: viaWasm.filled.reduce((s, v) => s + v, 0),
+  moved: a.some((v, i) => Math.abs(v - clip.globalPositions()[i]) > 1e-3),
+  ortDifference: a.reduce((w, v, i) => Math.max(w, Math.abs(v - b[i]) / Math.max(1, Math.abs(v))), 0),
+  bvhLines: viaWasm.clip.toBvh().split('\\n').length, error,
+}));
+`;
+
+test('npm pack gives a tarball that installs offline into an empty folder and runs from plain Node', (t) => {
+  const dir = tempDir();
+  t.after(() => fs.rmSync(dir, { recursive: true, force: true }));  // onnxruntime-web is 145 MB
+  const [packed] = JSON.parse(npm(['pack', '--json', '--pack-destination', dir], root));
+  const files = packed.files.map((f) => f.path).sort();
+  for (const f of ['package.json', 'web/silk.js', 'web/silk.d.ts', 'web/dist/silk-core.mjs', 'web/dist/silk-core.wasm'])
+    assert.ok(files.includes(f), `the package has ${f}`);
+  if (shipped) assert.ok(files.includes('models/silk-small-bandai.safetensors') && files.includes('models/silk-small-bandai.onnx'));
+  for (const f of files) assert.match(f, /^(web\/|models\/silk-small-bandai\.|package\.json$|README\.md$)/, `${f} belongs in the package`);
+
+  const app = path.join(dir, 'app');
+  fs.mkdirSync(app);
+  fs.writeFileSync(path.join(app, 'package.json'), JSON.stringify({ name: 'app', private: true, type: 'module' }));
+  npm(['install', '--offline', path.join(dir, packed.filename)], app);
+  fs.writeFileSync(path.join(app, 'use.mjs'), program);
+  const args = [path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh'), ...(shipped ? [] : [fixture])];
+  const out = JSON.parse(execFileSync(process.execPath, ['use.mjs', ...args], { cwd: app, encoding: 'utf8' }));
+
+  assert.equal(out.frames, 273);
+  assert.equal(out.joints, 22);
+  assert.equal(out.profile, 'bandai-namco');
+  assert.equal(out.preset, shipped ? 'small' : 'tiny');
+  const gaps = [{ startKey: 9, target: 40, length: 30 }, { startKey: 40, target: 70, length: 29 }];
+  assert.deepEqual(out.interpGaps, gaps);
+  assert.deepEqual(out.silkGaps, gaps);
+  assert.equal(out.filled, 59);
+  assert.ok(out.moved, 'SILK changed the gaps');
+  assert.ok(out.ortDifference <= 1e-4, `ONNX Runtime Web vs the wasm engine: ${out.ortDifference}`);
+  assert.equal(out.bvhLines, fs.readFileSync(args[0], 'utf8').split('\n').length);
+  assert.equal(out.error, "bad.bvh:1: expected 'ROOT' after HIERARCHY, found end of file");
+});

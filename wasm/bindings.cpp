@@ -1,0 +1,465 @@
+// The core's JavaScript interface (embind), wrapped for users by web/silk.js.
+//
+// Two rules hold at this boundary:
+//  * Frames cross as typed arrays, frame-major (element f · joints + j): rotations as 4 numbers
+//    (w, x, y, z), positions as 3. Never an object or a string per frame.
+//  * No C++ exception crosses it: Emscripten would hand JavaScript a bare pointer. Every entry
+//    point that can fail runs its body under guarded(), which catches the exception and
+//    returns null; lastError() then gives the core's message (one sentence, naming the input:
+//    "walk.bvh:12: expected ..."), and web/core.js throws it as a JavaScript Error. Nothing is
+//    thrown through JavaScript frames, so nothing on the wasm side leaks.
+#include <emscripten/bind.h>
+#include <emscripten/val.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/metrics.hpp"
+#include "silk/model_file.hpp"
+#include "silk/profile.hpp"
+
+namespace {
+
+using emscripten::val;
+
+std::string g_last_error;
+
+/// Runs `body` (which returns a val); on an exception returns null and keeps its message.
+template <class Body>
+val guarded(Body&& body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    g_last_error = e.what();
+  } catch (...) {
+    g_last_error = "the SILK core failed with an unknown error";
+  }
+  return val::null();
+}
+
+std::string last_error() { return g_last_error; }
+
+// ---- typed arrays -------------------------------------------------------------------------
+
+/// A JavaScript typed array holding a copy of `values` (Float64Array for double, ...).
+template <class T>
+val typed_array(const std::vector<T>& values) {
+  return val(emscripten::typed_memory_view(values.size(), values.data())).call<val>("slice");
+}
+
+std::vector<double> flat_rotations(const std::vector<silk::dquat>& rotations) {
+  std::vector<double> out;
+  out.reserve(rotations.size() * 4);
+  for (const silk::dquat& q : rotations) out.insert(out.end(), {q.w, q.x, q.y, q.z});
+  return out;
+}
+
+std::vector<double> flat_positions(const std::vector<silk::dvec3>& positions) {
+  std::vector<double> out;
+  out.reserve(positions.size() * 3);
+  for (const silk::dvec3& p : positions) out.insert(out.end(), {p.x, p.y, p.z});
+  return out;
+}
+
+/// The numbers of a JavaScript array or typed array, refused unless there are `expected`.
+template <class T>
+std::vector<T> numbers(const val& array, std::size_t expected, const std::string& what) {
+  std::vector<T> out = emscripten::convertJSArrayToNumberVector<T>(array);
+  if (out.size() != expected)
+    throw silk::Error(what + ": expected " + std::to_string(expected) + " numbers, found " + std::to_string(out.size()));
+  return out;
+}
+
+/// Poses of `frames` × `joints` from flat rotations (4 each) and, when given, positions (3 each).
+silk::Poses poses_from(const val& rotations, const val& positions, int frames, int joints, const std::string& what) {
+  silk::Poses p(frames, joints);
+  const std::size_t n = static_cast<std::size_t>(frames) * joints;
+  const std::vector<double> r = numbers<double>(rotations, 4 * n, what + " rotations");
+  for (std::size_t i = 0; i < n; ++i) p.rotations[i] = silk::dquat(r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]);
+  if (!positions.isUndefined() && !positions.isNull()) {
+    const std::vector<double> t = numbers<double>(positions, 3 * n, what + " positions");
+    for (std::size_t i = 0; i < n; ++i) p.positions[i] = silk::dvec3(t[3 * i], t[3 * i + 1], t[3 * i + 2]);
+  }
+  return p;
+}
+
+// ---- clips --------------------------------------------------------------------------------
+
+std::string channel_names(const silk::Joint& joint) {
+  std::string out;
+  for (const silk::Channel& c : joint.channels) {
+    if (!out.empty()) out += ' ';
+    out += "XYZ"[static_cast<int>(c.axis)];
+    out += c.kind == silk::Channel::Kind::Position ? "position" : "rotation";
+  }
+  return out;
+}
+
+bool has_channel(const silk::Joint& joint, silk::Channel::Kind kind) {
+  for (const silk::Channel& c : joint.channels)
+    if (c.kind == kind) return true;
+  return false;
+}
+
+/// A clip, with the BVH text it came from (shared by the clips in-betweened from it) so that
+/// toBvh() reprints only the frames that changed and keeps every other byte.
+class ClipHandle {
+ public:
+  ClipHandle(silk::Clip clip, std::string name, std::shared_ptr<const std::string> source)
+      : clip_(std::move(clip)), name_(std::move(name)), source_(std::move(source)),
+        rewrite_(static_cast<std::size_t>(clip_.frames()), false) {
+    try {
+      profile_ = silk::match_profile(clip_.skeleton);
+    } catch (const silk::Error& e) {
+      profile_.name = "none";  // no hips found: interpolation still works, SILK cannot
+      profile_.message = e.what();
+    }
+  }
+
+  const silk::Clip& clip() const { return clip_; }
+  std::string name() const { return name_; }
+
+  /// The in-betweened clip: same source text, and the filled frames reprinted too.
+  ClipHandle derived(silk::Clip clip, const std::vector<bool>& filled) const {
+    ClipHandle out(*this);
+    out.clip_ = std::move(clip);
+    for (std::size_t f = 0; f < filled.size(); ++f) out.rewrite_[f] = out.rewrite_[f] || filled[f];
+    return out;
+  }
+
+  int joint_count() const { return clip_.skeleton.size(); }
+  int frame_count() const { return clip_.frames(); }
+  double frame_time() const { return clip_.frame_time; }
+
+  val names() const {
+    val out = val::array();
+    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", j.name);
+    return out;
+  }
+  val parents() const { return typed_array(clip_.skeleton.parents()); }
+  val offsets() const {
+    std::vector<silk::dvec3> offsets;
+    for (const silk::Joint& j : clip_.skeleton.joints) offsets.push_back(j.offset);
+    return typed_array(flat_positions(offsets));
+  }
+  val channels() const {
+    val out = val::array();
+    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", channel_names(j));
+    return out;
+  }
+  val profile() const {
+    val out = val::object();
+    out.set("name", profile_.name);
+    out.set("known", profile_.known);
+    out.set("hip", profile_.hip);
+    out.set("forward", typed_array(std::vector<double>{profile_.forward.x, profile_.forward.y, profile_.forward.z}));
+    out.set("message", profile_.message);
+    return out;
+  }
+
+  // Whole clips are copied out: guarded, as a long one may not fit in memory.
+  val local_rotations() const { return guarded([&] { return typed_array(flat_rotations(clip_.local.rotations)); }); }
+  val local_positions() const { return guarded([&] { return typed_array(flat_positions(clip_.local.positions)); }); }
+  /// Forward kinematics, for display: {rotations, positions} of every joint in the world.
+  val global_poses() const {
+    return guarded([&] {
+      const silk::Poses g = silk::forward_kinematics(clip_.skeleton, clip_.local);
+      val out = val::object();
+      out.set("rotations", typed_array(flat_rotations(g.rotations)));
+      out.set("positions", typed_array(flat_positions(g.positions)));
+      return out;
+    });
+  }
+
+  /// Replaces every frame's local poses. A value a BVH file cannot hold is refused (a
+  /// non-finite number; a joint without position channels whose position is not its OFFSET; a
+  /// joint without rotation channels that is rotated); frames that changed are reprinted by
+  /// toBvh(). Positions may be omitted (undefined): they stay as they are.
+  val set_local(const val& rotations, const val& positions) {
+    return guarded([&] {
+      silk::Poses next = poses_from(rotations, positions, clip_.frames(), joint_count(), name_ + ": local");
+      if (positions.isUndefined() || positions.isNull()) next.positions = clip_.local.positions;
+      std::vector<bool> rewrite = rewrite_;
+      for (int f = 0; f < next.frames; ++f) {
+        for (int j = 0; j < next.joints; ++j) check_pose(next, f, j);
+        for (int j = 0; j < next.joints && !rewrite[f]; ++j)
+          rewrite[f] = next.rotation(f, j) != clip_.local.rotation(f, j) || next.position(f, j) != clip_.local.position(f, j);
+      }
+      clip_.local = std::move(next);  // only once every frame passed
+      rewrite_ = std::move(rewrite);
+      return val(true);
+    });
+  }
+
+  /// BVH text: the source text with the changed frames reprinted, or, when `fresh` (or for a
+  /// clip that came from no text), the whole clip printed anew.
+  val to_bvh(bool fresh) const {
+    return guarded([&] {
+      return val(source_ && !fresh ? silk::write_bvh_over(*source_, clip_, rewrite_) : silk::write_bvh(clip_));
+    });
+  }
+
+  ClipHandle copy() const { return *this; }
+
+ private:
+  void check_pose(silk::Poses& next, int f, int j) const {
+    const silk::Joint& joint = clip_.skeleton.joints[static_cast<std::size_t>(j)];
+    silk::dquat& q = next.rotation(f, j);
+    silk::dvec3& p = next.position(f, j);
+    const std::string where = name_ + ": frame " + std::to_string(f) + ", joint '" + joint.name + "'";
+    if (!std::isfinite(q.w + q.x + q.y + q.z) || !std::isfinite(p.x + p.y + p.z))
+      throw silk::Error(where + ": the pose is not finite");
+    if (std::abs(glm::length(q) - 1.0) > 1e-3) throw silk::Error(where + ": the rotation is not a unit quaternion");
+    // What a file cannot hold must be what it implies; within a tolerance (a float32 round
+    // trip is no change), and then exactly, so that FK and the file agree.
+    if (!has_channel(joint, silk::Channel::Kind::Position)) {
+      if (glm::length(p - joint.offset) > 1e-4 * std::max(1.0, glm::length(joint.offset)))
+        throw silk::Error(where + ": the joint has no position channels, so its position is its OFFSET");
+      p = joint.offset;
+    }
+    if (!has_channel(joint, silk::Channel::Kind::Rotation)) {
+      if (std::abs(q.w) < 1.0 - 1e-6) throw silk::Error(where + ": the joint has no rotation channels, so it cannot rotate");
+      q = silk::dquat(1, 0, 0, 0);
+    }
+  }
+
+  silk::Clip clip_;
+  std::string name_;
+  std::shared_ptr<const std::string> source_;
+  std::vector<bool> rewrite_;
+  silk::SkeletonProfile profile_;
+};
+
+val parse_bvh(std::string text, const std::string& name) {
+  return guarded([&] {
+    auto source = std::make_shared<const std::string>(std::move(text));
+    silk::Clip clip = silk::parse_bvh(*source, name);
+    return val(ClipHandle(std::move(clip), name, std::move(source)));
+  });
+}
+
+// ---- models and in-betweening -------------------------------------------------------------
+
+/// A parsed .safetensors model, shared by the engines made from it.
+struct ModelHandle {
+  std::shared_ptr<const silk::SilkModel> model;
+
+  val info() const {
+    const silk::SilkModel& m = *model;
+    val out = val::object();
+    out.set("source", m.source);
+    out.set("preset", m.preset);
+    out.set("profile", m.profile_name);
+    out.set("joints", static_cast<int>(m.joints.size()));
+    out.set("context", m.context);
+    out.set("velocityMode", silk::to_string(m.velocity_mode));
+    out.set("layers", m.network.layers);
+    out.set("heads", m.network.heads);
+    out.set("dModel", m.network.d_model);
+    out.set("dFF", m.network.d_ff);
+    out.set("dIn", m.network.d_in);
+    out.set("dOut", m.network.d_out);
+    out.set("training", m.training.dump());
+    return out;
+  }
+};
+
+val parse_model(const std::string& bytes, const std::string& name) {
+  return guarded([&] {
+    return val(ModelHandle{std::make_shared<const silk::SilkModel>(silk::parse_model_file(bytes, name))});
+  });
+}
+
+std::vector<int> keys_from(const val& keys) { return emscripten::convertJSArrayToNumberVector<int>(keys); }
+
+/// {clip, filled: Uint8Array (per frame, 1 where in-betweened), gaps: Int32Array (start key,
+/// target) pairs, ms: the core's time}.
+val result_object(const ClipHandle& input, silk::InbetweenResult&& r, double ms) {
+  std::vector<std::uint8_t> filled(r.filled.begin(), r.filled.end());
+  std::vector<int> gaps;
+  for (const silk::Gap& g : r.gaps) gaps.insert(gaps.end(), {g.start_key, g.target});
+  val out = val::object();
+  out.set("filled", typed_array(filled));
+  out.set("gaps", typed_array(gaps));
+  out.set("ms", ms);
+  out.set("clip", val(input.derived(std::move(r.clip), r.filled)));
+  return out;
+}
+
+/// One method with its network built once (for up to max_gap frames), kept between runs: an
+/// animator moving keys re-in-betweens many times.
+class EngineHandle {
+ public:
+  EngineHandle(std::shared_ptr<const silk::SilkModel> model, const silk::InbetweenOptions& options)
+      : model_(std::move(model)), inbetweener_(with_model(options, model_.get())) {}
+
+  val run(const ClipHandle& clip, const val& keys) {
+    return guarded([&] {
+      const auto started = std::chrono::steady_clock::now();
+      silk::InbetweenResult r = inbetweener_.run(clip.clip(), keys_from(keys));
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+      return result_object(clip, std::move(r), ms);
+    });
+  }
+
+ private:
+  static silk::InbetweenOptions with_model(silk::InbetweenOptions options, const silk::SilkModel* model) {
+    options.model = model;
+    return options;
+  }
+
+  std::shared_ptr<const silk::SilkModel> model_;  // before the inbetweener, which points into it
+  silk::Inbetweener inbetweener_;
+};
+
+/// `model` may be null for interp and zero.
+val create_engine(const val& model, const std::string& method, int max_gap) {
+  return guarded([&] {
+    silk::InbetweenOptions options;
+    options.method = silk::parse_inbetween_method(method);
+    options.max_gap = max_gap;
+    std::shared_ptr<const silk::SilkModel> m;
+    if (!model.isNull() && !model.isUndefined()) m = model.as<const ModelHandle&>().model;
+    return val(EngineHandle(std::move(m), options));
+  });
+}
+
+/// A SILK run whose network runs in JavaScript (ONNX Runtime Web): tokens() out, apply() in.
+class StepsHandle {
+ public:
+  StepsHandle(std::shared_ptr<const silk::SilkModel> model, const ClipHandle& clip, const std::vector<int>& keys,
+              int max_gap)
+      : model_(std::move(model)), input_(std::make_shared<const ClipHandle>(clip)),
+        steps_(*model_, input_->clip(), keys, max_gap),
+        started_(std::chrono::steady_clock::now()) {}
+
+  bool done() const { return steps_.done(); }
+  int token_count() const { return steps_.token_count(); }
+  val tokens() const { return typed_array(steps_.tokens()); }
+  val apply(const val& output) {
+    return guarded([&] {
+      const std::size_t expected = static_cast<std::size_t>(token_count()) * model_->network.d_out;
+      steps_.apply(numbers<float>(output, expected, "the network's output").data());
+      return val(true);
+    });
+  }
+  /// The result, once done() (ms: from the start to now, the network's time included).
+  val result() {
+    return guarded([&] {
+      if (!done()) throw silk::Error("the run has gaps left to fill");
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count();
+      return result_object(*input_, steps_.take_result(), ms);
+    });
+  }
+
+ private:
+  // The steps read both until the last gap; on the heap, so that moving this handle keeps them.
+  std::shared_ptr<const silk::SilkModel> model_;
+  std::shared_ptr<const ClipHandle> input_;  // a copy: JavaScript may dispose of its clip meanwhile
+  silk::InbetweenSteps steps_;
+  std::chrono::steady_clock::time_point started_;
+};
+
+val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap) {
+  return guarded([&] {
+    return val(StepsHandle(model.model, clip, keys_from(keys), max_gap));
+  });
+}
+
+val parse_keys(const std::string& text, int frames) {
+  return guarded([&] { return typed_array(silk::parse_keys(text, frames)); });
+}
+
+// ---- metrics (global poses of S windows × L frames, window-major) --------------------------
+
+int frames_of(const val& array, int joints, int per_joint, const char* metric) {
+  const int n = array["length"].as<int>();
+  if (joints <= 0 || n <= 0 || n % (joints * per_joint) != 0)
+    throw silk::Error(std::string(metric) + ": " + std::to_string(n) + " numbers are not whole frames of " +
+                      std::to_string(joints) + " joints");
+  return n / (joints * per_joint);
+}
+
+val l2q(const val& truth, const val& prediction, int joints) {
+  return guarded([&] {
+    const int frames = frames_of(truth, joints, 4, "L2Q");
+    return val(silk::l2q(poses_from(truth, val::undefined(), frames, joints, "L2Q truth"),
+                         poses_from(prediction, val::undefined(), frames, joints, "L2Q prediction")));
+  });
+}
+
+val l2p(const val& truth, const val& prediction, int joints, const val& std_per_coordinate) {
+  return guarded([&] {
+    const int frames = frames_of(truth, joints, 3, "L2P");
+    silk::Poses t(frames, joints), p(frames, joints);
+    const std::size_t n = static_cast<std::size_t>(frames) * joints;
+    const std::vector<double> a = numbers<double>(truth, 3 * n, "L2P truth");
+    const std::vector<double> b = numbers<double>(prediction, 3 * n, "L2P prediction");
+    const std::vector<double> s = numbers<double>(std_per_coordinate, 3 * static_cast<std::size_t>(joints), "L2P std");
+    std::vector<silk::dvec3> sigma;
+    for (int j = 0; j < joints; ++j) sigma.emplace_back(s[3 * j], s[3 * j + 1], s[3 * j + 2]);
+    for (std::size_t i = 0; i < n; ++i) {
+      t.positions[i] = silk::dvec3(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
+      p.positions[i] = silk::dvec3(b[3 * i], b[3 * i + 1], b[3 * i + 2]);
+    }
+    return val(silk::l2p(t, p, sigma));
+  });
+}
+
+val npss(const val& truth, const val& prediction, int joints, int window_length) {
+  return guarded([&] {
+    const int frames = frames_of(truth, joints, 4, "NPSS");
+    return val(silk::npss(poses_from(truth, val::undefined(), frames, joints, "NPSS truth"),
+                          poses_from(prediction, val::undefined(), frames, joints, "NPSS prediction"), window_length));
+  });
+}
+
+}  // namespace
+
+EMSCRIPTEN_BINDINGS(silk_core) {
+  using namespace emscripten;
+  function("lastError", &last_error);
+  function("parseBvh", &parse_bvh);
+  function("parseModel", &parse_model);
+  function("parseKeys", &parse_keys);
+  function("createEngine", &create_engine);
+  function("createSteps", &create_steps);
+  function("l2q", &l2q);
+  function("l2p", &l2p);
+  function("npss", &npss);
+
+  class_<ClipHandle>("Clip")
+      .function("name", &ClipHandle::name)
+      .function("jointCount", &ClipHandle::joint_count)
+      .function("frameCount", &ClipHandle::frame_count)
+      .function("frameTime", &ClipHandle::frame_time)
+      .function("names", &ClipHandle::names)
+      .function("parents", &ClipHandle::parents)
+      .function("offsets", &ClipHandle::offsets)
+      .function("channels", &ClipHandle::channels)
+      .function("profile", &ClipHandle::profile)
+      .function("localRotations", &ClipHandle::local_rotations)
+      .function("localPositions", &ClipHandle::local_positions)
+      .function("globalPoses", &ClipHandle::global_poses)
+      .function("setLocal", &ClipHandle::set_local)
+      .function("toBvh", &ClipHandle::to_bvh)
+      .function("copy", &ClipHandle::copy);
+  class_<ModelHandle>("Model").function("info", &ModelHandle::info);
+  class_<EngineHandle>("Engine").function("run", &EngineHandle::run);
+  class_<StepsHandle>("Steps")
+      .function("done", &StepsHandle::done)
+      .function("tokenCount", &StepsHandle::token_count)
+      .function("tokens", &StepsHandle::tokens)
+      .function("apply", &StepsHandle::apply)
+      .function("result", &StepsHandle::result);
+}

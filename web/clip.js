@@ -1,0 +1,88 @@
+// A motion clip held by the wasm core. Poses leave and enter it as typed arrays, frame-major
+// (element f · joints + j): rotations as quaternions (w, x, y, z), positions in the file's
+// units (Bandai Namco and LaFAN1: centimetres), Y up.
+
+import { check, own, release } from './core.js';
+
+export class Clip {
+  #core;
+  #handle;
+  #skeleton = null;
+  #profile = null;
+
+  /** @internal Clips come from Silk.parseBvh() and Silk.inbetween(). */
+  constructor(core, handle) {
+    this.#core = core;
+    this.#handle = own(this, handle);
+  }
+
+  /** @internal The wasm handle, for the calls that take a clip. */
+  get handle() {
+    if (this.#handle === null) throw new Error('this clip has been disposed');
+    return this.#handle;
+  }
+
+  /** The name it was parsed under (error messages use it). */
+  get name() { return this.handle.name(); }
+  get frames() { return this.handle.frameCount(); }
+  /** Seconds per frame. */
+  get frameTime() { return this.handle.frameTime(); }
+  get duration() { return this.frames * this.frameTime; }
+
+  /**
+   * Joints in file order (a parent before its children): names, parents (-1 for the root),
+   * offsets (J·3) and each joint's BVH channels ("Xposition Yposition Zposition Zrotation ...").
+   */
+  get skeleton() {
+    if (!this.#skeleton) {
+      const h = this.handle;
+      this.#skeleton = Object.freeze({ names: h.names(), parents: h.parents(), offsets: h.offsets(), channels: h.channels() });
+    }
+    return this.#skeleton;
+  }
+
+  /**
+   * The skeleton profile it matched: { name, known, hip, forward, message }. known is false
+   * for a skeleton no trained model fits (name "heuristic", or "none" when not even the hips
+   * were found); message says why.
+   */
+  get profile() {
+    if (!this.#profile) this.#profile = Object.freeze(this.handle.profile());
+    return this.#profile;
+  }
+
+  /** Float64Array(F·J·4): each joint's rotation relative to its parent. */
+  localRotations() { return check(this.#core, this.handle.localRotations()); }
+  /** Float64Array(F·J·3): each joint's position in its parent's frame (its OFFSET where it has no position channels). */
+  localPositions() { return check(this.#core, this.handle.localPositions()); }
+
+  /** Forward kinematics: { rotations: Float64Array(F·J·4), positions: Float64Array(F·J·3) } in the world. */
+  globalPoses() { return check(this.#core, this.handle.globalPoses()); }
+  /** Float64Array(F·J·3): every joint's world position, for display. */
+  globalPositions() { return this.globalPoses().positions; }
+
+  /**
+   * Replaces the local poses of every frame (the layouts of localRotations() and
+   * localPositions(); positions may be left out). Throws when a value cannot be written to
+   * BVH: a non-finite number, a rotation that is not a unit quaternion, a joint without
+   * position channels moved away from its OFFSET, or a joint without rotation channels rotated.
+   */
+  setLocal(rotations, positions) {
+    check(this.#core, this.handle.setLocal(rotations, positions));
+  }
+
+  /**
+   * BVH text. A clip parsed from text gives that text back with only the frames that changed
+   * (in-betweened, or set by setLocal) reprinted; every other byte is the original's. With
+   * { fresh: true } every line is printed anew (same hierarchy and channels, 6 decimals).
+   */
+  toBvh({ fresh = false } = {}) { return check(this.#core, this.handle.toBvh(fresh)); }
+
+  clone() { return new Clip(this.#core, this.handle.copy()); }
+
+  /** Frees its wasm memory now (it is freed anyway once the clip is garbage). */
+  dispose() {
+    release(this, this.#handle);
+    this.#handle = null;
+  }
+}

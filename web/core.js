@@ -1,0 +1,73 @@
+// Loading the wasm core (web/dist/silk-core.mjs + .wasm, built by `scripts/build wasm`) and
+// the two conventions of its bindings (wasm/bindings.cpp): a call that fails returns null and
+// leaves its message in lastError(), and every object it returns is a handle on wasm memory
+// that must be deleted.
+
+import createSilkCore from './dist/silk-core.mjs';
+
+const isNode = typeof process !== 'undefined' && !!process.versions?.node;
+
+/** A URL from a URL or a string, relative to the page (browser) or the working folder (Node). */
+export function resolveUrl(url) {
+  return new URL(url, isNode ? `file://${process.cwd()}/` : globalThis.location?.href);
+}
+
+/**
+ * Bytes of a URL: read from disk for file: URLs (Node), fetched otherwise. Node's own fetch
+ * refuses file: URLs, and Emscripten 3.1.6's loader would use it, so Node always comes here.
+ */
+export async function loadBytes(url) {
+  url = resolveUrl(url);
+  if (url.protocol === 'file:') {
+    const { readFile } = await import(/* webpackIgnore: true */ /* @vite-ignore */ 'node:fs/promises');
+    return new Uint8Array(await readFile(url));
+  }
+  const response = await fetch(url);
+  if (!response.ok) throw new Error(`${url}: ${response.status} ${response.statusText}`);
+  return new Uint8Array(await response.arrayBuffer());
+}
+
+let shared = null;  // the core every createSilk() without its own .wasm shares
+
+/**
+ * The wasm module. `wasmBinary` (bytes) or `wasmUrl` override where the .wasm comes from and
+ * give a module of their own; otherwise one module is shared, so that a clip parsed by one
+ * Silk object can be in-betweened by another (a handle only means something in its module).
+ */
+export function loadCore({ wasmBinary, wasmUrl } = {}) {
+  if (wasmBinary || wasmUrl) return instantiate(wasmBinary, wasmUrl);
+  shared ??= instantiate().catch((e) => {
+    shared = null;  // let a later call try again
+    throw e;
+  });
+  return shared;
+}
+
+async function instantiate(wasmBinary, wasmUrl) {
+  // Written out in full so that bundlers see the asset and ship it.
+  const url = wasmUrl ? resolveUrl(wasmUrl) : new URL('./dist/silk-core.wasm', import.meta.url);
+  if (!wasmBinary && (isNode || url.protocol === 'file:')) wasmBinary = await loadBytes(url);
+  return createSilkCore(wasmBinary ? { wasmBinary } : { locateFile: () => url.href });
+}
+
+/** The value of a core call, or the core's message as a thrown Error. */
+export function check(core, value) {
+  if (value === null) throw new Error(core.lastError());
+  return value;
+}
+
+// A wasm handle whose JavaScript owner is collected without dispose() is deleted here.
+const registry = new FinalizationRegistry((handle) => {
+  if (!handle.isDeleted()) handle.delete();
+});
+
+/** Ties `handle`'s lifetime to `owner`'s; release(owner, handle) deletes it at once. */
+export function own(owner, handle) {
+  registry.register(owner, handle, owner);
+  return handle;
+}
+
+export function release(owner, handle) {
+  registry.unregister(owner);
+  if (handle && !handle.isDeleted()) handle.delete();
+}

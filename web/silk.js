@@ -1,0 +1,183 @@
+// SILK motion in-betweening in JavaScript: the C++ core compiled to WebAssembly, for browsers
+// (main thread or worker) and Node.
+//
+//   import { createSilk } from 'silk-web';
+//   const silk = await createSilk();                       // the shipped model
+//   const clip = silk.parseBvh(text, 'walk.bvh');          // throws "walk.bvh:12: expected ..."
+//   const { clip: filled, gaps } = await silk.inbetween(clip, '0-9,40,80');
+//   download(filled.toBvh());
+//
+// Every clip and the Silk object hold wasm memory: dispose() frees it at once, and it is freed
+// anyway once they are garbage.
+
+import { Clip } from './clip.js';
+import { check, loadBytes, loadCore, own, release, resolveUrl } from './core.js';
+
+export { Clip };
+
+/** Where the shipped model lies in the package. */
+export const defaultModelUrl = new URL('../models/silk-small-bandai.safetensors', import.meta.url);
+
+const METHODS = ['silk', 'interp', 'zero'];
+
+/**
+ * Loads the core and the model.
+ *  modelBytes  the model's .safetensors (Uint8Array or ArrayBuffer); null: no model, only
+ *              the interp and zero methods
+ *  modelUrl    where to load the model from instead (default: the shipped model)
+ *  backend     'wasm' (the core's own engine) or 'ort' (ONNX Runtime Web runs the network)
+ *  onnxBytes, onnxUrl  the same model as .onnx, for 'ort' (default: modelUrl with .onnx)
+ *  ortWasmPaths  where ONNX Runtime Web's own .wasm files are served, when not beside it
+ *  maxGap      the longest gap SILK fills (default 120 frames)
+ *  wasmBinary, wasmUrl  where the core's .wasm comes from (default: beside this file)
+ */
+export async function createSilk(options = {}) {
+  const { backend = 'wasm', maxGap = 120 } = options;
+  if (backend !== 'wasm' && backend !== 'ort') throw new Error(`unknown backend '${backend}': expected wasm or ort`);
+  const core = await loadCore(options);
+
+  let modelBytes = options.modelBytes;
+  const modelUrl = resolveUrl(options.modelUrl ?? defaultModelUrl);
+  if (modelBytes === undefined) modelBytes = await loadModelBytes(modelUrl);
+  const model = modelBytes === null ? null : check(core, core.parseModel(bytesOf(modelBytes), modelName(options, modelUrl)));
+
+  let network = null;
+  if (backend === 'ort') {
+    try {
+      network = await ortNetwork(options, model, modelUrl);
+    } catch (e) {
+      model?.delete();
+      throw e;
+    }
+  }
+  return new Silk(core, model, network, backend, maxGap);
+}
+
+async function ortNetwork(options, model, modelUrl) {
+  if (!model) throw new Error("the 'ort' backend needs a model: give modelBytes or modelUrl");
+  const onnxUrl = resolveUrl(options.onnxUrl ?? modelUrl.href.replace(/\.safetensors$/, '.onnx'));
+  const onnxBytes = options.onnxBytes ?? await loadModelBytes(onnxUrl);
+  const { createOrtNetwork } = await import('./ort.js');
+  return createOrtNetwork(bytesOf(onnxBytes), { wasmPaths: options.ortWasmPaths });
+}
+
+async function loadModelBytes(url) {
+  try {
+    return await loadBytes(url);
+  } catch (e) {
+    throw new Error(`cannot load the model from ${url} (${e.message}): give modelBytes, or modelBytes: null for interpolation only`);
+  }
+}
+
+function modelName(options, url) {
+  if (options.modelName) return options.modelName;
+  return options.modelBytes ? 'the model' : decodeURIComponent(url.pathname.split('/').pop());
+}
+
+function bytesOf(data) {
+  return data instanceof Uint8Array ? data : new Uint8Array(data);
+}
+
+export class Silk {
+  #core;
+  #model;
+  #network;
+  #engines = new Map();  // method -> wasm engine, built once: re-in-betweening reuses its network
+  #maxGap;
+
+  /** @internal Use createSilk(). */
+  constructor(core, model, network, backend, maxGap) {
+    this.#core = core;
+    this.#model = model && own(this, model);
+    this.#network = network;
+    this.#maxGap = maxGap;
+    this.backend = backend;
+    /** The model's description ({ preset, profile, joints, context, velocityMode, ... }), or null. */
+    const info = model?.info();
+    this.model = info ? Object.freeze({ ...info, training: JSON.parse(info.training) }) : null;
+    /** The LaFAN1 benchmark metrics on global poses of S windows × L frames (window-major). */
+    this.metrics = Object.freeze({
+      /** Mean per-frame L2 distance of the global quaternions (Float64Array F·J·4 each). */
+      l2q: (truth, prediction, joints) => check(core, core.l2q(truth, prediction, joints)),
+      /** Mean per-frame L2 distance of the global positions (F·J·3 each), divided by std (J·3). */
+      l2p: (truth, prediction, joints, std) => check(core, core.l2p(truth, prediction, joints, std)),
+      /** NPSS of the global quaternions (F·J·4 each) in windows of windowLength frames. */
+      npss: (truth, prediction, joints, windowLength) => check(core, core.npss(truth, prediction, joints, windowLength)),
+    });
+  }
+
+  /** Parses BVH text; throws an Error with the reader's message ("name:line: expected ..."). */
+  parseBvh(text, name = 'clip.bvh') {
+    return new Clip(this.#core, check(this.#core, this.#core.parseBvh(text, name)));
+  }
+
+  /** Keys such as "0-9,40,80" as an Int32Array of frames; throws naming the bad item. */
+  parseKeys(text, frames) {
+    return check(this.#core, this.#core.parseKeys(text, frames));
+  }
+
+  /**
+   * Fills every gap between consecutive keys (frame numbers, increasing: an array, an
+   * Int32Array or text such as "0-9,40,80"). Resolves to { clip, filled, gaps, ms }: the new
+   * clip, a Uint8Array with 1 at each in-betweened frame, the gaps as { startKey, target,
+   * length }, and the milliseconds it took. options.method: 'silk' (default), 'interp' or 'zero'.
+   */
+  async inbetween(clip, keys, options = {}) {
+    const method = options.method ?? 'silk';
+    if (method !== 'silk' || !this.#network) return this.inbetweenSync(clip, keys, options);
+    const started = performance.now();
+    const core = this.#core;
+    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap));
+    try {
+      while (!steps.done()) check(core, steps.apply(await this.#network.run(steps.tokens(), steps.tokenCount())));
+      return this.#result(check(core, steps.result()), started);
+    } finally {
+      steps.delete();
+    }
+  }
+
+  /** inbetween() without a promise, for the wasm backend (and interp or zero on either). */
+  inbetweenSync(clip, keys, options = {}) {
+    const method = options.method ?? 'silk';
+    if (!METHODS.includes(method)) throw new Error(`unknown method '${method}': expected silk, interp or zero`);
+    if (method === 'silk' && this.#network) throw new Error("the 'ort' backend runs its network asynchronously: use inbetween()");
+    const started = performance.now();
+    const result = check(this.#core, this.#engine(method).run(clip.handle, this.#keys(clip, keys)));
+    return this.#result(result, started);
+  }
+
+  /** Frees the model and the networks (clips are freed by their own dispose()). */
+  dispose() {
+    release(this, this.#model);  // and forgets the engines' registrations: they go here
+    for (const engine of this.#engines.values()) engine.delete();
+    this.#engines.clear();
+    this.#model = null;
+    this.#network?.dispose();
+    this.#network = null;
+  }
+
+  #engine(method) {
+    let engine = this.#engines.get(method);
+    if (!engine) {
+      if (method === 'silk') this.#requireModel();
+      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap)));
+      this.#engines.set(method, engine);
+    }
+    return engine;
+  }
+
+  #requireModel() {
+    if (!this.#model) throw new Error("no model is loaded: createSilk() with a model, or method 'interp'");
+    return this.#model;
+  }
+
+  #keys(clip, keys) {
+    return typeof keys === 'string' ? this.parseKeys(keys, clip.frames) : Int32Array.from(keys);
+  }
+
+  #result({ clip, filled, gaps, ms }, started) {
+    const list = [];
+    for (let i = 0; i < gaps.length; i += 2) list.push({ startKey: gaps[i], target: gaps[i + 1], length: gaps[i + 1] - gaps[i] - 1 });
+    return { clip: new Clip(this.#core, clip), filled, gaps: list, ms: performance.now() - started, coreMs: ms };
+  }
+}
