@@ -65,7 +65,7 @@ set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # GCC 12 warns about its own AVX-512 intrinsics as Eigen inlines them (a known false positive).
 # clang (the fuzz and wasm builds) has no such warning, and -Werror refuses an unknown one.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES
-                            COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+                            COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
 
 if(EMSCRIPTEN)
   add_subdirectory(wasm)
