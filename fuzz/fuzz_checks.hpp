@@ -16,7 +16,9 @@
 
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
+#include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/model_file.hpp"
 #include "silk/profile.hpp"
 
 namespace silk::fuzz {
@@ -212,6 +214,39 @@ inline std::string check_info(std::string_view text) {
     for (std::size_t i = 0; i < global.positions.size(); ++i)
       if (!finite(global.positions[i]) || !finite(global.rotations[i]))
         return "forward_kinematics gave a non-finite pose from finite ones, at pose " + std::to_string(i);
+  return "";
+}
+
+// parse_keys on arbitrary text, for a clip of 300 frames: what it returns are increasing
+// frames of the clip, at least two of them; anything else is refused naming the keys.
+inline std::string check_keys(std::string_view data) {
+  const std::string text(data);
+  constexpr int kFrames = 300;
+  std::vector<int> keys;
+  std::string problem;
+  if (!returns_or_refuses("parse_keys", "keys '", problem, [&] { keys = parse_keys(text, kFrames); }))
+    return problem;
+  if (keys.size() < 2) return "parse_keys returned fewer than two keys";
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    if (keys[i] < 0 || keys[i] >= kFrames) return "parse_keys returned a frame outside the clip";
+    if (i > 0 && keys[i] <= keys[i - 1]) return "parse_keys returned keys that do not increase";
+  }
+  return "";
+}
+
+// parse_model_file on arbitrary bytes: it returns a model whose sizes fit its skeleton and
+// whose network can be built, or refuses naming the file.
+inline std::string check_model_file(std::string_view data) {
+  const std::string source = "fuzz.safetensors";
+  SilkModel model;
+  std::string problem;
+  if (!returns_or_refuses("parse_model_file", source + ": ", problem, [&] { model = parse_model_file(data, source); }))
+    return problem;
+  const FeatureLayout layout{static_cast<int>(model.joints.size())};
+  if (model.network.d_in != layout.input_size() || model.network.d_out != layout.output_size())
+    return "parse_model_file accepted sizes that do not fit the skeleton";
+  if (!returns_or_refuses("Transformer", "", problem, [&] { Transformer(model.network, model.tensors, 4); }))
+    return problem.empty() ? "the network of an accepted model file cannot be built" : problem;
   return "";
 }
 

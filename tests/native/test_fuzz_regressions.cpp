@@ -29,6 +29,8 @@ const std::map<std::string, Check>& harnesses() {
       {"fuzz_bvh_reader", &silk::fuzz::check_parse},
       {"fuzz_bvh_roundtrip", &silk::fuzz::check_round_trip},
       {"fuzz_bvh_info", &silk::fuzz::check_info},
+      {"fuzz_keys", &silk::fuzz::check_keys},
+      {"fuzz_model_file", &silk::fuzz::check_model_file},
   };
   return all;
 }
@@ -76,6 +78,11 @@ TEST_CASE("the fuzz properties catch what they are meant to catch") {
   CHECK(silk::fuzz::check_info(good) == "");
   CHECK(silk::fuzz::check_parse("") == "");            // refused: the empty file
   CHECK(silk::fuzz::check_parse("HIERARCHY") == "");   // refused: truncated
+  for (const char* keys : {"0-9,40,80", "0,299", "9,3", "x", "", "0-400"}) CHECK(silk::fuzz::check_keys(keys) == "");
+  const std::string model = silk::test::read_text(silk::test::source_path("models/fixtures/tiny.safetensors"));
+  CHECK(silk::fuzz::check_model_file(model) == "");
+  CHECK(silk::fuzz::check_model_file(model.substr(0, model.size() / 2)) == "");  // refused: truncated
+  CHECK(silk::fuzz::check_model_file("") == "");
 
   std::string problem;
   CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "in:", problem, [] { throw silk::Error("in:1: no"); }));
