@@ -12,9 +12,18 @@
 namespace silk {
 namespace {
 
+// The user's keys as a message shows them: control bytes as '?' (a message is one line a
+// person reads), and cut short when long.
+std::string shown(const std::string& text) {
+  std::string out = text.substr(0, 80);
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  return text.size() > 80 ? out + "..." : out;
+}
+
 int parse_frame(const std::string& item, const std::string& text) {
   if (item.empty() || item.size() > 9 || !std::all_of(item.begin(), item.end(), [](unsigned char c) { return std::isdigit(c); }))
-    throw Error("keys '" + text + "': expected a frame number, found '" + item + "'");
+    throw Error("keys '" + shown(text) + "': expected a frame number, found '" + shown(item) + "'");
   return std::stoi(item);
 }
 
@@ -93,17 +102,17 @@ std::vector<int> parse_keys(const std::string& text, int frames) {
     const std::size_t dash = item.find('-');
     const int first = parse_frame(item.substr(0, dash), text);
     const int last = dash == std::string::npos ? first : parse_frame(item.substr(dash + 1), text);
-    if (last < first) throw Error("keys '" + text + "': the range '" + item + "' runs backwards");
+    if (last < first) throw Error("keys '" + shown(text) + "': the range '" + shown(item) + "' runs backwards");
     if (last >= frames)
-      throw Error("keys '" + text + "': frame " + std::to_string(last) + " is past the clip's last frame (" +
+      throw Error("keys '" + shown(text) + "': frame " + std::to_string(last) + " is past the clip's last frame (" +
                   std::to_string(frames - 1) + ")");
     if (!keys.empty() && first <= keys.back())
-      throw Error("keys '" + text + "': '" + item + "' does not come after frame " + std::to_string(keys.back()) +
+      throw Error("keys '" + shown(text) + "': '" + shown(item) + "' does not come after frame " + std::to_string(keys.back()) +
                   " (keys must increase)");
     for (int k = first; k <= last; ++k) keys.push_back(k);
     begin = comma + 1;
   }
-  if (keys.size() < 2) throw Error("keys '" + text + "': at least two keys are needed for a gap");
+  if (keys.size() < 2) throw Error("keys '" + shown(text) + "': at least two keys are needed for a gap");
   return keys;
 }
 
