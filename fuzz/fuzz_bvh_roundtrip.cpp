@@ -1,17 +1,7 @@
 // libFuzzer harness: read -> write -> read keeps every number to print precision; writing is a fixed point.
 // The property is silk::fuzz::check_round_trip (fuzz_checks.hpp); scripts/fuzz runs this harness.
-#include <cstdint>
-#include <cstdio>
-#include <cstdlib>
-
 #include "fuzz_checks.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string problem =
-      silk::fuzz::check_round_trip(std::string_view(reinterpret_cast<const char*>(data), size));
-  if (!problem.empty()) {
-    std::fprintf(stderr, "fuzz_bvh_roundtrip: %s\n", problem.c_str());
-    std::abort();
-  }
-  return 0;
+  return silk::fuzz::run_harness("fuzz_bvh_roundtrip", &silk::fuzz::check_round_trip, data, size);
 }

@@ -8,6 +8,9 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <new>
 #include <string>
@@ -248,6 +251,18 @@ inline std::string check_model_file(std::string_view data) {
   if (!returns_or_refuses("Transformer", "", problem, [&] { Transformer(model.network, model.tensors, 4); }))
     return problem.empty() ? "the network of an accepted model file cannot be built" : problem;
   return "";
+}
+
+// The body of every harness: run `check` on libFuzzer's input; a broken contract is a crash
+// that libFuzzer records, with the sentence that says what broke.
+inline int run_harness(const char* harness, std::string (*check)(std::string_view), const std::uint8_t* data,
+                       std::size_t size) {
+  const std::string problem = check(std::string_view(reinterpret_cast<const char*>(data), size));
+  if (!problem.empty()) {
+    std::fprintf(stderr, "%s: %s\n", harness, problem.c_str());
+    std::abort();
+  }
+  return 0;
 }
 
 }  // namespace silk::fuzz
