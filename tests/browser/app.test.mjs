@@ -1,0 +1,286 @@
+// The web app (web/app/) end to end in Debian's Chromium (headless, software WebGL): the sample
+// renders; a Bandai Namco test take uploaded through the file picker gets keys set on the
+// timeline, SILK's in-between differs from interpolation, and the downloaded BVH parses in the
+// core (Node side); drag-and-drop loads a file; a malformed file and an unknown skeleton give
+// messages and leave the page working; a 200 MiB file, a binary file and a million tiny frames
+// each give a clear message while the page's thread is never blocked for more than 100 ms.
+// Screenshots go to build/browser-artifacts/.
+//
+//   node --test tests/browser/            (needs /usr/bin/chromium and web/dist: scripts/build wasm)
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { after, before, test } from 'node:test';
+
+import { createSilk } from '../../web/silk.js';
+import { open, openApp, root, screenshot } from './browser.mjs';
+
+const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
+const malformed = path.join(root, 'tests/data/malformed/non_numeric.bvh');
+let env, page, silk, tmp;
+
+before(async () => {
+  env = await open();
+  page = env.page;
+  silk = await createSilk();
+  tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'silk-browser-'));
+  await openApp(page, env.url);
+});
+
+after(async () => {
+  await env?.close();
+  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
+});
+
+const state = () => page.evaluate(() => window.silkApp.state());
+const idle = () => page.evaluate(() => window.silkApp.idle());
+
+/** Loads a file through the file picker and waits until the page has dealt with it. */
+async function upload(file) {
+  await page.setInputFiles('#file', file);
+  await page.waitForTimeout(50);  // the change event starts the load
+  await idle();
+}
+
+/**
+ * The same through the DevTools protocol with the file's path: Chromium reads it from disk.
+ * (playwright's setInputFiles sends a file under 50 MB as bytes that the page's thread decodes
+ * itself, a long task of the test's own, not of the app.)
+ */
+async function uploadPath(file) {
+  const cdp = await page.context().newCDPSession(page);
+  const { root: doc } = await cdp.send('DOM.getDocument');
+  const { nodeId } = await cdp.send('DOM.querySelector', { nodeId: doc.nodeId, selector: '#file' });
+  await cdp.send('DOM.setFileInputFiles', { nodeId, files: [file] });
+  await cdp.detach();
+  await page.waitForTimeout(50);
+  await idle();
+}
+
+/** Clicks (or drags across) frames of the timeline's key lane. */
+async function timelineFrame(frame) {
+  return page.evaluate((f) => {
+    const canvas = document.getElementById('timeline'), r = canvas.getBoundingClientRect();
+    const frames = window.silkApp.state().clip.frames, pad = 8;
+    return { x: r.left + pad + ((f + 0.5) / frames) * (r.width - 2 * pad), y: r.top + 20 + 18 };
+  }, frame);
+}
+
+async function download() {
+  const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
+  const target = path.join(tmp, file.suggestedFilename());
+  await file.saveAs(target);
+  return { name: file.suggestedFilename(), text: fs.readFileSync(target, 'utf8') };
+}
+
+/** Watches the page's thread: the longest task (Long Tasks API) and the longest pause of a 10 ms timer. */
+async function startProbe() {
+  await page.evaluate(() => {
+    const p = (window.__probe ??= { longest: 0, gap: 0, last: performance.now() });
+    p.longest = 0;
+    p.gap = 0;
+    p.last = performance.now();
+    if (!p.observer) {
+      p.observer = new PerformanceObserver((list) => {
+        for (const e of list.getEntries()) p.longest = Math.max(p.longest, e.duration);
+      });
+      p.observer.observe({ type: 'longtask' });
+      setInterval(() => {
+        const now = performance.now();
+        p.gap = Math.max(p.gap, now - p.last);
+        p.last = now;
+      }, 10);
+    }
+  });
+}
+
+async function probe() {
+  await page.waitForTimeout(300);  // let a last long task be reported
+  return page.evaluate(() => ({ longest: window.__probe.longest, gap: window.__probe.gap }));
+}
+
+test('the sample clip renders with its in-between', async () => {
+  const s = await state();
+  assert.equal(s.clip.name, 'dataset-2_walk_normal_001.bvh');
+  assert.equal(s.clip.fits, true);
+  assert.equal(s.result.method, 'silk');
+  assert.ok(s.result.gaps.length >= 1, 'the default keys make gaps');
+  const pixels = await page.evaluate(() => window.silkApp.pixelStats());
+  assert.ok(pixels.drawn > 0.02 * pixels.width * pixels.height, `the canvas is not blank (${JSON.stringify(pixels)})`);
+  assert.ok(pixels.figure > 300, `the figures are drawn (${JSON.stringify(pixels)})`);
+  assert.match(await page.textContent('#status'), /SILK: \d+ frames in \d+ gaps?, [\d.]+ ms in the worker/);
+  assert.deepEqual(env.errors, []);
+  await screenshot(page, 'sample');
+});
+
+test('a test take: keys on the timeline, SILK differs from interpolation, the BVH downloads and parses', async () => {
+  assert.ok(fs.existsSync(testTake), `${testTake} is missing: run scripts/unpack-data`);
+  await upload(testTake);
+  let s = await state();
+  assert.equal(s.clip.name, path.basename(testTake));
+  // Clear the keys, drag over frames 0-9 (context), click frame 40 (the target).
+  await page.click('#keys-clear');
+  await idle();
+  const a = await timelineFrame(0), b = await timelineFrame(9), c = await timelineFrame(40);
+  await page.mouse.move(a.x, a.y);
+  await page.mouse.down();
+  await page.mouse.move((a.x + b.x) / 2, a.y, { steps: 3 });
+  await page.mouse.move(b.x, b.y, { steps: 3 });
+  await page.mouse.up();
+  await page.mouse.click(c.x, c.y);
+  await page.waitForTimeout(50);
+  await idle();
+  s = await state();
+  assert.equal(s.keys, '0-9,40');
+  assert.deepEqual(s.result.gaps, [{ startKey: 9, target: 40, length: 30 }]);
+  assert.equal(s.result.method, 'silk');
+  await screenshot(page, 'test-take-silk');
+  const silkBvh = await download();
+  assert.match(silkBvh.name, /-silk\.bvh$/);
+
+  await page.check('input[name=method][value=interp]');
+  await idle();
+  assert.equal((await state()).result.method, 'interp');
+  const interpBvh = await download();
+
+  // Node side: both files parse in the core; keys equal the take, the gap differs.
+  const take = silk.parseBvh(fs.readFileSync(testTake, 'utf8'), 'take.bvh');
+  const bySilk = silk.parseBvh(silkBvh.text, silkBvh.name), byInterp = silk.parseBvh(interpBvh.text, interpBvh.name);
+  assert.equal(bySilk.frames, take.frames);
+  const J = take.skeleton.names.length;
+  const P = take.globalPositions(), S = bySilk.globalPositions(), I = byInterp.globalPositions();
+  const maxDiff = (X, Y, f0, f1) => {
+    let m = 0;
+    for (let i = f0 * J * 3; i < f1 * J * 3; ++i) m = Math.max(m, Math.abs(X[i] - Y[i]));
+    return m;
+  };
+  assert.ok(maxDiff(S, P, 0, 10) < 1e-3 && maxDiff(S, P, 40, 41) < 1e-3, 'the keys are the take\'s');
+  assert.ok(maxDiff(S, I, 10, 40) > 1, `SILK's frames differ from interpolation (${maxDiff(S, I, 10, 40)} cm)`);
+  assert.ok(maxDiff(S, P, 41, take.frames) < 1e-3, 'frames after the last key are the take\'s');
+  await page.check('input[name=method][value=silk]');
+  await idle();
+});
+
+test('the IK toggle shows only where the package has silk.ikModes, and passes the mode', async () => {
+  const s = await state();
+  const box = page.locator('#ik-box');
+  if (!s.ikModes) {
+    assert.equal(await box.isVisible(), false);
+    return;
+  }
+  assert.equal(await box.isVisible(), true);
+  const options = await page.$$eval('#ik option', (list) => list.map((o) => o.value));
+  assert.deepEqual(options, s.ikModes);
+  for (const mode of s.ikModes) {
+    const runs = (await state()).runs;
+    await page.selectOption('#ik', mode);
+    await page.waitForTimeout(50);
+    await idle();
+    const after = await state();
+    assert.ok(after.runs > runs, `choosing IK '${mode}' in-betweens again`);
+    assert.equal(after.result.method, 'silk');
+    assert.ok(!after.messages.some((m) => m.level === 'error'), JSON.stringify(after.messages));
+  }
+});
+
+test('a malformed file shows the reader\'s message and the page keeps working', async () => {
+  const before = await state();
+  await upload(malformed);
+  const s = await state();
+  const error = s.messages.find((m) => m.level === 'error');
+  assert.ok(error, 'an error is shown');
+  assert.match(error.text, /non_numeric\.bvh:20: expected a number for channel 3/);
+  assert.equal(s.clip.name, before.clip.name, 'the previous clip stays');
+  await screenshot(page, 'malformed');
+  await page.evaluate(() => window.silkApp.setKeys('0-9,30'));
+  await idle();
+  assert.deepEqual((await state()).result.gaps, [{ startKey: 9, target: 30, length: 20 }]);
+  assert.ok((await page.evaluate(() => window.silkApp.pixelStats())).figure > 300);
+});
+
+test('keys the model cannot use are explained', async () => {
+  await page.evaluate(() => window.silkApp.setKeys('3,40,200'));
+  await idle();
+  const s = await state();
+  const texts = s.messages.map((m) => `${m.level}: ${m.text}`).join('\n');
+  assert.match(texts, /warn: The gap 3→40 \(36 frames\) has only 4 frames up to its first key; SILK reads 10 context frames/);
+  assert.match(texts, /error: The gap 40→200 \(159 frames\) is longer than 120 frames, the most SILK fills: it stays as in the take/);
+  assert.deepEqual(s.result.gaps, [{ startKey: 3, target: 40, length: 36 }]);
+  await screenshot(page, 'unusable-keys');
+  await page.evaluate(() => window.silkApp.setKeys('0-9,40'));
+  await idle();
+});
+
+test('an unknown skeleton: interpolation only, with a message; drag-and-drop loads it', async () => {
+  const text = 'HIERARCHY\nROOT Pelvis\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n' +
+    '\tJOINT Neck\n\t{\n\t\tOFFSET 0 50 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 20 0\n\t\t}\n\t}\n}\n' +
+    `MOTION\nFrames: 60\nFrame Time: 0.033333\n${Array.from({ length: 60 }, (_, f) => `${f} 90 0 0 0 ${f * 3} 0 ${f} 0`).join('\n')}\n`;
+  await page.evaluate((t) => {
+    const data = new DataTransfer();
+    data.items.add(new File([t], 'stick.bvh', { type: 'text/plain' }));
+    for (const type of ['dragenter', 'dragover', 'drop']) document.body.dispatchEvent(new DragEvent(type, { dataTransfer: data, bubbles: true, cancelable: true }));
+  }, text);
+  await page.waitForTimeout(50);
+  await idle();
+  const s = await state();
+  assert.equal(s.clip.name, 'stick.bvh');
+  assert.equal(s.clip.fits, false);
+  assert.equal(s.method, 'interp');
+  assert.ok(s.messages.some((m) => m.level === 'warn' && /SILK is off for this clip/.test(m.text)), JSON.stringify(s.messages));
+  assert.equal(s.result.method, 'interp');
+  assert.ok(await page.isDisabled('input[name=method][value=silk]'));
+  await screenshot(page, 'unknown-skeleton');
+});
+
+test('limits: a 200 MiB file, a binary file and a million tiny frames never block the page', async () => {
+  const big = path.join(tmp, 'huge.bvh');
+  const chunk = Buffer.from('0.000000 0.000000 0.000000\n'.repeat(40_000));
+  const fd = fs.openSync(big, 'w');
+  for (let written = 0; written < 200 * 1024 * 1024; written += chunk.length) fs.writeSync(fd, chunk);
+  fs.ftruncateSync(fd, 200 * 1024 * 1024);
+  fs.closeSync(fd);
+  const binary = path.join(tmp, 'photo.bvh');
+  const bytes = Buffer.alloc(2 * 1024 * 1024);
+  for (let i = 0; i < bytes.length; ++i) bytes[i] = (i * 2654435761) >>> 24;
+  fs.writeFileSync(binary, bytes);
+  const million = path.join(tmp, 'million.bvh');
+  fs.writeFileSync(million, 'HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 3 Zrotation Xrotation Yrotation\n\tEnd Site\n\t{\n\t\tOFFSET 0 1 0\n\t}\n}\n' +
+    `MOTION\nFrames: 1000000\nFrame Time: 0.033333\n${'0 0 0\n'.repeat(1_000_000)}`);
+
+  const cases = [
+    [big, (s) => s.messages.some((m) => m.level === 'error' && /huge\.bvh is 200 MiB: the page loads BVH files up to 64 MiB/.test(m.text))],
+    [binary, (s) => s.messages.some((m) => m.level === 'error' && /photo\.bvh is not a BVH file: it holds binary data/.test(m.text))],
+    [million, (s) => s.clip.name === 'million.bvh' && s.clip.frames === 1_000_000 && s.result?.method === 'interp'],
+  ];
+  // A task of the app's that blocks (a parse on the page's thread: a second and more) shows in
+  // every try; on a busy machine the OS may also stall the page's thread for a moment, so a
+  // case passes when one of three tries stays within 100 ms (each try is printed).
+  for (const [file, ok] of cases) {
+    const name = path.basename(file, '.bvh'), tries = [];
+    for (let attempt = 0; attempt < 3; ++attempt) {
+      if (attempt) {
+        await page.selectOption('#sample', 'dataset-2_walk_normal_002.bvh');  // a fresh start for the next try
+        await page.waitForTimeout(50);
+        await idle();
+      }
+      await startProbe();
+      const started = Date.now();
+      await uploadPath(file);
+      const s = await state();
+      const seen = await probe();
+      await screenshot(page, `limits-${name}`);
+      assert.ok(ok(s), `${name}: ${JSON.stringify(s.messages)}`);
+      tries.push(seen);
+      console.log(`# ${name}: handled in ${Date.now() - started} ms; longest task ${seen.longest} ms, longest 10 ms timer pause ${seen.gap.toFixed(1)} ms`);
+      if (seen.longest <= 100 && seen.gap <= 150) break;
+    }
+    assert.ok(tries.some((t) => t.longest <= 100 && t.gap <= 150), `${name}: the page's thread was blocked in every try: ${JSON.stringify(tries)}`);
+  }
+  // Still working: back to a sample.
+  await page.selectOption('#sample', 'dataset-2_run_normal_001.bvh');
+  await page.waitForTimeout(50);
+  await idle();
+  assert.equal((await state()).clip.name, 'dataset-2_run_normal_001.bvh');
+  assert.deepEqual(env.errors, []);
+});

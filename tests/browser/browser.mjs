@@ -1,0 +1,46 @@
+// Shared by the browser tests and bench/browser_speed.mjs: the static server (scripts/serve.mjs)
+// and Debian's Chromium driven by playwright-core, with the flags of DESIGN.md.
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+import { startServer } from '../../scripts/serve.mjs';
+
+export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
+export const artifacts = path.join(root, 'build/browser-artifacts');
+
+export const chromiumPath = process.env.SILK_CHROMIUM || '/usr/bin/chromium';
+export const chromiumFlags = ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--no-first-run', '--headless=new'];
+
+/** { server, url, browser, page, close() }: the app's server on a free port and a fresh page (not yet opened). */
+export async function open({ viewport = { width: 1280, height: 800 }, dir } = {}) {
+  if (!fs.existsSync(chromiumPath)) throw new Error(`${chromiumPath} is missing: install Debian's chromium (scripts/install-deps)`);
+  if (!fs.existsSync(path.join(root, 'web/dist/silk-core.wasm'))) throw new Error('web/dist/silk-core.wasm is missing: run scripts/build wasm');
+  const { server, url, origin } = await startServer({ port: 0, dir });
+  const browser = await chromium.launch({ executablePath: chromiumPath, args: chromiumFlags, headless: true });
+  const context = await browser.newContext({ viewport, acceptDownloads: true });
+  const page = await context.newPage();
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  return {
+    server, url, origin, browser, page, errors,
+    async close() {
+      await browser.close();
+      await new Promise((resolve) => server.close(resolve));
+    },
+  };
+}
+
+/** Opens the app and waits until the sample's in-between is on screen. */
+export async function openApp(page, url) {
+  await page.goto(url);
+  await page.waitForFunction(() => window.silkApp, null, { timeout: 30_000 });
+  await page.evaluate(() => window.silkApp.ready);
+}
+
+export function screenshot(page, name) {
+  fs.mkdirSync(artifacts, { recursive: true });
+  return page.screenshot({ path: path.join(artifacts, `${name}.png`) });
+}

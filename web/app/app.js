@@ -1,0 +1,320 @@
+// The SILK in-betweening page: wires the Worker (which owns the core), the 3D view, the
+// timeline, playback and the controls. This thread only draws and handles input; files are
+// read, parsed and in-betweened in the Worker, so the page stays responsive whatever is loaded.
+import { Messages } from './messages.js';
+import { watchFiles } from './files.js';
+import { Player } from './player.js';
+import { Timeline } from './timeline.js';
+import { Viewer } from './viewer.js';
+import { CoreWorker } from './worker-client.js';
+import { defaultKeys, formatKeys, keyList, parseKeyText, planGaps } from './plan.js';
+
+const $ = (id) => document.getElementById(id);
+const SAMPLES = ['dataset-2_walk_normal_001.bvh', 'dataset-2_walk_normal_002.bvh', 'dataset-2_walk_normal_003.bvh',
+  'dataset-2_run_normal_001.bvh', 'dataset-2_run_normal_002.bvh', 'dataset-2_run_normal_003.bvh'];
+const sampleUrl = (name) => new URL(`../../samples/bandai/${name}`, import.meta.url).href;
+const METHOD_NAMES = { silk: 'SILK', interp: 'Interpolation', zero: 'Zero velocity' };
+
+const state = {
+  core: null,          // from the Worker's init: { model, maxGap, context, ikModes }
+  clip: null,          // the loaded clip (for display): name, frames, frameTime, parents, positions, ...
+  source: null,        // where it came from, to reload it after a Worker restart
+  flags: null,         // Uint8Array(frames): 1 at each key
+  keys: new Int32Array(0),
+  plan: { gaps: [], issues: [], filled: 0 },
+  method: 'silk',
+  ik: 'off',           // one of the package's silk.ikModes (the toggle shows only where it has them)
+  ikChosen: false,
+  result: null,        // the last in-between: { positions, filled, gaps, ms, coreMs, endToEndMs, method }
+  loading: false,
+  running: false,
+  pending: false,
+  changedAt: 0,
+  runs: 0,
+};
+const idleWaiters = [];
+
+const messages = new Messages($('messages'), $('status'));
+const viewer = new Viewer($('view'));
+const player = new Player((f) => {
+  viewer.show(f);
+  timeline.set({ frame: f });
+  $('scrub').value = String(f);
+  $('frame').textContent = `${f} / ${state.clip ? state.clip.frames - 1 : 0}`;
+});
+const timeline = new Timeline($('timeline'), {
+  onKey: (f) => editKeys((flags) => { flags[f] ^= 1; }),
+  onRange: (a, b, remove) => editKeys((flags) => flags.fill(remove ? 0 : 1, a, b + 1)),
+  onScrub: (f) => { player.pause(); player.seek(f); },
+});
+const worker = new CoreWorker({
+  onProgress: (text) => messages.setStatus(text, true),
+  onCrash: (message) => recover(message),
+});
+
+// ---- loading --------------------------------------------------------------------------------
+
+async function init() {
+  messages.setStatus('loading the core and the model…', true);
+  state.core = await worker.request('init');
+  const modes = state.core.ikModes;
+  $('ik-box').hidden = !modes;
+  if (modes) {
+    $('ik').replaceChildren(...modes.map((m) => new Option(m, m)));
+    if (!state.ikChosen) state.ik = state.core.defaultIk ?? state.ik;
+    if (!modes.includes(state.ik)) state.ik = modes[0];
+    $('ik').value = state.ik;
+  }
+}
+
+/** Loads a clip in the Worker; on failure the page keeps what it showed and says why. */
+async function load(source, label) {
+  state.loading = true;
+  player.pause();
+  messages.setStatus(`loading ${label}…`, true);
+  let clip;
+  try {
+    clip = await worker.request('load', source);
+  } catch (e) {
+    state.loading = false;
+    const still = state.clip ? ` The page still shows ${state.clip.name}.` : '';
+    messages.set('file', [{ level: 'error', text: `${e.message}${still}` }]);
+    messages.setStatus(`could not load ${label}`);
+    settle();
+    return false;
+  }
+  state.loading = false;
+  state.clip = clip;
+  state.source = { source, label };
+  state.result = null;
+  state.flags = defaultKeys(clip.frames, state.core.context);
+  const notes = [];
+  const silkRadio = document.querySelector('input[name=method][value=silk]');
+  silkRadio.disabled = !clip.fits;
+  if (!clip.fits) {
+    notes.push({ level: 'warn', text: clip.fitMessage });
+    if (state.method === 'silk') setMethod('interp');
+  } else if (state.method !== 'silk' && state.autoSwitched) {
+    setMethod('silk');
+  }
+  messages.set('file', notes);
+  const fps = clip.frameTime > 0 ? Math.round(1 / clip.frameTime) : '?';
+  $('clip-info').textContent = `${clip.name}: ${clip.frames} frames at ${fps} fps, ${clip.names.length} joints (${clip.profile.name})`;
+  viewer.setClip(clip);
+  $('scrub').max = String(clip.frames - 1);
+  player.setClip(clip.frames, clip.frameTime);
+  $('download').disabled = false;
+  // The new clip is drawn before the Worker starts on it: rendering (software WebGL on a small
+  // machine) and a long in-between would otherwise compete for the same cores.
+  await nextPaint();
+  keysChanged();
+  return true;
+}
+
+async function recover(message) {
+  messages.set('file', [{ level: 'error', text: `${message}. The page restarted it.` }]);
+  state.loading = state.running = state.pending = false;
+  worker.restart();
+  try {
+    await init();
+    if (state.source) await load(state.source.source, state.source.label);
+  } catch (e) {
+    messages.set('file', [{ level: 'error', text: `${message}; restarting failed: ${e.message}` }]);
+  }
+  settle();
+}
+
+// ---- keys and in-betweening -----------------------------------------------------------------
+
+function editKeys(change) {
+  if (!state.clip) return;
+  change(state.flags);
+  keysChanged();
+}
+
+function keysChanged() {
+  state.keys = keyList(state.flags);
+  $('keys').value = formatKeys(state.keys);
+  replan();
+  schedule();
+}
+
+function replan() {
+  if (!state.clip) return;
+  const { context, maxGap } = state.core;
+  state.plan = planGaps(state.keys, state.clip.frames, { method: state.method, context, maxGap });
+  messages.set('keys', state.plan.issues);
+  timeline.set({ frames: state.clip.frames, keys: state.keys, gaps: state.plan.gaps, filled: state.result?.filled ?? null, frame: player.frame });
+}
+
+function setMethod(method, { auto = true } = {}) {
+  state.method = method;
+  state.autoSwitched = auto;
+  document.querySelector(`input[name=method][value=${method}]`).checked = true;
+}
+
+/** Asks for a new in-between; while one runs, the newest request waits (older ones are dropped). */
+function schedule() {
+  state.changedAt = performance.now();
+  if (state.running) {
+    state.pending = true;
+    return;
+  }
+  run();
+}
+
+async function run() {
+  state.running = true;
+  do {
+    state.pending = false;
+    const started = state.changedAt, method = state.method;
+    const keys = state.keys;
+    if (keys.length < 2 || !state.clip) {
+      state.result = null;
+      viewer.setResult(state.clip?.positions ?? null, null);
+      messages.setStatus(state.clip ? 'Nothing to fill: the in-between is the take.' : '');
+      continue;
+    }
+    messages.setStatus(`${METHOD_NAMES[method]}: in-betweening ${state.plan.filled} frames…`, true);
+    let r;
+    try {
+      r = await worker.request('inbetween', { keys, method, ik: state.ik });
+    } catch (e) {
+      if (!state.pending) {
+        messages.add('keys', 'error', `${METHOD_NAMES[method]} failed: ${e.message}`);
+        messages.setStatus(`${METHOD_NAMES[method]} failed (the view shows the last result).`);
+      }
+      continue;
+    }
+    if (state.pending) continue;  // the keys changed meanwhile: only the newest is shown
+    viewer.setResult(r.positions, r.filled);
+    timeline.set({ filled: r.filled });
+    r.endToEndMs = (await viewer.rendered()) - started;  // the new pose is drawn
+    state.result = r;
+    state.runs += 1;
+    const frames = r.gaps.reduce((n, g) => n + g.length, 0);
+    const status = $('status');
+    status.dataset.ms = r.ms.toFixed(2);
+    status.dataset.endToEnd = r.endToEndMs.toFixed(2);
+    status.dataset.method = method;
+    messages.setStatus(`${METHOD_NAMES[method]}: ${frames} frame${frames === 1 ? '' : 's'} in ${r.gaps.length} gap${r.gaps.length === 1 ? '' : 's'}, ` +
+      `${r.ms.toFixed(1)} ms in the worker, ${r.endToEndMs.toFixed(1)} ms from the key change to the screen.`);
+  } while (state.pending);
+  state.running = false;
+  settle();
+}
+
+/** Resolves once what was drawn so far is on screen. */
+function nextPaint() {
+  return new Promise((resolve) => requestAnimationFrame(() => requestAnimationFrame(resolve)));
+}
+
+function settle() {
+  if (state.loading || state.running || state.pending) return;
+  while (idleWaiters.length) idleWaiters.shift()();
+}
+
+async function download() {
+  try {
+    const { name, blob } = await worker.request('bvh');
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(blob);
+    a.download = name;
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
+  } catch (e) {
+    messages.add('keys', 'error', `download failed: ${e.message}`);
+  }
+}
+
+// ---- controls -------------------------------------------------------------------------------
+
+$('sample').replaceChildren(new Option('samples…', ''), ...SAMPLES.map((s) => new Option(s.replace('.bvh', ''), s)));
+$('sample').addEventListener('change', (e) => {
+  const name = e.target.value;
+  e.target.value = '';
+  if (name) load({ url: sampleUrl(name), name }, name);
+});
+watchFiles({ input: $('file'), dropHint: $('drop'), onFile: (file) => load({ file }, file.name) });
+for (const radio of document.querySelectorAll('input[name=method]'))
+  radio.addEventListener('change', () => {
+    setMethod(radio.value, { auto: false });
+    replan();
+    schedule();
+  });
+$('ik').addEventListener('change', () => {
+  state.ik = $('ik').value;
+  state.ikChosen = true;
+  if (state.method === 'silk') schedule();
+});
+$('mode').addEventListener('change', () => viewer.setMode($('mode').value));
+$('follow').addEventListener('change', () => viewer.setFollow($('follow').checked));
+$('keys').addEventListener('change', () => {
+  if (!state.clip) return;
+  try {
+    state.flags = parseKeyText($('keys').value, state.clip.frames);
+  } catch (e) {
+    messages.add('keys', 'error', `Keys not changed: ${e.message}.`);
+    return;
+  }
+  keysChanged();
+});
+$('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.core.context))));
+$('keys-clear').addEventListener('click', () => editKeys((flags) => flags.fill(0)));
+$('download').addEventListener('click', download);
+$('play').addEventListener('click', () => player.toggle());
+$('back').addEventListener('click', () => player.step(-1));
+$('fwd').addEventListener('click', () => player.step(1));
+$('scrub').addEventListener('input', () => { player.pause(); player.seek(Number($('scrub').value)); });
+$('speed').addEventListener('change', () => { player.speed = Number($('speed').value); });
+setInterval(() => { $('play').textContent = player.playing ? 'Pause' : 'Play'; }, 200);
+document.addEventListener('keydown', (e) => {
+  if (e.target instanceof HTMLInputElement && e.target.type !== 'range' && e.target.type !== 'radio' && e.target.type !== 'checkbox') return;
+  if (e.target instanceof HTMLSelectElement) return;
+  if (e.key === ' ') player.toggle();
+  else if (e.key === 'ArrowLeft') player.step(-1);
+  else if (e.key === 'ArrowRight') player.step(1);
+  else if (e.key === 'k' || e.key === 'K') editKeys((flags) => { flags[player.frame] ^= 1; });
+  else return;
+  e.preventDefault();
+});
+
+// ---- for tests and benches ------------------------------------------------------------------
+
+const ready = (async () => {
+  try {
+    await init();
+    await load({ url: sampleUrl(SAMPLES[0]), name: SAMPLES[0] }, SAMPLES[0]);
+  } catch (e) {
+    messages.set('file', [{ level: 'error', text: `The page could not start: ${e.message}` }]);
+    messages.setStatus('not ready');
+  }
+  await idle();
+})();
+
+function idle() {
+  return new Promise((resolve) => {
+    idleWaiters.push(resolve);
+    settle();
+  });
+}
+
+window.silkApp = {
+  ready,
+  idle,
+  state: () => ({
+    clip: state.clip && { name: state.clip.name, frames: state.clip.frames, joints: state.clip.names.length, fits: state.clip.fits },
+    keys: $('keys').value, method: state.method, ikModes: state.core?.ikModes ?? null, runs: state.runs,
+    result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps },
+    gaps: state.plan.gaps, messages: [...document.querySelectorAll('#messages li')].map((li) => ({ level: li.dataset.level, text: li.textContent })),
+  }),
+  pixelStats: () => viewer.pixelStats(),
+  viewer,
+  timeline,
+  setKeys(text) {
+    $('keys').value = text;
+    $('keys').dispatchEvent(new Event('change'));
+  },
+};

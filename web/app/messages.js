@@ -1,0 +1,36 @@
+// The page's messages (errors, warnings, notes) and its status line.
+
+export class Messages {
+  constructor(list, status) {
+    this.list = list;
+    this.status = status;
+    this.notes = { file: [], keys: [] };  // messages by source: a new file clears only its own
+  }
+
+  /** Replaces the messages of one source ('file' or 'keys'): [{ level, text }]. */
+  set(source, items) {
+    this.notes[source] = items;
+    this.#render();
+  }
+
+  add(source, level, text) {
+    this.notes[source] = [...this.notes[source], { level, text }];
+    this.#render();
+  }
+
+  #render() {
+    const items = [...this.notes.file, ...this.notes.keys];
+    this.list.replaceChildren(...items.map(({ level, text }) => {
+      const li = document.createElement('li');
+      li.className = level;
+      li.dataset.level = level;
+      li.textContent = text;
+      return li;
+    }));
+  }
+
+  setStatus(text, busy = false) {
+    this.status.textContent = text;
+    this.status.classList.toggle('busy', busy);
+  }
+}

@@ -1,0 +1,309 @@
+// The 3D view (three.js): a ground grid, an orbit camera, and two figures drawn from the core's
+// forward kinematics (joint positions per frame from the Worker; three's BVHLoader is not used,
+// it folds position channels into the OFFSETs): the take and the in-between, side by side or
+// overlaid (the take as a ghost).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+
+const BACKGROUND = 0x15181d;
+export const COLORS = { key: 0x4aa3ff, filled: 0xff9f43, take: 0xd8dde6, ghost: 0x9aa4b2 };
+
+/** One skeleton: a sphere per joint and a cylinder per bone (instanced). */
+class Figure {
+  constructor(scene, parents, radius, material, { hip = -1 } = {}) {
+    this.parents = parents;
+    // Joints above the hips (Bandai Namco's joint_Root: a static node at the world's origin) are
+    // not part of the body: only the hips and what hangs below them are drawn.
+    const body = parents.map((p, j) => hip < 0 || j === hip);
+    for (let j = 0; j < parents.length; ++j) if (parents[j] >= 0 && body[parents[j]]) body[j] = true;
+    this.shown = [];
+    this.bones = [];
+    for (let j = 0; j < parents.length; ++j) {
+      if (!body[j]) continue;
+      this.shown.push(j);
+      if (parents[j] >= 0 && body[parents[j]]) this.bones.push(j);
+    }
+    this.joints = new THREE.InstancedMesh(new THREE.SphereGeometry(radius, 12, 8), material, Math.max(1, this.shown.length));
+    this.joints.count = this.shown.length;
+    this.limbs = new THREE.InstancedMesh(new THREE.CylinderGeometry(radius * 0.55, radius * 0.55, 1, 8, 1), material, Math.max(1, this.bones.length));
+    this.limbs.count = this.bones.length;
+    for (const mesh of [this.joints, this.limbs]) {
+      mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+      mesh.frustumCulled = false;
+      scene.add(mesh);
+    }
+    this.material = material;
+    this.offset = new THREE.Vector3();
+    this.positions = null;
+  }
+
+  setColor(hex) {
+    this.material.color.setHex(hex);
+  }
+
+  set visible(v) {
+    this.joints.visible = this.limbs.visible = v;
+  }
+
+  /** Poses the figure at frame f of its positions (Float32Array F·J·3). */
+  show(f) {
+    const P = this.positions;
+    if (!P) return;
+    const J = this.parents.length, base = f * J * 3;
+    const m = new THREE.Matrix4(), a = new THREE.Vector3(), b = new THREE.Vector3(), d = new THREE.Vector3();
+    const q = new THREE.Quaternion(), s = new THREE.Vector3(), up = new THREE.Vector3(0, 1, 0);
+    const at = (j, v) => v.set(P[base + j * 3], P[base + j * 3 + 1], P[base + j * 3 + 2]).add(this.offset);
+    this.shown.forEach((j, i) => this.joints.setMatrixAt(i, m.makeTranslation(at(j, a))));
+    this.bones.forEach((j, i) => {
+      at(j, a);
+      at(this.parents[j], b);
+      d.subVectors(a, b);
+      const length = d.length();
+      q.setFromUnitVectors(up, length > 1e-9 ? d.divideScalar(length) : up);
+      m.compose(a.add(b).multiplyScalar(0.5), q, s.set(1, Math.max(length, 1e-6), 1));
+      this.limbs.setMatrixAt(i, m);
+    });
+    this.joints.instanceMatrix.needsUpdate = this.limbs.instanceMatrix.needsUpdate = true;
+  }
+
+  /** The world position of joint j at frame f, offset included. */
+  joint(f, j, v = new THREE.Vector3()) {
+    const P = this.positions, i = (f * this.parents.length + j) * 3;
+    return v.set(P[i], P[i + 1], P[i + 2]).add(this.offset);
+  }
+
+  /** Frees the geometry; the material is the viewer's (kept: freeing it would free its compiled shaders too). */
+  dispose(scene) {
+    for (const mesh of [this.joints, this.limbs]) {
+      scene.remove(mesh);
+      mesh.geometry.dispose();
+      mesh.dispose();
+    }
+  }
+}
+
+/**
+ * The ground's material: a grid texture on a plane (software WebGL drops some of GridHelper's
+ * lines at grazing angles; triangles always draw).
+ */
+function gridMaterial(software) {
+  const canvas = document.createElement('canvas');
+  canvas.width = canvas.height = 64;
+  const g = canvas.getContext('2d');
+  g.fillStyle = '#1b1f25';
+  g.fillRect(0, 0, 64, 64);
+  g.fillStyle = '#4a5361';
+  g.fillRect(0, 0, 64, 2);
+  g.fillRect(0, 0, 2, 64);
+  const texture = new THREE.CanvasTexture(canvas);
+  texture.wrapS = texture.wrapT = THREE.RepeatWrapping;
+  if (software) {
+    // Mipmaps and anisotropic filtering cost ~100 ms a frame on software WebGL (SwiftShader).
+    texture.generateMipmaps = false;
+    texture.minFilter = THREE.LinearFilter;
+  } else {
+    texture.anisotropy = 8;
+  }
+  texture.colorSpace = THREE.SRGBColorSpace;
+  return new THREE.MeshBasicMaterial({ map: texture });
+}
+
+/** True when WebGL is a software renderer (SwiftShader, llvmpipe): every pixel costs CPU time. */
+function softwareWebGl() {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2');
+    const info = gl?.getExtension('WEBGL_debug_renderer_info');
+    const name = info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : '';
+    gl?.getExtension('WEBGL_lose_context')?.loseContext();
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
+  }
+}
+
+export class Viewer {
+  constructor(canvas) {
+    this.canvas = canvas;
+    // On software WebGL: no multisampling and one pixel per CSS pixel, so a frame stays cheap.
+    this.software = softwareWebGl();
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software });
+    this.renderer.setPixelRatio(this.software ? 1 : Math.min(2, window.devicePixelRatio || 1));
+    this.renderer.setClearColor(BACKGROUND);
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(40, 1, 1, 100000);
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.enableDamping = false;
+    this.controls.addEventListener('change', () => this.requestRender());
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x303040, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    sun.position.set(1, 2, 1.5);
+    this.scene.add(sun);
+    // Materials live as long as the viewer: a new clip reuses them, so its shaders are not
+    // compiled again (that takes hundreds of milliseconds on software WebGL).
+    this.materials = {
+      take: new THREE.MeshStandardMaterial({ roughness: 0.6, metalness: 0 }),
+      result: new THREE.MeshStandardMaterial({ roughness: 0.6, metalness: 0 }),
+      grid: gridMaterial(this.software),
+    };
+    this.grid = null;
+    this.take = null;
+    this.result = null;
+    this.mode = 'side';
+    this.follow = true;
+    this.frame = 0;
+    this.filled = null;
+    this.hip = 0;
+    this.followAt = null;
+    this.pending = false;
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+  }
+
+  resize() {
+    const w = this.canvas.clientWidth || 1, h = this.canvas.clientHeight || 1;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.requestRender();
+  }
+
+  /** A new clip: { parents, bounds, profile, positions } from the Worker (the take's positions). */
+  setClip(clip) {
+    this.take?.dispose(this.scene);
+    this.result?.dispose(this.scene);
+    if (this.grid) this.scene.remove(this.grid), this.grid.geometry.dispose();
+    const { min, max, height, travel } = clip.bounds;
+    this.height = height;
+    this.hip = Math.max(0, clip.profile.hip);
+    const radius = height * 0.018;
+    const hip = clip.profile.hip;
+    this.take = new Figure(this.scene, Array.from(clip.parents), radius, this.materials.take, { hip });
+    this.result = new Figure(this.scene, Array.from(clip.parents), radius, this.materials.result, { hip });
+    this.take.positions = clip.positions;
+    this.result.positions = clip.positions;
+    this.filled = null;
+    // Side by side: apart across the way the figure travels.
+    const t = new THREE.Vector3(travel[0], 0, travel[1]);
+    const across = t.length() > height * 0.2 ? new THREE.Vector3(-t.z, 0, t.x).normalize() : new THREE.Vector3(1, 0, 0);
+    this.across = across.multiplyScalar(height * 0.45);
+    const size = Math.max(max[0] - min[0], max[2] - min[2]) + height * 8;
+    const step = Math.pow(10, Math.round(Math.log10(height / 3)));
+    const divisions = Math.min(400, Math.max(10, Math.round(size / step)));
+    this.materials.grid.map.repeat.set(divisions, divisions);
+    this.grid = new THREE.Mesh(new THREE.PlaneGeometry(divisions * step, divisions * step), this.materials.grid);
+    this.grid.rotation.x = -Math.PI / 2;
+    this.grid.position.set((min[0] + max[0]) / 2, min[1], (min[2] + max[2]) / 2);
+    this.scene.add(this.grid);
+    this.camera.near = height / 50;
+    this.camera.far = size * 20 + height * 100;
+    this.camera.updateProjectionMatrix();
+    this.setMode(this.mode);
+    this.frame = 0;
+    const start = this.take.joint(0, this.hip);
+    this.controls.target.set(start.x, min[1] + height * 0.5, start.z);
+    this.camera.position.set(start.x + height * 1.5, min[1] + height * 1.6, start.z + height * 2.8);
+    this.controls.update();
+    this.followAt = this.#followPoint();
+    this.show(0);
+  }
+
+  /** The in-between's positions (F·J·3) and which frames were generated (Uint8Array F). */
+  setResult(positions, filled) {
+    if (!this.result) return;
+    this.result.positions = positions;
+    this.filled = filled;
+    this.show(this.frame);
+  }
+
+  /** 'side' (side by side), 'ghost' (the take as a ghost over the in-between), 'result' or 'take'. */
+  setMode(mode) {
+    this.mode = mode;
+    if (!this.take) return;
+    const side = mode === 'side';
+    this.take.offset.copy(side ? this.across : new THREE.Vector3()).multiplyScalar(side ? -1 : 1);
+    this.result.offset.copy(side ? this.across : new THREE.Vector3());
+    this.take.visible = mode !== 'result';
+    this.result.visible = mode !== 'take';
+    const ghost = mode === 'ghost', material = this.materials.take;
+    if (material.transparent !== ghost) {
+      material.transparent = ghost;
+      material.depthWrite = !ghost;
+      material.needsUpdate = true;
+    }
+    material.opacity = ghost ? 0.3 : 1;
+    this.take.setColor(mode === 'ghost' ? COLORS.ghost : COLORS.take);
+    this.show(this.frame);
+  }
+
+  setFollow(on) {
+    this.follow = on;
+    this.followAt = this.result ? this.#followPoint() : null;
+  }
+
+  #followPoint() {
+    const figure = this.mode === 'take' ? this.take : this.result;
+    const p = figure.joint(this.frame, this.hip);
+    if (this.mode === 'side') p.sub(this.across);  // the middle of the two
+    return p.setY(0);
+  }
+
+  /** Shows frame f (the camera follows the hips when follow is on). */
+  show(f) {
+    if (!this.take) return;
+    this.frame = f;
+    this.take.show(f);
+    this.result.show(f);
+    this.result.setColor(this.filled && this.filled[f] ? COLORS.filled : COLORS.key);
+    if (this.follow) {
+      const p = this.#followPoint();
+      if (this.followAt) {
+        const d = p.clone().sub(this.followAt);
+        this.camera.position.add(d);
+        this.controls.target.add(d);
+        this.controls.update();
+      }
+      this.followAt = p;
+    }
+    this.requestRender();
+  }
+
+  requestRender() {
+    if (this.pending) return;
+    this.pending = true;
+    requestAnimationFrame(() => {
+      this.pending = false;
+      this.renderer.render(this.scene, this.camera);
+      const waiting = this.waiting ?? [];
+      this.waiting = [];
+      for (const resolve of waiting) resolve(performance.now());
+    });
+  }
+
+  /** Resolves (to the time) once the next frame has been drawn. */
+  rendered() {
+    this.requestRender();
+    return new Promise((resolve) => (this.waiting ??= []).push(resolve));
+  }
+
+  /**
+   * Renders now and reads the pixels back: { width, height, drawn } where drawn counts the
+   * pixels that are not the background (the grid and figures), and figure the pixels in the
+   * figures' colours (for the tests: a blank or broken canvas has none).
+   */
+  pixelStats() {
+    this.renderer.render(this.scene, this.camera);
+    const gl = this.renderer.getContext();
+    const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const bg = [(BACKGROUND >> 16) & 255, (BACKGROUND >> 8) & 255, BACKGROUND & 255];
+    let drawn = 0, figure = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      const r = px[i], g = px[i + 1], b = px[i + 2];
+      if (Math.abs(r - bg[0]) + Math.abs(g - bg[1]) + Math.abs(b - bg[2]) > 24) ++drawn;
+      // Saturated blue or orange: the in-between figure (the grid and the take are grey).
+      if (Math.max(r, g, b) - Math.min(r, g, b) > 60) ++figure;
+    }
+    return { width: w, height: h, drawn, figure };
+  }
+}

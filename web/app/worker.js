@@ -1,0 +1,183 @@
+// The page's Worker: it owns the SILK core (web/silk.js, wasm) and does everything slow, so the
+// page's thread only draws. It reads the files (size and binary checks before decoding),
+// parses them, in-betweens, runs the forward kinematics for display and writes the BVH.
+//
+// Requests { id, type, ...args }; replies { id, ok: true, result } or { id, ok: false, error }.
+//   init    { modelUrl? }                   -> { model, maxGap, context, ikModes, defaultIk }
+//   load    { file } | { url, name } | { text, name } -> the clip for display (see describe())
+//   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, ms, coreMs }
+//   bvh     {}                              -> { name, blob }: the result (or the take) as BVH
+import { createSilk } from '../silk.js';
+import { checkSize, checkText } from './limits.js';
+
+const MAX_GAP = 120;
+let silk = null, clip = null, result = null, resultMethod = null;
+
+const handlers = {
+  async init({ modelUrl }) {
+    silk = await createSilk({ maxGap: MAX_GAP, ...(modelUrl ? { modelUrl } : {}) });
+    return {
+      model: silk.model && { source: silk.model.source, preset: silk.model.preset, profile: silk.model.profile, joints: silk.model.joints, context: silk.model.context },
+      maxGap: MAX_GAP,
+      context: silk.model?.context ?? 10,
+      ikModes: Array.isArray(silk.ikModes) ? [...silk.ikModes] : null,
+      defaultIk: typeof silk.defaultIk === 'string' ? silk.defaultIk : null,
+    };
+  },
+
+  async load(source) {
+    const t0 = performance.now();
+    const { name, text } = await readSource(source);
+    progress(`parsing ${name} (${(text.length / 1024 / 1024).toFixed(1)} MB)…`);
+    const next = silk.parseBvh(text, name);  // throws "name:line: expected ..."
+    if (next.frames < 2) {
+      next.dispose();
+      throw new Error(`${name} has ${next.frames} frame: in-betweening needs at least 2`);
+    }
+    clip?.dispose();
+    result?.dispose();
+    clip = next;
+    result = null;
+    const shown = describe(clip);
+    shown.ms = performance.now() - t0;
+    return transfer(shown, [shown.positions.buffer]);
+  },
+
+  async inbetween({ keys, method, ik }) {
+    if (!clip) throw new Error('no clip is loaded');
+    const t0 = performance.now();
+    const options = { method };
+    // IK is a SILK setting, and only where this version of the package has it (silk.ikModes).
+    if (method === 'silk' && ik && Array.isArray(silk.ikModes) && silk.ikModes.includes(ik)) options.ik = ik;
+    const { clip: filledClip, filled, gaps, coreMs } = await fill(Int32Array.from(keys), options);
+    const coreDone = performance.now();
+    result?.dispose();
+    result = filledClip;
+    resultMethod = method;
+    const positions = Float32Array.from(result.globalPositions());
+    const flags = Uint8Array.from(filled);  // a copy of our own: transferring must never touch the core's memory
+    const reply = { positions, filled: flags, gaps, coreMs, ms: coreDone - t0, totalMs: performance.now() - t0, method };
+    return transfer(reply, [positions.buffer, flags.buffer]);
+  },
+
+  async bvh() {
+    if (!clip) throw new Error('no clip is loaded');
+    const base = clip.name.replace(/\.bvh$/i, '');
+    const text = (result ?? clip).toBvh();
+    return { name: result ? `${base}-${resultMethod}.bvh` : `${base}.bvh`, blob: new Blob([text], { type: 'text/plain' }) };
+  },
+};
+
+/** The text of a file, a URL or a string, refused (with a message) before decoding if it is too big or binary. */
+async function readSource({ file, url, name, text }) {
+  if (typeof text === 'string') return { name: name ?? 'clip.bvh', text };
+  if (url) {
+    name ??= decodeURIComponent(new URL(url, self.location.href).pathname.split('/').pop());
+    const response = await fetch(url);
+    if (!response.ok) throw new Error(`${name}: ${response.status} ${response.statusText}`);
+    file = new File([await response.blob()], name);
+  }
+  name = file.name || 'clip.bvh';
+  checkSize(name, file.size);
+  const head = new Uint8Array(await file.slice(0, 64 * 1024).arrayBuffer());
+  const encoding = checkText(name, head);
+  progress(`reading ${name}…`);
+  const decoded = encoding === 'utf-8' ? await file.text() : new TextDecoder(encoding).decode(await file.arrayBuffer());
+  return { name, text: decoded };
+}
+
+/**
+ * The in-between of every gap the method can fill. SILK refuses a gap longer than MAX_GAP:
+ * the keys are cut there into runs that are in-betweened one by one, and the long gap keeps
+ * the take's frames (the page has said why).
+ */
+async function fill(keys, options) {
+  const runs = [];
+  let start = 0;
+  for (let i = 1; i <= keys.length; ++i) {
+    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > MAX_GAP)) {
+      if (i - start >= 2) runs.push(keys.subarray(start, i));
+      start = i;
+    }
+  }
+  if (runs.length === 1 && runs[0].length === keys.length) return silk.inbetween(clip, keys, options);
+  // Several runs (or none): merge their frames into a copy of the take.
+  const merged = clip.clone();
+  const rotations = merged.localRotations(), positions = merged.localPositions();
+  const filled = new Uint8Array(clip.frames), gaps = [];
+  const J = clip.skeleton.names.length;
+  let coreMs = 0;
+  for (const run of runs) {
+    const part = await silk.inbetween(clip, run, options);
+    const r = part.clip.localRotations(), p = part.clip.localPositions();
+    const a = run[0], b = run[run.length - 1] + 1;
+    rotations.set(r.subarray(a * J * 4, b * J * 4), a * J * 4);
+    positions.set(p.subarray(a * J * 3, b * J * 3), a * J * 3);
+    for (let f = a; f < b; ++f) filled[f] |= part.filled[f];
+    gaps.push(...part.gaps);
+    coreMs += part.coreMs;
+    part.clip.dispose();
+  }
+  merged.setLocal(rotations, positions);
+  return { clip: merged, filled, gaps, coreMs };
+}
+
+/** What the page draws: joints, parents, world positions (Float32Array F·J·3), bounds, and whether the model fits. */
+function describe(c) {
+  const { names, parents } = c.skeleton;
+  const profile = c.profile;
+  const positions = Float32Array.from(c.globalPositions());
+  const J = names.length, F = c.frames;
+  const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < positions.length; i += 3)
+    for (let k = 0; k < 3; ++k) {
+      const v = positions[i + k];
+      if (v < min[k]) min[k] = v;
+      if (v > max[k]) max[k] = v;
+    }
+  // The height of the figure in its first frame, and the way it travels.
+  let lo = Infinity, hi = -Infinity;
+  for (let j = 0; j < J; ++j) {
+    lo = Math.min(lo, positions[j * 3 + 1]);
+    hi = Math.max(hi, positions[j * 3 + 1]);
+  }
+  const hip = profile.hip >= 0 ? profile.hip : 0;
+  const travel = [0, 2].map((k) => positions[((F - 1) * J + hip) * 3 + k] - positions[hip * 3 + k]);
+  const model = silk.model;
+  let fits = false, fitMessage = '';
+  if (!model) fitMessage = 'no model is loaded: interpolation and zero velocity only';
+  else if (!profile.known || profile.name !== model.profile || J !== model.joints)
+    fitMessage = `${profile.message || `its skeleton (${J} joints, ${profile.name}) is not the one ${model.source} was trained on (${model.profile}, ${model.joints} joints)`}. SILK is off for this clip: interpolation and zero velocity still work.`;
+  else fits = true;
+  return {
+    name: c.name, frames: F, frameTime: c.frameTime, names, parents: Int32Array.from(parents),
+    profile: { name: profile.name, known: profile.known, hip: profile.hip, message: profile.message },
+    fits, fitMessage, positions, bounds: { min, max, height: hi - lo > 1e-3 ? hi - lo : Math.max(1, ...max.map((v, k) => v - min[k])), travel },
+  };
+}
+
+function progress(text) {
+  self.postMessage({ type: 'progress', text });
+}
+
+function transfer(value, list) {
+  return { value, transfer: list };
+}
+
+// One request at a time, in order: a load never changes the clip under an in-between.
+let queue = Promise.resolve();
+self.onmessage = ({ data }) => {
+  queue = queue.then(() => serve(data));
+};
+
+async function serve({ id, type, ...args }) {
+  try {
+    if (!handlers[type]) throw new Error(`unknown request '${type}'`);
+    if (type !== 'init' && !silk) throw new Error('the core is not loaded yet');
+    const out = await handlers[type](args);
+    if (out && out.transfer) self.postMessage({ id, ok: true, result: out.value }, out.transfer);
+    else self.postMessage({ id, ok: true, result: out });
+  } catch (e) {
+    self.postMessage({ id, ok: false, error: e?.message ?? String(e) });
+  }
+}
