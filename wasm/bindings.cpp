@@ -322,12 +322,13 @@ class EngineHandle {
   silk::Inbetweener inbetweener_;
 };
 
-/// `model` may be null for interp and zero.
-val create_engine(const val& model, const std::string& method, int max_gap) {
+/// `model` may be null for interp and zero. `ik`: "off", "limbs" or "limbs+feet" (silk only).
+val create_engine(const val& model, const std::string& method, int max_gap, const std::string& ik) {
   return guarded([&] {
     silk::InbetweenOptions options;
     options.method = silk::parse_inbetween_method(method);
     options.max_gap = max_gap;
+    options.ik = silk::parse_ik_mode(ik);
     std::shared_ptr<const silk::SilkModel> m;
     if (!model.isNull() && !model.isUndefined()) m = model.as<const ModelHandle&>().model;
     return val(EngineHandle(std::move(m), options));
@@ -338,9 +339,9 @@ val create_engine(const val& model, const std::string& method, int max_gap) {
 class StepsHandle {
  public:
   StepsHandle(std::shared_ptr<const silk::SilkModel> model, const ClipHandle& clip, const std::vector<int>& keys,
-              int max_gap)
+              int max_gap, silk::IkMode ik)
       : model_(std::move(model)), input_(std::make_shared<const ClipHandle>(clip)),
-        steps_(*model_, input_->clip(), keys, max_gap),
+        steps_(*model_, input_->clip(), keys, max_gap, ik),
         started_(std::chrono::steady_clock::now()) {}
 
   bool done() const { return steps_.done(); }
@@ -370,11 +371,19 @@ class StepsHandle {
   std::chrono::steady_clock::time_point started_;
 };
 
-val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap) {
+val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, const std::string& ik) {
   return guarded([&] {
-    return val(StepsHandle(model.model, clip, keys_from(keys), max_gap));
+    return val(StepsHandle(model.model, clip, keys_from(keys), max_gap, silk::parse_ik_mode(ik)));
   });
 }
+
+/// The IK settings' names (off, limbs, limbs+feet) and the default one.
+val ik_modes() {
+  val names = val::array();
+  for (const std::string& name : silk::ik_mode_names()) names.call<void>("push", name);
+  return names;
+}
+std::string default_ik_mode() { return silk::to_string(silk::kDefaultIkMode); }
 
 val parse_keys(const std::string& text, int frames) {
   return guarded([&] { return typed_array(silk::parse_keys(text, frames)); });
@@ -434,6 +443,8 @@ EMSCRIPTEN_BINDINGS(silk_core) {
   function("parseKeys", &parse_keys);
   function("createEngine", &create_engine);
   function("createSteps", &create_steps);
+  function("ikModes", &ik_modes);
+  function("defaultIkMode", &default_ik_mode);
   function("l2q", &l2q);
   function("l2p", &l2p);
   function("npss", &npss);

@@ -100,8 +100,17 @@ export interface Gap {
   length: number;
 }
 
+/**
+ * IK after the network (SILK only): 'off' (the network alone), 'limbs' (each arm and leg
+ * reaches toward the network's predicted positions), 'limbs+feet' (and feet held still while
+ * they touch the ground, easing in and out).
+ */
+export type IkMode = 'off' | 'limbs' | 'limbs+feet';
+
 export interface InbetweenOptions {
   method?: Method;
+  /** Default: silk.defaultIk ('limbs+feet', as `silk inbetween`). Ignored by interp and zero. */
+  ik?: IkMode;
 }
 
 export interface InbetweenResult {
@@ -148,6 +157,10 @@ export class Silk {
   /** The loaded model, or null. */
   readonly model: ModelInfo | null;
   readonly metrics: Metrics;
+  /** Every IK setting options.ik takes, in order: ['off', 'limbs', 'limbs+feet'] (frozen). */
+  readonly ikModes: readonly IkMode[];
+  /** The IK setting used when options.ik is not given: 'limbs+feet'. */
+  readonly defaultIk: IkMode;
   /** Parses BVH text; throws an Error with the reader's message ("name:line: expected ..."). */
   parseBvh(text: string, name?: string): Clip;
   /** Keys such as "0-9,40,80" as frame numbers; throws naming the bad item. */

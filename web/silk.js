@@ -82,7 +82,7 @@ export class Silk {
   #core;
   #model;
   #network;
-  #engines = new Map();  // method -> wasm engine, built once: re-in-betweening reuses its network
+  #engines = new Map();  // method (and IK) -> wasm engine, built once: re-in-betweening reuses its network
   #maxGap;
 
   /** @internal Use createSilk(). */
@@ -95,6 +95,14 @@ export class Silk {
     /** The model's description ({ preset, profile, joints, context, velocityMode, ... }), or null. */
     const info = model?.info();
     this.model = info ? Object.freeze({ ...info, training: JSON.parse(info.training) }) : null;
+    /**
+     * The IK settings of options.ik, in order: 'off' (the network alone), 'limbs' (each arm
+     * and leg reaches toward the network's predicted positions), 'limbs+feet' (and feet held
+     * still while they touch the ground). Frozen.
+     */
+    this.ikModes = Object.freeze([...core.ikModes()]);
+    /** The IK setting used when options.ik is not given (the CLI's default). */
+    this.defaultIk = core.defaultIkMode();
     /** The LaFAN1 benchmark metrics on global poses of S windows × L frames (window-major). */
     this.metrics = Object.freeze({
       /** Mean per-frame L2 distance of the global quaternions (Float64Array F·J·4 each). */
@@ -121,13 +129,16 @@ export class Silk {
    * Int32Array or text such as "0-9,40,80"). Resolves to { clip, filled, gaps, ms }: the new
    * clip, a Uint8Array with 1 at each in-betweened frame, the gaps as { startKey, target,
    * length }, and the milliseconds it took. options.method: 'silk' (default), 'interp' or 'zero'.
+   * options.ik (silk only): one of silk.ikModes, 'off', 'limbs' or 'limbs+feet' (default
+   * silk.defaultIk, 'limbs+feet', as silk inbetween).
    */
   async inbetween(clip, keys, options = {}) {
     const method = options.method ?? 'silk';
     if (method !== 'silk' || !this.#network) return this.inbetweenSync(clip, keys, options);
+    const ik = this.#ik(options);
     const started = performance.now();
     const core = this.#core;
-    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap));
+    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap, ik));
     try {
       while (!steps.done()) check(core, steps.apply(await this.#network.run(steps.tokens(), steps.tokenCount())));
       return this.#result(check(core, steps.result()), started);
@@ -141,8 +152,9 @@ export class Silk {
     const method = options.method ?? 'silk';
     if (!METHODS.includes(method)) throw new Error(`unknown method '${method}': expected silk, interp or zero`);
     if (method === 'silk' && this.#network) throw new Error("the 'ort' backend runs its network asynchronously: use inbetween()");
+    const ik = this.#ik(options);
     const started = performance.now();
-    const result = check(this.#core, this.#engine(method).run(clip.handle, this.#keys(clip, keys)));
+    const result = check(this.#core, this.#engine(method, ik).run(clip.handle, this.#keys(clip, keys)));
     return this.#result(result, started);
   }
 
@@ -156,12 +168,19 @@ export class Silk {
     this.#network = null;
   }
 
-  #engine(method) {
-    let engine = this.#engines.get(method);
+  #ik(options) {
+    const ik = options.ik ?? this.defaultIk;
+    if (!this.ikModes.includes(ik)) throw new Error(`unknown IK setting '${ik}': expected ${this.ikModes.join(', ')}`);
+    return ik;
+  }
+
+  #engine(method, ik) {
+    const key = method === 'silk' ? `silk ${ik}` : method;  // IK applies to SILK only
+    let engine = this.#engines.get(key);
     if (!engine) {
       if (method === 'silk') this.#requireModel();
-      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap)));
-      this.#engines.set(method, engine);
+      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap, ik)));
+      this.#engines.set(key, engine);
     }
     return engine;
   }

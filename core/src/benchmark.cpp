@@ -10,6 +10,7 @@
 #include "silk/baselines.hpp"
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
+#include "silk/ik.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/metrics.hpp"
 
@@ -267,6 +268,21 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
   const int S = result.windows;
   int done = 0;
   const int total = static_cast<int>(methods.size() * protocol.lengths.size());
+  const std::vector<FootJoint> feet = skating_joints(ik_rig(test.skeleton, test.profile));
+  const std::vector<bool> moving = joints_on_hip_path(test.skeleton, test.profile.hip);
+  const std::vector<int> parents = test.skeleton.parents();
+  // Foot skating reads frames [C − 1, C + L): L + 1 frames per window.
+  const auto skating_frames = [&](const std::vector<Poses>& globals, int L) {
+    Poses out(S * (L + 1), J);
+    for (int s = 0; s < S; ++s) copy_frames(globals[static_cast<std::size_t>(s)], C - 1, L + 1, out, s * (L + 1));
+    return out;
+  };
+  for (int L : protocol.lengths) {
+    if (C + L + 2 > protocol.test_window) continue;  // refused below
+    std::vector<Poses> truths;
+    for (int s = 0; s < S; ++s) truths.push_back(forward_kinematics(test.skeleton, windows[s].slice(0, C + L + 2)));
+    result.truth_foot_skating[L] = feet.empty() ? 0.0 : foot_skating(skating_frames(truths, L), L + 1, feet);
+  }
 
   for (const auto& [name, method] : methods) {
     MethodScores scores{name, {}};
@@ -275,6 +291,8 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         throw Error("transition length " + std::to_string(L) + " does not fit a test window of " +
                     std::to_string(protocol.test_window) + " frames");
       Poses truth(S * L, J), prediction(S * L, J);
+      std::vector<Poses> filled_globals;
+      double bone_error = 0.0;
       std::vector<dquat> reference(J);
       for (int s = 0; s < S; ++s) {
         const Poses window = windows[s].slice(0, C + L + 2);
@@ -288,13 +306,17 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         if (!gap_filled(filled, test.profile.hip, C, C + L))
           throw Error("method '" + name + "' left part of the gap unfilled (or not finite)");
         const Poses truth_global = forward_kinematics(test.skeleton, window);
-        Poses predicted_global = forward_kinematics(test.skeleton, filled).slice(C, L);
+        filled_globals.push_back(forward_kinematics(test.skeleton, filled));
+        Poses predicted_global = filled_globals.back().slice(C, L);
+        bone_error = std::max(bone_error, bone_length_error(predicted_global, parents, stats.offsets, moving));
         for (int j = 0; j < J; ++j) reference[j] = truth_global.rotation(C - 1, j);
         align_signs(predicted_global, reference);
         copy_frames(truth_global, C, L, truth, s * L);
         copy_frames(predicted_global, 0, L, prediction, s * L);
       }
-      scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L)};
+      scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L),
+                             feet.empty() ? 0.0 : foot_skating(skating_frames(filled_globals, L), L + 1, feet),
+                             bone_error};
       if (progress) progress("scoring", ++done, total);
     }
     result.methods.push_back(std::move(scores));
@@ -308,6 +330,21 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
       {"zerov", [hip](Poses& w, int context, int target) { fill_zero_velocity(w, hip, context - 1, target); }},
       {"interp", [hip](Poses& w, int context, int target) { fill_interpolation(w, hip, context - 1, target); }},
   };
+}
+
+std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
+                                                         int threads) {
+  std::vector<std::pair<std::string, Method>> methods;
+  for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
+    InbetweenOptions options;
+    options.model = &model;
+    options.max_gap = max_gap;
+    options.threads = threads;
+    options.ik = ik;
+    methods.emplace_back(ik == IkMode::Off ? "silk" : "silk+" + to_string(ik),
+                         inbetweener_method(std::make_shared<Inbetweener>(options), skeleton));
+  }
+  return methods;
 }
 
 Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton) {
@@ -332,10 +369,13 @@ std::string format_table(const BenchmarkResult& result) {
     const char* name;
     double Scores::*field;
     const char* format;
-  } metrics[] = {{"L2Q", &Scores::l2q, "%.4f"}, {"L2P", &Scores::l2p, "%.4f"}, {"NPSS", &Scores::npss, "%.5f"}};
+  } metrics[] = {{"L2Q", &Scores::l2q, "%.4f"},
+                 {"L2P", &Scores::l2p, "%.4f"},
+                 {"NPSS", &Scores::npss, "%.5f"},
+                 {"FS", &Scores::foot_skating, "%.4f"}};
   for (const auto& metric : metrics) {
     char cell[64];
-    std::snprintf(cell, sizeof cell, "\n%-8s", metric.name);
+    std::snprintf(cell, sizeof cell, "\n%-16s", metric.name);
     out << cell;
     if (!result.methods.empty())
       for (const auto& [L, s] : result.methods.front().by_length) {
@@ -344,7 +384,7 @@ std::string format_table(const BenchmarkResult& result) {
       }
     out << "\n";
     for (const auto& m : result.methods) {
-      std::snprintf(cell, sizeof cell, "%-8s", m.method.c_str());
+      std::snprintf(cell, sizeof cell, "%-16s", m.method.c_str());
       out << cell;
       for (const auto& [L, s] : m.by_length) {
         char value[32], ratio[32] = "";
@@ -358,22 +398,42 @@ std::string format_table(const BenchmarkResult& result) {
       }
       out << "\n";
     }
+    if (metric.field == &Scores::foot_skating && !result.truth_foot_skating.empty()) {
+      std::snprintf(cell, sizeof cell, "%-16s", "ground truth");
+      out << cell;
+      for (const auto& [L, fs] : result.truth_foot_skating) {
+        char value[32];
+        std::snprintf(value, sizeof value, metric.format, fs);
+        std::snprintf(cell, sizeof cell, "%18s", value);
+        out << cell;
+      }
+      out << "\n";
+    }
   }
+  out << "\nFS: foot skating, the mean horizontal speed (units/frame; cm for Bandai Namco) of the ankles\n"
+         "and toes in the frames where they are below their standing height + 2.5\n";
   return out.str();
 }
 
 nlohmann::json to_json(const BenchmarkResult& result) {
   nlohmann::json methods = nlohmann::json::object();
   for (const auto& m : result.methods) {
-    nlohmann::json l2p_j, l2q_j, npss_j;
+    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, bone_j;
     for (const auto& [L, s] : m.by_length) {
       l2p_j[std::to_string(L)] = s.l2p;
       l2q_j[std::to_string(L)] = s.l2q;
       npss_j[std::to_string(L)] = s.npss;
+      fs_j[std::to_string(L)] = s.foot_skating;
+      bone_j[std::to_string(L)] = s.bone_length_error;
     }
-    methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}};
+    methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}, {"FS", fs_j}, {"bone_length_error", bone_j}};
   }
-  return {{"protocol", result.protocol}, {"windows", result.windows}, {"methods", methods}};
+  nlohmann::json truth_fs = nlohmann::json::object();
+  for (const auto& [L, fs] : result.truth_foot_skating) truth_fs[std::to_string(L)] = fs;
+  return {{"protocol", result.protocol},
+          {"windows", result.windows},
+          {"methods", methods},
+          {"ground_truth", {{"FS", truth_fs}}}};
 }
 
 }  // namespace silk

@@ -144,7 +144,7 @@ Inbetweener& Inbetweener::operator=(Inbetweener&&) noexcept = default;
 
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys) {
   if (options_.method == InbetweenMethod::Silk) {
-    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap);
+    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik);
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -175,12 +175,14 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys)
   return result;
 }
 
-InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap)
-    : model_(model), input_(clip) {
+InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
+                               IkMode ik)
+    : model_(model), input_(clip), ik_(ik) {
   check_model_inbetweens(model, max_gap);
   check_keys(clip, keys);
   check_skeleton_fits(model, clip.skeleton, "the clip");
   profile_ = model.profile();
+  if (ik_ != IkMode::Off) rig_ = ik_rig(clip.skeleton, profile_);
   result_ = empty_result(clip, keys);
   for (const Gap& g : result_.gaps)
     if (g.length() > max_gap)
@@ -206,8 +208,10 @@ void InbetweenSteps::prepare() {
 void InbetweenSteps::apply(const float* output_rows) {
   if (done()) throw Error("every gap is filled already");
   const Gap& gap = result_.gaps[next_];
-  apply_model_output(window_, input_.skeleton, profile_, WindowShape{model_.context, gap.length()}, output_rows,
-                     model_.stats);
+  const WindowShape shape{model_.context, gap.length()};
+  apply_model_output(window_, input_.skeleton, profile_, shape, output_rows, model_.stats,
+                     ik_ == IkMode::Off ? nullptr : &predicted_);
+  if (ik_ != IkMode::Off) apply_ik(window_, input_.skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
   take_gap(window_, gap, model_.context, result_);
   ++next_;
   prepare();

@@ -1,6 +1,7 @@
 // The LaFAN1 benchmark metrics (facts §2.2) and the sign fix for predictions (facts §2.5-3).
 #include "silk/metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -158,6 +159,49 @@ void align_signs(Poses& prediction, const std::vector<dquat>& reference) {
   for (int j = 0; j < prediction.joints; ++j)
     make_continuous(&prediction.rotations[static_cast<std::size_t>(j)], prediction.frames,
                     prediction.joints, reference[j]);
+}
+
+double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet) {
+  if (window_length < 2) throw Error("foot skating: a window needs at least two frames for a speed.");
+  if (global.frames % window_length != 0)
+    throw Error("foot skating: " + std::to_string(global.frames) + " frames are not whole windows of " +
+                std::to_string(window_length) + ".");
+  if (global.positions.size() != count(global))
+    throw Error("foot skating: the position count does not match frames times joints.");
+  for (const FootJoint& foot : feet)
+    if (foot.joint < 0 || foot.joint >= global.joints)
+      throw Error("foot skating: foot joint " + std::to_string(foot.joint) + " is not one of the " +
+                  std::to_string(global.joints) + " joints.");
+  double speed_sum = 0.0;
+  long long contacts = 0;
+  for (int w = 0; w < global.frames / window_length; ++w)
+    for (int t = w * window_length + 1; t < (w + 1) * window_length; ++t)
+      for (const FootJoint& foot : feet) {
+        const dvec3& p = global.position(t, foot.joint);
+        if (!(p.y < foot.contact_height)) continue;  // h_j(t) < H_j
+        const dvec3& q = global.position(t - 1, foot.joint);
+        speed_sum += std::hypot(p.x - q.x, p.z - q.z);  // |P_xz(t) − P_xz(t − 1)|
+        ++contacts;
+      }
+  return contacts > 0 ? speed_sum / static_cast<double>(contacts) : 0.0;
+}
+
+double bone_length_error(const Poses& global, const std::vector<int>& parents, const std::vector<dvec3>& offsets,
+                         const std::vector<bool>& moving) {
+  const std::size_t J = static_cast<std::size_t>(global.joints);
+  if (parents.size() != J || offsets.size() != J || moving.size() != J)
+    throw Error("bone-length error: parents, offsets and moving need one entry per joint (" + std::to_string(J) + ").");
+  if (global.positions.size() != count(global))
+    throw Error("bone-length error: the position count does not match frames times joints.");
+  double worst = 0.0;
+  for (int f = 0; f < global.frames; ++f)
+    for (std::size_t j = 0; j < J; ++j) {
+      const int p = parents[j];
+      if (p < 0 || moving[j]) continue;
+      const double length = glm::length(global.position(f, static_cast<int>(j)) - global.position(f, p));
+      worst = std::max(worst, std::abs(length - glm::length(offsets[j])));
+    }
+  return worst;
 }
 
 }  // namespace silk

@@ -84,7 +84,8 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
-                        const float* output_rows, const FeatureStats& stats) {
+                        const float* output_rows, const FeatureStats& stats,
+                        std::vector<dvec3>* predicted_positions) {
   check_window(local_window, skeleton, shape);
   const int J = skeleton.size();
   const int hip = profile.hip;
@@ -118,6 +119,21 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   if (M > 0)
     for (int j = 0; j < J; ++j)
       make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));
+  if (predicted_positions) {
+    // As reconstruct() places the hip: θ = θ_ref + atan2(ŝ, ĉ), r = R_y(θ_ref) r̂ + r_ref,
+    // P̂_j = R_y(θ) p̂_j + r.
+    predicted_positions->assign(static_cast<std::size_t>(M) * J, dvec3(0.0));
+    const dmat3 reference_yaw = yaw_mat(reference.yaw);
+    for (int i = 0; i < M; ++i) {
+      const double* row = rows.data() + at(i, layout.output_size());
+      const dmat3 root = yaw_mat(reference.yaw + std::atan2(row[3], row[2]));
+      const dvec3 r = reference_yaw * dvec3(row[0], 0.0, row[1]) + dvec3(reference.x, 0.0, reference.z);
+      for (int j = 0; j < J; ++j) {
+        const double* p = row + 4 + 3 * j;
+        (*predicted_positions)[at(i, J) + static_cast<std::size_t>(j)] = root * dvec3(p[0], p[1], p[2]) + r;
+      }
+    }
+  }
 }
 
 void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row) {

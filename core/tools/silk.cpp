@@ -30,11 +30,13 @@ usage:
   silk info FILE.bvh
       joints, frames, frame time and the skeleton profile of a clip
   silk inbetween IN.bvh --keys 0-9,40,80 [--method silk|interp|zero] [--model FILE]
-                 -o OUT.bvh [--force] [--max-gap N] [--threads N]
+                 [--ik off|limbs|limbs+feet] -o OUT.bvh [--force] [--max-gap N] [--threads N]
       fills every gap between consecutive keys (frames from 0; ranges inclusive) and writes
       the clip; frames outside the gaps keep their lines of IN.bvh byte for byte. The
-      default model is the shipped one (SILK_MODEL overrides it). Never replaces an
-      existing OUT.bvh without --force.
+      default model is the shipped one (SILK_MODEL overrides it). --ik (silk only, default
+      limbs+feet): IK after the network, each arm and leg reaching the network's predicted
+      positions (limbs) and feet held still while they touch the ground (limbs+feet). Never
+      replaces an existing OUT.bvh without --force.
   silk forward --model FILE --tokens FILE.json
       runs the network alone on normalised tokens ({"tokens": [[d_in floats], ...]}) and
       prints {"output": [[d_out floats], ...]}: for parity checks against other engines
@@ -44,8 +46,10 @@ usage:
   silk benchmark bandai --data DIR [--split test-takes|test-styles] [--test-files F...]
                         [--model FILE] [--json]
       the same protocol on Bandai Namco (BVH files found below DIR); --test-files scores
-      other clips with the statistics of the train split; --model adds the model's row
-      ("silk"), in-betweened exactly as silk inbetween does
+      other clips with the statistics of the train split; --model adds the model's rows, one
+      per IK setting ("silk" with --ik off, "silk+limbs", "silk+limbs+feet"), in-betweened
+      exactly as silk inbetween does; FS (foot skating) is printed for every row and for the
+      ground truth
 )";
 
 struct UsageError : silk::Error {
@@ -142,6 +146,7 @@ bool same_file(const std::string& a, const std::string& b) {
 
 int cmd_inbetween(const std::vector<std::string>& args) {
   std::string in, out, keys_text, model_path = default_model(), method_text = "silk";
+  std::string ik_text = silk::to_string(silk::kDefaultIkMode);
   bool force = false, model_given = false;
   int max_gap = silk::InbetweenOptions{}.max_gap, threads = 1;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -152,6 +157,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
     };
     if (a == "--keys") keys_text = value();
     else if (a == "--method") method_text = value();
+    else if (a == "--ik") ik_text = value();
     else if (a == "--model") model_path = value(), model_given = true;
     else if (a == "-o" || a == "--output") out = value();
     else if (a == "--force") force = true;
@@ -168,6 +174,11 @@ int cmd_inbetween(const std::vector<std::string>& args) {
 
   silk::InbetweenOptions options;
   options.method = silk::parse_inbetween_method(method_text);
+  try {
+    options.ik = silk::parse_ik_mode(ik_text);
+  } catch (const silk::Error& e) {
+    throw UsageError(e.what());
+  }
   options.max_gap = max_gap;
   options.threads = threads;
   const std::string source = silk::read_bvh_text(in);
@@ -190,8 +201,9 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   silk::write_file_atomically(out, silk::write_bvh_over(source, result.clip, result.filled), force);
 
   std::printf("%s: %d frames, %d joints\n", in.c_str(), clip.frames(), clip.skeleton.size());
-  std::printf("method %s%s\n", method_text.c_str(),
-              options.model ? (" (" + model_path + ", preset " + model.preset + ")").c_str() : "");
+  std::printf("method %s%s%s\n", method_text.c_str(),
+              options.model ? (" (" + model_path + ", preset " + model.preset + ")").c_str() : "",
+              options.model ? (", IK " + ik_text).c_str() : "");
   int filled = 0;
   for (const silk::Gap& g : result.gaps) {
     std::printf("  gap %d-%d: %d frames between keys %d and %d\n", g.start_key + 1, g.target - 1, g.length(),
@@ -307,10 +319,8 @@ int cmd_benchmark(const std::vector<std::string>& args) {
   if (!b.model.empty()) {
     model = silk::read_model_file(b.model);
     silk::check_skeleton_fits(model, data.skeleton, data.names.front());
-    silk::InbetweenOptions options;
-    options.model = &model;
-    options.max_gap = protocol.lengths.back();
-    methods.emplace_back("silk", silk::inbetweener_method(std::make_shared<silk::Inbetweener>(options), data.skeleton));
+    for (auto& method : silk::silk_methods(model, data.skeleton, protocol.lengths.back()))
+      methods.push_back(std::move(method));
   }
   const silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include <cstdio>
@@ -152,4 +153,68 @@ TEST_CASE("silk inbetween writes the clip with its gaps filled and every other l
   CHECK(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --method interp -o " + quoted((dir / "x.bvh").string())).status == 0);
   CHECK(run("inbetween " + quoted(in) + " --keys 0,20 --method sideways -o " + quoted((dir / "y.bvh").string())).status == 1);
   fs::remove_all(dir);
+}
+
+TEST_CASE("silk inbetween --ik: off, limbs and limbs+feet (the default) change only the gaps") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("silk-cli-ik-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string in = silk::test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh");
+  const std::string model = silk::test::source_path("models/silk-small-bandai.safetensors");
+  std::map<std::string, std::string> written;
+  for (const std::string& ik : std::vector<std::string>{"off", "limbs", "limbs+feet", ""}) {
+    const std::string out = (dir / ("ik-" + (ik.empty() ? std::string("default") : ik) + ".bvh")).string();
+    const Run r = run("inbetween " + quoted(in) + " --keys 0-9,40,70 --model " + quoted(model) +
+                      (ik.empty() ? "" : " --ik " + ik) + " -o " + quoted(out));
+    INFO(r.out);
+    REQUIRE(r.status == 0);
+    CHECK_THAT(r.out, Catch::Contains("IK " + (ik.empty() ? std::string("limbs+feet") : ik)));
+    written[ik] = silk::test::read_text(out);
+  }
+  CHECK(written[""] == written["limbs+feet"]);
+  CHECK(written["off"] != written["limbs"]);
+  CHECK(written["limbs"] != written["limbs+feet"]);
+  // Only the gaps' lines differ between the settings.
+  auto lines = [](const std::string& text) {
+    std::vector<std::string> v;
+    std::stringstream ss(text);
+    for (std::string line; std::getline(ss, line);) v.push_back(line);
+    return v;
+  };
+  const std::vector<std::string> a = lines(written["off"]), b = lines(written["limbs+feet"]);
+  REQUIRE(a.size() == b.size());
+  const std::size_t first_frame = static_cast<std::size_t>(std::find_if(a.begin(), a.end(), [](const std::string& l) {
+                                    return l.rfind("Frame Time", 0) == 0;
+                                  }) - a.begin()) + 1;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const long f = static_cast<long>(i) - static_cast<long>(first_frame);
+    if (!((f > 9 && f < 40) || (f > 40 && f < 70))) CHECK(a[i] == b[i]);
+  }
+  const Run bad = run("inbetween " + quoted(in) + " --keys 0-9,40 --model " + quoted(model) + " --ik feet -o " +
+                      quoted((dir / "bad.bvh").string()));
+  CHECK(bad.status == 2);
+  CHECK_THAT(bad.out, Catch::Contains("unknown IK setting 'feet'") && Catch::Contains("off, limbs or limbs+feet"));
+  CHECK_THAT(run("--help").out, Catch::Contains("--ik off|limbs|limbs+feet"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot skating") {
+  const std::string data = quoted(silk::test::source_path("samples/bandai"));
+  const std::string model = quoted(silk::test::source_path("models/silk-small-bandai.safetensors"));
+  const Run table = run("benchmark bandai --data " + data + " --model " + model, false);
+  REQUIRE(table.status == 0);
+  CHECK_THAT(table.out, Catch::Contains("silk+limbs+feet") && Catch::Contains("silk+limbs ") &&
+                            Catch::Contains("\nFS ") && Catch::Contains("ground truth"));
+  const Run json = run("benchmark bandai --data " + data + " --model " + model + " --json", false);
+  REQUIRE(json.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  for (const char* method : {"zerov", "interp", "silk", "silk+limbs", "silk+limbs+feet"})
+    for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "bone_length_error"})
+      for (const char* L : {"5", "15", "30", "45"}) CHECK(j["methods"][method][metric][L].is_number());
+  for (const char* L : {"5", "15", "30", "45"}) {
+    CHECK(j["ground_truth"]["FS"][L].get<double>() > 0);
+    CHECK(j["methods"]["zerov"]["FS"][L].get<double>() == 0);  // a still foot does not skate
+    CHECK(j["methods"]["silk+limbs+feet"]["bone_length_error"][L].get<double>() < 1e-6);
+    CHECK(j["methods"]["silk+limbs+feet"]["FS"][L].get<double>() < j["methods"]["silk"]["FS"][L].get<double>());
+  }
 }

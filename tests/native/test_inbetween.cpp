@@ -136,3 +136,32 @@ TEST_CASE("the pipeline refuses what it cannot do, saying why") {
   interp.method = InbetweenMethod::Interp;
   CHECK_NOTHROW(inbetween(cmu, {0, 60, 200}, interp));
 }
+
+TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames, the same through the steps") {
+  const Clip clip = bandai_test_clip();
+  const SilkModel model = tiny_model();
+  CHECK(InbetweenOptions{}.ik == IkMode::LimbsFeet);
+  const std::vector<int> keys = parse_keys("0-9,40,70", clip.frames());
+  std::vector<InbetweenResult> results;
+  for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
+    InbetweenOptions options;
+    options.model = &model;
+    options.ik = ik;
+    results.push_back(inbetween(clip, keys, options));
+    const InbetweenResult& r = results.back();
+    for (int f = 0; f < clip.frames(); ++f)
+      if (!r.filled[f]) CHECK(frame_equal(r.clip.local, clip.local, f));
+    // The async path gives the same clip.
+    InbetweenSteps steps(model, clip, keys, options.max_gap, ik);
+    Transformer network(model.network, model.tensors, WindowShape{model.context, options.max_gap}.tokens());
+    std::vector<float> out;
+    while (!steps.done()) {
+      out.resize(static_cast<std::size_t>(steps.token_count()) * model.network.d_out);
+      network.forward(steps.tokens().data(), steps.token_count(), out.data());
+      steps.apply(out.data());
+    }
+    CHECK(steps.result().clip.local.rotations == r.clip.local.rotations);
+  }
+  CHECK(results[0].clip.local.rotations != results[1].clip.local.rotations);
+  CHECK(results[1].clip.local.rotations != results[2].clip.local.rotations);
+}

@@ -238,3 +238,41 @@ TEST_CASE("the metrics refuse inputs that do not fit") {
   CHECK_THROWS_AS(silk::npss(truth, truth, 0), silk::Error);
   CHECK_THROWS_AS(silk::l2q(Poses(0, 2), Poses(0, 2)), silk::Error);
 }
+
+TEST_CASE("foot skating is the mean horizontal speed over the frames a foot joint is below its height") {
+  // Two windows of 4 frames, joint 0 a foot (contact below y = 3), joint 1 not measured.
+  Poses p(8, 2);
+  const double x[8] = {0, 1, 3, 3, 10, 10, 14, 20};
+  const double y[8] = {0, 1, 5, 2, 1, 1, 1, 9};
+  for (int f = 0; f < 8; ++f) {
+    p.position(f, 0) = dvec3(x[f], y[f], 0.5 * x[f]);
+    p.position(f, 1) = dvec3(100.0 * f, 0, 0);
+  }
+  const std::vector<silk::FootJoint> feet = {{0, 3.0}};
+  // Window 1: frame 1 (h 1, speed √1.25), frame 2 (h 5: no), frame 3 (h 2, speed 0);
+  // window 2 (its frame 4 gives only speeds): frame 5 (0), frame 6 (4·√1.25), frame 7 (h 9: no).
+  const double s = std::sqrt(1.25);
+  CHECK(silk::foot_skating(p, 4, feet) == Approx((s + 0 + 0 + 4 * s) / 4));
+  // Vertical motion does not count; a foot never down skates 0.
+  CHECK(silk::foot_skating(p, 4, {{0, -1.0}}) == 0.0);
+  CHECK(silk::foot_skating(p, 8, {}) == 0.0);
+  CHECK_THROWS_AS(silk::foot_skating(p, 3, feet), silk::Error);  // 8 frames are not windows of 3
+  CHECK_THROWS_AS(silk::foot_skating(p, 1, feet), silk::Error);
+  CHECK_THROWS_AS(silk::foot_skating(p, 4, {{5, 1.0}}), silk::Error);
+}
+
+TEST_CASE("bone-length error is 0 for FK-consistent poses and measures a stretched bone") {
+  const std::vector<int> parents = {-1, 0, 1};
+  const std::vector<dvec3> offsets = {dvec3(0.0), dvec3(0, 10, 0), dvec3(3, 4, 0)};
+  Poses p(2, 3);
+  for (int f = 0; f < 2; ++f) {
+    p.position(f, 0) = dvec3(f * 7.0, 1, 2);
+    p.position(f, 1) = p.position(f, 0) + dvec3(0, 0, 10);   // turned, same length
+    p.position(f, 2) = p.position(f, 1) + dvec3(0, -5, 0);  // |(3, 4, 0)| = 5
+  }
+  CHECK(silk::bone_length_error(p, parents, offsets, {false, false, false}) == Approx(0).margin(1e-12));
+  p.position(1, 2) += dvec3(0, -0.25, 0);
+  CHECK(silk::bone_length_error(p, parents, offsets, {false, false, false}) == Approx(0.25));
+  CHECK(silk::bone_length_error(p, parents, offsets, {false, false, true}) == Approx(0).margin(1e-12));
+  CHECK_THROWS_AS(silk::bone_length_error(p, parents, offsets, {false}), silk::Error);
+}

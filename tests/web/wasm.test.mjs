@@ -94,6 +94,36 @@ test('in-betweens equal the native CLI\'s, and untouched lines stay byte-identic
   }
 });
 
+test('options.ik: every IK setting equals the CLI\'s --ik, silk.ikModes is frozen, a bad one is refused', async () => {
+  assert.deepEqual([...silk.ikModes], ['off', 'limbs', 'limbs+feet']);
+  assert.ok(Object.isFrozen(silk.ikModes));
+  assert.equal(silk.defaultIk, 'limbs+feet');
+  const clip = silk.parseBvh(walkText, walkFile);
+  const keys = '0-9,40,70';
+  const rotations = {};
+  for (const ik of silk.ikModes) {
+    const out = path.join(tempDir(), 'ik.bvh');
+    cli('inbetween', walkFile, '--keys', keys, '--model', tinyModel, '--ik', ik, '-o', out);
+    const native = silk.parseBvh(fs.readFileSync(out, 'utf8'), out);
+    const ours = silk.parseBvh(silk.inbetweenSync(clip, keys, { ik }).clip.toBvh(), 'ours.bvh');
+    assert.ok(maxRelativeDifference(ours.globalPositions(), native.globalPositions()) <= TOLERANCE, `${ik}: global positions`);
+    rotations[ik] = silk.inbetweenSync(clip, keys, { ik }).clip.localRotations();
+  }
+  assert.notDeepEqual(rotations['limbs+feet'], rotations.off);
+  assert.deepEqual(silk.inbetweenSync(clip, keys).clip.localRotations(), rotations['limbs+feet']);
+  // The ort backend applies the same IK in the core after its network.
+  const ort = await createSilk({ backend: 'ort', modelUrl: tinyModel });
+  for (const ik of ['off', 'limbs+feet']) {
+    const b = await ort.inbetween(clip, keys, { ik });
+    assert.ok(maxRelativeDifference(b.clip.globalPositions(), silk.inbetweenSync(clip, keys, { ik }).clip.globalPositions()) <= TOLERANCE, `ort ${ik}`);
+  }
+  ort.dispose();
+  assert.throws(() => silk.inbetweenSync(clip, keys, { ik: 'feet' }), /unknown IK setting 'feet': expected off, limbs, limbs\+feet/);
+  // interp ignores it.
+  assert.deepEqual(silk.inbetweenSync(clip, keys, { method: 'interp', ik: 'off' }).clip.localRotations(),
+                   silk.inbetweenSync(clip, keys, { method: 'interp' }).clip.localRotations());
+});
+
 test('re-in-betweening gives the same clip, leaves the input as it was, and works on an in-betweened clip', () => {
   const clip = silk.parseBvh(walkText, 'walk.bvh');
   const before = clip.localRotations();

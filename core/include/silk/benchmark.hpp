@@ -85,6 +85,10 @@ using Method = std::function<void(Poses& window, int context, int target)>;
 
 struct Scores {
   double l2p = 0, l2q = 0, npss = 0;
+  // Foot skating (metrics.hpp, cm/frame) of the frames [C − 1, C + L) of every window (the
+  // last context frame gives the first transition frame's speed), on the profile's feet
+  // (ik.hpp skating_joints); 0 for a skeleton without feet. And the bone-length error.
+  double foot_skating = 0, bone_length_error = 0;
 };
 struct MethodScores {
   std::string method;
@@ -94,6 +98,7 @@ struct BenchmarkResult {
   std::string protocol;
   int windows = 0;
   std::vector<MethodScores> methods;
+  std::map<int, double> truth_foot_skating;  // the ground truth's own, per L
 };
 
 /// Scores every method at every length of the protocol.
@@ -109,9 +114,17 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
 /// and the target are keys, filled by `inbetweener` exactly as `silk inbetween` fills a gap.
 Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton);
 
-/// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp".
+/// The model's rows: one per IK setting, "silk" (IK off: the network alone, as the Python
+/// evaluation scores it), "silk+limbs" and "silk+limbs+feet", each in-betweened as
+/// `silk inbetween --ik ...` does. `max_gap`: the protocol's longest L.
+std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
+                                                         int threads = 1);
+
+/// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp", then foot
+/// skating (FS, cm/frame) with the ground truth's own as a last row.
 std::string format_table(const BenchmarkResult& result);
-/// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, ...}, ...}}
+/// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, "L2Q", "NPSS",
+///  "FS", "bone_length_error"}, ...}, "ground_truth": {"FS": {"5": x, ...}}}
 nlohmann::json to_json(const BenchmarkResult& result);
 
 }  // namespace silk

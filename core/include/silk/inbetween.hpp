@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "silk/clip.hpp"
+#include "silk/ik.hpp"
 #include "silk/model_file.hpp"
 
 namespace silk {
@@ -48,6 +49,9 @@ struct InbetweenOptions {
   // user is told to add a key.
   int max_gap = 120;
   int threads = 1;  // for the network's matrix products
+  // IK after the network (ik.hpp), for Silk only: off, limbs (each limb's end toward the
+  // network's predicted position) or limbs+feet (and feet locked during contacts).
+  IkMode ik = kDefaultIkMode;
 };
 
 struct InbetweenResult {
@@ -84,12 +88,13 @@ class Inbetweener {
 ///   InbetweenSteps steps(model, clip, keys);
 ///   while (!steps.done()) { output = network(steps.tokens()); steps.apply(output); }
 ///   InbetweenResult result = steps.take_result();
-/// `model` and `clip` must outlive it.
+/// `model` and `clip` must outlive it. Each gap gets the IK of `ik` right after the network,
+/// as in Inbetweener::run.
 class InbetweenSteps {
  public:
   /// Throws silk::Error as Inbetweener's constructor and run() do for the Silk method.
   InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
-                 int max_gap = InbetweenOptions{}.max_gap);
+                 int max_gap = InbetweenOptions{}.max_gap, IkMode ik = kDefaultIkMode);
 
   bool done() const { return next_ >= result_.gaps.size(); }
   /// The current gap's network input: token_count() rows of the model's d_in floats.
@@ -108,10 +113,13 @@ class InbetweenSteps {
   const SilkModel& model_;
   const Clip& input_;
   SkeletonProfile profile_;
+  IkMode ik_;
+  IkRig rig_;
   InbetweenResult result_;
   std::size_t next_ = 0;
   Poses window_;
   std::vector<float> tokens_;
+  std::vector<dvec3> predicted_;  // the network's global positions of the gap, for IK
 };
 
 /// Inbetweener(options).run(clip, keys).

@@ -26,4 +26,30 @@ double npss(const Poses& truth, const Poses& prediction, int window_length);
 /// context frame, one per joint) and runs over the predicted frames.
 void align_signs(Poses& prediction, const std::vector<dquat>& reference);
 
+/// A foot joint whose skating is measured, and the height (y, ground y = 0) below which it
+/// counts as touching the ground.
+struct FootJoint {
+  int joint = -1;
+  double contact_height = 0.0;
+};
+/// The contact margin of foot skating: a joint touches below its standing height + 2.5 (cm),
+/// the H = 2.5 cm of Zhang et al. 2018 (MANN) used by the in-betweening literature.
+constexpr double kSkatingHeight = 2.5;
+
+/// Foot skating: the mean horizontal speed of the foot joints over the (joint, frame) pairs in
+/// which they touch the ground, in units per frame (cm/frame for Bandai Namco and LaFAN1):
+///   FS = Σ_{j,t: h_j(t) < H_j} |P_j,xz(t) − P_j,xz(t − 1)|  /  #{j,t: h_j(t) < H_j},
+/// unweighted (no (2 − 2^{h/H}) factor). `global` holds S windows of `window_length` frames
+/// (window-major); a window's first frame only gives the speed of its second (the benchmark
+/// passes the last context frame there, so a jump into the gap counts). 0 when no joint ever
+/// touches. Throws silk::Error for a window_length < 2 or frames not a multiple of it.
+double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet);
+
+/// Bone-length error: the largest | |P_j − P_p(j)| − |o_j| | over frames and joints j with a
+/// parent, o_j from `offsets` (one local position per joint, the skeleton's bone), skipping the
+/// joints whose local position moves (`moving`: the root path to the hip). 0 for any pose FK
+/// built from those offsets, IK-corrected or not; it catches a reconstruction that stretches.
+double bone_length_error(const Poses& global, const std::vector<int>& parents, const std::vector<dvec3>& offsets,
+                         const std::vector<bool>& moving);
+
 }  // namespace silk

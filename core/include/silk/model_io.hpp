@@ -49,9 +49,13 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 /// of frame C − 1 (make_continuous), as the clips the windows come from do. Frames outside
 /// the gap are not touched. Throws silk::Error when the window is shorter than
 /// shape.frames() or an ancestor of the hip has a non-finite position in the gap.
+/// `predicted_positions`, when given, receives the network's own global positions of every
+/// joint in the missing frames (M × J, frame-major; what IK reaches for, ik.hpp):
+/// P̂_j = R_y(θ_ref + θ̂) p̂_j + R_y(θ_ref) r̂ + r_ref, the same placement as the hip's.
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
-                        const float* output_rows, const FeatureStats& stats);
+                        const float* output_rows, const FeatureStats& stats,
+                        std::vector<dvec3>* predicted_positions = nullptr);
 
 /// Re-expresses `count` static rows relative to the trajectory of row `reference_row`, in
 /// place: the same numbers window_statics gives a window whose last context frame is that

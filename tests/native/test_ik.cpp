@@ -1,0 +1,227 @@
+// Two-bone IK, foot contacts and foot locking (ik.hpp).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <map>
+#include <tuple>
+
+#include "silk/bvh.hpp"
+#include "silk/ik.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/metrics.hpp"
+#include "silk/model_file.hpp"
+#include "silk/profile.hpp"
+#include "test_support.hpp"
+
+using namespace silk;
+
+namespace {
+
+bool finite(const dquat& q) { return std::isfinite(q.w + q.x + q.y + q.z); }
+
+// A chain root → upper → middle → end, bones along +X of lengths l1 and l2, the middle joint
+// bent by `bend` degrees about +Z and the upper by −bend/2 (the knee points toward −Y).
+Skeleton chain_skeleton(double l1, double l2) {
+  Skeleton s;
+  s.joints.push_back({"root", -1, dvec3(0.0), {}, false, dvec3(0.0)});
+  s.joints.push_back({"upper", 0, dvec3(0.0), {}, false, dvec3(0.0)});
+  s.joints.push_back({"middle", 1, dvec3(l1, 0, 0), {}, false, dvec3(0.0)});
+  s.joints.push_back({"end", 2, dvec3(l2, 0, 0), {}, false, dvec3(0.0)});
+  return s;
+}
+
+Poses chain_pose(const Skeleton& s, double bend_degrees) {
+  Poses p(1, s.size());
+  for (int j = 0; j < s.size(); ++j) {
+    p.rotation(0, j) = dquat(1, 0, 0, 0);
+    p.position(0, j) = s.joints[j].offset;
+  }
+  p.rotation(0, 1) = axis_quat(Axis::Z, -bend_degrees / 2);
+  p.rotation(0, 2) = axis_quat(Axis::Z, bend_degrees);
+  return p;
+}
+
+const Limb kChain{1, 2, 3};
+
+std::string sample(const std::string& name) { return test::source_path("samples/bandai/" + name); }
+
+}  // namespace
+
+TEST_CASE("two-bone IK reaches a reachable target exactly and keeps the bone lengths") {
+  const Skeleton s = chain_skeleton(40, 35);
+  for (const dvec3& target : {dvec3(50, 10, 5), dvec3(20, -30, 10), dvec3(-10, 5, 30), dvec3(0, 0, 74)}) {
+    Poses p = chain_pose(s, 30);
+    solve_limb(p, s, 0, kChain, target);
+    const Poses g = forward_kinematics(s, p);
+    INFO("target " << target.x << " " << target.y << " " << target.z);
+    CHECK(glm::length(g.position(0, 3) - target) < 1e-9);
+    CHECK(glm::length(g.position(0, 2) - g.position(0, 1)) == Approx(40).epsilon(1e-12));
+    CHECK(glm::length(g.position(0, 3) - g.position(0, 2)) == Approx(35).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("two-bone IK keeps the end's global rotation and the bend side of the pole") {
+  const Skeleton s = chain_skeleton(40, 35);
+  Poses p = chain_pose(s, 40);
+  const dquat end_before = forward_kinematics(s, p).rotation(0, 3);
+  solve_limb(p, s, 0, kChain, dvec3(45, -5, 8));
+  const Poses g = forward_kinematics(s, p);
+  const dquat end_after = g.rotation(0, 3);
+  CHECK(std::abs(glm::dot(end_before, end_after)) == Approx(1.0).epsilon(1e-12));
+  // The knee bent toward −Y before; it still lies on the −Y side of the line hip → target.
+  const dvec3 a = g.position(0, 1), b = g.position(0, 2), t = g.position(0, 3);
+  const dvec3 u = glm::normalize(t - a);
+  const dvec3 side = (b - a) - glm::dot(b - a, u) * u;
+  CHECK(side.y < -1.0);
+
+  // An explicit pole on the other side flips the bend there.
+  const Poses g0 = forward_kinematics(s, chain_pose(s, 40));
+  dquat gu = g0.rotation(0, 1), gm = g0.rotation(0, 2);
+  const dvec3 a0 = g0.position(0, 1), b0 = g0.position(0, 2), c0 = g0.position(0, 3);
+  solve_two_bone(a0, b0, c0, dvec3(60, 0, 0), dvec3(30, 50, 0), gu, gm);
+  const dvec3 knee = a0 + gu * s.joints[2].offset;
+  const dvec3 end = knee + gm * s.joints[3].offset;
+  CHECK(knee.y > 1.0);
+  CHECK(glm::length(end - dvec3(60, 0, 0)) < 1e-9);
+}
+
+TEST_CASE("two-bone IK straightens toward an unreachable target, and degenerate cases give no NaN") {
+  const Skeleton s = chain_skeleton(40, 35);
+  Poses p = chain_pose(s, 60);
+  solve_limb(p, s, 0, kChain, dvec3(0, 300, 0));
+  Poses g = forward_kinematics(s, p);
+  CHECK(glm::length(g.position(0, 3) - dvec3(0, 75, 0)) < 1e-9);  // straight, toward it
+  CHECK(glm::length(g.position(0, 2) - dvec3(0, 40, 0)) < 1e-9);
+
+  // Too close: the limb folds as far as it can, |l1 − l2| from the upper joint.
+  p = chain_pose(s, 60);
+  solve_limb(p, s, 0, kChain, dvec3(1, 1, 0));
+  g = forward_kinematics(s, p);
+  CHECK(glm::length(g.position(0, 3) - g.position(0, 1)) == Approx(5).epsilon(1e-9));
+
+  // The target at the upper joint itself, a straight limb, zero-length bones.
+  for (const auto& [l1, l2, bend] : {std::tuple{40.0, 40.0, 0.0}, std::tuple{40.0, 40.0, 30.0}, std::tuple{0.0, 35.0, 20.0},
+                                     std::tuple{40.0, 0.0, 20.0}, std::tuple{0.0, 0.0, 0.0}}) {
+    const Skeleton z = chain_skeleton(l1, l2);
+    for (const dvec3& target : {dvec3(0.0), dvec3(10, 0, 0), dvec3(0, 20, 5), dvec3(-80, 0, 0)}) {
+      Poses q = chain_pose(z, bend);
+      solve_limb(q, z, 0, kChain, target);
+      const Poses h = forward_kinematics(z, q);
+      for (int j = 0; j < z.size(); ++j) {
+        CHECK(finite(h.rotation(0, j)));
+        CHECK(std::isfinite(h.position(0, j).x + h.position(0, j).y + h.position(0, j).z));
+      }
+      CHECK(glm::length(h.position(0, 2) - h.position(0, 1)) == Approx(l1).margin(1e-9));
+      CHECK(glm::length(h.position(0, 3) - h.position(0, 2)) == Approx(l2).margin(1e-9));
+    }
+  }
+  // A straight limb toward a reachable target off its line bends (in some plane) and reaches it.
+  p = chain_pose(s, 0);
+  solve_limb(p, s, 0, kChain, dvec3(50, 20, 0));
+  CHECK(glm::length(forward_kinematics(s, p).position(0, 3) - dvec3(50, 20, 0)) < 1e-9);
+}
+
+TEST_CASE("IK modes parse by name, and the rig comes from the built-in profiles") {
+  CHECK(ik_mode_names() == std::vector<std::string>{"off", "limbs", "limbs+feet"});
+  for (const std::string& name : ik_mode_names()) CHECK(to_string(parse_ik_mode(name)) == name);
+  CHECK_THROWS_WITH(parse_ik_mode("feet"), Catch::Contains("expected off, limbs or limbs+feet"));
+
+  const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
+  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  REQUIRE(rig.limbs.size() == 4);
+  REQUIRE(rig.feet.size() == 2);
+  CHECK(clip.skeleton.joints[rig.limbs[0].upper].name == "UpperLeg_L");
+  CHECK(clip.skeleton.joints[rig.limbs[3].end].name == "Hand_R");
+  for (const Foot& foot : rig.feet) {
+    CHECK(rig.limbs[foot.limb].end == foot.ankle);
+    CHECK(foot.toe == foot.ankle + 1);
+    CHECK(foot.ankle_ground > foot.toe_ground);
+  }
+  CHECK(skating_joints(rig).size() == 4);
+
+  SkeletonProfile heuristic = match_profile(clip.skeleton);
+  heuristic.known = false;
+  CHECK(ik_rig(clip.skeleton, heuristic).empty());
+}
+
+TEST_CASE("contacts on a real Bandai Namco walk alternate between the feet") {
+  const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
+  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  const Poses global = forward_kinematics(clip.skeleton, clip.local);
+  const std::vector<FootContact> contacts = detect_contacts(global, rig);
+  // Count the changes of "which foot alone is down": walking swaps it at every step.
+  int swaps = 0, left_only = 0, right_only = 0, none = 0;
+  int last = -1;
+  for (int f = 0; f < global.frames; ++f) {
+    const bool l = contacts[2 * f] != FootContact::None, r = contacts[2 * f + 1] != FootContact::None;
+    if (l && !r) ++left_only;
+    if (r && !l) ++right_only;
+    if (!l && !r) ++none;
+    const int alone = l && !r ? 0 : r && !l ? 1 : -1;
+    if (alone >= 0 && last >= 0 && alone != last) ++swaps;
+    if (alone >= 0) last = alone;
+  }
+  INFO("frames " << global.frames << ", left only " << left_only << ", right only " << right_only << ", none "
+                 << none << ", swaps " << swaps);
+  CHECK(swaps >= 6);
+  CHECK(left_only > global.frames / 10);
+  CHECK(right_only > global.frames / 10);
+  CHECK(none < global.frames / 4);  // walking: a foot is nearly always down
+}
+
+TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet skate less") {
+  const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+  const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
+  const SkeletonProfile profile = model.profile();
+  const IkRig rig = ik_rig(clip.skeleton, profile);
+  const std::vector<FootJoint> feet = skating_joints(rig);
+  std::vector<int> parents = clip.skeleton.parents();
+  std::vector<bool> moving(clip.skeleton.size(), false);
+  for (int j = profile.hip; j >= 0; j = parents[j]) moving[j] = true;
+  std::vector<dvec3> offsets;
+  for (int j = 0; j < clip.skeleton.size(); ++j) offsets.push_back(clip.local.position(0, j));
+
+  std::vector<int> keys;  // as the benchmark: 10 context keys, a gap of 30, the target
+  for (int b = 0; b + 40 < clip.frames() && b < 800; b += 40)
+    for (int k = b; k < b + 10; ++k) keys.push_back(k);
+  keys.push_back(keys.back() + 31);
+  std::map<IkMode, double> skating;
+  std::map<IkMode, InbetweenResult> results;
+  for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
+    InbetweenOptions options;
+    options.model = &model;
+    options.ik = ik;
+    results[ik] = inbetween(clip, keys, options);
+    const InbetweenResult& r = results[ik];
+    const Poses global = forward_kinematics(clip.skeleton, r.clip.local);
+    // Skating over every gap (with its start key for the first speed).
+    double sum = 0;
+    int windows = 0;
+    for (const Gap& g : r.gaps) {
+      sum += foot_skating(global.slice(g.start_key, g.length() + 1), g.length() + 1, feet);
+      ++windows;
+    }
+    skating[ik] = sum / windows;
+    CHECK(bone_length_error(global, parents, offsets, moving) < 1e-6);
+    for (int f = 0; f < clip.frames(); ++f)
+      if (!r.filled[f])
+        for (int j = 0; j < clip.skeleton.size(); ++j) {
+          CHECK(r.clip.local.rotation(f, j) == clip.local.rotation(f, j));
+          CHECK(r.clip.local.position(f, j) == clip.local.position(f, j));
+        }
+  }
+  INFO("skating off " << skating[IkMode::Off] << ", limbs " << skating[IkMode::Limbs] << ", limbs+feet "
+                      << skating[IkMode::LimbsFeet]);
+  CHECK(skating[IkMode::LimbsFeet] < 0.9 * skating[IkMode::Off]);  // 2.94 -> 2.40 cm/frame when written
+  // The default is limbs+feet, for InbetweenSteps as for the pipeline.
+  InbetweenSteps steps(model, clip, keys);
+  std::vector<float> out;
+  Transformer network(model.network, model.tensors, steps.token_count());
+  while (!steps.done()) {
+    out.resize(static_cast<std::size_t>(steps.token_count()) * model.network.d_out);
+    network.forward(steps.tokens().data(), steps.token_count(), out.data());
+    steps.apply(out.data());
+  }
+  CHECK(steps.result().clip.local.rotations == results[IkMode::LimbsFeet].clip.local.rotations);
+}
