@@ -410,8 +410,9 @@ std::string format_table(const BenchmarkResult& result) {
       out << "\n";
     }
   }
-  out << "\nFS: foot skating, the mean horizontal speed (units/frame; cm for Bandai Namco) of the ankles\n"
-         "and toes in the frames where they are below their standing height + 2.5\n";
+  out << "\nFS: foot skating (Zhang et al. 2018), the mean over ankles, toes and frames of v (2 - 2^(h/H))\n"
+         "for h < H = 2.5, else 0: v the horizontal speed (units/frame; cm for Bandai Namco), h the height\n"
+         "above the joint's standing height\n";
   return out.str();
 }
 

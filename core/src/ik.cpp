@@ -212,92 +212,126 @@ void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& l
   local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
 }
 
+namespace {
+
+// Horizontal speed of a joint in frame f (frame 0: that of frame 1).
+double joint_speed(const Poses& global, int joint, int f) {
+  const int F = global.frames;
+  if (F < 2) return 0.0;
+  return f == 0 ? horizontal_distance(global.position(1, joint), global.position(0, joint))
+                : horizontal_distance(global.position(f, joint), global.position(f - 1, joint));
+}
+
+// Per frame: does the joint touch (ik.hpp: contacts with hysteresis)?
+std::vector<bool> joint_contacts(const Poses& global, int joint, double ground, const IkSettings& settings) {
+  std::vector<bool> on(static_cast<std::size_t>(global.frames), false);
+  bool was = false;
+  for (int f = 0; f < global.frames; ++f) {
+    const double h = global.position(f, joint).y - ground, v = joint_speed(global, joint, f);
+    // The speed limit rises from contact_speed at contact_height to contact_speed_low at the
+    // standing height and below: a foot on the ground may slide faster and still be planted.
+    const double lowness = 1.0 - std::clamp(h / settings.contact_height, 0.0, 1.0);
+    const double limit = settings.contact_speed + lowness * (settings.contact_speed_low - settings.contact_speed);
+    const bool enters = h < settings.contact_height && v < limit;
+    const bool stays = was && h < settings.release_height && v < settings.release_speed;
+    on[static_cast<std::size_t>(f)] = was = enters || stays;
+  }
+  return on;
+}
+
+}  // namespace
+
 std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, const IkSettings& settings) {
   const int F = global.frames, N = static_cast<int>(rig.feet.size());
   std::vector<FootContact> contacts(static_cast<std::size_t>(F) * N, FootContact::None);
-  if (F == 0) return contacts;
-  const auto speed = [&](int joint, int f) {
-    return F < 2 ? 0.0
-           : f == 0 ? horizontal_distance(global.position(1, joint), global.position(0, joint))
-                    : horizontal_distance(global.position(f, joint), global.position(f - 1, joint));
-  };
-  const auto touches = [&](int joint, double ground, int f) {
-    return global.position(f, joint).y < ground + settings.contact_height && speed(joint, f) < settings.contact_speed;
-  };
-  for (int f = 0; f < F; ++f)
-    for (int i = 0; i < N; ++i) {
-      const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-      FootContact& c = contacts[static_cast<std::size_t>(f) * N + i];
-      const bool ankle = touches(foot.ankle, foot.ankle_ground, f);
-      const bool toe = foot.toe >= 0 && touches(foot.toe, foot.toe_ground, f);
-      if (ankle && toe) c = speed(foot.toe, f) < speed(foot.ankle, f) ? FootContact::Toe : FootContact::Ankle;
-      else if (ankle) c = FootContact::Ankle;
-      else if (toe) c = FootContact::Toe;
+  for (int i = 0; i < N; ++i) {
+    const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
+    const std::vector<bool> ankle = joint_contacts(global, foot.ankle, foot.ankle_ground, settings);
+    const std::vector<bool> toe =
+        foot.toe >= 0 ? joint_contacts(global, foot.toe, foot.toe_ground, settings) : std::vector<bool>(F, false);
+    for (int f = 0; f < F; ++f) {
+      const std::size_t k = static_cast<std::size_t>(f);
+      contacts[k * N + i] = ankle[k] && toe[k] ? FootContact::Both
+                            : ankle[k]         ? FootContact::Ankle
+                            : toe[k]           ? FootContact::Toe
+                                               : FootContact::None;
     }
+  }
   return contacts;
 }
 
 namespace {
 
-// The corrections Δ(f) of one foot for frames [first, end) (ik.hpp: foot locking).
-std::vector<dvec3> foot_corrections(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i,
-                                    const Foot& foot, int first, int end, const IkSettings& settings) {
-  const auto state = [&](int f) { return contacts[static_cast<std::size_t>(f) * feet + i]; };
-  const auto joint_of = [&](FootContact c) { return c == FootContact::Toe ? foot.toe : foot.ankle; };
-  std::vector<dvec3> delta(static_cast<std::size_t>(end - first), dvec3(0.0));
-  std::vector<bool> locked(delta.size(), false);
-  const auto D = [&](int f) -> dvec3& { return delta[static_cast<std::size_t>(f - first)]; };
+bool touches(FootContact c, bool toe) {
+  return c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle);
+}
+
+// One joint's lock corrections over frames [first, end) (ik.hpp: foot locking): Δ(f) (y = 0)
+// and its weight w(f) (1 in a run, eased near one, 0 elsewhere).
+struct JointLock {
+  std::vector<dvec3> delta;
+  std::vector<double> weight;
+};
+
+JointLock joint_lock(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i, int joint,
+                     bool toe, int first, int end, const IkSettings& settings) {
+  const auto on = [&](int f) { return touches(contacts[static_cast<std::size_t>(f) * feet + i], toe); };
+  const std::size_t n = static_cast<std::size_t>(end - first);
+  JointLock out{std::vector<dvec3>(n, dvec3(0.0)), std::vector<double>(n, 0.0)};
+  const auto D = [&](int f) -> dvec3& { return out.delta[static_cast<std::size_t>(f - first)]; };
+  const auto P = [&](int f) { return global.position(f, joint); };
 
   for (int s = first; s < end;) {
-    const FootContact c = state(s);
+    if (!on(s)) {
+      ++s;
+      continue;
+    }
     int e = s + 1;
-    while (e < end && state(e) == c) ++e;
-    if (c != FootContact::None) {
-      const int j = joint_of(c);
-      // Continues a contact of the frame before (outside the gap Δ = 0: the context is kept).
-      const bool from_start = s > 0 && state(s - 1) != FootContact::None;
-      const dvec3 lock_start =
-          from_start ? global.position(s - 1, j) + (s - 1 >= first ? D(s - 1) : dvec3(0.0)) : dvec3(0.0);
-      const bool to_target = e == end && end < global.frames && state(end) != FootContact::None;
-      const dvec3 lock_end = to_target ? global.position(end, j) : dvec3(0.0);
-      dvec3 mean(0.0);  // where the run's frames put j on average
-      for (int f = s; f < e; ++f) mean += global.position(f, j) / double(e - s);
-      for (int f = s; f < e; ++f) {
-        dvec3 lock = mean;
-        if (from_start && to_target)
-          lock = glm::mix(lock_start, lock_end, double(f - s + 1) / double(e - s + 1));
-        else if (from_start)
-          lock = lock_start;
-        else if (to_target)
-          lock = lock_end;
-        D(f) = lock - global.position(f, j);  // Δ(f) = lock − P_j(f), on the ground plane
-        D(f).y = 0.0;
-        locked[static_cast<std::size_t>(f - first)] = true;
-      }
+    while (e < end && on(e)) ++e;
+    // Anchors: where the run's lock starts and ends, at frames fa ≤ s and fb ≥ e − 1.
+    const bool before = s > 0 && on(s - 1);
+    const bool after = e < global.frames && on(e);
+    int fa = -1, fb = -1;
+    dvec3 pa(0.0), pb(0.0);
+    if (before) fa = s - 1, pa = P(s - 1) + (s - 1 >= first ? D(s - 1) : dvec3(0.0));
+    else if (s == first) fa = s, pa = P(s);  // from the last context frame without a jump
+    if (e == end && after) fb = e, pb = P(e);
+    else if (e == end) fb = e - 1, pb = P(e - 1);  // into the target without a jump
+    dvec3 mean(0.0);
+    for (int f = s; f < e; ++f) mean += P(f) / double(e - s);
+    for (int f = s; f < e; ++f) {
+      dvec3 lock = mean;
+      if (fa >= 0 && fb >= 0) lock = fb > fa ? glm::mix(pa, pb, double(f - fa) / double(fb - fa)) : pa;
+      else if (fa >= 0) lock = pa;
+      else if (fb >= 0) lock = pb;
+      D(f) = lock - P(f);
+      D(f).y = 0.0;
+      out.weight[static_cast<std::size_t>(f - first)] = 1.0;
     }
     s = e;
   }
 
   // Easing: free frames near a run take w(k) Δ of the run's nearest frame.
   const int R = settings.blend_frames;
-  if (R <= 0) return delta;
-  std::vector<dvec3> eased = delta;
+  if (R <= 0) return out;
+  JointLock eased = out;
   for (int f = first; f < end; ++f) {
-    if (locked[static_cast<std::size_t>(f - first)]) continue;
+    if (out.weight[static_cast<std::size_t>(f - first)] > 0.0) continue;
     dvec3 sum(0.0);
     double weights = 0.0;
     for (int dir : {-1, 1})
       for (int k = 1; k <= R; ++k) {
         const int g = f + dir * k;
         if (g < first || g >= end) break;
-        if (locked[static_cast<std::size_t>(g - first)]) {
+        if (out.weight[static_cast<std::size_t>(g - first)] > 0.0) {
           const double w = smoothstep(1.0 - double(k) / double(R + 1));
           sum += w * D(g);
           weights += w;
           break;
         }
       }
-    eased[static_cast<std::size_t>(f - first)] = weights > 1.0 ? sum / weights : sum;
+    eased.delta[static_cast<std::size_t>(f - first)] = weights > 0.0 ? sum / weights : sum;
+    eased.weight[static_cast<std::size_t>(f - first)] = std::min(weights, 1.0);
   }
   return eased;
 }
@@ -330,11 +364,36 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-      const std::vector<dvec3> delta = foot_corrections(global, contacts, N, i, foot, first, end, settings);
+      const bool has_toe = foot.toe >= 0 && skeleton.joints[foot.toe].parent == foot.ankle;
+      const JointLock ankle = joint_lock(global, contacts, N, i, foot.ankle, false, first, end, settings);
+      const JointLock toe = has_toe ? joint_lock(global, contacts, N, i, foot.toe, true, first, end, settings)
+                                    : JointLock{std::vector<dvec3>(ankle.delta.size(), dvec3(0.0)),
+                                                std::vector<double>(ankle.delta.size(), 0.0)};
+      const Limb& leg = rig.limbs[static_cast<std::size_t>(foot.limb)];
       for (int f = first; f < end; ++f) {
-        const dvec3& d = delta[static_cast<std::size_t>(f - first)];
-        if (d == dvec3(0.0)) continue;
-        solve_limb(local, skeleton, f, rig.limbs[static_cast<std::size_t>(foot.limb)], global.position(f, foot.ankle) + d);
+        const std::size_t k = static_cast<std::size_t>(f - first);
+        // The ankle takes its own lock, and follows the toe's where it has none (push-off).
+        const double wa = ankle.weight[k], wt = toe.weight[k];
+        const dvec3 da = wa * ankle.delta[k] + (1.0 - wa) * wt * toe.delta[k];
+        const dvec3 dt = wt * toe.delta[k] + (1.0 - wt) * da;
+        if (da == dvec3(0.0) && dt == dvec3(0.0)) continue;
+        if (da != dvec3(0.0)) solve_limb(local, skeleton, f, leg, global.position(f, foot.ankle) + da);
+        if (!has_toe || !settings.lock_toe || glm::length(dt - da) < 1e-12) continue;
+        // The toe: turn the foot (the ankle's global rotation) so that the toe lands on its
+        // lock (x, z), at the height that keeps the foot's length, on the prediction's side.
+        const Poses g = frame_global(local, skeleton, f);
+        const dvec3 ankle_now = g.position(0, foot.ankle), toe_now = g.position(0, foot.toe);
+        const dvec3 goal = global.position(f, foot.toe) + dt;
+        const double length = glm::length(toe_now - ankle_now);
+        const double dh = horizontal_distance(goal, ankle_now);
+        dvec3 target = goal;
+        if (dh < length) {
+          const double dy = std::sqrt(length * length - dh * dh);
+          target.y = ankle_now.y + (goal.y < ankle_now.y ? -dy : dy);
+        }
+        const dquat turn = shortest_arc(toe_now - ankle_now, target - ankle_now);
+        const dquat foot_global = glm::normalize(turn * g.rotation(0, foot.ankle));
+        local.rotation(f, foot.ankle) = glm::normalize(glm::conjugate(g.rotation(0, leg.middle)) * foot_global);
       }
     }
   }
@@ -350,8 +409,8 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 std::vector<FootJoint> skating_joints(const IkRig& rig, double height) {
   std::vector<FootJoint> joints;
   for (const Foot& foot : rig.feet) {
-    joints.push_back({foot.ankle, foot.ankle_ground + height});
-    if (foot.toe >= 0) joints.push_back({foot.toe, foot.toe_ground + height});
+    joints.push_back({foot.ankle, foot.ankle_ground, height});
+    if (foot.toe >= 0) joints.push_back({foot.toe, foot.toe_ground, height});
   }
   return joints;
 }

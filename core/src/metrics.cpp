@@ -172,18 +172,22 @@ double foot_skating(const Poses& global, int window_length, const std::vector<Fo
     if (foot.joint < 0 || foot.joint >= global.joints)
       throw Error("foot skating: foot joint " + std::to_string(foot.joint) + " is not one of the " +
                   std::to_string(global.joints) + " joints.");
-  double speed_sum = 0.0;
-  long long contacts = 0;
+  if (feet.empty()) return 0.0;
+  for (const FootJoint& foot : feet)
+    if (!(foot.margin > 0.0)) throw Error("foot skating: the contact margin H must be positive.");
+  double sum = 0.0;
+  long long pairs = 0;
   for (int w = 0; w < global.frames / window_length; ++w)
     for (int t = w * window_length + 1; t < (w + 1) * window_length; ++t)
       for (const FootJoint& foot : feet) {
+        ++pairs;
         const dvec3& p = global.position(t, foot.joint);
-        if (!(p.y < foot.contact_height)) continue;  // h_j(t) < H_j
+        const double h = p.y - foot.ground;
+        if (!(h < foot.margin)) continue;  // s = 0 at or above H
         const dvec3& q = global.position(t - 1, foot.joint);
-        speed_sum += std::hypot(p.x - q.x, p.z - q.z);  // |P_xz(t) − P_xz(t − 1)|
-        ++contacts;
+        sum += std::hypot(p.x - q.x, p.z - q.z) * (2.0 - std::exp2(h / foot.margin));  // v (2 − 2^(h/H))
       }
-  return contacts > 0 ? speed_sum / static_cast<double>(contacts) : 0.0;
+  return pairs > 0 ? sum / static_cast<double>(pairs) : 0.0;
 }
 
 double bone_length_error(const Poses& global, const std::vector<int>& parents, const std::vector<dvec3>& offsets,

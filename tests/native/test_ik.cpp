@@ -168,6 +168,16 @@ TEST_CASE("contacts on a real Bandai Namco walk alternate between the feet") {
   CHECK(left_only > global.frames / 10);
   CHECK(right_only > global.frames / 10);
   CHECK(none < global.frames / 4);  // walking: a foot is nearly always down
+  // Flat-foot frames (heel and toe down together) exist, and hysteresis only adds contacts.
+  int both = 0;
+  for (const FootContact c : contacts) both += c == FootContact::Both;
+  CHECK(both > global.frames / 10);
+  IkSettings sticky;
+  sticky.release_height = 4.0;
+  sticky.release_speed = 4.0;
+  const std::vector<FootContact> held = detect_contacts(global, rig, sticky);
+  for (std::size_t k = 0; k < contacts.size(); ++k)
+    if (contacts[k] != FootContact::None) CHECK(held[k] != FootContact::None);
 }
 
 TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet skate less") {
@@ -213,7 +223,9 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   }
   INFO("skating off " << skating[IkMode::Off] << ", limbs " << skating[IkMode::Limbs] << ", limbs+feet "
                       << skating[IkMode::LimbsFeet]);
-  CHECK(skating[IkMode::LimbsFeet] < 0.9 * skating[IkMode::Off]);  // 2.94 -> 2.40 cm/frame when written
+  // Zhang et al.'s weighted skating: 1.30 -> 0.93 cm/frame when written; limbs alone ~ off.
+  CHECK(skating[IkMode::LimbsFeet] < 0.8 * skating[IkMode::Off]);
+  CHECK(skating[IkMode::Limbs] < 1.05 * skating[IkMode::Off]);
   // The default is limbs+feet, for InbetweenSteps as for the pipeline.
   InbetweenSteps steps(model, clip, keys);
   std::vector<float> out;

@@ -239,26 +239,35 @@ TEST_CASE("the metrics refuse inputs that do not fit") {
   CHECK_THROWS_AS(silk::l2q(Poses(0, 2), Poses(0, 2)), silk::Error);
 }
 
-TEST_CASE("foot skating is the mean horizontal speed over the frames a foot joint is below its height") {
-  // Two windows of 4 frames, joint 0 a foot (contact below y = 3), joint 1 not measured.
+TEST_CASE("foot skating is Zhang et al.'s v (2 - 2^(h/H)), averaged over every foot joint and frame") {
+  // Two windows of 4 frames; joint 0 a foot standing at y = 1 with H = 2, joint 1 another one
+  // standing at y = 0 that slides 100 per frame on the ground.
   Poses p(8, 2);
-  const double x[8] = {0, 1, 3, 3, 10, 10, 14, 20};
-  const double y[8] = {0, 1, 5, 2, 1, 1, 1, 9};
+  const double x[8] = {0, 1, 3, 5, 10, 10, 14, 20};
+  const double y[8] = {0, 1, 5, 2, 1, 1, 0, 9};
   for (int f = 0; f < 8; ++f) {
     p.position(f, 0) = dvec3(x[f], y[f], 0.5 * x[f]);
     p.position(f, 1) = dvec3(100.0 * f, 0, 0);
   }
-  const std::vector<silk::FootJoint> feet = {{0, 3.0}};
-  // Window 1: frame 1 (h 1, speed √1.25), frame 2 (h 5: no), frame 3 (h 2, speed 0);
-  // window 2 (its frame 4 gives only speeds): frame 5 (0), frame 6 (4·√1.25), frame 7 (h 9: no).
+  const std::vector<silk::FootJoint> foot = {{0, 1.0, 2.0}};
+  // By hand, s = |dx| sqrt(1.25) the horizontal speed, h = y - 1:
+  //   window 1: frame 1 (h 0: weight 1, speed s), frame 2 (h 4 >= H: 0), frame 3 (h 1:
+  //   weight 2 - 2^0.5, speed 2 s); window 2 (its frame 4 gives only speeds): frame 5 (speed
+  //   0), frame 6 (h -1, below standing: weight 2 - 2^-0.5, speed 4 s), frame 7 (h 8: 0).
   const double s = std::sqrt(1.25);
-  CHECK(silk::foot_skating(p, 4, feet) == Approx((s + 0 + 0 + 4 * s) / 4));
-  // Vertical motion does not count; a foot never down skates 0.
-  CHECK(silk::foot_skating(p, 4, {{0, -1.0}}) == 0.0);
+  const double sum0 = s + 2 * s * (2 - std::sqrt(2.0)) + 4 * s * (2 - 1 / std::sqrt(2.0));
+  CHECK(silk::foot_skating(p, 4, foot) == Approx(sum0 / 6));  // 6 (frame, joint) pairs
+  // Two feet: the mean runs over all 12 pairs; the second one skates 100 in each of its 6.
+  CHECK(silk::foot_skating(p, 4, {{0, 1.0, 2.0}, {1, 0.0, 2.0}}) == Approx((sum0 + 600) / 12));
+  // One long window: frame 4 now gives a speed too (h 0, speed 5 s).
+  CHECK(silk::foot_skating(p, 8, foot) == Approx((sum0 + 5 * s) / 7));
+  // Vertical motion does not count; a foot never down skates 0; no feet, 0.
+  CHECK(silk::foot_skating(p, 4, {{0, -20.0, 2.0}}) == 0.0);
   CHECK(silk::foot_skating(p, 8, {}) == 0.0);
-  CHECK_THROWS_AS(silk::foot_skating(p, 3, feet), silk::Error);  // 8 frames are not windows of 3
-  CHECK_THROWS_AS(silk::foot_skating(p, 1, feet), silk::Error);
-  CHECK_THROWS_AS(silk::foot_skating(p, 4, {{5, 1.0}}), silk::Error);
+  CHECK_THROWS_AS(silk::foot_skating(p, 3, foot), silk::Error);  // 8 frames are not windows of 3
+  CHECK_THROWS_AS(silk::foot_skating(p, 1, foot), silk::Error);
+  CHECK_THROWS_AS(silk::foot_skating(p, 4, {{5, 0.0, 2.0}}), silk::Error);
+  CHECK_THROWS_AS(silk::foot_skating(p, 4, {{0, 0.0, 0.0}}), silk::Error);
 }
 
 TEST_CASE("bone-length error is 0 for FK-consistent poses and measures a stretched bone") {

@@ -17,31 +17,39 @@
 // R1 (c − b) to c' − b' (an arc about m'). The end joint keeps its global rotation (a foot
 // stays as the network turned it). Then b and c land on b' and c' exactly.
 //
-// Foot contacts (detect_contacts). A foot joint j (ankle or toe) touches the ground in frame
-// f when it is low and slow:
-//   h_j(f) < g_j + settings.contact_height   and   s_j(f) < settings.contact_speed,
-// with g_j the joint's height standing on the ground (the profile's foot_ground_heights; the
-// ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and LaFAN1) and s_j(f) its
-// horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: |P_xz(1) − P_xz(0)|). A foot's contact is
-// the slower of its ankle and toe when both touch (the heel at heel strike, the toe at
-// push-off), else the one that touches, else none.
+// Foot contacts (detect_contacts). A foot joint j (ankle or toe) enters contact in frame f
+// when it is low and slow:
+//   h_j(f) < settings.contact_height   and   s_j(f) < limit(h_j(f)),
+//   limit(h) = contact_speed + (1 − clamp(h / contact_height, 0, 1)) (contact_speed_low − contact_speed),
+// with h_j(f) = P_j,y(f) − g_j its height above its standing height g_j (the profile's
+// foot_ground_heights; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and
+// LaFAN1) and s_j(f) its horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1).
+// It stays in contact while h_j < release_height and s_j < release_speed (hysteresis). The
+// foot's contact is Both, Ankle, Toe or None. Contacts are detected on the window after the
+// limbs' IK: the keys and context as they are, the gap as predicted.
 //
 // Foot locking (apply_ik with IkMode::LimbsFeet). Inside the gap, each maximal run of frames
-// in which a foot touches with the same joint j holds that joint at one ground position (x, z;
-// its height stays the prediction's: holding the height too makes a nearly straight stance leg
-// swing its knee, and cost 3 % of L2P at L = 5 for nothing foot skating measures):
-//   - a run that continues a contact of the frame before it (the last context frame, or the
-//     other joint of the same foot) holds j where that frame put it (after its own locking);
-//   - a run that reaches the target while the target's foot touches holds j where the target
-//     has it (both: the lock moves linearly from the first to the second, a rare case);
-//   - any other run holds j at the mean of its positions over the run (the least change to
-//     the prediction; the easing below takes the foot there).
-// The correction Δ(f) = lock − P_j(f) (its y set to 0) moves the ankle's IK target; frames outside runs but
-// within settings.blend_frames of one take w(k) Δ of the nearest frame of the run, with
-// w(k) = smoothstep(1 − k / (blend_frames + 1)) at k frames from it (weights summing past 1
-// are normalised), so the foot eases in and out of the lock and nothing pops at a boundary.
-// The leg is then solved by two-bone IK toward ankle + Δ; with the ankle's global rotation
-// kept, the whole foot moves by Δ and the locked joint stays put.
+// in which joint j touches holds it on a lock path (x, z; its height stays the prediction's:
+// holding the height too makes a nearly straight stance leg swing its knee and costs L2P for
+// nothing foot skating measures). The path runs from an anchor at its start to one at its end:
+//   - start: the frame before the run when j touches there too (the last context frame, as
+//     it is, or a gap frame, after its own locking); else, for a run that begins the gap, the
+//     prediction's own first frame (no jump from the context);
+//   - end: the target, when the run reaches it and the target's j touches; else, for a run
+//     that ends the gap, the prediction's last gap frame (no jump into the target);
+//   - both anchors: the lock moves linearly between them; one: it holds there; none (a run
+//     inside the gap): it holds at the mean of the run's positions (the least change to the
+//     prediction).
+// The correction Δ_j(f) = lock − P_j(f) (its y set to 0) has weight w_j = 1 in the run; free
+// frames within settings.blend_frames of one take the run's nearest Δ with weight
+// w(k) = smoothstep(1 − k / (blend_frames + 1)) at k frames from it (two runs: the weighted
+// mean of their Δ, weight min(Σ w, 1)), so a foot eases in and out of a lock. The ankle is
+// moved by Δ_a = w_a Δ_ankle + (1 − w_a) w_t Δ_toe (it follows the toe's lock at push-off,
+// heel up) by two-bone IK of the leg, which keeps the ankle's global rotation, so the whole
+// foot moves by Δ_a. With settings.lock_toe the foot is then turned (the shortest arc about
+// the ankle) so that the toe lands on its own lock, Δ_t = w_t Δ_toe + (1 − w_t) Δ_a, at the
+// height that keeps the foot's length. Frames outside the gap are never touched, and only
+// rotations change: bone lengths stay exact.
 #pragma once
 #include <string>
 #include <vector>
@@ -89,11 +97,23 @@ struct IkSettings {
   // Measured on the Bandai test takes: 1 raises L2P by 3.5 % at L = 5 and 0.5 by 0.7 % (the
   // network's positions are a little less accurate than FK of its rotations); 0.25 is neutral.
   double limb_blend = 0.25;
-  // Contact detection (above): height above the joint's standing height, and speed, in the
-  // clip's units per frame (cm/frame at 30 fps for Bandai Namco).
+  // Contact detection (above), in the clip's units (cm and cm/frame at 30 fps for Bandai
+  // Namco): a joint enters contact below contact_height above its standing height and slower
+  // than a limit that rises linearly from contact_speed at that height to contact_speed_low at
+  // the standing height and below (a foot on the ground may slide faster and still be
+  // planted: that is the skating the metric weighs most); it stays in contact while below
+  // release_height and slower than release_speed (hysteresis). Tuned on 294 train-split takes
+  // (dataset-2 IDs ending in 5): a looser release (4 cm, 4 cm/frame) lengthened the runs and
+  // raised L2P more than it lowered skating, so release = enter by default.
   double contact_height = 2.5;
   double contact_speed = 2.5;
-  int blend_frames = 4;  // frames over which a lock eases in and out
+  double contact_speed_low = 3.5;
+  double release_height = 2.5;
+  double release_speed = 2.5;
+  // Also hold the toe in flat-foot contact by turning the foot. Off: on the tuning takes it
+  // lowered skating by 3-4 % more but raised L2P by up to 3 % (and L2Q by 4 %).
+  bool lock_toe = false;
+  int blend_frames = 2;  // frames over which a lock eases in and out
 };
 
 /// Two-bone IK (formulas above) on global positions a, b, c and global rotations of the upper
@@ -108,7 +128,7 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
 /// middle joints' local rotations change, and the end's so that its global rotation is kept.
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target);
 
-enum class FootContact { None, Ankle, Toe };
+enum class FootContact { None, Ankle, Toe, Both };
 /// Contacts of every frame of `global` (frames × feet, frame-major), as defined above.
 std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, const IkSettings& settings = {});
 

@@ -26,23 +26,34 @@ double npss(const Poses& truth, const Poses& prediction, int window_length);
 /// context frame, one per joint) and runs over the predicted frames.
 void align_signs(Poses& prediction, const std::vector<dquat>& reference);
 
-/// A foot joint whose skating is measured, and the height (y, ground y = 0) below which it
-/// counts as touching the ground.
+/// A foot joint whose skating is measured: its standing height `ground` (y, ground y = 0) and
+/// the contact margin H above it.
 struct FootJoint {
   int joint = -1;
-  double contact_height = 0.0;
+  double ground = 0.0;
+  double margin = 2.5;
 };
-/// The contact margin of foot skating: a joint touches below its standing height + 2.5 (cm),
-/// the H = 2.5 cm of Zhang et al. 2018 (MANN) used by the in-betweening literature.
+/// The contact margin of foot skating: H = 2.5 cm of Zhang et al. 2018 (MANN), the value the
+/// in-betweening literature uses with it.
 constexpr double kSkatingHeight = 2.5;
 
-/// Foot skating: the mean horizontal speed of the foot joints over the (joint, frame) pairs in
-/// which they touch the ground, in units per frame (cm/frame for Bandai Namco and LaFAN1):
-///   FS = Σ_{j,t: h_j(t) < H_j} |P_j,xz(t) − P_j,xz(t − 1)|  /  #{j,t: h_j(t) < H_j},
-/// unweighted (no (2 − 2^{h/H}) factor). `global` holds S windows of `window_length` frames
+/// Foot skating as Zhang et al. 2018 ("Mode-adaptive neural networks for quadruped motion
+/// control") define it and later in-betweening papers use it: per foot joint j and frame t,
+///   s_j(t) = v_j(t) (2 − 2^(h_j(t)/H))   if h_j(t) < H,   0 otherwise,
+/// with v_j(t) = |P_j,xz(t) − P_j,xz(t − 1)| the horizontal speed, h_j(t) = P_j,y(t) − ground_j
+/// the height above the joint's standing height and H its margin: a foot on the ground
+/// (h = 0) counts with its full speed, one H above it not at all, a foot below its standing
+/// height a little more than its speed (up to 2×). FS is the plain mean of s_j(t) over every
+/// (foot joint, frame) pair of every window, frames in the air included (they count 0):
+///   FS = Σ_{w,t,j} s_j(t) / (S (window_length − 1) #feet),
+/// in units per frame (cm/frame for Bandai Namco and LaFAN1). Two choices of ours: h is
+/// measured from each joint's standing height (the profile's foot_ground_heights; the
+/// literature's clips put the toe there at about y = 0, ours the ankle several cm up), and the
+/// mean runs over all pairs (not over the touching ones only), so FS also falls when feet are
+/// on the ground less often. `global` holds S windows of `window_length` frames
 /// (window-major); a window's first frame only gives the speed of its second (the benchmark
-/// passes the last context frame there, so a jump into the gap counts). 0 when no joint ever
-/// touches. Throws silk::Error for a window_length < 2 or frames not a multiple of it.
+/// passes the last context frame there, so a jump into the gap counts). 0 without feet.
+/// Throws silk::Error for a window_length < 2 or frames not a multiple of it.
 double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet);
 
 /// Bone-length error: the largest | |P_j − P_p(j)| − |o_j| | over frames and joints j with a
