@@ -16,6 +16,7 @@
 #include <string>
 #include <string_view>
 #include <typeinfo>
+#include <vector>
 
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
@@ -187,9 +188,9 @@ inline std::string check_info(std::string_view text) {
   std::string problem;
   Clip clip;
   if (!parse_checked(text, clip, problem)) return problem;
-  // Offsets add up along chains of up to 1024 joints, and the heuristic multiplies two such
-  // sums: below this bound nothing can overflow, so a non-finite result is a bug. Beyond it
-  // (offsets of 1e300 cm) the profile heuristic's arithmetic overflows: a known open problem.
+  // Forward kinematics adds offsets and positions along chains of up to 1024 joints: below
+  // this bound nothing can overflow, so a non-finite pose is a bug. The profile heuristic
+  // scales huge offsets down first, so its forward axis must be finite whatever they are.
   double largest = 0.0;
   for (const Joint& j : clip.skeleton.joints) largest = std::max({largest, max_abs(j.offset), max_abs(j.end_site)});
   for (const dvec3& p : clip.local.positions) largest = std::max(largest, max_abs(p));
@@ -200,7 +201,7 @@ inline std::string check_info(std::string_view text) {
     if (profile.hip < 0 || profile.hip >= clip.skeleton.size())
       return "match_profile returned the hip " + std::to_string(profile.hip) + " of " +
              std::to_string(clip.skeleton.size()) + " joints";
-    if (bounded && (!finite(profile.forward) || std::abs(glm::length(profile.forward) - 1.0) > 1e-9))
+    if (!finite(profile.forward) || std::abs(glm::length(profile.forward) - 1.0) > 1e-9)
       return "match_profile returned a forward axis that is not a finite unit vector";
   } else if (!problem.empty()) {
     return problem;
@@ -251,6 +252,118 @@ inline std::string check_model_file(std::string_view data) {
   if (!returns_or_refuses("Transformer", "", problem, [&] { Transformer(model.network, model.tensors, 4); }))
     return problem.empty() ? "the network of an accepted model file cannot be built" : problem;
   return "";
+}
+
+// fuzz_inbetween: the whole in-betweening path, as `silk inbetween` runs it. The input is
+// the keys text (its first line) and a BVH clip (the rest). Reading the clip and the keys
+// returns or refuses (their own harnesses check the messages); then each method (interp,
+// zero, and silk with `model`) returns or throws a silk::Error, and what it returns is a
+// valid clip of the input's skeleton and frame count whose gaps are the keys' gaps, whose
+// frames outside them are exactly the input's, which is finite (for inputs a method's
+// arithmetic can hold: see below), and which write_bvh and write_bvh_over write and
+// parse_bvh reads back with the same frames.
+#ifndef SILK_FUZZ_SILK_BOUND
+#define SILK_FUZZ_SILK_BOUND 1e30  // -D another to look past it
+#endif
+inline constexpr int kInbetweenMaxGap = 60;  // longer gaps are refused: each run stays fast
+
+inline std::string check_inbetween(std::string_view data, const SilkModel& model) {
+  const std::size_t newline = data.find('\n');
+  if (newline == std::string_view::npos) return "";  // no clip: nothing to in-between
+  std::string keys_text(data.substr(0, newline));
+  if (!keys_text.empty() && keys_text.back() == '\r') keys_text.pop_back();
+  const std::string_view bvh = data.substr(newline + 1);
+
+  std::string problem;
+  Clip clip;
+  if (!parse_checked(bvh, clip, problem)) return problem;
+  std::vector<int> keys;
+  if (!returns_or_refuses("parse_keys", "keys '", problem, [&] { keys = parse_keys(keys_text, clip.frames()); }))
+    return problem;
+
+  // Bounds under which a method's arithmetic cannot overflow, so a non-finite result is a
+  // bug: interpolation takes differences of root positions (overflowing past 8e307); SILK's
+  // features are float32 (up to 3.4e38), so beyond 1e30 its output is not checked for
+  // finiteness. Open: a position past float32's range gives SILK a NaN pose rather than a
+  // silk::Error (fuzz-regressions/fuzz_inbetween/position_past_float32_gives_silk_nan.txt).
+  double largest = 0.0;
+  for (const Joint& j : clip.skeleton.joints) largest = std::max({largest, max_abs(j.offset), max_abs(j.end_site)});
+  for (const dvec3& p : clip.local.positions) largest = std::max(largest, max_abs(p));
+
+  const std::vector<Gap> gaps = find_gaps(keys);
+  for (const InbetweenMethod method : {InbetweenMethod::Interp, InbetweenMethod::Zero, InbetweenMethod::Silk}) {
+    const std::string name = "inbetween (" + to_string(method) + ")";
+    InbetweenOptions options;
+    options.method = method;
+    options.model = &model;
+    options.max_gap = kInbetweenMaxGap;
+    InbetweenResult result;
+    if (!returns_or_refuses(name.c_str(), "", problem, [&] { result = Inbetweener(options).run(clip, keys); })) {
+      if (!problem.empty()) return problem;
+      continue;
+    }
+    const Clip& out = result.clip;
+    if (out.frames() != clip.frames() || out.skeleton.names() != clip.skeleton.names() ||
+        out.skeleton.parents() != clip.skeleton.parents())
+      return name + " changed the frame count or the skeleton";
+    if (out.local.joints != clip.local.joints || out.local.rotations.size() != clip.local.rotations.size() ||
+        out.local.positions.size() != clip.local.positions.size())
+      return name + " returned poses of the wrong shape";
+    if (result.gaps.size() != gaps.size()) return name + " found other gaps than the keys have";
+    std::vector<bool> in_gap(static_cast<std::size_t>(clip.frames()), false);
+    for (std::size_t g = 0; g < gaps.size(); ++g) {
+      if (result.gaps[g].start_key != gaps[g].start_key || result.gaps[g].target != gaps[g].target)
+        return name + " found other gaps than the keys have";
+      for (int f = gaps[g].start_key + 1; f < gaps[g].target; ++f) in_gap[static_cast<std::size_t>(f)] = true;
+    }
+    if (result.filled != in_gap) return name + " marked other frames filled than the gaps'";
+    for (int f = 0; f < clip.frames(); ++f) {
+      if (in_gap[static_cast<std::size_t>(f)]) continue;
+      for (int j = 0; j < clip.skeleton.size(); ++j)
+        if (out.local.rotation(f, j) != clip.local.rotation(f, j) || out.local.position(f, j) != clip.local.position(f, j))
+          return name + " changed frame " + std::to_string(f) + " (joint " + std::to_string(j) + "), outside every gap";
+    }
+    const double bound = method == InbetweenMethod::Silk ? SILK_FUZZ_SILK_BOUND : 1e100;
+    if (largest >= bound) continue;
+    for (std::size_t i = 0; i < out.local.rotations.size(); ++i) {
+      if (!finite(out.local.positions[i])) return name + " gave a non-finite position at pose " + std::to_string(i);
+      if (!finite(out.local.rotations[i]) || std::abs(glm::length(out.local.rotations[i]) - 1.0) > 1e-6)
+        return name + " gave a rotation that is not a unit quaternion at pose " + std::to_string(i);
+    }
+    std::string written;
+    Clip again;
+    if (!write_and_read(out, written, again, problem)) return name + ": " + problem;
+    if (again.frames() != clip.frames() || again.skeleton.size() != clip.skeleton.size())
+      return name + ": its result read back with other frames or joints";
+    if (!returns_or_refuses("write_bvh_over", "", problem, [&] { written = write_bvh_over(bvh, out, result.filled); }))
+      return problem.empty() ? name + ": write_bvh_over refused the result over the text it was read from" : problem;
+    if (!returns_or_refuses("parse_bvh (of write_bvh_over's text)", "", problem, [&] { again = parse_bvh(written, "over.bvh"); }))
+      return problem.empty() ? name + ": parse_bvh refused the text write_bvh_over wrote" : problem;
+    if (again.frames() != clip.frames() || again.skeleton.size() != clip.skeleton.size())
+      return name + ": write_bvh_over's text read back with other frames or joints";
+    for (int f = 0; f < clip.frames(); ++f) {
+      if (in_gap[static_cast<std::size_t>(f)]) continue;
+      for (int j = 0; j < clip.skeleton.size(); ++j)
+        if (quat_distance(again.local.rotation(f, j), clip.local.rotation(f, j)) > 1e-9 ||
+            again.local.position(f, j) != clip.local.position(f, j))
+          return name + ": write_bvh_over changed frame " + std::to_string(f) + ", outside every gap";
+    }
+  }
+  return "";
+}
+
+// The tiny parity fixture (models/fixtures/tiny.safetensors, a Bandai Namco skeleton), read
+// once from `path`; a fixture that does not read is a broken build, not a finding.
+inline const SilkModel& fixture_model(const std::string& path) {
+  static const SilkModel model = [&] {
+    try {
+      return read_model_file(path);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "cannot read the model fixture: %s\n", e.what());
+      std::abort();
+    }
+  }();
+  return model;
 }
 
 // The body of every harness: run `check` on libFuzzer's input; a broken contract is a crash

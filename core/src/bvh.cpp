@@ -413,7 +413,7 @@ long long count_nonblank_lines(const char* p, const char* const end) {
 
 std::string motion_lines(int n) { return std::to_string(n) + (n == 1 ? " motion line" : " motion lines"); }
 
-void read_motion(Parser& in, Clip& clip) {
+void read_motion(Parser& in, Clip& clip, std::size_t max_poses) {
   const MotionHeader h = read_motion_header(in);
   clip.frame_time = h.frame_time;
 
@@ -443,6 +443,14 @@ void read_motion(Parser& in, Clip& clip) {
                                   " values, more than the " + std::to_string(text.size() - pos) +
                                   " bytes that follow can hold");
   const int frames = static_cast<int>(h.frames);
+  // Joints without channels take no text on a motion line, so the bound above leaves the
+  // poses (56 bytes per frame and joint) unbounded by the text: they have a limit of their own.
+  const auto joints = static_cast<unsigned long long>(skeleton.size());
+  if (static_cast<unsigned long long>(frames) * joints > max_poses)
+    in.fail_at(h.frames_line, "expected at most " + std::to_string(max_poses) +
+                                  " poses (frames x joints, BvhReadOptions::max_poses), found Frames: " +
+                                  std::to_string(frames) + " of " + std::to_string(joints) + " joints, " +
+                                  std::to_string(static_cast<unsigned long long>(frames) * joints) + " poses");
   // The poses are allocated for the non-blank lines that are there, not for the claim, which
   // lines of white space alone can make pass the bound above (at 56 bytes per joint and
   // frame, joints without channels included). A claim the lines do not meet fails below.
@@ -670,7 +678,7 @@ Clip parse_bvh(std::string_view text, const std::string& source_name, const BvhR
   Parser in(text, source_name);
   Clip clip;
   read_hierarchy(in, clip.skeleton, options.max_joints);
-  read_motion(in, clip);
+  read_motion(in, clip, options.max_poses);
   return clip;
 }
 
@@ -721,14 +729,16 @@ std::string write_bvh_over(std::string_view source, const Clip& clip, const std:
     refuse("expected one rewrite flag per frame (" + std::to_string(clip.frames()) + "), found " +
            std::to_string(rewrite.size()));
   // The source's own header, read as the reader reads it, tells where its motion lines begin.
+  // A UTF-8 byte order mark, which parse_bvh skips, is kept in the output as it was.
+  const std::size_t bom = source.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
   const std::string name = "the source text";
-  Parser in(source, name);
+  Parser in(source.substr(bom), name);
   Skeleton skeleton;
   read_hierarchy(in, skeleton, std::numeric_limits<int>::max());
   read_motion_header(in);
   if (skeleton.names() != clip.skeleton.names() || skeleton.parents() != clip.skeleton.parents())
     refuse("expected the clip to have the source text's skeleton");
-  const std::size_t newline = source.find('\n', in.pos());
+  const std::size_t newline = source.find('\n', bom + in.pos());
   std::size_t pos = newline == std::string_view::npos ? source.size() : newline + 1;
 
   int count = 0;

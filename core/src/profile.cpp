@@ -1,6 +1,7 @@
 // Skeleton profiles: built-in ones from core/profiles/*.json, else the across-hips heuristic.
 #include "silk/profile.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -148,6 +149,34 @@ std::string fmt(const dvec3& v) {
   return buf;
 }
 
+// Offsets beyond this are scaled down before the heuristic's arithmetic: it adds offsets
+// along chains of up to a few thousand joints and squares the sums (glm::length), which
+// overflows to infinity from about 1e154 and turned the forward axis into NaN.
+constexpr double kLargestUnscaled = 1e100;
+
+SkeletonProfile heuristic_profile(const Skeleton& s);
+
+// The skeleton with every offset and End Site divided by the same power of two (exact), so
+// that the largest lies in [0.5, 1); the heuristic's directions do not depend on the scale.
+// The skeleton itself when its offsets are all below kLargestUnscaled.
+SkeletonProfile heuristic_profile_scaled(const Skeleton& s) {
+  double largest = 0.0;
+  for (const Joint& j : s.joints)
+    for (int a = 0; a < 3; ++a) largest = std::max({largest, std::abs(j.offset[a]), std::abs(j.end_site[a])});
+  if (!std::isfinite(largest))
+    throw Error("cannot guess the facing of this skeleton: it has an offset that is not finite");
+  if (largest < kLargestUnscaled) return heuristic_profile(s);
+  int exponent = 0;
+  std::frexp(largest, &exponent);
+  Skeleton scaled = s;
+  for (Joint& j : scaled.joints) {
+    j.offset = dvec3(std::ldexp(j.offset.x, -exponent), std::ldexp(j.offset.y, -exponent), std::ldexp(j.offset.z, -exponent));
+    j.end_site = dvec3(std::ldexp(j.end_site.x, -exponent), std::ldexp(j.end_site.y, -exponent),
+                       std::ldexp(j.end_site.z, -exponent));
+  }
+  return heuristic_profile(scaled);
+}
+
 SkeletonProfile heuristic_profile(const Skeleton& s) {
   // Candidates: joints with a left-marked and a right-marked child (the legs); the highest in
   // the hierarchy wins, preferring one with position channels (the joint that moves).
@@ -226,7 +255,7 @@ SkeletonProfile heuristic_profile(const Skeleton& s) {
 SkeletonProfile match_profile(const Skeleton& skeleton) {
   for (const auto& p : builtins())
     if (names_match(p, skeleton)) return resolve(p, skeleton);
-  return heuristic_profile(skeleton);
+  return heuristic_profile_scaled(skeleton);
 }
 
 SkeletonProfile builtin_profile(const std::string& name, const Skeleton& skeleton) {

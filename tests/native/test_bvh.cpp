@@ -564,6 +564,12 @@ TEST_CASE("write_bvh_over keeps the source byte for byte except the frames it re
   CHECK(over_crlf.find("\n") == over_crlf.find("\r\n") + 1);
   CHECK(std::count(over_crlf.begin(), over_crlf.end(), '\n') == std::count(over_crlf.begin(), over_crlf.end(), '\r'));
 
+  // A byte order mark, which parse_bvh skips, is kept and does not stop the rewrite (found
+  // by fuzz_inbetween: write_bvh_over refused the text parse_bvh had read the clip from).
+  const std::string bom = "\xEF\xBB\xBF" + text;
+  const std::string over_bom = silk::write_bvh_over(bom, clip, four);
+  CHECK(over_bom == "\xEF\xBB\xBF" + over);
+
   // A clip that is not the source's is refused.
   CHECK_THROWS_AS(silk::write_bvh_over(text, clip, std::vector<bool>(3, false)), silk::Error);
   silk::Clip shorter = clip;

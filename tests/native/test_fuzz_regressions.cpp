@@ -24,6 +24,12 @@ namespace {
 
 using Check = std::string (*)(std::string_view);
 
+// fuzz_inbetween's property with the model its harness runs: the tiny fixture.
+std::string check_inbetween(std::string_view data) {
+  return silk::fuzz::check_inbetween(
+      data, silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors")));
+}
+
 const std::map<std::string, Check>& harnesses() {
   static const std::map<std::string, Check> all = {
       {"fuzz_bvh_reader", &silk::fuzz::check_parse},
@@ -31,6 +37,7 @@ const std::map<std::string, Check>& harnesses() {
       {"fuzz_bvh_info", &silk::fuzz::check_info},
       {"fuzz_keys", &silk::fuzz::check_keys},
       {"fuzz_model_file", &silk::fuzz::check_model_file},
+      {"fuzz_inbetween", &check_inbetween},
   };
   return all;
 }
@@ -83,6 +90,14 @@ TEST_CASE("the fuzz properties catch what they are meant to catch") {
   CHECK(silk::fuzz::check_model_file(model) == "");
   CHECK(silk::fuzz::check_model_file(model.substr(0, model.size() / 2)) == "");  // refused: truncated
   CHECK(silk::fuzz::check_model_file("") == "");
+  // The whole path on a real clip: every method fills the gaps; and its refusals.
+  CHECK(check_inbetween("0-9,20,40,41,70\n" + good) == "");
+  CHECK(check_inbetween("0,200\n" + good) == "");  // a gap over kInbetweenMaxGap: refused
+  CHECK(check_inbetween("9,3\n" + good) == "");    // keys refused
+  CHECK(check_inbetween("0-9,20\nHIERARCHY") == "");  // clip refused
+  CHECK(check_inbetween("0-9,20") == "");             // no clip
+  const std::string lafan = silk::test::read_text(silk::test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
+  CHECK(check_inbetween("0-9,30,59\n" + lafan) == "");  // not the model's skeleton: silk refuses, the others run
 
   std::string problem;
   CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "in:", problem, [] { throw silk::Error("in:1: no"); }));

@@ -215,6 +215,45 @@ TEST_CASE("blank lines and joints without channels do not buy an allocation for 
   CHECK(clip.local.rotations.size() == 30u * 1024u);
 }
 
+TEST_CASE("the poses a file may claim are capped, joints without channels included") {
+  // 1024 joints, only the root with channels: each motion line is 6 values (12 bytes) yet
+  // 1024 poses (57 KB). Without a cap of its own, a 512 MB file of such lines would make
+  // the reader allocate 2.4 TB. The cap is checked against Frames: before allocating.
+  const std::string header = hierarchy(1024, false, false);
+  silk::BvhReadOptions options;
+  CHECK(options.max_poses == (std::size_t(1) << 24));
+  options.max_poses = 20 * 1024;
+  std::string error = parse_error(with_motion(header, 6, 21), options);
+  // Line of Frames: the hierarchy's lines, MOTION, then Frames:.
+  const int frames_line = static_cast<int>(std::count(header.begin(), header.end(), '\n')) + 2;
+  CHECK_THAT(error, Catch::StartsWith("test.bvh:" + std::to_string(frames_line) + ": ") &&
+                        Catch::Contains("expected at most 20480 poses (frames x joints, BvhReadOptions::max_poses)") &&
+                        Catch::Contains("Frames: 21 of 1024 joints, 21504 poses"));
+  CHECK(silk::parse_bvh(with_motion(header, 6, 20), "fan.bvh", options).frames() == 20);
+
+  // With the default, a claim past 2^24 poses is refused at once, before the lines are read:
+  // 16385 frames of 1024 joints (940 MB of poses) in 200 KB of text.
+  const double before = peak_rss_mib();
+  error = parse_error(with_motion(header, 6, 16385));
+  CHECK_THAT(error, Catch::StartsWith("test.bvh:" + std::to_string(frames_line) + ": ") &&
+                        Catch::Contains("16778240 poses"));
+  CHECK(peak_rss_mib() - before < 64.0);
+}
+
+TEST_CASE("every real file passes the reader's default limits") {
+  // The limits' defaults leave room for every capture in the project's data.
+  std::vector<std::string> files = silk::test::list_files(silk::test::shared_data("cmu"), ".bvh");
+  for (const std::string& f : silk::test::list_files(silk::test::shared_data("lafan1-excerpts"), ".bvh")) files.push_back(f);
+  for (const std::string& f : silk::test::list_files(silk::test::source_path("samples/bandai"), ".bvh")) files.push_back(f);
+  REQUIRE(files.size() >= 9);
+  for (const std::string& f : files) {
+    INFO(f);
+    const Clip clip = silk::read_bvh_file(f);
+    CHECK(static_cast<std::size_t>(clip.frames()) * static_cast<std::size_t>(clip.skeleton.size()) <
+          silk::BvhReadOptions{}.max_poses / 100);
+  }
+}
+
 TEST_CASE("a long joint name with many children costs its length once, not once per child") {
   // Copying the root's 16 MB name at every token of its 1023 children would move 16 GB:
   // with the children, reading must take about as long as without them. The quadratic

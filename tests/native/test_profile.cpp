@@ -224,3 +224,31 @@ TEST_CASE("the heuristic refuses a skeleton without a left and a right leg") {
               joint("RightLeg", 0, {0, -40, 0})};
   CHECK_THROWS_WITH(match_profile(s), Catch::Contains("coincide"));
 }
+
+TEST_CASE("the heuristic's forward axis does not depend on the scale, up to offsets of 1e308") {
+  // Found by fuzz_bvh_info (fuzz-regressions/fuzz_bvh_info/huge_offsets_overflow_the_heuristic.bvh):
+  // the sums of offsets along the legs, and their squared lengths, overflowed to infinity and
+  // the forward axis came out NaN. The heuristic now scales huge offsets down first.
+  const auto skeleton = [](double scale) {
+    Skeleton s;
+    s.joints = {joint("Hips", -1, {0, 0, 0}, true),        joint("LeftUpLeg", 0, {9 * scale, 0, 0}),
+                joint("LeftLeg", 1, {0, -40 * scale, 0}),  joint("RightUpLeg", 0, {-9 * scale, 0, 0}),
+                joint("RightLeg", 3, {0, -40 * scale, 0}), joint("Spine", 0, {0, 10 * scale, 0}),
+                joint("Chest", 5, {0, 10 * scale, 0})};
+    return s;
+  };
+  const SkeletonProfile reference = match_profile(skeleton(1.0));
+  CHECK(glm::length(reference.forward - dvec3(0, 0, 1)) < 1e-12);
+  for (const double scale : {1e-3, 1e90, 1e100, 1e150, 1e200, 1e300, 1e306}) {
+    INFO("scale " << scale);
+    const SkeletonProfile p = match_profile(skeleton(scale));
+    CHECK(p.hip == reference.hip);
+    CHECK(glm::length(p.forward - reference.forward) < 1e-12);
+  }
+  // The fuzz input itself: legs at ±1e308, the largest doubles there are.
+  const Clip clip = parse_bvh(test::read_text(test::test_data("fuzz-regressions/fuzz_bvh_info/huge_offsets_overflow_the_heuristic.bvh")),
+                              "huge.bvh");
+  const SkeletonProfile p = match_profile(clip.skeleton);
+  CHECK(std::isfinite(p.forward.x));
+  CHECK(std::abs(glm::length(p.forward) - 1.0) < 1e-12);
+}

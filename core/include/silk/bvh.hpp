@@ -9,9 +9,16 @@
 
 namespace silk {
 
+/// Limits on what a file may make the reader allocate, each checked before allocating for it.
+/// Every real file in the project's data lies far below them (at most 31 joints, and 41,822
+/// poses: 1,901 frames of 22 joints).
 struct BvhReadOptions {
   std::size_t max_bytes = std::size_t(512) << 20;  // larger files are refused before reading
   int max_joints = 1024;
+  /// Frames × joints, as Frames: claims them: each pose takes 56 bytes, and a joint without
+  /// channels takes no text on a motion line, so the text's size alone does not bound them.
+  /// 2^24 poses are 940 MB (an hour at 120 fps of 38 joints).
+  std::size_t max_poses = std::size_t(1) << 24;
 };
 
 /// Parses BVH text. `source_name` names the input in error messages ("walk.bvh:12: ...").
@@ -20,7 +27,8 @@ struct BvhReadOptions {
 /// expected for: a truncated header, an unknown channel, a non-numeric value, a motion line
 /// with the wrong number of values, a Frames: count that disagrees with the motion lines, a
 /// frame time that is not positive, duplicate joint names, too many joints, a non-finite
-/// value, and text longer than options.max_bytes.
+/// value, more poses (Frames: × joints) than options.max_poses, and text longer than
+/// options.max_bytes.
 Clip parse_bvh(std::string_view text, const std::string& source_name,
                const BvhReadOptions& options = {});
 
