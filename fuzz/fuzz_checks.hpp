@@ -262,9 +262,6 @@ inline std::string check_model_file(std::string_view data) {
 // frames outside them are exactly the input's, which is finite (for inputs a method's
 // arithmetic can hold: see below), and which write_bvh and write_bvh_over write and
 // parse_bvh reads back with the same frames.
-#ifndef SILK_FUZZ_SILK_BOUND
-#define SILK_FUZZ_SILK_BOUND 1e30  // -D another to look past it
-#endif
 inline constexpr int kInbetweenMaxGap = 60;  // longer gaps are refused: each run stays fast
 
 inline std::string check_inbetween(std::string_view data, const SilkModel& model) {
@@ -281,11 +278,10 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
   if (!returns_or_refuses("parse_keys", "keys '", problem, [&] { keys = parse_keys(keys_text, clip.frames()); }))
     return problem;
 
-  // Bounds under which a method's arithmetic cannot overflow, so a non-finite result is a
-  // bug: interpolation takes differences of root positions (overflowing past 8e307); SILK's
-  // features are float32 (up to 3.4e38), so beyond 1e30 its output is not checked for
-  // finiteness. Open: a position past float32's range gives SILK a NaN pose rather than a
-  // silk::Error (fuzz-regressions/fuzz_inbetween/position_past_float32_gives_silk_nan.txt).
+  // The bound under which a method's arithmetic cannot overflow, so a non-finite result is a
+  // bug: interpolation takes differences of root positions (overflowing past 8e307). SILK
+  // refuses a window whose features overflow float32 and a non-finite network output
+  // (fuzz-regressions/fuzz_inbetween/position_past_float32_gives_silk_nan.txt).
   double largest = 0.0;
   for (const Joint& j : clip.skeleton.joints) largest = std::max({largest, max_abs(j.offset), max_abs(j.end_site)});
   for (const dvec3& p : clip.local.positions) largest = std::max(largest, max_abs(p));
@@ -323,8 +319,7 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
         if (out.local.rotation(f, j) != clip.local.rotation(f, j) || out.local.position(f, j) != clip.local.position(f, j))
           return name + " changed frame " + std::to_string(f) + " (joint " + std::to_string(j) + "), outside every gap";
     }
-    const double bound = method == InbetweenMethod::Silk ? SILK_FUZZ_SILK_BOUND : 1e100;
-    if (largest >= bound) continue;
+    if (largest >= 1e100) continue;
     for (std::size_t i = 0; i < out.local.rotations.size(); ++i) {
       if (!finite(out.local.positions[i])) return name + " gave a non-finite position at pose " + std::to_string(i);
       if (!finite(out.local.rotations[i]) || std::abs(glm::length(out.local.rotations[i]) - 1.0) > 1e-6)

@@ -15,6 +15,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -60,11 +61,40 @@ std::string quoted(std::string_view token) {
 
 enum class Number { Ok, NotANumber, NotFinite };
 
+// Motion lines are mostly short plain decimals ("-12.345678"). For those, Clinger's fast path
+// is exact: when the digits form an integer m ≤ 2^53 and there are k ≤ 22 of them after the
+// point, m and 10^k are both exact doubles and one IEEE division rounds m / 10^k correctly,
+// which is what strtod returns. It matters in WebAssembly, whose libc has only a slow strtod.
+bool parse_plain_decimal(const char* first, const char* last, double& out) {
+  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                      1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const bool negative = first != last && *first == '-';
+  const char* p = first + (negative ? 1 : 0);
+  std::uint64_t m = 0;
+  int digits = 0, after_point = -1;
+  for (; p != last; ++p) {
+    if (*p == '.' && after_point < 0) {
+      after_point = 0;
+      continue;
+    }
+    if (*p < '0' || *p > '9' || ++digits > 16) return false;
+    m = m * 10 + static_cast<std::uint64_t>(*p - '0');
+    if (after_point >= 0) ++after_point;
+  }
+  const int k = after_point < 0 ? 0 : after_point;
+  if (digits == 0 || m > (std::uint64_t{1} << 53) || k > 22) return false;
+  const double value = static_cast<double>(m) / kPow10[k];
+  out = negative ? -value : value;
+  return true;
+}
+
 // The whole of [first, last) (a token: no spaces) as a decimal number, as strtod reads it
 // but without hex. Out-of-range values count as not finite.
 Number parse_number(const char* first, const char* last, double& out) {
   if (first != last && *first == '+') ++first;  // from_chars refuses the sign strtod takes
   if (first == last || *first == '+') return Number::NotANumber;
+  if (parse_plain_decimal(first, last, out)) return Number::Ok;
 #if defined(__cpp_lib_to_chars)
   const auto [end, ec] = std::from_chars(first, last, out);
   if (end != last || (ec != std::errc() && ec != std::errc::result_out_of_range))

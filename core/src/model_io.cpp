@@ -79,7 +79,16 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
                 ") for the start key's velocity, and this window does not have it: the paper mode "
                 "works only where that frame is recorded (training, evaluation); in-betweening new "
                 "keys needs a causal-mode model");
-  return normalised_input(statics, layout, shape, mode, stats);
+  std::vector<float> input = normalised_input(statics, layout, shape, mode, stats);
+  // Finite doubles can still overflow float32 (a position of 1e39 cm): the network would then
+  // turn the whole window into NaN, so the frame is named here instead.
+  const int width = layout.input_size();
+  for (std::size_t k = 0; k < input.size(); ++k)
+    if (!std::isfinite(input[k]))
+      throw Error("frame " + std::to_string(k / static_cast<std::size_t>(width)) +
+                  " of the window has values beyond float32's range (about 3.4e38) once normalised: the "
+                  "network cannot read it");
+  return input;
 }
 
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
@@ -96,6 +105,10 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw),
           "the window's last context frame (frame " + std::to_string(C - 1) +
               ") is not finite: the prediction is placed relative to it");
+  for (int f = C; f < C + M; ++f)
+    for (std::size_t k = at(f, layout.output_size()); k < at(f + 1, layout.output_size()); ++k)
+      require(std::isfinite(output_rows[k]), "the network's output for frame " + std::to_string(f) +
+                                                 " of the window is not finite; nothing was changed");
   const std::vector<double> rows = denormalise_output(output_rows + at(C, layout.output_size()), M, layout, stats);
 
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <sstream>
@@ -323,6 +324,37 @@ TEST_CASE("tabs, CRLF, exponents, signs, an odd channel order, End Site, trailin
   CHECK(written.find("CHANNELS 0\n") != std::string::npos);
   CHECK(written.find("Frame Time: 0.041666667\n") != std::string::npos);
   check_round_trip(clip);
+}
+
+TEST_CASE("numbers read exactly as strtod reads them, short decimals and long ones alike") {
+  // The reader has a fast path for plain decimals; every form must give strtod's double.
+  std::mt19937_64 random(7);
+  std::vector<std::string> values = {"0",        "-0",      ".5",       "-.25",     "7.",
+                                     "123456789012345.6", "9007199254740993", "0.1234567890123456789",
+                                     "1e-5",     "-2.5E+3", "000001.50", "4503599627370497.5"};
+  for (int i = 0; i < 600; ++i) {
+    const int digits = 1 + static_cast<int>(random() % 18);
+    std::string v = (random() % 2) ? "-" : "";
+    const int point = static_cast<int>(random() % (digits + 1));
+    for (int d = 0; d < digits; ++d) {
+      if (d == point) v += '.';
+      v += static_cast<char>('0' + random() % 10);
+    }
+    values.push_back(v);
+  }
+  while (values.size() % 3) values.push_back("1");
+  std::string text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\n";
+  text += "Frames: " + std::to_string(values.size() / 3) + "\nFrame Time: 0.1\n";
+  for (std::size_t i = 0; i < values.size(); i += 3)
+    text += values[i] + " " + values[i + 1] + " " + values[i + 2] + "\n";
+  const Clip clip = silk::parse_bvh(text, "numbers.bvh");
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const double expected = std::strtod(values[i].c_str(), nullptr);
+    const double got = clip.local.position(static_cast<int>(i / 3), 0)[static_cast<int>(i % 3)];
+    INFO(values[i]);
+    CHECK(got == expected);
+    CHECK(std::signbit(got) == std::signbit(expected));
+  }
 }
 
 TEST_CASE("a UTF-8 byte order mark and lower-case channel names are accepted") {
