@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
     options.model = &model;
     silk::Inbetweener inbetweener(options);
     silk::Transformer network(model.network, model.tensors, 10 + 45 + 1);
-    nlohmann::json out = {{"engine", "silk C++ (Eigen)"}, {"threads", 1}, {"full_ms", {}}, {"network_ms", {}}};
+    nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"network_ms", {}}};
     for (int L : {5, 15, 30, 45}) {
       // One gap at the start of the clip, on a clip cut to the window: exactly one in-between.
       silk::Clip window = clip;

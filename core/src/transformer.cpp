@@ -1,7 +1,9 @@
 #include "silk/transformer.hpp"
 
+#include <algorithm>
 #include <cmath>
 
+#include "gemm.hpp"
 #include "silk/error.hpp"
 
 namespace silk {
@@ -22,9 +24,13 @@ const Tensor& tensor(const TensorMap& weights, const std::string& name, std::vec
   return it->second;
 }
 
-Eigen::RowVectorXf vector(const TensorMap& weights, const std::string& name, int size) {
-  const Tensor& t = tensor(weights, name, {size});
-  return Eigen::Map<const Eigen::RowVectorXf>(t.values.data(), size);
+std::size_t count(int rows, int cols) { return static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols); }
+
+/// `n` floats rounded up to whole panels of the matrix product, so that a bias can be read a
+/// panel at a time.
+std::size_t padded(int n) {
+  const int nr = kernel::panel_width();
+  return static_cast<std::size_t>((n + nr - 1) / nr * nr);
 }
 
 }  // namespace
@@ -36,117 +42,140 @@ Transformer::Transformer(const TransformerConfig& config, const TensorMap& weigh
       c.d_model % c.heads != 0)
     throw Error("the model's sizes are inconsistent: d_model must be a positive multiple of heads");
   if (max_tokens < 1) throw Error("a transformer needs room for at least one token");
+  const int dm = c.d_model, dh = c.d_head();
 
+  // A Linear from PyTorch's (out, in) row-major W, i.e. Wᵀ (in, out) with strides (1, in);
+  // `scale` multiplies W and b (the attention's 1/√d_head, on W_q).
+  auto linear_from = [&](const std::vector<float>& w, const std::vector<float>& b, int in, int out) {
+    Linear l;
+    l.weight.resize(kernel::packed_size(in, out));
+    kernel::pack(w.data(), 1, in, in, out, l.weight.data());
+    l.bias.assign(padded(out), 0.0f);
+    std::copy(b.begin(), b.end(), l.bias.begin());
+    return l;
+  };
+  auto weight = [&](const std::string& name, int in, int out) { return tensor(weights, name + ".weight", {out, in}).values; };
+  auto bias = [&](const std::string& name, int out) { return tensor(weights, name + ".bias", {out}).values; };
   auto linear_of = [&](const std::string& name, int in, int out) {
-    const Tensor& w = tensor(weights, name + ".weight", {out, in});
-    // PyTorch stores W as (out, in) row-major, which is Wᵀ (in, out) column-major.
-    return Linear{Eigen::Map<const Eigen::MatrixXf>(w.values.data(), in, out), vector(weights, name + ".bias", out)};
+    return linear_from(weight(name, in, out), bias(name, out), in, out);
   };
   auto norm_of = [&](const std::string& name) {
-    return Norm{vector(weights, name + ".weight", c.d_model), vector(weights, name + ".bias", c.d_model)};
+    return Norm{tensor(weights, name + ".weight", {dm}).values, tensor(weights, name + ".bias", {dm}).values};
   };
-  const int dh = c.d_head();
-  in_ = linear_of("inp", c.d_in, c.d_model);
-  rel1_ = linear_of("rel.fc1", 1, dh);
-  rel2_ = linear_of("rel.fc2", dh, dh);
-  rel_slope_ = tensor(weights, "rel.act.weight", {1}).values[0];
+
+  in_ = linear_of("inp", c.d_in, dm);
   for (int l = 0; l < c.layers; ++l) {
     const std::string p = "blocks." + std::to_string(l) + ".";
-    layers_.push_back({norm_of(p + "ln1"), norm_of(p + "ln2"), linear_of(p + "attn.q", c.d_model, c.d_model),
-                       linear_of(p + "attn.k", c.d_model, c.d_model), linear_of(p + "attn.v", c.d_model, c.d_model),
-                       linear_of(p + "attn.out", c.d_model, c.d_model), linear_of(p + "ff1", c.d_model, c.d_ff),
-                       linear_of(p + "ff2", c.d_ff, c.d_model)});
+    Layer layer;
+    layer.ln1 = norm_of(p + "ln1");
+    layer.ln2 = norm_of(p + "ln2");
+    // q, k, v as one (3·d_model, d_model) weight, rows q then k then v, so each token's row of
+    // the product holds q | k | v and head h's part of each at columns h·d_head.
+    const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+    std::vector<float> w, b;
+    for (const char* part : {"attn.q", "attn.k", "attn.v"}) {
+      const float s = part == std::string("attn.q") ? scale : 1.0f;
+      for (float v : weight(p + part, dm, dm)) w.push_back(v * s);
+      for (float v : bias(p + part, dm)) b.push_back(v * s);
+    }
+    layer.qkv = linear_from(w, b, dm, 3 * dm);
+    layer.out = linear_of(p + "attn.out", dm, dm);
+    layer.ff1 = linear_of(p + "ff1", dm, c.d_ff);
+    layer.ff2 = linear_of(p + "ff2", c.d_ff, dm);
+    layers_.push_back(std::move(layer));
   }
   ln_f_ = norm_of("ln_f");
-  head_ = linear_of("head", c.d_model, c.d_out);
+  head_ = linear_of("head", dm, c.d_out);
 
-  const int T = max_tokens_, R = 2 * max_tokens_ - 1;
-  for (Rows* m : {&x_, &h_, &q_, &k_, &v_, &y_}) m->resize(T, c.d_model);
-  ff_.resize(T, c.d_ff);
-  out_.resize(T, c.d_out);
-  delta_.resize(R, 1);
-  rel_hidden_.resize(R, dh);
-  rel_.resize(R, dh);
-  qr_.resize(T, R);
-  logits_.resize(T, T);
+  const int T = max_tokens_, R = 2 * max_tokens_ - 1, nr = kernel::panel_width();
+  ld_logits_ = T;
+  ld_qr_ = R + nr;  // q·r(δ) from a panel boundary at or below the first δ (see attention())
+  x_.resize(count(T, dm));
+  h_.resize(count(T, dm));
+  y_.resize(count(T, dm));
+  qkv_.resize(count(T, 3 * dm));
+  ff_.resize(count(T, c.d_ff));
+  logits_.resize(count(T, ld_logits_));
+  qr_.resize(count(T, ld_qr_));
+  k_t_.resize(kernel::packed_size(dh, T));
+  v_.resize(kernel::packed_size(T, dh));
+
+  // r(δ) = fc2(PReLU(fc1(δ))) depends on δ alone: computed here once for every δ that
+  // max_tokens tokens can meet, δ = −(T−1) .. T−1, and kept as the packed r(δ)ᵀ (d_head, R).
+  const std::vector<float>& w1 = weight("rel.fc1", 1, dh);
+  const std::vector<float>& b1 = bias("rel.fc1", dh);
+  const float slope = tensor(weights, "rel.act.weight", {1}).values[0];
+  std::vector<float> hidden(count(R, dh)), rel(count(R, dh));
+  for (int i = 0; i < R; ++i) {
+    const float delta = static_cast<float>(i - (T - 1));
+    for (int d = 0; d < dh; ++d) {
+      const float v = delta * w1[d] + b1[d];
+      hidden[count(i, dh) + d] = v >= 0 ? v : slope * v;
+    }
+  }
+  linear(linear_of("rel.fc2", dh, dh), hidden.data(), dh, R, dh, dh, rel.data(), dh);
+  rel_t_.resize(kernel::packed_size(dh, R));
+  kernel::pack(rel.data(), 1, dh, dh, R, rel_t_.data());
 }
+
+const char* Transformer::kernels() { return kernel::isa(); }
 
 void Transformer::set_threads(int threads) {
   if (threads < 1) throw Error("the network needs at least one thread");
   threads_ = threads;
 }
 
-void Transformer::linear(const Linear& l, const Rows& x, Rows& y, int T) const {
-  y.topRows(T).noalias() = x.topRows(T) * l.weight_t;
-  y.topRows(T).rowwise() += l.bias;
+void Transformer::linear(const Linear& l, const float* x, int ldx, int T, int in, int out, float* y, int ldy,
+                         bool relu, bool accumulate) const {
+  kernel::Epilogue e;
+  e.bias = l.bias.data();
+  e.relu = relu;
+  e.accumulate = accumulate;
+  kernel::gemm(T, out, in, x, ldx, l.weight.data(), y, ldy, e, threads_);
 }
 
-void Transformer::layer_norm(const Norm& n, const Rows& x, Rows& y, int T) const {
-  const float inv_d = 1.0f / static_cast<float>(x.cols());
-  for (int t = 0; t < T; ++t) {
-    const auto row = x.row(t);
-    const float mean = row.sum() * inv_d;
-    const float var = (row.array() - mean).square().sum() * inv_d;  // biased, as PyTorch
-    const float scale = 1.0f / std::sqrt(var + config_.ln_eps);
-    y.row(t) = ((row.array() - mean) * scale * n.gain.array() + n.bias.array()).matrix();
-  }
-}
-
-void Transformer::relative_encoding(int T) {
-  const int R = 2 * T - 1;
-  for (int i = 0; i < R; ++i) delta_(i, 0) = static_cast<float>(i - (T - 1));  // δ = −(T−1) .. T−1
-  linear(rel1_, delta_, rel_hidden_, R);
-  rel_hidden_.topRows(R) = rel_hidden_.topRows(R).unaryExpr([s = rel_slope_](float v) { return v >= 0 ? v : s * v; });
-  linear(rel2_, rel_hidden_, rel_, R);
-}
-
-void Transformer::attention(const Layer& layer, int T) {
-  const int dh = config_.d_head(), R = 2 * T - 1;
-  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
-  linear(layer.q, h_, q_, T);
-  linear(layer.k, h_, k_, T);
-  linear(layer.v, h_, v_, T);
+void Transformer::attention(int T) {
+  const int dm = config_.d_model, dh = config_.d_head(), ld = 3 * dm, nr = kernel::panel_width();
+  // The columns of r(δ)ᵀ that T tokens read, δ = −(T−1) .. T−1, start at column
+  // first = max_tokens − T of the table; the product starts at the panel boundary below it.
+  const int first = max_tokens_ - T, from = first / nr * nr, columns = first - from + 2 * T - 1;
+  const float* rel_t = rel_t_.data() + kernel::packed_size(dh, from);
+  // qr_(i, c) = q_i·r(δ) with δ at table column from + c; logit (i, j) wants δ = j − i, at
+  // table column max_tokens − 1 + j − i.
+  const int offset = max_tokens_ - 1 - from;
+  const kernel::Epilogue plain;
   for (int head = 0; head < config_.heads; ++head) {
-    const auto q = q_.block(0, head * dh, T, dh);
-    const auto k = k_.block(0, head * dh, T, dh);
-    const auto v = v_.block(0, head * dh, T, dh);
-    // q_i·r(δ) for every δ at once; logit (i, j) reads δ = j − i, column j − i + T − 1.
-    qr_.topLeftCorner(T, R).noalias() = q * rel_.topRows(R).transpose();
-    logits_.topLeftCorner(T, T).noalias() = q * k.transpose();
-    for (int i = 0; i < T; ++i) {
-      auto row = logits_.row(i).head(T);
-      row += qr_.row(i).segment(T - 1 - i, T);
-      row *= scale;
-      const float top = row.maxCoeff();
-      row = (row.array() - top).exp().matrix();
-      row /= row.sum();
-    }
-    y_.block(0, head * dh, T, dh).noalias() = logits_.topLeftCorner(T, T) * v;
+    const float* q = qkv_.data() + head * dh;  // row stride 3·d_model; scaled by 1/√d_head
+    const float* k = q + dm;
+    const float* v = q + 2 * dm;
+    kernel::pack(k, 1, ld, dh, T, k_t_.data());  // kᵀ: (d, j) = k[j][d]
+    kernel::gemm(T, T, dh, q, ld, k_t_.data(), logits_.data(), ld_logits_, plain, threads_);
+    kernel::gemm(T, columns, dh, q, ld, rel_t, qr_.data(), ld_qr_, plain, threads_);
+    kernel::relative_softmax(logits_.data(), ld_logits_, qr_.data(), ld_qr_, offset, T);
+    kernel::pack(v, ld, 1, T, dh, v_.data());
+    kernel::gemm(T, dh, T, logits_.data(), ld_logits_, v_.data(), y_.data() + head * dh, dm, plain, threads_);
   }
-  linear(layer.out, y_, h_, T);
-  x_.topRows(T) += h_.topRows(T);
 }
 
 void Transformer::forward(const float* tokens, int T, float* out) {
   if (T < 1 || T > max_tokens_)
     throw Error("the network takes 1 to " + std::to_string(max_tokens_) + " tokens, got " + std::to_string(T));
   const TransformerConfig& c = config_;
-  Eigen::setNbThreads(threads_);
-  x_.topRows(T).noalias() = Eigen::Map<const Rows>(tokens, T, c.d_in) * in_.weight_t;
-  x_.topRows(T).rowwise() += in_.bias;
-  relative_encoding(T);
+  const int dm = c.d_model;
+  float* x = x_.data();
+  float* h = h_.data();
+  linear(in_, tokens, c.d_in, T, c.d_in, dm, x, dm);
   for (const Layer& layer : layers_) {
-    layer_norm(layer.ln1, x_, h_, T);
-    attention(layer, T);
-    layer_norm(layer.ln2, x_, h_, T);
-    linear(layer.ff1, h_, ff_, T);
-    ff_.topRows(T) = ff_.topRows(T).cwiseMax(0.0f);
-    linear(layer.ff2, ff_, y_, T);
-    x_.topRows(T) += y_.topRows(T);
+    kernel::layer_norm(x, dm, T, dm, layer.ln1.gain.data(), layer.ln1.bias.data(), c.ln_eps, h, dm);
+    linear(layer.qkv, h, dm, T, dm, 3 * dm, qkv_.data(), 3 * dm);
+    attention(T);
+    linear(layer.out, y_.data(), dm, T, dm, dm, x, dm, false, /*accumulate=*/true);  // x += attn
+    kernel::layer_norm(x, dm, T, dm, layer.ln2.gain.data(), layer.ln2.bias.data(), c.ln_eps, h, dm);
+    linear(layer.ff1, h, dm, T, dm, c.d_ff, ff_.data(), c.d_ff, /*relu=*/true);
+    linear(layer.ff2, ff_.data(), c.d_ff, T, c.d_ff, dm, x, dm, false, /*accumulate=*/true);  // x += ff
   }
-  layer_norm(ln_f_, x_, h_, T);
-  Eigen::Map<Rows>(out, T, c.d_out).noalias() = h_.topRows(T) * head_.weight_t;
-  Eigen::Map<Rows>(out, T, c.d_out).rowwise() += head_.bias;
+  kernel::layer_norm(x, dm, T, dm, ln_f_.gain.data(), ln_f_.bias.data(), c.ln_eps, h, dm);
+  linear(head_, h, dm, T, dm, c.d_out, out, c.d_out);
 }
 
 }  // namespace silk

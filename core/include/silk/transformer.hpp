@@ -1,19 +1,22 @@
 // SILK's network, run by the core: the forward pass of models/train/model.py in float32.
 //
 //   x = tokens W_inᵀ + b_in                                     (T, d_in) -> (T, d_model)
-//   r(δ) = fc2(PReLU(fc1(δ))) for δ = −(T−1) .. T−1              once per call, (2T−1, d_head)
+//   r(δ) = fc2(PReLU(fc1(δ))) for δ = −(T−1) .. T−1              (2T−1, d_head), δ only
 //   per layer:  h = LN1(x);  q, k, v = h W_qᵀ + b_q, ...        (split into heads)
 //               logits_ij = (q_i·k_j + q_i·r(j−i)) / √d_head     every frame sees every frame
 //               x += softmax_j(logits) v W_oᵀ + b_o
 //               x += W_2 relu(W_1 LN2(x) + b_1) + b_2
 //   out = LN_f(x) W_outᵀ + b_out                                 (T, d_model) -> (T, d_out)
+//
+// The arithmetic runs on the core's own float kernels (core/src/gemm.*): the weights are packed
+// at load time into the panels the matrix product reads, Q, K and V are one product of
+// (d_model, 3·d_model), the 1/√d_head is folded into W_q, r(δ) is computed once for every δ the
+// model can meet, and the residual adds ride in the products' epilogues.
 #pragma once
 #include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
 
 namespace silk {
 
@@ -41,43 +44,47 @@ class Transformer {
   /// 1 <= T <= max_tokens().
   void forward(const float* tokens, int T, float* out);
 
-  /// Threads for the matrix products (Eigen's, through OpenMP where the build has it; 1, the
-  /// default, where it has not). Eigen's setting is process-wide: forward() applies this
-  /// instance's before it runs.
+  /// Threads for the matrix products (their column panels split over OpenMP threads where the
+  /// build has OpenMP; one thread, the default, where it has not).
   void set_threads(int threads);
   int threads() const { return threads_; }
+
+  /// The kernels' code path in this build: "avx512", "avx2", "wasm-simd128" or "portable".
+  static const char* kernels();
 
   const TransformerConfig& config() const { return config_; }
   int max_tokens() const { return max_tokens_; }
 
  private:
-  using Rows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   struct Linear {
-    Eigen::MatrixXf weight_t;  // Wᵀ: (in, out), so that y = x Wᵀ + b is one product
-    Eigen::RowVectorXf bias;
+    std::vector<float> weight;  // Wᵀ (in, out), packed in panels (kernel::pack)
+    std::vector<float> bias;    // out floats, zero-padded to whole panels
   };
   struct Norm {
-    Eigen::RowVectorXf gain, bias;
+    std::vector<float> gain, bias;
   };
   struct Layer {
     Norm ln1, ln2;
-    Linear q, k, v, out, ff1, ff2;
+    Linear qkv;  // [W_q/√d_head; W_k; W_v]: q, k and v of every head in one product
+    Linear out, ff1, ff2;
   };
 
-  void linear(const Linear& l, const Rows& x, Rows& y, int T) const;
-  void layer_norm(const Norm& n, const Rows& x, Rows& y, int T) const;
-  void relative_encoding(int T);
-  void attention(const Layer& layer, int T);
+  void linear(const Linear& l, const float* x, int ldx, int T, int in, int out, float* y, int ldy,
+              bool relu = false, bool accumulate = false) const;
+  void attention(int T);
 
   TransformerConfig config_;
   int max_tokens_;
   int threads_ = 1;
-  Linear in_, head_, rel1_, rel2_;
-  float rel_slope_ = 0.25f;
+  Linear in_, head_;
   std::vector<Layer> layers_;
   Norm ln_f_;
-  // Buffers, sized for max_tokens_ once.
-  Rows x_, h_, q_, k_, v_, y_, ff_, rel_, rel_hidden_, qr_, logits_, out_, delta_;
+  // q·r(δ) reads r(δ)ᵀ for δ = −(max_tokens−1) .. max_tokens−1, packed: (d_head, 2·max_tokens−1).
+  std::vector<float> rel_t_;
+  // Buffers, sized for max_tokens_ once: the residual stream x, the normed h, q|k|v, the heads'
+  // outputs y, the feed-forward's hidden ff, one head's logits and q·r and its packed kᵀ and v.
+  std::vector<float> x_, h_, qkv_, y_, ff_, logits_, qr_, k_t_, v_;
+  int ld_logits_ = 0, ld_qr_ = 0;
 };
 
 }  // namespace silk
