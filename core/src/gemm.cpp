@@ -15,6 +15,8 @@
 #include <immintrin.h>
 #elif defined(__wasm_simd128__)
 #include <wasm_simd128.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 
 namespace silk::kernel {
@@ -117,9 +119,39 @@ inline float vhmax(V v) {
                   std::max(wasm_f32x4_extract_lane(v, 2), wasm_f32x4_extract_lane(v, 3)));
 }
 
+#elif defined(__SSE2__)
+// SSE2, every x86-64 (a build without -march=native): 4 lanes, no FMA, 16 xmm registers.
+constexpr const char* kIsa = "sse2";
+using V = __m128;
+constexpr int W = 4;
+constexpr int MR = 4, NV = 2;  // 8 accumulators + 2 panel loads + 1 broadcast of 16 xmm
+inline V vzero() { return _mm_setzero_ps(); }
+inline V vset1(float x) { return _mm_set1_ps(x); }
+inline V vbroadcast(const float* p) { return _mm_load1_ps(p); }
+inline V vload(const float* p) { return _mm_loadu_ps(p); }
+inline void vstore(float* p, V v) { _mm_storeu_ps(p, v); }
+inline V vadd(V a, V b) { return _mm_add_ps(a, b); }
+inline V vsub(V a, V b) { return _mm_sub_ps(a, b); }
+inline V vmul(V a, V b) { return _mm_mul_ps(a, b); }
+inline V vfma(V a, V b, V c) { return _mm_add_ps(_mm_mul_ps(a, b), c); }
+inline V vmax(V a, V b) { return _mm_max_ps(a, b); }
+inline V vmin(V a, V b) { return _mm_min_ps(a, b); }
+// Nearest integer through int32 (the default rounding mode); exp's inputs are clamped first.
+inline V vround(V a) { return _mm_cvtepi32_ps(_mm_cvtps_epi32(a)); }
+inline V vpow2(V n) {
+  return _mm_castsi128_ps(_mm_slli_epi32(_mm_add_epi32(_mm_cvtps_epi32(n), _mm_set1_epi32(127)), 23));
+}
+inline float vsum(V v) {
+  const V s = _mm_add_ps(v, _mm_movehl_ps(v, v));
+  return _mm_cvtss_f32(_mm_add_ss(s, _mm_shuffle_ps(s, s, 1)));
+}
+inline float vhmax(V v) {
+  const V s = _mm_max_ps(v, _mm_movehl_ps(v, v));
+  return _mm_cvtss_f32(_mm_max_ss(s, _mm_shuffle_ps(s, s, 1)));
+}
+
 #else
-// Portable C++: a 4-float struct. Plain loops the compiler turns into the target's vectors
-// (SSE2 on a baseline x86-64 build).
+// Portable C++ (other CPUs): a 4-float struct in plain loops, for the compiler to vectorise.
 constexpr const char* kIsa = "portable";
 constexpr int W = 4;
 struct V {

@@ -49,7 +49,7 @@ class Transformer {
   void set_threads(int threads);
   int threads() const { return threads_; }
 
-  /// The kernels' code path in this build: "avx512", "avx2", "wasm-simd128" or "portable".
+  /// The kernels' code path in this build: "avx512", "avx2", "wasm-simd128", "sse2" or "portable".
   static const char* kernels();
 
   const TransformerConfig& config() const { return config_; }
