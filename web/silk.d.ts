@@ -154,6 +154,8 @@ export interface Metrics {
 export class Silk {
   private constructor();
   readonly backend: Backend;
+  /** The longest gap (in frames) SILK fills (createSilk's maxGap); longer gaps are refused. */
+  readonly maxGap: number;
   /** The loaded model, or null. */
   readonly model: ModelInfo | null;
   readonly metrics: Metrics;

@@ -92,6 +92,8 @@ export class Silk {
     this.#network = network;
     this.#maxGap = maxGap;
     this.backend = backend;
+    /** The longest gap (in frames) SILK fills; longer gaps are refused with a message. */
+    this.maxGap = maxGap;
     /** The model's description ({ preset, profile, joints, context, velocityMode, ... }), or null. */
     const info = model?.info();
     this.model = info ? Object.freeze({ ...info, training: JSON.parse(info.training) }) : null;

@@ -192,6 +192,7 @@ test('bad keys, methods and skeletons are refused with the core\'s messages', ()
   assert.throws(() => silk.inbetweenSync(clip, '0,300'), /past the clip's last frame \(272\)/);
   assert.throws(() => silk.inbetweenSync(clip, [0, 300]), /keys lie outside the clip's 273 frames/);
   assert.throws(() => silk.inbetweenSync(clip, [5, 3]), /keys must increase/);
+  assert.equal(silk.maxGap, 120);
   assert.throws(() => silk.inbetweenSync(clip, '0-9,200'), /190 frames; SILK fills at most 120/);
   assert.throws(() => silk.inbetweenSync(clip, '0-9,20', { method: 'cubic' }), /unknown method 'cubic'/);
   const other = silk.parseBvh(twoJointBvh([[0, 90, 0, 0, 0, 0, 0, 0, 0], [1, 90, 0, 0, 0, 0, 0, 0, 0], [2, 90, 0, 0, 0, 0, 0, 0, 0]]), 'two.bvh');

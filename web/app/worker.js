@@ -10,15 +10,14 @@
 import { createSilk } from '../silk.js';
 import { checkSize, checkText } from './limits.js';
 
-const MAX_GAP = 120;
 let silk = null, clip = null, result = null, resultMethod = null;
 
 const handlers = {
   async init({ modelUrl }) {
-    silk = await createSilk({ maxGap: MAX_GAP, ...(modelUrl ? { modelUrl } : {}) });
+    silk = await createSilk(modelUrl ? { modelUrl } : {});
     return {
       model: silk.model && { source: silk.model.source, preset: silk.model.preset, profile: silk.model.profile, joints: silk.model.joints, context: silk.model.context },
-      maxGap: MAX_GAP,
+      maxGap: silk.maxGap,
       context: silk.model?.context ?? 10,
       ikModes: Array.isArray(silk.ikModes) ? [...silk.ikModes] : null,
       defaultIk: typeof silk.defaultIk === 'string' ? silk.defaultIk : null,
@@ -87,7 +86,7 @@ async function readSource({ file, url, name, text }) {
 }
 
 /**
- * The in-between of every gap the method can fill. SILK refuses a gap longer than MAX_GAP:
+ * The in-between of every gap the method can fill. SILK refuses a gap longer than silk.maxGap:
  * the keys are cut there into runs that are in-betweened one by one, and the long gap keeps
  * the take's frames (the page has said why).
  */
@@ -95,7 +94,7 @@ async function fill(keys, options) {
   const runs = [];
   let start = 0;
   for (let i = 1; i <= keys.length; ++i) {
-    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > MAX_GAP)) {
+    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > silk.maxGap)) {
       if (i - start >= 2) runs.push(keys.subarray(start, i));
       start = i;
     }
