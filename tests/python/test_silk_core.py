@@ -279,7 +279,11 @@ def test_evaluate_gives_the_cli_table_with_a_model(benchmark, stats):
     d = result.to_dict()
     assert list(d["methods"]) == ["interp", "truth", "zerov"]  # JSON objects are sorted by name
     assert d["methods"]["interp"] == benchmark.baselines().to_dict()["methods"]["interp"]
-    assert max(max(v.values()) for v in d["methods"]["truth"].values()) < 1e-3
+    truth = d["methods"]["truth"]
+    assert max(max(truth[m].values()) for m in ("L2P", "L2Q", "NPSS", "bone_length_error")) < 1e-3
+    # The reconstructed ground truth skates as the recorded one does (FS is not an error).
+    for L, fs in d["ground_truth"]["FS"].items():
+        assert abs(truth["FS"][L] - fs) <= 1e-3 * (1 + fs)
     with pytest.raises(ValueError, match="no outputs for L = 15"):
         benchmark.evaluate({"partial": (stats, {5: outputs[5]})})
     with pytest.raises(ValueError, match="must have the shape"):

@@ -406,7 +406,7 @@ def test_eval_prints_the_benchmark_with_the_model_row(tmp_path):
     assert set(result["methods"]) == {"zerov", "interp", "silk"}
     assert result["protocol"] == "bandai" and result["windows"] > 0
     for m in result["methods"].values():
-        assert set(m) == {"L2P", "L2Q", "NPSS"} and set(m["L2P"]) == {"5", "15", "30", "45"}
+        assert set(m) == {"L2P", "L2Q", "NPSS", "FS", "bone_length_error"} and set(m["L2P"]) == {"5", "15", "30", "45"}
     cli = BUILD.parent / "silk"
     if cli.exists():  # the baselines are the CLI's, to the digit
         ref = json.loads(subprocess.run([str(cli), "benchmark", "bandai", "--data", str(SAMPLES), "--json"],
@@ -449,7 +449,9 @@ def test_cli_benchmark_with_the_model_equals_the_python_evaluation():
                           "--model", str(model), "--json"], capture_output=True, text=True, check=True)
     cpp = json.loads(cli.stdout)
     assert cpp["windows"] == py["windows"]
-    assert set(cpp["methods"]) == set(py["methods"]) == {"zerov", "interp", "silk"}
+    assert set(py["methods"]) == {"zerov", "interp", "silk"}
+    # The CLI adds the core's IK settings on top of the network's output.
+    assert set(cpp["methods"]) == set(py["methods"]) | {"silk+limbs", "silk+limbs+feet"}
     for method, metrics in py["methods"].items():
         for metric, by_length in metrics.items():
             for L, value in by_length.items():
