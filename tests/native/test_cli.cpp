@@ -102,8 +102,8 @@ TEST_CASE("silk benchmark bandai on the bundled sample prints the table and the 
 
 TEST_CASE("silk inbetween writes the clip with its gaps filled and every other line as it was") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("silk-cli-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const silk::test::TempFolder folder("silk-cli");  // removed even when a check fails
+  const fs::path& dir = folder.path;
   const std::string in = silk::test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh");
   const std::string model = silk::test::source_path("models/fixtures/tiny.safetensors");
   const std::string out = (dir / "out.bvh").string();
@@ -152,13 +152,12 @@ TEST_CASE("silk inbetween writes the clip with its gaps filled and every other l
   CHECK(!fs::exists(dir / "x.bvh"));
   CHECK(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --method interp -o " + quoted((dir / "x.bvh").string())).status == 0);
   CHECK(run("inbetween " + quoted(in) + " --keys 0,20 --method sideways -o " + quoted((dir / "y.bvh").string())).status == 1);
-  fs::remove_all(dir);
 }
 
 TEST_CASE("silk inbetween --ik: off, limbs and limbs+feet (the default) change only the gaps") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("silk-cli-ik-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const silk::test::TempFolder folder("silk-cli-ik");  // removed even when a check fails
+  const fs::path& dir = folder.path;
   const std::string in = silk::test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh");
   const std::string model = silk::test::source_path("models/silk-small-bandai.safetensors");
   std::map<std::string, std::string> written;
@@ -195,7 +194,6 @@ TEST_CASE("silk inbetween --ik: off, limbs and limbs+feet (the default) change o
   CHECK(bad.status == 2);
   CHECK_THAT(bad.out, Catch::Contains("unknown IK setting 'feet'") && Catch::Contains("off, limbs or limbs+feet"));
   CHECK_THAT(run("--help").out, Catch::Contains("--ik off|limbs|limbs+feet"));
-  fs::remove_all(dir);
 }
 
 TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot skating") {
