@@ -19,6 +19,8 @@ const std::vector<std::string_view>& builtin_profile_texts();
 
 namespace {
 
+using glm::dvec2;
+
 constexpr double kTiny = 1e-9;
 
 // v with its component along the unit vector u removed.
@@ -64,11 +66,6 @@ Poses frame_global(const Poses& local, const Skeleton& skeleton, int f) {
 }
 
 double horizontal_distance(const dvec3& a, const dvec3& b) { return std::hypot(a.x - b.x, a.z - b.z); }
-
-double smoothstep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
 
 // The built-in profile text called `name`, parsed; null when there is none.
 nlohmann::json profile_json(const std::string& name) {
@@ -262,78 +259,81 @@ std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, 
 
 namespace {
 
-bool touches(FootContact c, bool toe) {
-  return c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle);
-}
-
-// One joint's lock corrections over frames [first, end) (ik.hpp: foot locking): Δ(f) (y = 0)
-// and its weight w(f) (1 in a run, eased near one, 0 elsewhere).
-struct JointLock {
-  std::vector<dvec3> delta;
+// Per transition t (frame t − 1 → t) of frames [first, end]: the weight W(t) of the foot's
+// horizontal speed and the weighted mean step m(t) of its joints (ik.hpp: foot placement),
+// the smoothness term folded in (a step of 0 with weight S).
+struct FootSteps {
   std::vector<double> weight;
+  std::vector<dvec2> step;
 };
 
-JointLock joint_lock(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i, int joint,
-                     bool toe, int first, int end, const IkSettings& settings) {
-  const auto on = [&](int f) { return touches(contacts[static_cast<std::size_t>(f) * feet + i], toe); };
-  const std::size_t n = static_cast<std::size_t>(end - first);
-  JointLock out{std::vector<dvec3>(n, dvec3(0.0)), std::vector<double>(n, 0.0)};
-  const auto D = [&](int f) -> dvec3& { return out.delta[static_cast<std::size_t>(f - first)]; };
-  const auto P = [&](int f) { return global.position(f, joint); };
-
-  for (int s = first; s < end;) {
-    if (!on(s)) {
-      ++s;
-      continue;
+FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i,
+                     const Foot& foot, int first, int end, const IkSettings& settings) {
+  FootSteps out{std::vector<double>(static_cast<std::size_t>(end - first + 1), 0.0),
+                std::vector<dvec2>(static_cast<std::size_t>(end - first + 1), dvec2(0.0))};
+  for (int t = first; t <= end && t < global.frames; ++t) {
+    if (t == 0) continue;
+    const FootContact c = contacts[static_cast<std::size_t>(t) * feet + i];
+    const std::size_t k = static_cast<std::size_t>(t - first);
+    for (const bool toe : {false, true}) {
+      const int joint = toe ? foot.toe : foot.ankle;
+      if (joint < 0) continue;
+      const bool on = c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle);
+      const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
+      const double w = on ? settings.contact_weight
+                       : h < settings.skate_height ? settings.skate_weight * (2.0 - std::exp2(h / settings.skate_height))
+                                                   : 0.0;
+      const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
+      out.weight[k] += w;
+      out.step[k] += w * dvec2(d.x, d.z);
     }
-    int e = s + 1;
-    while (e < end && on(e)) ++e;
-    // Anchors: where the run's lock starts and ends, at frames fa ≤ s and fb ≥ e − 1.
-    const bool before = s > 0 && on(s - 1);
-    const bool after = e < global.frames && on(e);
-    int fa = -1, fb = -1;
-    dvec3 pa(0.0), pb(0.0);
-    if (before) fa = s - 1, pa = P(s - 1) + (s - 1 >= first ? D(s - 1) : dvec3(0.0));
-    else if (s == first) fa = s, pa = P(s);  // from the last context frame without a jump
-    if (e == end && after) fb = e, pb = P(e);
-    else if (e == end) fb = e - 1, pb = P(e - 1);  // into the target without a jump
-    dvec3 mean(0.0);
-    for (int f = s; f < e; ++f) mean += P(f) / double(e - s);
-    for (int f = s; f < e; ++f) {
-      dvec3 lock = mean;
-      if (fa >= 0 && fb >= 0) lock = fb > fa ? glm::mix(pa, pb, double(f - fa) / double(fb - fa)) : pa;
-      else if (fa >= 0) lock = pa;
-      else if (fb >= 0) lock = pb;
-      D(f) = lock - P(f);
-      D(f).y = 0.0;
-      out.weight[static_cast<std::size_t>(f - first)] = 1.0;
-    }
-    s = e;
+    out.weight[k] += settings.smoothness;  // a term with a step of 0: W m² + S 0² = (W + S) m'²
+    if (out.weight[k] > 0.0) out.step[k] /= out.weight[k];
   }
+  return out;
+}
 
-  // Easing: free frames near a run take w(k) Δ of the run's nearest frame.
-  const int R = settings.blend_frames;
-  if (R <= 0) return out;
-  JointLock eased = out;
-  for (int f = first; f < end; ++f) {
-    if (out.weight[static_cast<std::size_t>(f - first)] > 0.0) continue;
-    dvec3 sum(0.0);
-    double weights = 0.0;
-    for (int dir : {-1, 1})
-      for (int k = 1; k <= R; ++k) {
-        const int g = f + dir * k;
-        if (g < first || g >= end) break;
-        if (out.weight[static_cast<std::size_t>(g - first)] > 0.0) {
-          const double w = smoothstep(1.0 - double(k) / double(R + 1));
-          sum += w * D(g);
-          weights += w;
-          break;
-        }
-      }
-    eased.delta[static_cast<std::size_t>(f - first)] = weights > 0.0 ? sum / weights : sum;
-    eased.weight[static_cast<std::size_t>(f - first)] = std::min(weights, 1.0);
+// The foot's horizontal correction Δ(f), f in [first, end), with Δ(first − 1) = Δ(end) = 0:
+// the minimiser of Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (ik.hpp), whose
+// gradient is zero where
+//   (W_f + W_{f+1} + λ_f) Δ_f − W_f Δ_{f−1} − W_{f+1} Δ_{f+1} = W_{f+1} m_{f+1} − W_f m_f:
+// tridiagonal and strictly diagonally dominant (λ_f > 0), solved by the Thomas algorithm.
+std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
+  const std::size_t n = s.weight.size() - 1;
+  std::vector<double> c(n, 0.0);
+  std::vector<dvec2> d(n, dvec2(0.0));
+  for (std::size_t f = 0; f < n; ++f) {
+    const double wf = s.weight[f], wn = s.weight[f + 1];
+    const dvec2 rhs = wn * s.step[f + 1] - wf * s.step[f];
+    const double below = f > 0 ? -wf : 0.0, above = -wn;
+    const double lambda = fidelity / double(std::min(f + 1, n - f));  // λ_f = λ / k_f
+    const double diag = wf + wn + lambda - (f > 0 ? below * c[f - 1] : 0.0);
+    c[f] = above / diag;
+    d[f] = (rhs - (f > 0 ? below * d[f - 1] : dvec2(0.0))) / diag;
   }
-  return eased;
+  for (std::size_t f = n - 1; f-- > 0;) d[f] -= c[f] * d[f + 1];
+  return d;
+}
+
+double leg_length(const Poses& global, int f, const Limb& leg) {
+  return glm::length(global.position(f, leg.middle) - global.position(f, leg.upper)) +
+         glm::length(global.position(f, leg.end) - global.position(f, leg.middle));
+}
+
+// The ankle's target moved horizontally toward the hip until the leg reaches it bent by at
+// least kStraightLeg of its length (or as bent as it was): a foot held further than the
+// leg reaches would otherwise straighten the leg, lift the ankle and swing the knee.
+constexpr double kStraightLeg = 0.999;
+dvec3 within_reach(const dvec3& hip, const dvec3& ankle, dvec3 target, double length) {
+  const double reach = std::max(kStraightLeg * length, glm::length(ankle - hip));
+  const double dy = target.y - hip.y, room = reach * reach - dy * dy;
+  const dvec2 out(target.x - hip.x, target.z - hip.z);
+  const double away = glm::length(out);
+  if (glm::length(target - hip) <= reach || room <= 0.0 || !(away > kTiny)) return target;
+  const double k = std::sqrt(room) / away;
+  target.x = hip.x + k * out.x;
+  target.z = hip.z + k * out.y;
+  return target;
 }
 
 }  // namespace
@@ -364,36 +364,16 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-      const bool has_toe = foot.toe >= 0 && skeleton.joints[foot.toe].parent == foot.ankle;
-      const JointLock ankle = joint_lock(global, contacts, N, i, foot.ankle, false, first, end, settings);
-      const JointLock toe = has_toe ? joint_lock(global, contacts, N, i, foot.toe, true, first, end, settings)
-                                    : JointLock{std::vector<dvec3>(ankle.delta.size(), dvec3(0.0)),
-                                                std::vector<double>(ankle.delta.size(), 0.0)};
+      const std::vector<dvec2> delta =
+          foot_correction(foot_steps(global, contacts, N, i, foot, first, end, settings), settings.fidelity);
+      // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const Limb& leg = rig.limbs[static_cast<std::size_t>(foot.limb)];
       for (int f = first; f < end; ++f) {
-        const std::size_t k = static_cast<std::size_t>(f - first);
-        // The ankle takes its own lock, and follows the toe's where it has none (push-off).
-        const double wa = ankle.weight[k], wt = toe.weight[k];
-        const dvec3 da = wa * ankle.delta[k] + (1.0 - wa) * wt * toe.delta[k];
-        const dvec3 dt = wt * toe.delta[k] + (1.0 - wt) * da;
-        if (da == dvec3(0.0) && dt == dvec3(0.0)) continue;
-        if (da != dvec3(0.0)) solve_limb(local, skeleton, f, leg, global.position(f, foot.ankle) + da);
-        if (!has_toe || !settings.lock_toe || glm::length(dt - da) < 1e-12) continue;
-        // The toe: turn the foot (the ankle's global rotation) so that the toe lands on its
-        // lock (x, z), at the height that keeps the foot's length, on the prediction's side.
-        const Poses g = frame_global(local, skeleton, f);
-        const dvec3 ankle_now = g.position(0, foot.ankle), toe_now = g.position(0, foot.toe);
-        const dvec3 goal = global.position(f, foot.toe) + dt;
-        const double length = glm::length(toe_now - ankle_now);
-        const double dh = horizontal_distance(goal, ankle_now);
-        dvec3 target = goal;
-        if (dh < length) {
-          const double dy = std::sqrt(length * length - dh * dh);
-          target.y = ankle_now.y + (goal.y < ankle_now.y ? -dy : dy);
-        }
-        const dquat turn = shortest_arc(toe_now - ankle_now, target - ankle_now);
-        const dquat foot_global = glm::normalize(turn * g.rotation(0, foot.ankle));
-        local.rotation(f, foot.ankle) = glm::normalize(glm::conjugate(g.rotation(0, leg.middle)) * foot_global);
+        const dvec2 d = delta[static_cast<std::size_t>(f - first)];
+        if (d == dvec2(0.0)) continue;
+        const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
+        const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
+        solve_limb(local, skeleton, f, leg, target);
       }
     }
   }

@@ -223,9 +223,41 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   }
   INFO("skating off " << skating[IkMode::Off] << ", limbs " << skating[IkMode::Limbs] << ", limbs+feet "
                       << skating[IkMode::LimbsFeet]);
-  // Zhang et al.'s weighted skating: 1.30 -> 0.93 cm/frame when written; limbs alone ~ off.
+  // Zhang et al.'s weighted skating: 1.07 -> 0.62 cm/frame when written; limbs alone ~ off.
   CHECK(skating[IkMode::LimbsFeet] < 0.8 * skating[IkMode::Off]);
   CHECK(skating[IkMode::Limbs] < 1.05 * skating[IkMode::Off]);
+  // Foot placement holds a touching foot and eases in and out: in frames where the prediction
+  // (limbs) has the foot flat on the ground its toe nearly stops, and no foot accelerates
+  // harder inside a gap than the prediction's own feet do.
+  const Poses limbs = forward_kinematics(clip.skeleton, results[IkMode::Limbs].clip.local);
+  const Poses placed = forward_kinematics(clip.skeleton, results[IkMode::LimbsFeet].clip.local);
+  const std::vector<FootContact> contacts = detect_contacts(limbs, rig);
+  const auto xz = [](const dvec3& p) { return dvec3(p.x, 0.0, p.z); };
+  double speed_before = 0, speed_after = 0, accel_before = 0, accel_after = 0;
+  int flat = 0;
+  for (const Gap& g : results[IkMode::LimbsFeet].gaps)
+    for (int f = g.start_key + 1; f < g.target; ++f)
+      for (std::size_t i = 0; i < rig.feet.size(); ++i) {
+        const Foot& foot = rig.feet[i];
+        const auto accel = [&](const Poses& p) {
+          return glm::length(xz(p.position(f + 1, foot.ankle) - 2.0 * p.position(f, foot.ankle) +
+                                p.position(f - 1, foot.ankle)));
+        };
+        if (f + 1 < g.target) {  // the step into the target is the network's, in both
+          accel_before = std::max(accel_before, accel(limbs));
+          accel_after = std::max(accel_after, accel(placed));
+        }
+        if (contacts[static_cast<std::size_t>(f) * rig.feet.size() + i] != FootContact::Both) continue;
+        speed_before += glm::length(xz(limbs.position(f, foot.toe) - limbs.position(f - 1, foot.toe)));
+        speed_after += glm::length(xz(placed.position(f, foot.toe) - placed.position(f - 1, foot.toe)));
+        ++flat;
+      }
+  INFO("flat-foot frames " << flat << ": toe speed " << speed_before / flat << " -> " << speed_after / flat
+                           << " cm/frame; largest ankle acceleration " << accel_before << " -> " << accel_after
+                           << " cm/frame²");
+  REQUIRE(flat > 20);
+  CHECK(speed_after < 0.25 * speed_before);  // 0.96 -> 0.19 when written
+  CHECK(accel_after <= accel_before);         // 9.1 -> 8.1 (13.1 without the smoothness term)
   // The default is limbs+feet, for InbetweenSteps as for the pipeline.
   InbetweenSteps steps(model, clip, keys);
   std::vector<float> out;

@@ -28,28 +28,29 @@
 // foot's contact is Both, Ankle, Toe or None. Contacts are detected on the window after the
 // limbs' IK: the keys and context as they are, the gap as predicted.
 //
-// Foot locking (apply_ik with IkMode::LimbsFeet). Inside the gap, each maximal run of frames
-// in which joint j touches holds it on a lock path (x, z; its height stays the prediction's:
-// holding the height too makes a nearly straight stance leg swing its knee and costs L2P for
-// nothing foot skating measures). The path runs from an anchor at its start to one at its end:
-//   - start: the frame before the run when j touches there too (the last context frame, as
-//     it is, or a gap frame, after its own locking); else, for a run that begins the gap, the
-//     prediction's own first frame (no jump from the context);
-//   - end: the target, when the run reaches it and the target's j touches; else, for a run
-//     that ends the gap, the prediction's last gap frame (no jump into the target);
-//   - both anchors: the lock moves linearly between them; one: it holds there; none (a run
-//     inside the gap): it holds at the mean of the run's positions (the least change to the
-//     prediction).
-// The correction Δ_j(f) = lock − P_j(f) (its y set to 0) has weight w_j = 1 in the run; free
-// frames within settings.blend_frames of one take the run's nearest Δ with weight
-// w(k) = smoothstep(1 − k / (blend_frames + 1)) at k frames from it (two runs: the weighted
-// mean of their Δ, weight min(Σ w, 1)), so a foot eases in and out of a lock. The ankle is
-// moved by Δ_a = w_a Δ_ankle + (1 − w_a) w_t Δ_toe (it follows the toe's lock at push-off,
-// heel up) by two-bone IK of the leg, which keeps the ankle's global rotation, so the whole
-// foot moves by Δ_a. With settings.lock_toe the foot is then turned (the shortest arc about
-// the ankle) so that the toe lands on its own lock, Δ_t = w_t Δ_toe + (1 − w_t) Δ_a, at the
-// height that keeps the foot's length. Frames outside the gap are never touched, and only
-// rotations change: bone lengths stay exact.
+// Foot placement (apply_ik with IkMode::LimbsFeet). Inside the gap each foot is moved
+// horizontally by a correction Δ(f) (x, z; its height stays the prediction's) that trades its
+// skating against its distance from the prediction. With d_j(t) = P_j,xz(t) − P_j,xz(t − 1)
+// the step of joint j (ankle, toe) into frame t and
+//   w_j(t) = contact_weight                                  when j touches in frame t,
+//            skate_weight (2 − 2^(h_j(t)/skate_height))     when it is lower than skate_height,
+//            0                                               in the air,
+// W(t) = Σ_j w_j(t) and m(t) = Σ_j w_j(t) d_j(t) / W(t), Δ minimises
+//   E(Δ) = Σ_{t = first}^{end} [W(t) |m(t) + Δ(t) − Δ(t − 1)|² + smoothness |Δ(t) − Δ(t − 1)|²]
+//          + Σ_{f = first}^{end − 1} λ_f |Δ(f)|²
+// with Δ(first − 1) = Δ(end) = 0 (the last context frame and the target stay where they are).
+// The first sum is the squared speed the skating measure weighs (metrics.hpp), a touching
+// joint's weighted as a lock (it holds its ground position, continuing a contact of the
+// context or into one of the target); the second spreads a correction over several frames;
+// the last keeps the foot near the prediction, with
+// λ_f = fidelity / k_f, k_f the frames from f to the nearest known frame (1 next to the
+// context or the target): the prediction is surest next to the keys and least sure mid-gap,
+// where it drifts most. E is quadratic, so Δ solves a tridiagonal system (ik.cpp) and is
+// smooth: a foot eases into and out of a hold with no pop. The ankle is moved to its
+// position + Δ by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe
+// moves with it; a target further from the hip than the leg reaches (bent by 0.1 %, or as
+// bent as the prediction) is pulled toward the hip at its height. Frames outside the gap are
+// never touched, and only rotations change: bone lengths stay exact.
 #pragma once
 #include <string>
 #include <vector>
@@ -101,19 +102,24 @@ struct IkSettings {
   // Namco): a joint enters contact below contact_height above its standing height and slower
   // than a limit that rises linearly from contact_speed at that height to contact_speed_low at
   // the standing height and below (a foot on the ground may slide faster and still be
-  // planted: that is the skating the metric weighs most); it stays in contact while below
-  // release_height and slower than release_speed (hysteresis). Tuned on 294 train-split takes
-  // (dataset-2 IDs ending in 5): a looser release (4 cm, 4 cm/frame) lengthened the runs and
-  // raised L2P more than it lowered skating, so release = enter by default.
+  // planted: that is the skating the measure weighs most); it stays in contact while below
+  // release_height and slower than release_speed (hysteresis; release = enter by default).
   double contact_height = 2.5;
-  double contact_speed = 2.5;
-  double contact_speed_low = 3.5;
+  double contact_speed = 3.0;
+  double contact_speed_low = 4.0;
   double release_height = 2.5;
-  double release_speed = 2.5;
-  // Also hold the toe in flat-foot contact by turning the foot. Off: on the tuning takes it
-  // lowered skating by 3-4 % more but raised L2P by up to 3 % (and L2Q by 4 %).
-  bool lock_toe = false;
-  int blend_frames = 2;  // frames over which a lock eases in and out
+  double release_speed = 3.0;
+  // Foot placement (above): the weight of a touching joint's speed, that of a low free joint
+  // below skate_height (the skating measure's H), the cost of moving the foot away from the
+  // prediction (per cm² and frame next to a key) and that of changing the correction from one
+  // frame to the next (without it a foot that lands is stopped within a frame: 13 cm/frame²
+  // on a test walk whose own feet never exceed 5; with it 8, below the prediction's 9). All values were tuned on 294 train-split
+  // takes (dataset-2 IDs ending in 5, never a test take) with the shipped model: README, "IK".
+  double contact_weight = 100.0;
+  double skate_weight = 1.0;
+  double skate_height = kSkatingHeight;
+  double fidelity = 6.0;
+  double smoothness = 1.0;
 };
 
 /// Two-bone IK (formulas above) on global positions a, b, c and global rotations of the upper
