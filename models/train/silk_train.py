@@ -113,12 +113,26 @@ def split_files(core, files, dataset="bandai"):
 
 def batch_plan(seed, step, windows, batch, lengths=(5, 30)):
     """Window indices and transition length of global batch `step` (0-based): one shuffle
-    per epoch from (seed, epoch), L from (seed, step); nothing else decides the data order."""
-    per_epoch = windows // batch
+    per epoch from (seed, epoch), L from (seed, step); nothing else decides the data order.
+    `windows`: their number, or the epoch's pool of indices (a window may appear repeatedly)."""
+    pool = np.arange(windows) if np.isscalar(windows) else np.asarray(windows)
+    per_epoch = len(pool) // batch
     epoch, k = divmod(step, per_epoch)
-    order = np.random.default_rng([seed, epoch]).permutation(windows)
+    order = pool[np.random.default_rng([seed, epoch]).permutation(len(pool))]
     L = int(np.random.default_rng([seed, epoch, k, 7]).integers(lengths[0], lengths[1] + 1))
     return order[k * batch:(k + 1) * batch], L, epoch
+
+
+def epoch_pool(names, window_file, dataset1_repeat):
+    """Every window once, Bandai Namco dataset-1 windows `dataset1_repeat` times. Dataset 1
+    holds the styles and the varied contents (kicks, punches, dances) but only 7% of the
+    windows, so a model trained on the plain mix learns dataset 2's walks and waves best."""
+    window_file = np.asarray(window_file)
+    if dataset1_repeat <= 1:
+        return np.arange(len(window_file))
+    styled = np.array([n.startswith("dataset-1_") for n in names])[window_file]
+    return np.concatenate([np.arange(len(window_file))]
+                          + [np.flatnonzero(styled)] * (dataset1_repeat - 1))
 
 
 def noam(warmup):
@@ -213,8 +227,25 @@ def train(args):
     say = log if lead else (lambda *a: None)
 
     # Resume: the checkpoint's settings win over the command line's (but --steps).
+    # --init: a new stage that starts from a checkpoint's network, optimiser and schedule
+    # (its step count goes on) with this command line's data plan, in a new run folder.
     resume = None
-    if args.resume:
+    if args.resume and args.init:
+        sys.exit("silk_train: --resume continues a run, --init starts a new stage from one; not both")
+    if args.init:
+        if not os.path.exists(args.init):
+            sys.exit(f"silk_train: no checkpoint {args.init} to start from")
+        if os.path.exists(os.path.join(args.out, "last.pt")):
+            sys.exit(f"silk_train: {args.out} already holds a run; --init starts a new one (or --resume it)")
+        resume = torch.load(args.init, map_location="cpu", weights_only=False)
+        saved = resume["args"]
+        for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
+            setattr(args, k, saved[k])
+        args.dataset = saved.get("dataset", "bandai")
+        args.stages = saved.get("stages", []) + [{"from": os.path.basename(args.init), "step": resume["step"],
+                                                   "dataset1_repeat": args.dataset1_repeat}]
+        say(f"new stage from {args.init} at step {resume['step']}")
+    elif args.resume:
         path = os.path.join(args.out, "last.pt") if args.resume == "auto" else args.resume
         if not os.path.exists(path):
             sys.exit(f"silk_train: no checkpoint {path} to resume from")
@@ -223,6 +254,7 @@ def train(args):
         for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
             setattr(args, k, saved[k])
         args.dataset = saved.get("dataset", "bandai")
+        args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
         say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
@@ -237,16 +269,18 @@ def train(args):
     data = core.TrainingSet(train_files, window=WINDOW, offset=args.offset, context=CONTEXT)
     statics = data.statics
     windows = len(data)
+    pool = epoch_pool(names, data.window_file, args.dataset1_repeat)
     if windows < args.batch:
         sys.exit(f"silk_train: {windows} training windows, fewer than a batch of {args.batch}")
     if resume:
-        if resume["data"]["files"] != names or resume["data"]["windows"] != windows:
+        if not args.init and (resume["data"]["files"] != names or resume["data"]["windows"] != windows):
             sys.exit("silk_train: the data differ from the checkpoint's; cannot resume")
-        stats = core.FeatureStats.from_dict(resume["stats"])
+        stats = core.FeatureStats.from_dict(resume["stats"])  # the network was trained with these
     else:
         stats = data.feature_stats(args.mode)
     say(f"{windows} windows of {WINDOW} frames at offset {args.offset}, {data.joints} joints, "
-        f"features in {time.time() - t0:.1f} s")
+        f"features in {time.time() - t0:.1f} s" + (f"; an epoch draws {len(pool)} (dataset 1 ×{args.dataset1_repeat})"
+                                                  if len(pool) != windows else ""))
 
     cfg = PRESETS[args.preset].with_joints(data.joints)
     torch.manual_seed(args.seed)
@@ -262,7 +296,7 @@ def train(args):
         optimiser.load_state_dict(resume["optimizer"])
         scheduler.load_state_dict(resume["scheduler"])
         set_rng_states(resume["rng"])
-        step, best = resume["step"], resume["best"]
+        step, best = resume["step"], (None if args.init else resume["best"])
     net = model
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[local_rank] if cuda else None)
@@ -299,7 +333,7 @@ def train(args):
     run_start = time.time() - (resume["elapsed"] if resume else 0.0)  # training time, resumes included
     net.train()
     while step < args.steps:
-        index, L, epoch = batch_plan(args.seed, step, windows, args.batch)
+        index, L, epoch = batch_plan(args.seed, step, pool, args.batch)
         mine = np.sort(index[rank * per_rank:(rank + 1) * per_rank])
         crops = statics[mine]
         x = torch.from_numpy(core.model_inputs(crops, L, args.mode, stats)).to(device)
@@ -380,6 +414,10 @@ def export_checkpoint(path, out, onnx=None):
                               "weight_decay": a["weight_decay"]},
                 "schedule": {"name": "noam", "base_lr": a["base_lr"], "warmup": a["warmup"]},
                 "validation": ckpt["best"]}
+    if a.get("stages"):  # fine-tuning stages (--init): where each began and its data plan
+        training["stages"] = a["stages"]
+    if a.get("dataset1_repeat", 1) > 1:
+        training["dataset1_repeat"] = a["dataset1_repeat"]
     config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training)
     export.save_model(out, model, config)
     if onnx:
@@ -457,6 +495,11 @@ def main(argv=None):
     t.add_argument("--val-every", type=int, default=1000, help="0: no validation")
     t.add_argument("--checkpoint-every", type=int, default=500)
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
+    t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
+                   "(fine-tuning with another data plan); --out is a new run folder")
+    t.add_argument("--dataset1-repeat", type=int, default=1,
+                   help="draw Bandai Namco dataset-1 windows (the styles) this many times per epoch")
+    t.set_defaults(stages=[])
     t.add_argument("--max-files", type=int, help="use only the first N train (and validation) files")
     t.add_argument("--threads", type=int, help="torch threads per process (CPU)")
     t.add_argument("--device", choices=["auto", "cpu"], default="auto")

@@ -166,6 +166,17 @@ def test_batch_plan_is_a_function_of_seed_and_step():
     assert not np.array_equal(a[0], silk_train.batch_plan(4, 123, n, batch)[0])
 
 
+def test_epoch_pool_repeats_the_dataset1_windows():
+    names = ["dataset-1_bow_active_001.bvh", "dataset-2_walk_normal_002.bvh", "dataset-1_kick_sad_001.bvh"]
+    window_file = [0, 0, 1, 1, 1, 2]
+    assert list(silk_train.epoch_pool(names, window_file, 1)) == list(range(6))
+    pool = silk_train.epoch_pool(names, window_file, 3)
+    assert sorted(np.bincount(pool)) == [1, 1, 1, 3, 3, 3]
+    assert all(np.bincount(pool)[[0, 1, 5]] == 3)
+    seen = np.concatenate([silk_train.batch_plan(0, s, pool, 4)[0] for s in range(len(pool) // 4)])
+    assert set(seen) <= set(range(6)) and len(seen) == 12  # batches draw from the pool
+
+
 def test_noam_schedule():
     f = silk_train.noam(100)
     assert f(0) == pytest.approx(100 ** -1.5)            # first step: base · W^-1.5, not 0
@@ -226,6 +237,42 @@ def test_two_processes_train_validate_and_resume(tmp_path, data_with_validation)
     model, config = export.load_model(a / "model.safetensors")
     assert config["training"]["steps"] == best["step"]
     assert config["training"]["validation"]["step"] == best["step"]
+
+
+def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    for f in SAMPLES.glob("*.bvh"):
+        if core().bandai_split(f.name) == "train":
+            shutil.copy(f, data / f.name)
+    shutil.copy(SAMPLES / "dataset-2_run_normal_002.bvh", data / "dataset-1_run_happy_001.bvh")
+    straight, first, stage = tmp_path / "straight", tmp_path / "first", tmp_path / "stage"
+    train(straight, "--steps", "16", "--checkpoint-every", "8", data=data)
+    train(first, "--steps", "8", "--checkpoint-every", "8", data=data)
+    before = (first / "last.pt").read_bytes()
+    # Same data plan: the stage is the straight run's second half, bit for bit.
+    train(stage, "--steps", "16", "--checkpoint-every", "8", "--init", first / "last.pt", data=data)
+    assert_same_state(straight / "last.pt", stage / "last.pt")
+    assert (first / "last.pt").read_bytes() == before  # the first stage is never touched
+    assert [s for s, _ in losses(stage)] == [10, 15, 16]
+    # Another plan: dataset 1 drawn 4 times per epoch, recorded in the checkpoint and model file.
+    styled = tmp_path / "styled"
+    r = train(styled, "--steps", "16", "--checkpoint-every", "8", "--init", first / "last.pt",
+              "--dataset1-repeat", "4", data=data)
+    assert "(dataset 1 ×4)" in r.stderr
+    ckpt = torch.load(styled / "last.pt", map_location="cpu", weights_only=False)
+    assert ckpt["step"] == 16 and ckpt["args"]["dataset1_repeat"] == 4
+    assert ckpt["args"]["stages"] == [{"from": "last.pt", "step": 8, "dataset1_repeat": 4}]
+    plain = torch.load(stage / "last.pt", map_location="cpu", weights_only=False)
+    assert not torch.equal(ckpt["model"]["head.weight"], plain["model"]["head.weight"])  # other batches
+    _, config = export.load_model(styled / "model.safetensors")
+    assert config["training"]["stages"][0]["step"] == 8 and config["training"]["dataset1_repeat"] == 4
+    # A resumed stage keeps its plan; a folder that holds a run is not started over.
+    train(styled, "--steps", "20", "--resume", data=data)
+    assert torch.load(styled / "last.pt", weights_only=False)["args"]["dataset1_repeat"] == 4
+    r = subprocess.run([PYTHON, TRAINER, "train", "--data", data, "--out", styled, *TINY, "--steps", "30",
+                        "--init", first / "last.pt"], env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "already holds a run" in r.stderr
 
 
 # ---- model file, ONNX, fixture ----------------------------------------------------------------
