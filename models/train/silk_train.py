@@ -4,6 +4,7 @@
     silk_train.py train  --data DIR --out RUN [--preset small] [--steps N] [--resume [CKPT]] ...
     silk_train.py export CKPT_OR_MODEL --out FILE.safetensors [--onnx FILE.onnx]
     silk_train.py eval   --model FILE.safetensors --data DIR --split test-takes|test-styles [--json]
+    silk_train.py average CKPT CKPT... --out CKPT
     silk_train.py fixture [--out models/fixtures] [--data samples/bandai]
 
 Several processes: /usr/bin/python3 -m torch.distributed.run --nproc_per_node N silk_train.py train ...
@@ -414,6 +415,8 @@ def export_checkpoint(path, out, onnx=None):
                               "weight_decay": a["weight_decay"]},
                 "schedule": {"name": "noam", "base_lr": a["base_lr"], "warmup": a["warmup"]},
                 "validation": ckpt["best"]}
+    if a.get("averaged"):  # silk_train.py average: the steps whose networks were averaged
+        training["averaged"] = a["averaged"]
     if a.get("stages"):  # fine-tuning stages (--init): where each began and its data plan
         training["stages"] = a["stages"]
     if a.get("dataset1_repeat", 1) > 1:
@@ -423,6 +426,28 @@ def export_checkpoint(path, out, onnx=None):
     if onnx:
         export.export_onnx(model, onnx)
     return model, config
+
+
+def average_checkpoints(paths, out):
+    """The mean of the networks of checkpoints of one run (the same preset and statistics);
+    everything else is the last one's. Averaging the weights of the last checkpoints smooths
+    the noise of the final steps, as an exponential moving average would."""
+    ckpts = [torch.load(p, map_location="cpu", weights_only=False) for p in paths]
+    last = ckpts[-1]
+    for p, c in zip(paths, ckpts):
+        same_stats = all(np.array_equal(c["stats"][k], last["stats"][k]) for k in last["stats"])
+        if c["config"] != last["config"] or not same_stats:
+            sys.exit(f"silk_train: {p} is another network or normalisation than {paths[-1]}; cannot average")
+    last["model"] = {k: sum(c["model"][k].double() for c in ckpts).div(len(ckpts)).to(v.dtype)
+                     for k, v in last["model"].items()}
+    last["args"] = dict(last["args"], averaged=[c["step"] for c in ckpts])
+    save_checkpoint(out, **last)
+    return last
+
+
+def cmd_average(args):
+    average_checkpoints(args.checkpoints, args.out)
+    log(f"wrote {args.out}: the mean of {len(args.checkpoints)} checkpoints")
 
 
 def cmd_export(args):
@@ -518,6 +543,10 @@ def main(argv=None):
     v.add_argument("--json", action="store_true")
     v.add_argument("--threads", type=int)
 
+    m = sub.add_parser("average", help="the mean of several checkpoints' networks, as a checkpoint")
+    m.add_argument("checkpoints", nargs="+", help="checkpoints of one run (the last gives everything else)")
+    m.add_argument("--out", required=True, help="the checkpoint to write")
+
     f = sub.add_parser("fixture", help="write the C++ engine's parity fixture (tiny preset, random init)")
     f.add_argument("--out", default=os.path.join(ROOT, "models", "fixtures"))
     f.add_argument("--data", default=os.path.join(ROOT, "samples", "bandai"))
@@ -529,6 +558,8 @@ def main(argv=None):
         args.base_lr = args.base_lr or sched["base_lr"]
         args.steps = args.steps or sched["steps"]
         train(args)
+    elif args.command == "average":
+        cmd_average(args)
     elif args.command == "export":
         cmd_export(args)
     elif args.command == "eval":

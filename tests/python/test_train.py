@@ -275,6 +275,32 @@ def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
     assert r.returncode != 0 and "already holds a run" in r.stderr
 
 
+def test_average_is_the_mean_of_the_networks(tmp_path):
+    a, b, other = tmp_path / "a", tmp_path / "b", tmp_path / "other"
+    train(a, "--steps", "8")
+    train(b, "--steps", "8", "--checkpoint-every", "8")
+    train(b, "--steps", "16", "--resume")
+    run(TRAINER, "average", a / "last.pt", b / "last.pt", "--out", tmp_path / "mean.pt")
+    mean = torch.load(tmp_path / "mean.pt", map_location="cpu", weights_only=False)
+    ca, cb = (torch.load(p / "last.pt", map_location="cpu", weights_only=False) for p in (a, b))
+    for k, v in mean["model"].items():
+        assert torch.allclose(v, (ca["model"][k] + cb["model"][k]) / 2, atol=1e-7), k
+    assert not torch.equal(ca["model"]["head.weight"], cb["model"]["head.weight"])
+    assert mean["step"] == 16 and mean["args"]["averaged"] == [8, 16]
+    run(TRAINER, "export", tmp_path / "mean.pt", "--out", tmp_path / "mean.safetensors")
+    _, config = export.load_model(tmp_path / "mean.safetensors")
+    assert config["training"]["averaged"] == [8, 16]
+    # Another normalisation (other training files) is another model: refused.
+    data = tmp_path / "data"
+    data.mkdir()
+    for f in [f for f in sorted(SAMPLES.glob("*.bvh")) if core().bandai_split(f.name) == "train"][1:]:
+        shutil.copy(f, data / f.name)  # one training file fewer: other statistics
+    train(other, "--steps", "8", data=data)
+    r = subprocess.run([PYTHON, TRAINER, "average", a / "last.pt", other / "last.pt", "--out", tmp_path / "x.pt"],
+                       env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "cannot average" in r.stderr and not (tmp_path / "x.pt").exists()
+
+
 # ---- model file, ONNX, fixture ----------------------------------------------------------------
 
 def test_safetensors_round_trip(tmp_path):
