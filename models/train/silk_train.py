@@ -384,6 +384,8 @@ def train(args):
 
         if lead and (step % args.checkpoint_every == 0 or step == args.steps):
             checkpoint(os.path.join(args.out, "last.pt"), step)
+        if lead and args.snapshot_every and step % args.snapshot_every == 0:
+            checkpoint(os.path.join(args.out, f"step-{step}.pt"), step)  # kept, for `average`
 
     if lead:
         source = os.path.join(args.out, "best.pt" if best is not None else "last.pt")
@@ -519,6 +521,7 @@ def main(argv=None):
     t.add_argument("--log-every", type=int, default=50)
     t.add_argument("--val-every", type=int, default=1000, help="0: no validation")
     t.add_argument("--checkpoint-every", type=int, default=500)
+    t.add_argument("--snapshot-every", type=int, default=0, help="also keep RUN/step-N.pt every N steps")
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
     t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
                    "(fine-tuning with another data plan); --out is a new run folder")

@@ -276,13 +276,13 @@ def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
 
 
 def test_average_is_the_mean_of_the_networks(tmp_path):
-    a, b, other = tmp_path / "a", tmp_path / "b", tmp_path / "other"
-    train(a, "--steps", "8")
-    train(b, "--steps", "8", "--checkpoint-every", "8")
-    train(b, "--steps", "16", "--resume")
-    run(TRAINER, "average", a / "last.pt", b / "last.pt", "--out", tmp_path / "mean.pt")
+    a, other = tmp_path / "a", tmp_path / "other"
+    train(a, "--steps", "16", "--snapshot-every", "8")
+    assert sorted(p.name for p in a.glob("step-*.pt")) == ["step-16.pt", "step-8.pt"]
+    run(TRAINER, "average", a / "step-8.pt", a / "step-16.pt", "--out", tmp_path / "mean.pt")
     mean = torch.load(tmp_path / "mean.pt", map_location="cpu", weights_only=False)
-    ca, cb = (torch.load(p / "last.pt", map_location="cpu", weights_only=False) for p in (a, b))
+    ca, cb = (torch.load(a / p, map_location="cpu", weights_only=False) for p in ("step-8.pt", "step-16.pt"))
+    assert_same_state(a / "step-16.pt", a / "last.pt")
     for k, v in mean["model"].items():
         assert torch.allclose(v, (ca["model"][k] + cb["model"][k]) / 2, atol=1e-7), k
     assert not torch.equal(ca["model"]["head.weight"], cb["model"]["head.weight"])
@@ -296,7 +296,7 @@ def test_average_is_the_mean_of_the_networks(tmp_path):
     for f in [f for f in sorted(SAMPLES.glob("*.bvh")) if core().bandai_split(f.name) == "train"][1:]:
         shutil.copy(f, data / f.name)  # one training file fewer: other statistics
     train(other, "--steps", "8", data=data)
-    r = subprocess.run([PYTHON, TRAINER, "average", a / "last.pt", other / "last.pt", "--out", tmp_path / "x.pt"],
+    r = subprocess.run([PYTHON, TRAINER, "average", a / "step-8.pt", other / "last.pt", "--out", tmp_path / "x.pt"],
                        env=ENV, capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "cannot average" in r.stderr and not (tmp_path / "x.pt").exists()
 
