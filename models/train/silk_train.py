@@ -233,30 +233,24 @@ def train(args):
     resume = None
     if args.resume and args.init:
         sys.exit("silk_train: --resume continues a run, --init starts a new stage from one; not both")
-    if args.init:
-        if not os.path.exists(args.init):
-            sys.exit(f"silk_train: no checkpoint {args.init} to start from")
-        if os.path.exists(os.path.join(args.out, "last.pt")):
-            sys.exit(f"silk_train: {args.out} already holds a run; --init starts a new one (or --resume it)")
-        resume = torch.load(args.init, map_location="cpu", weights_only=False)
-        saved = resume["args"]
-        for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
-            setattr(args, k, saved[k])
-        args.dataset = saved.get("dataset", "bandai")
-        args.stages = saved.get("stages", []) + [{"from": os.path.basename(args.init), "step": resume["step"],
-                                                   "dataset1_repeat": args.dataset1_repeat}]
-        say(f"new stage from {args.init} at step {resume['step']}")
-    elif args.resume:
-        path = os.path.join(args.out, "last.pt") if args.resume == "auto" else args.resume
+    if args.resume or args.init:
+        path = args.init or (os.path.join(args.out, "last.pt") if args.resume == "auto" else args.resume)
         if not os.path.exists(path):
-            sys.exit(f"silk_train: no checkpoint {path} to resume from")
+            sys.exit(f"silk_train: no checkpoint {path} to {'start from' if args.init else 'resume from'}")
+        if args.init and os.path.exists(os.path.join(args.out, "last.pt")):
+            sys.exit(f"silk_train: {args.out} already holds a run; --init starts a new one (or --resume it)")
         resume = torch.load(path, map_location="cpu", weights_only=False)
         saved = resume["args"]
         for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
             setattr(args, k, saved[k])
         args.dataset = saved.get("dataset", "bandai")
-        args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
-        say(f"resuming {path} at step {resume['step']}")
+        if args.init:
+            args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
+                                                       "dataset1_repeat": args.dataset1_repeat}]
+            say(f"new stage from {path} at step {resume['step']}")
+        else:
+            args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
+            say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
     train_files, val_files = split_files(core, bvh_files(args.data), args.dataset)
