@@ -280,9 +280,7 @@ FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contac
       if (joint < 0) continue;
       const bool on = c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle);
       const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
-      const double w = on ? settings.contact_weight
-                       : h < settings.skate_height ? settings.skate_weight * (2.0 - std::exp2(h / settings.skate_height))
-                                                   : 0.0;
+      const double w = on ? settings.contact_weight : settings.skate_weight * skating_weight(h, settings.skate_height);
       const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
       out.weight[k] += w;
       out.step[k] += w * dvec2(d.x, d.z);

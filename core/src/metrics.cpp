@@ -161,6 +161,8 @@ void align_signs(Poses& prediction, const std::vector<dquat>& reference) {
                     prediction.joints, reference[j]);
 }
 
+double skating_weight(double h, double margin) { return h < margin ? 2.0 - std::exp2(h / margin) : 0.0; }
+
 double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet) {
   if (window_length < 2) throw Error("foot skating: a window needs at least two frames for a speed.");
   if (global.frames % window_length != 0)
@@ -182,10 +184,10 @@ double foot_skating(const Poses& global, int window_length, const std::vector<Fo
       for (const FootJoint& foot : feet) {
         ++pairs;
         const dvec3& p = global.position(t, foot.joint);
-        const double h = p.y - foot.ground;
-        if (!(h < foot.margin)) continue;  // s = 0 at or above H
+        const double weight = skating_weight(p.y - foot.ground, foot.margin);
+        if (weight == 0.0) continue;  // s = 0 at or above H
         const dvec3& q = global.position(t - 1, foot.joint);
-        sum += std::hypot(p.x - q.x, p.z - q.z) * (2.0 - std::exp2(h / foot.margin));  // v (2 − 2^(h/H))
+        sum += std::hypot(p.x - q.x, p.z - q.z) * weight;  // v (2 − 2^(h/H))
       }
   return pairs > 0 ? sum / static_cast<double>(pairs) : 0.0;
 }

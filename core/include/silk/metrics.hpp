@@ -37,6 +37,11 @@ struct FootJoint {
 /// in-betweening literature uses with it.
 constexpr double kSkatingHeight = 2.5;
 
+/// The weight of a foot joint's speed at height h above its standing height: 2 − 2^(h/H) for
+/// h < H (1 on the ground, up to 2 below it), 0 at or above H. foot_skating weighs by it, and
+/// the IK's foot placement minimises the same weighted speed.
+double skating_weight(double h, double margin);
+
 /// Foot skating as Zhang et al. 2018 ("Mode-adaptive neural networks for quadruped motion
 /// control") define it and later in-betweening papers use it: per foot joint j and frame t,
 ///   s_j(t) = v_j(t) (2 − 2^(h_j(t)/H))   if h_j(t) < H,   0 otherwise,
