@@ -18,14 +18,14 @@
 //       .feature_stats(mode, indices=None) -> FeatureStats
 //   feature_stats(statics, mode, context=10, indices=None) -> FeatureStats
 //   model_inputs(statics, missing, mode, stats, start=0, context=10) -> (B, C+M+1, 18J+8) float32
-//   model_targets(statics, missing, stats, start=0, context=10)      -> (B, C+M+1, 9J+4) float32
+//   model_targets(statics, missing, stats, start=0, context=10, output='absolute') -> (B, C+M+1, 9J+4)
 //
 //   Benchmark(train_paths, test_paths, protocol="bandai")  (the CLI's `silk benchmark`)
 //       .windows .lengths .context .joints .files
 //       .model_inputs(L, mode, stats) -> (S, C+L+1, 18J+8) float32, one row per test window
-//       .model_targets(L, stats) -> (S, C+L+1, 9J+4) float32, the ground truth's output
-//       .score(L, outputs (S, C+L+1, 9J+4), stats) -> {"L2P", "L2Q", "NPSS"}
-//       .evaluate({name: (stats, {L: outputs})}, baselines=True) -> Result
+//       .model_targets(L, stats, output='absolute') -> (S, C+L+1, 9J+4) float32, the ground truth's output
+//       .score(L, outputs (S, C+L+1, 9J+4), stats, output='absolute') -> {"L2P", "L2Q", "NPSS"}
+//       .evaluate({name: (stats, {L: outputs}[, output])}, baselines=True) -> Result
 //       .baselines() -> Result (zerov, interp)
 //   Result: .table() (the CLI's table)  .json() (the CLI's --json text)  .to_dict()
 //
@@ -37,7 +37,8 @@
 // model's outputs score here exactly as the CLI will score the same outputs.
 //
 // Velocity modes are "paper" or "causal" (features.hpp); the paper mode reads the first
-// missing frame, so it is usable only where that frame is recorded (model_io.hpp).
+// missing frame, so it is usable only where that frame is recorded (model_io.hpp). Output
+// modes are "absolute" (the paper's) or "interpolation-residual" (features.hpp).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -235,9 +236,10 @@ py::array_t<float> model_inputs(const py::array& statics, int missing, const std
 }
 
 py::array_t<float> model_targets(const py::array& statics, int missing, const silk::FeatureStats& stats,
-                                 const py::object& start, int context) {
+                                 const py::object& start, int context, const std::string& output) {
   const StaticsBatch s = statics_batch(statics);
   const silk::WindowShape shape = batch_shape(context, missing);
+  const silk::OutputMode mode = silk::parse_output_mode(output);
   const std::vector<int> starts = crop_starts(start, s.batch);
   const silk::FeatureLayout layout{s.joints};
   const std::size_t per_window = static_cast<std::size_t>(shape.tokens()) * layout.output_size();
@@ -246,7 +248,7 @@ py::array_t<float> model_targets(const py::array& statics, int missing, const si
     py::gil_scoped_release released;
     for (int b = 0; b < s.batch; ++b) {
       const std::vector<float> y =
-          silk::normalised_output(cropped_statics(s, b, starts[b], shape), layout, shape, stats);
+          silk::normalised_output(cropped_statics(s, b, starts[b], shape), layout, shape, stats, mode);
       std::copy(y.begin(), y.end(), out.begin() + static_cast<std::ptrdiff_t>(per_window * b));
     }
   }
@@ -398,8 +400,10 @@ py::array_t<float> benchmark_inputs(const Benchmark& b, int L, const std::string
 }
 
 // The ground truth's normalised output for every test window: what a perfect network gives.
-py::array_t<float> benchmark_targets(const Benchmark& b, int L, const silk::FeatureStats& stats) {
+py::array_t<float> benchmark_targets(const Benchmark& b, int L, const silk::FeatureStats& stats,
+                                     const std::string& output) {
   check_length(b, L);
+  const silk::OutputMode mode = silk::parse_output_mode(output);
   const silk::WindowShape shape{b.protocol.context, L};
   const int S = static_cast<int>(b.windows.size());
   const silk::FeatureLayout layout{b.test.skeleton.size()};
@@ -410,7 +414,7 @@ py::array_t<float> benchmark_targets(const Benchmark& b, int L, const silk::Feat
     for (int s = 0; s < S; ++s) {
       const std::vector<double> statics = silk::window_statics(b.windows[static_cast<std::size_t>(s)],
                                                                b.test.skeleton, b.test.profile, shape);
-      const std::vector<float> y = silk::normalised_output(statics, layout, shape, stats);
+      const std::vector<float> y = silk::normalised_output(statics, layout, shape, stats, mode);
       std::copy(y.begin(), y.end(), out.begin() + static_cast<std::ptrdiff_t>(per_window * s));
     }
   }
@@ -421,6 +425,7 @@ py::array_t<float> benchmark_targets(const Benchmark& b, int L, const silk::Feat
 struct ModelOutputs {
   silk::FeatureStats stats;
   std::map<int, Floats> by_length;
+  silk::OutputMode mode = silk::OutputMode::Absolute;
 };
 
 void check_outputs(const Benchmark& b, const ModelOutputs& m) {
@@ -455,7 +460,7 @@ silk::Method precomputed_method(const Benchmark& b, const ModelOutputs& m, const
     const silk::WindowShape shape{context, L};
     const float* rows = found->second.data() + static_cast<std::size_t>(s) * shape.tokens() *
                                                    silk::FeatureLayout{w.joints}.output_size();
-    silk::apply_model_output(w, b.test.skeleton, b.test.profile, shape, rows, m.stats);
+    silk::apply_model_output(w, b.test.skeleton, b.test.profile, shape, rows, m.stats, m.mode);
   };
 }
 
@@ -479,9 +484,10 @@ silk::BenchmarkResult run_benchmark(const Benchmark& b, const std::map<std::stri
 std::map<std::string, ModelOutputs> models_from(const py::dict& models) {
   std::map<std::string, ModelOutputs> out;
   for (const auto& [key, value] : models) {
-    const auto pair = value.cast<py::tuple>();
-    require(pair.size() == 2, "each model is a pair (FeatureStats, {L: outputs})");
-    ModelOutputs m{pair[0].cast<silk::FeatureStats>(), pair[1].cast<std::map<int, Floats>>()};
+    const auto t = value.cast<py::tuple>();
+    require(t.size() == 2 || t.size() == 3, "each model is (FeatureStats, {L: outputs}[, output mode])");
+    ModelOutputs m{t[0].cast<silk::FeatureStats>(), t[1].cast<std::map<int, Floats>>()};
+    if (t.size() == 3) m.mode = silk::parse_output_mode(t[2].cast<std::string>());
     out.emplace(key.cast<std::string>(), std::move(m));
   }
   return out;
@@ -565,8 +571,10 @@ PYBIND11_MODULE(silk_core, m) {
         "context + missing + 2) re-referenced to its frame start + context - 1. Returns float32 "
         "(B, context + missing + 1, 18J+8), normalised, missing tokens 0. start: an int or B ints.");
   m.def("model_targets", &model_targets, "statics"_a, "missing"_a, "stats"_a, "start"_a = 0, "context"_a = 10,
+        "output"_a = "absolute",
         "The training target for the same crops as model_inputs: float32 (B, context + missing + 1, 9J+4), "
-        "normalised static features of every token.");
+        "normalised static features of every token; the missing ones as the output mode says ('absolute' | "
+        "'interpolation-residual', features.hpp).");
 
   // ---- training set
   py::class_<TrainingSet>(m, "TrainingSet",
@@ -636,25 +644,27 @@ PYBIND11_MODULE(silk_core, m) {
       .def("model_inputs", &benchmark_inputs, "L"_a, "mode"_a, "stats"_a,
            "The network's input for every test window at transition length L: float32 (S, C+L+1, 18J+8). "
            "The gap is blanked before model_input sees it (in paper mode, but for its first frame).")
-      .def("model_targets", &benchmark_targets, "L"_a, "stats"_a,
-           "The ground truth's normalised output for every test window at length L: float32 "
-           "(S, C+L+1, 9J+4) (a validation loss; score() of it is ~0).")
+      .def("model_targets", &benchmark_targets, "L"_a, "stats"_a, "output"_a = "absolute",
+           "The ground truth's normalised output for every test window at length L in output mode `output`: "
+           "float32 (S, C+L+1, 9J+4) (a validation loss; score() of it is ~0).")
       .def("score",
-           [](const Benchmark& b, int L, const Floats& outputs, const silk::FeatureStats& stats) {
+           [](const Benchmark& b, int L, const Floats& outputs, const silk::FeatureStats& stats,
+              const std::string& output) {
              std::map<std::string, ModelOutputs> models;
-             models.emplace("model", ModelOutputs{stats, {{L, outputs}}});
+             models.emplace("model", ModelOutputs{stats, {{L, outputs}}, silk::parse_output_mode(output)});
              const silk::Scores s = run_benchmark(b, models, false, {L}).methods.at(0).by_length.at(L);
              return py::dict("L2P"_a = s.l2p, "L2Q"_a = s.l2q, "NPSS"_a = s.npss);
            },
-           "L"_a, "outputs"_a, "stats"_a,
-           "Scores the network's normalised outputs (S, C+L+1, 9J+4) for every test window at length L: "
-           "{'L2P', 'L2Q', 'NPSS'}, through apply_model_output and the CLI's evaluate().")
+           "L"_a, "outputs"_a, "stats"_a, "output"_a = "absolute",
+           "Scores the network's normalised outputs (S, C+L+1, 9J+4), meant as output mode `output` says, for "
+           "every test window at length L: {'L2P', 'L2Q', 'NPSS'}, through apply_model_output and the CLI's "
+           "evaluate().")
       .def("evaluate",
            [](const Benchmark& b, const py::dict& models, bool baselines) {
              return run_benchmark(b, models_from(models), baselines, {});
            },
            "models"_a, "baselines"_a = true,
-           "Every length of the protocol for {name: (FeatureStats, {L: outputs})}, after the baselines "
+           "Every length of the protocol for {name: (FeatureStats, {L: outputs}[, output mode])}, after the baselines "
            "zerov and interp when `baselines`: a Result (the CLI's table and JSON).")
       .def("baselines", [](const Benchmark& b) { return run_benchmark(b, {}, true, {}); },
            "zerov and interp at every length: a Result equal to `silk benchmark ... --json`.");

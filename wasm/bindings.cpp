@@ -263,6 +263,7 @@ struct ModelHandle {
     out.set("joints", static_cast<int>(m.joints.size()));
     out.set("context", m.context);
     out.set("velocityMode", silk::to_string(m.velocity_mode));
+    out.set("outputMode", silk::to_string(m.output_mode));
     out.set("layers", m.network.layers);
     out.set("heads", m.network.heads);
     out.set("dModel", m.network.d_model);

@@ -131,6 +131,8 @@ export interface ModelInfo {
   readonly joints: number;
   readonly context: number;
   readonly velocityMode: 'causal' | 'paper';
+  /** What the network outputs for a missing frame: its features, or their difference to the gap's linear blend. */
+  readonly outputMode: 'absolute' | 'interpolation-residual';
   readonly layers: number;
   readonly heads: number;
   readonly dModel: number;

@@ -52,6 +52,16 @@ VelocityMode parse_velocity_mode(const std::string& text) {
   throw Error("unknown velocity mode '" + text + "' (expected 'paper' or 'causal')");
 }
 
+std::string to_string(OutputMode mode) {
+  return mode == OutputMode::Absolute ? "absolute" : "interpolation-residual";
+}
+
+OutputMode parse_output_mode(const std::string& text) {
+  if (text == "absolute") return OutputMode::Absolute;
+  if (text == "interpolation-residual") return OutputMode::InterpolationResidual;
+  throw Error("unknown output mode '" + text + "' (expected 'absolute' or 'interpolation-residual')");
+}
+
 Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& profile) {
   require(frame >= 0 && frame < global.frames, "frame " + std::to_string(frame) + " is outside the clip");
   require(profile.hip >= 0 && profile.hip < global.joints, "the skeleton profile has no valid hip joint");
@@ -192,8 +202,24 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   return out;
 }
 
+std::vector<double> interpolated_gap(const std::vector<double>& statics, const FeatureLayout& layout,
+                                     const WindowShape& shape) {
+  check_shape(shape);
+  const int O = layout.output_size();
+  require(statics.size() >= at(shape.tokens(), O),
+          "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens");
+  const double* start = statics.data() + at(shape.context - 1, O);
+  const double* end = statics.data() + at(shape.target(), O);
+  std::vector<double> out(at(shape.missing, O));
+  for (int i = 0; i < shape.missing; ++i) {
+    const double w = static_cast<double>(i + 1) / (shape.missing + 1);
+    for (int k = 0; k < O; ++k) out[at(i, O) + k] = start[k] + w * (end[k] - start[k]);
+  }
+  return out;
+}
+
 std::vector<float> normalised_output(const std::vector<double>& statics, const FeatureLayout& layout,
-                                     const WindowShape& shape, const FeatureStats& stats) {
+                                     const WindowShape& shape, const FeatureStats& stats, OutputMode mode) {
   check_shape(shape);
   check_stats(stats, layout);
   const int O = layout.output_size();
@@ -203,6 +229,14 @@ std::vector<float> normalised_output(const std::vector<double>& statics, const F
   for (std::size_t i = 0; i < out.size(); ++i) {
     const std::size_t k = i % static_cast<std::size_t>(O);
     out[i] = normalise(statics[i], stats.output_mean[k], stats.output_std[k]);
+  }
+  if (mode == OutputMode::InterpolationResidual) {
+    const std::vector<double> blend = interpolated_gap(statics, layout, shape);
+    for (std::size_t i = 0; i < blend.size(); ++i) {
+      const std::size_t k = i % static_cast<std::size_t>(O);
+      out[at(shape.context, O) + i] =
+          static_cast<float>((statics[at(shape.context, O) + i] - blend[i]) / stats.output_std[k]);
+    }
   }
   return out;
 }
@@ -217,6 +251,18 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
     const std::size_t k = i % static_cast<std::size_t>(O);
     out[i] = static_cast<double>(rows[i]) * stats.output_std[k] + stats.output_mean[k];
   }
+  return out;
+}
+
+std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
+                               const FeatureLayout& layout, const WindowShape& shape,
+                               const FeatureStats& stats, OutputMode mode) {
+  if (mode == OutputMode::Absolute) return denormalise_output(missing_rows, shape.missing, layout, stats);
+  check_stats(stats, layout);
+  const int O = layout.output_size();
+  std::vector<double> out = interpolated_gap(statics, layout, shape);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] += static_cast<double>(missing_rows[i]) * stats.output_std[i % static_cast<std::size_t>(O)];
   return out;
 }
 

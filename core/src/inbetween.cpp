@@ -209,7 +209,7 @@ void InbetweenSteps::apply(const float* output_rows) {
   if (done()) throw Error("every gap is filled already");
   const Gap& gap = result_.gaps[next_];
   const WindowShape shape{model_.context, gap.length()};
-  apply_model_output(window_, input_.skeleton, profile_, shape, output_rows, model_.stats,
+  apply_model_output(window_, input_.skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
                      ik_ == IkMode::Off ? nullptr : &predicted_);
   if (ik_ != IkMode::Off) apply_ik(window_, input_.skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
   take_gap(window_, gap, model_.context, result_);

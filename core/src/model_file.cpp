@@ -106,8 +106,12 @@ SilkModel parse_model_file(std::string_view bytes, const std::string& source_nam
     r.fail("feature layout '" + r.text(f, "features.", "layout") + "' version " +
            std::to_string(r.integer(f, "features.", "layout_version")) + " is not one this build knows ('" + kLayout +
            "' version " + std::to_string(kLayoutVersion) + ")");
+  const std::string velocity_mode = r.text(f, "features.", "velocity_mode");
+  // Files written before the residual mode existed have no output mode: their rows are absolute.
+  const std::string output_mode = f.contains("output_mode") ? r.text(f, "features.", "output_mode") : "absolute";
   try {
-    m.velocity_mode = parse_velocity_mode(r.text(f, "features.", "velocity_mode"));
+    m.velocity_mode = parse_velocity_mode(velocity_mode);
+    m.output_mode = parse_output_mode(output_mode);
   } catch (const Error& e) {
     r.fail(e.what());
   }

@@ -93,7 +93,7 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
-                        const float* output_rows, const FeatureStats& stats,
+                        const float* output_rows, const FeatureStats& stats, OutputMode mode,
                         std::vector<dvec3>* predicted_positions) {
   check_window(local_window, skeleton, shape);
   const int J = skeleton.size();
@@ -109,7 +109,9 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
     for (std::size_t k = at(f, layout.output_size()); k < at(f + 1, layout.output_size()); ++k)
       require(std::isfinite(output_rows[k]), "the network's output for frame " + std::to_string(f) +
                                                  " of the window is not finite; nothing was changed");
-  const std::vector<double> rows = denormalise_output(output_rows + at(C, layout.output_size()), M, layout, stats);
+  const std::vector<double> keys =
+      mode == OutputMode::Absolute ? std::vector<double>{} : window_statics(local_window, skeleton, profile, shape);
+  const std::vector<double> rows = decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
 
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;
   // giving it the frame's own positions keeps the hip's ancestors (Bandai's joint_Root, which

@@ -6,8 +6,8 @@ row-major; and in __metadata__ one key, "config", whose value is a JSON object:
 
     format "silk-model", format_version 1, preset,
     network   {n_layer, n_head, d_model, d_head, d_ff, d_in, d_out, layer_norm_eps, ...}
-    features  {layout "silk-root-space", layout_version 1, velocity_mode, context, joints,
-               input_size, output_size, min_std}
+    features  {layout "silk-root-space", layout_version 1, velocity_mode, output_mode, context,
+               joints, input_size, output_size, min_std}   (output_mode absent: "absolute")
     skeleton  {profile, hip, forward, joints, parents, offsets}
     normalisation {input_mean, input_std, output_mean, output_std}   (float64 as JSON numbers)
     training  {dataset, files, windows, steps, ...}                   (free-form record)
@@ -53,14 +53,14 @@ def stats_config(stats_dict):
             for k in ("input_mean", "input_std", "output_mean", "output_std")}
 
 
-def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10):
+def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10, output="absolute"):
     joints = len(skeleton["joints"])
     if cfg.d_in != 18 * joints + 8 or cfg.d_out != 9 * joints + 4:
         raise ValueError(f"network sizes {cfg.d_in}/{cfg.d_out} do not fit {joints} joints")
     return {"format": FORMAT, "format_version": FORMAT_VERSION, "preset": preset,
             "network": network_config(cfg),
             "features": {"layout": FEATURE_LAYOUT, "layout_version": FEATURE_LAYOUT_VERSION,
-                         "velocity_mode": mode, "context": context, "joints": joints,
+                         "velocity_mode": mode, "output_mode": output, "context": context, "joints": joints,
                          "input_size": cfg.d_in, "output_size": cfg.d_out, "min_std": min_std},
             "skeleton": skeleton, "normalisation": stats_config(stats), "training": training}
 

@@ -20,6 +20,8 @@ Training, in short (paper §3.2, §4; facts §3.4, §4.6):
   batch     64 windows; one transition length L uniform in 5..30 per batch; the first
             10 + L + 2 frames of each window; missing tokens zero in normalised space.
   loss      one L1 over every output feature of the missing tokens (normalised space).
+  output    --output absolute (the paper's: the missing frames' features) or
+            interpolation-residual (their difference to the gap's linear blend, features.hpp).
   optimiser AdamW (0.9, 0.999), eps 1e-8, weight decay 0 by default; Noam schedule
             lr = base · min(s · W^-1.5, s^-0.5) for optimiser step s = 1, 2, ...
   order     batch contents and L are a function of (seed, step) alone, so a resumed run
@@ -151,10 +153,10 @@ def run_model(model, x, device, batch=256):
     return torch.cat(out).numpy()
 
 
-def validate(model, bench, stats, mode, device, lengths=VAL_LENGTHS):
+def validate(model, bench, stats, mode, output, device, lengths=VAL_LENGTHS):
     was_training = model.training
     model.eval()
-    scores = {L: bench.score(L, run_model(model, bench.model_inputs(L, mode, stats), device), stats)
+    scores = {L: bench.score(L, run_model(model, bench.model_inputs(L, mode, stats), device), stats, output)
               for L in lengths}
     model.train(was_training)
     return scores
@@ -246,10 +248,12 @@ def train(args):
         args.dataset = saved.get("dataset", "bandai")
         if args.init:
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
-                                                       "dataset1_repeat": args.dataset1_repeat}]
+                                                       "dataset1_repeat": args.dataset1_repeat,
+                                                       "output": args.output}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
             args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
+            args.output = saved.get("output", "absolute")  # checkpoints older than --output
             say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
@@ -332,7 +336,7 @@ def train(args):
         mine = np.sort(index[rank * per_rank:(rank + 1) * per_rank])
         crops = statics[mine]
         x = torch.from_numpy(core.model_inputs(crops, L, args.mode, stats)).to(device)
-        y = torch.from_numpy(core.model_targets(crops, L, stats)).to(device)
+        y = torch.from_numpy(core.model_targets(crops, L, stats, output=args.output)).to(device)
         out = net(x)
         loss = F.l1_loss(out[:, CONTEXT:CONTEXT + L], y[:, CONTEXT:CONTEXT + L])
         optimiser.zero_grad(set_to_none=True)
@@ -363,7 +367,7 @@ def train(args):
 
         if lead and bench is not None and (step % args.val_every == 0 or step == args.steps):
             t0 = time.time()
-            scores = validate(model, bench, stats, args.mode, device)
+            scores = validate(model, bench, stats, args.mode, args.output, device)
             score = selection_score(scores)
             improved = best is None or score < best["score"]
             if improved:
@@ -417,7 +421,8 @@ def export_checkpoint(path, out, onnx=None):
         training["stages"] = a["stages"]
     if a.get("dataset1_repeat", 1) > 1:
         training["dataset1_repeat"] = a["dataset1_repeat"]
-    config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training)
+    config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training,
+                                 output=a.get("output", "absolute"))
     export.save_model(out, model, config)
     if onnx:
         export.export_onnx(model, onnx)
@@ -479,7 +484,7 @@ def cmd_eval(args):
     stats = core.FeatureStats.from_dict({k: np.asarray(v) for k, v in config["normalisation"].items()})
     mode = config["features"]["velocity_mode"]
     outputs = {L: run_model(model, bench.model_inputs(L, mode, stats), "cpu") for L in bench.lengths}
-    result = bench.evaluate({"silk": (stats, outputs)})
+    result = bench.evaluate({"silk": (stats, outputs, config["features"].get("output_mode", "absolute"))})
     print(result.json() if args.json else result.table())
 
 
@@ -505,6 +510,9 @@ def main(argv=None):
     t.add_argument("--out", required=True, help="run folder: checkpoints, CSV logs, model.safetensors")
     t.add_argument("--preset", choices=sorted(PRESETS), default="small")
     t.add_argument("--mode", choices=["causal", "paper"], default="causal", help="velocity mode")
+    t.add_argument("--output", choices=["absolute", "interpolation-residual"], default="absolute",
+                   help="what the network outputs for a missing frame: its features (the paper's) or their "
+                        "difference to the gap's linear blend; a new stage (--init) may switch")
     t.add_argument("--steps", type=int, help="total optimiser steps (default: the preset's)")
     t.add_argument("--batch", type=int, default=64, help="global batch (split over processes)")
     t.add_argument("--offset", type=int, default=5, help="training window offset")

@@ -385,6 +385,48 @@ TEST_CASE("normalised input and output; missing tokens are exactly zero") {
     if (!is_velocity(m.layout, k)) REQUIRE(paper.input_mean[k] == causal.input_mean[k]);
 }
 
+TEST_CASE("the interpolation-residual output: the missing rows less the gap's blend, decoded back") {
+  const Motion m = lafan();
+  const std::vector<double> s = window_statics(m);
+  const int O = m.layout.output_size(), C = kShape.context, T = kShape.target(), M = kShape.missing;
+  const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
+  const std::vector<double> blend = interpolated_gap(s, m.layout, kShape);
+  REQUIRE(blend.size() == static_cast<std::size_t>(M * O));
+  for (int i = 0; i < M; ++i)
+    for (int k = 0; k < O; ++k) {
+      const double w = (i + 1.0) / (M + 1.0);
+      REQUIRE(blend[i * O + k] == Approx((1 - w) * s[(C - 1) * O + k] + w * s[T * O + k]).margin(1e-12));
+    }
+  const std::vector<float> absolute = normalised_output(s, m.layout, kShape, stats);
+  const std::vector<float> residual = normalised_output(s, m.layout, kShape, stats, OutputMode::InterpolationResidual);
+  double largest = 0;
+  for (int t = 0; t < kShape.tokens(); ++t)
+    for (int k = 0; k < O; ++k) {
+      const float r = residual[t * O + k];
+      if (t < C || t >= T) {
+        REQUIRE(r == absolute[t * O + k]);  // the keys' rows do not change
+      } else {
+        REQUIRE(r == Approx((s[t * O + k] - blend[(t - C) * O + k]) / stats.output_std[k]).margin(1e-5));
+        largest = std::max(largest, static_cast<double>(std::abs(r)));
+      }
+    }
+  CHECK(largest > 0.1);  // a real gap: the blend is not the motion
+  // decode_gap inverts both modes; the residual mode reads only rows C − 1 and T of the statics.
+  std::vector<double> keys_only(s.size(), std::nan(""));
+  std::copy(s.begin() + (C - 1) * O, s.begin() + C * O, keys_only.begin() + (C - 1) * O);
+  std::copy(s.begin() + T * O, s.begin() + (T + 1) * O, keys_only.begin() + T * O);
+  for (OutputMode mode : {OutputMode::Absolute, OutputMode::InterpolationResidual}) {
+    INFO(to_string(mode));
+    const std::vector<float>& y = mode == OutputMode::Absolute ? absolute : residual;
+    const std::vector<double> back = decode_gap(y.data() + C * O, keys_only, m.layout, kShape, stats, mode);
+    REQUIRE(back.size() == static_cast<std::size_t>(M * O));
+    for (int i = 0; i < M * O; ++i) REQUIRE(back[i] == Approx(s[C * O + i]).margin(1e-5 * stats.output_std[i % O]));
+  }
+  CHECK(parse_output_mode("interpolation-residual") == OutputMode::InterpolationResidual);
+  CHECK(parse_output_mode(to_string(OutputMode::Absolute)) == OutputMode::Absolute);
+  CHECK_THROWS_WITH(parse_output_mode("delta"), Catch::Contains("'delta'") && Catch::Contains("interpolation-residual"));
+}
+
 TEST_CASE("velocity mode names and argument errors") {
   CHECK(to_string(VelocityMode::Paper) == "paper");
   CHECK(to_string(VelocityMode::Causal) == "causal");

@@ -116,6 +116,8 @@ TEST_CASE("every kind of broken model file is refused with a sentence naming the
       {"future version", with_config([](json& c) { c["format_version"] = 99; }), "format version 99"},
       {"unknown layout", with_config([](json& c) { c["features"]["layout_version"] = 7; }), "feature layout"},
       {"unknown velocity mode", with_config([](json& c) { c["features"]["velocity_mode"] = "sideways"; }), "velocity mode"},
+      {"unknown output mode", with_config([](json& c) { c["features"]["output_mode"] = "delta"; }), "output mode 'delta'"},
+      {"output mode not text", with_config([](json& c) { c["features"]["output_mode"] = 1; }), "features.output_mode"},
       {"heads do not divide", with_config([](json& c) { c["network"]["n_head"] = 3; }), "inconsistent"},
       {"d_in does not fit", with_config([](json& c) { c["network"]["d_in"] = 400; }), "do not fit a skeleton"},
       {"missing field", with_config([](json& c) { c["network"].erase("d_ff"); }), "'network.d_ff'"},
@@ -137,6 +139,19 @@ TEST_CASE("every kind of broken model file is refused with a sentence naming the
     }
     CHECK_THROWS_WITH(silk::parse_model_file(c.bytes, name), Catch::StartsWith(name + ": ") && Catch::Contains(c.message));
   }
+}
+
+TEST_CASE("the output mode is read from the features; a file without one outputs absolute rows") {
+  const Fixture f;
+  CHECK(silk::parse_model_file(serialise(f.file.tensors, f.config.dump()), "a").output_mode ==
+        (f.config["features"].contains("output_mode") ? silk::parse_output_mode(f.config["features"]["output_mode"])
+                                                      : silk::OutputMode::Absolute));
+  json residual = f.config, absent = f.config;
+  residual["features"]["output_mode"] = "interpolation-residual";
+  absent["features"].erase("output_mode");
+  CHECK(silk::parse_model_file(serialise(f.file.tensors, residual.dump()), "r").output_mode ==
+        silk::OutputMode::InterpolationResidual);
+  CHECK(silk::parse_model_file(serialise(f.file.tensors, absent.dump()), "o").output_mode == silk::OutputMode::Absolute);
 }
 
 TEST_CASE("a model refuses a clip whose skeleton it was not trained on") {

@@ -126,8 +126,9 @@ TEST_CASE("model_input reads only the context, the target and the frame after it
 }
 
 TEST_CASE("the ground truth's output written by apply_model_output reproduces the missing frames") {
-  for (const Motion& m : both_skeletons()) {
-    INFO(m.profile.name);
+  for (const Motion& m : both_skeletons())
+  for (OutputMode mode : {OutputMode::Absolute, OutputMode::InterpolationResidual}) {
+    INFO(m.profile.name << ", " << to_string(mode));
     const Skeleton& sk = m.clip.skeleton;
     const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
     const int C = kShape.context, T = kShape.target(), hip = m.profile.hip;
@@ -135,14 +136,14 @@ TEST_CASE("the ground truth's output written by apply_model_output reproduces th
       INFO("window at frame " << first);
       const Poses truth = m.clip.local.slice(first, kShape.frames());
       const std::vector<float> output =
-          normalised_output(window_statics(truth, sk, m.profile, kShape), m.layout, kShape, stats);
+          normalised_output(window_statics(truth, sk, m.profile, kShape), m.layout, kShape, stats, mode);
       // What a method gets: the gap's rotations and the hip's position blanked (benchmark.cpp).
       Poses w = truth;
       for (int f = C; f < T; ++f) {
         for (int j = 0; j < w.joints; ++j) w.rotation(f, j) = dquat(kNaN, kNaN, kNaN, kNaN);
         w.position(f, hip) = dvec3(kNaN);
       }
-      apply_model_output(w, sk, m.profile, kShape, output.data(), stats);
+      apply_model_output(w, sk, m.profile, kShape, output.data(), stats, mode);
 
       double rotation_error = 0, position_error = 0;
       for (int f = 0; f < w.frames; ++f) {
@@ -167,26 +168,53 @@ TEST_CASE("the ground truth's output written by apply_model_output reproduces th
   }
 }
 
+TEST_CASE("a zero interpolation-residual output moves the root along the line between the keys") {
+  const Motion m = load(test::unpacked_data(kBandai));
+  const Skeleton& sk = m.clip.skeleton;
+  const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
+  const int C = kShape.context, T = kShape.target(), M = kShape.missing, S = m.layout.static_size();
+  const std::vector<float> zeros(static_cast<std::size_t>(kShape.tokens() * S), 0.0f);
+  Poses w = m.clip.local.slice(40, kShape.frames());
+  const std::vector<double> keys = window_statics(w, sk, m.profile, kShape);
+  apply_model_output(w, sk, m.profile, kShape, zeros.data(), stats, OutputMode::InterpolationResidual);
+  const std::vector<double> filled = window_statics(w, sk, m.profile, kShape);
+  double travelled = 0;
+  for (int i = 0; i < M; ++i) {
+    const double t = (i + 1.0) / (M + 1.0);
+    for (int k : {0, 1}) {  // the root's ground position in the reference frame
+      const double expected = (1 - t) * keys[(C - 1) * S + k] + t * keys[T * S + k];
+      REQUIRE(filled[(C + i) * S + k] == Approx(expected).margin(1e-3));
+    }
+    travelled = std::max(travelled, std::abs(filled[(C + i) * S] - filled[(C - 1) * S]));
+  }
+  CHECK(travelled > 1.0);  // the window moves: the blend is not a copy of a key
+  // The absolute mode's zeros are the mean pose instead: not the blend.
+  Poses mean = m.clip.local.slice(40, kShape.frames());
+  apply_model_output(mean, sk, m.profile, kShape, zeros.data(), stats, OutputMode::Absolute);
+  const std::vector<double> mean_rows = window_statics(mean, sk, m.profile, kShape);
+  CHECK(std::abs(mean_rows[C * S] - filled[C * S]) > 1e-2);
+}
+
 TEST_CASE("apply_model_output refuses a short window and a hip without finite ancestors") {
   const Motion m = load(test::unpacked_data(kBandai));
   const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
   const std::vector<float> zeros(static_cast<std::size_t>(kShape.tokens() * m.layout.output_size()), 0.0f);
   Poses short_window = m.clip.local.slice(0, kShape.frames() - 1);
-  CHECK_THROWS_AS(apply_model_output(short_window, m.clip.skeleton, m.profile, kShape, zeros.data(), stats), Error);
+  CHECK_THROWS_AS(apply_model_output(short_window, m.clip.skeleton, m.profile, kShape, zeros.data(), stats, OutputMode::Absolute), Error);
   Poses w = m.clip.local.slice(0, kShape.frames());
   REQUIRE(m.clip.skeleton.joints[m.profile.hip].parent == 0);  // Bandai: Hips below joint_Root
   w.position(kShape.context + 3, 0) = dvec3(kNaN);
-  CHECK_THROWS_WITH(apply_model_output(w, m.clip.skeleton, m.profile, kShape, zeros.data(), stats),
+  CHECK_THROWS_WITH(apply_model_output(w, m.clip.skeleton, m.profile, kShape, zeros.data(), stats, OutputMode::Absolute),
                     Catch::Contains("joint_Root") && Catch::Contains("frame 13"));
   Poses no_reference = m.clip.local.slice(0, kShape.frames());
   no_reference.rotation(kShape.context - 1, 0) = dquat(kNaN, kNaN, kNaN, kNaN);
-  CHECK_THROWS_WITH(apply_model_output(no_reference, m.clip.skeleton, m.profile, kShape, zeros.data(), stats),
+  CHECK_THROWS_WITH(apply_model_output(no_reference, m.clip.skeleton, m.profile, kShape, zeros.data(), stats, OutputMode::Absolute),
                     Catch::Contains("frame 9"));
   // Zeros (the mean pose) with a mismatched statistics size are refused too.
   FeatureStats wrong = stats;
   wrong.output_std.pop_back();
   Poses ok = m.clip.local.slice(0, kShape.frames());
-  CHECK_THROWS_AS(apply_model_output(ok, m.clip.skeleton, m.profile, kShape, zeros.data(), wrong), Error);
+  CHECK_THROWS_AS(apply_model_output(ok, m.clip.skeleton, m.profile, kShape, zeros.data(), wrong, OutputMode::Absolute), Error);
 }
 
 TEST_CASE("rebase_statics gives the features of a window cropped at another start") {
@@ -237,6 +265,7 @@ TEST_CASE("the ground truth through model_input and apply_model_output scores ~0
 
   // The oracle finds its window by the root's frame-0 position (every window has its own),
   // checks that the input it would give a network can be built, and writes the truth's output.
+  OutputMode mode = OutputMode::Absolute;
   const Method oracle = [&](Poses& w, int context, int target) {
     const WindowShape shape{context, target - context};
     for (const Poses& truth : windows)
@@ -245,17 +274,20 @@ TEST_CASE("the ground truth through model_input and apply_model_output scores ~0
         REQUIRE(model_input(w, test.skeleton, test.profile, shape, VelocityMode::Causal, stats).size() ==
                 static_cast<std::size_t>(shape.tokens() * layout.input_size()));
         const std::vector<float> out =
-            normalised_output(window_statics(known, test.skeleton, test.profile, shape), layout, shape, stats);
-        apply_model_output(w, test.skeleton, test.profile, shape, out.data(), stats);
+            normalised_output(window_statics(known, test.skeleton, test.profile, shape), layout, shape, stats, mode);
+        apply_model_output(w, test.skeleton, test.profile, shape, out.data(), stats, mode);
         return;
       }
     FAIL("no truth window matches");
   };
-  const BenchmarkResult r = evaluate(test, windows, bstats, protocol, {{"truth", oracle}});
-  for (const auto& [L, s] : r.methods.at(0).by_length) {
-    INFO("L = " << L << ": L2P " << s.l2p << ", L2Q " << s.l2q << ", NPSS " << s.npss);
-    CHECK(s.l2p < 1e-3);
-    CHECK(s.l2q < 1e-3);
-    CHECK(s.npss < 1e-3);
+  for (OutputMode m : {OutputMode::Absolute, OutputMode::InterpolationResidual}) {
+    mode = m;
+    const BenchmarkResult r = evaluate(test, windows, bstats, protocol, {{"truth", oracle}});
+    for (const auto& [L, s] : r.methods.at(0).by_length) {
+      INFO(to_string(mode) << ", L = " << L << ": L2P " << s.l2p << ", L2Q " << s.l2q << ", NPSS " << s.npss);
+      CHECK(s.l2p < 1e-3);
+      CHECK(s.l2q < 1e-3);
+      CHECK(s.npss < 1e-3);
+    }
   }
 }

@@ -255,6 +255,30 @@ def test_ground_truth_output_scores_zero(benchmark, stats):
         assert benchmark.score(L, np.zeros_like(truth), stats)["L2P"] > 0.5
 
 
+def test_interpolation_residual_targets_and_scores(benchmark, stats):
+    for L in (5, 30):
+        absolute = benchmark.model_targets(L, stats)
+        residual = benchmark.model_targets(L, stats, output="interpolation-residual")
+        # The keys' rows are the same; the gap's are the truth less the blend of frames 9 and 10 + L.
+        assert np.array_equal(residual[:, :10], absolute[:, :10]) and np.array_equal(residual[:, -1], absolute[:, -1])
+        w = (np.arange(1, L + 1) / (L + 1))[None, :, None]
+        blend = absolute[:, 9:10] + w * (absolute[:, -1:] - absolute[:, 9:10])
+        np.testing.assert_allclose(residual[:, 10:10 + L], absolute[:, 10:10 + L] - blend, atol=1e-4)
+        scores = benchmark.score(L, residual, stats, "interpolation-residual")
+        assert all(v < 1e-3 for v in scores.values()), scores
+        # Read as absolute rows, the residual is a wrong pose; a zero residual is the blend,
+        # far nearer the truth than the mean pose that zero absolute rows give.
+        assert benchmark.score(L, residual, stats)["L2P"] > 0.5
+        zeros = np.zeros_like(residual)
+        blend_l2p, mean_l2p = (benchmark.score(L, zeros, stats, m)["L2P"] for m in ("interpolation-residual", "absolute"))
+        assert blend_l2p < (0.5 if L == 5 else 1.0) * mean_l2p
+    result = benchmark.evaluate({"truth": (stats, {L: benchmark.model_targets(L, stats, "interpolation-residual")
+                                                   for L in benchmark.lengths}, "interpolation-residual")})
+    assert max(result.to_dict()["methods"]["truth"]["L2P"].values()) < 1e-3
+    with pytest.raises(ValueError, match="unknown output mode 'delta'"):
+        benchmark.model_targets(5, stats, output="delta")
+
+
 def test_benchmark_inputs_match_the_training_inputs(benchmark, stats):
     for mode in ("causal", "paper"):
         x = benchmark.model_inputs(15, mode, stats)

@@ -262,7 +262,7 @@ def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
     assert "(dataset 1 ×4)" in r.stderr
     ckpt = torch.load(styled / "last.pt", map_location="cpu", weights_only=False)
     assert ckpt["step"] == 16 and ckpt["args"]["dataset1_repeat"] == 4
-    assert ckpt["args"]["stages"] == [{"from": "last.pt", "step": 8, "dataset1_repeat": 4}]
+    assert ckpt["args"]["stages"] == [{"from": "last.pt", "step": 8, "dataset1_repeat": 4, "output": "absolute"}]
     plain = torch.load(stage / "last.pt", map_location="cpu", weights_only=False)
     assert not torch.equal(ckpt["model"]["head.weight"], plain["model"]["head.weight"])  # other batches
     _, config = export.load_model(styled / "model.safetensors")
@@ -340,7 +340,7 @@ def test_model_file_loads_back_to_identical_outputs(tmp_path):
     back, config = export.load_model(tmp_path / "m.safetensors")
     assert config["format"] == "silk-model" and config["format_version"] == 1
     assert config["features"] == {"layout": "silk-root-space", "layout_version": 1, "velocity_mode": "causal",
-                                  "context": 10, "joints": 22, "input_size": 404, "output_size": 202,
+                                  "output_mode": "absolute", "context": 10, "joints": 22, "input_size": 404, "output_size": 202,
                                   "min_std": 1e-3}
     assert config["network"]["parameters"] == parameter_count(PRESETS["tiny"])
     tensors, meta = safetensors_io.load(tmp_path / "m.safetensors")
@@ -514,9 +514,22 @@ def test_lafan1_split_trains_on_subjects_1_to_4_and_scores_subject_5(tmp_path):
     assert json.loads(cli.stdout)["methods"]["interp"] == result["methods"]["interp"]
 
 
-def test_cli_benchmark_with_the_model_equals_the_python_evaluation():
+def test_an_interpolation_residual_stage_trains_exports_and_scores_alike_in_both_engines(tmp_path):
+    first, stage = tmp_path / "first", tmp_path / "residual"
+    train(first, "--steps", "8", "--checkpoint-every", "8")
+    train(stage, "--steps", "24", "--warmup", "10", "--init", first / "last.pt", "--output", "interpolation-residual")
+    ckpt = torch.load(stage / "last.pt", map_location="cpu", weights_only=False)
+    assert ckpt["args"]["output"] == "interpolation-residual"
+    assert ckpt["args"]["stages"][-1]["output"] == "interpolation-residual"
+    _, config = export.load_model(stage / "model.safetensors")
+    assert config["features"]["output_mode"] == "interpolation-residual"
+    train(stage, "--steps", "28", "--resume")  # a resumed stage keeps its output mode
+    assert torch.load(stage / "last.pt", weights_only=False)["args"]["output"] == "interpolation-residual"
+    test_cli_benchmark_with_the_model_equals_the_python_evaluation(stage / "model.safetensors")
+
+
+def test_cli_benchmark_with_the_model_equals_the_python_evaluation(model=FIXTURES / "tiny.safetensors"):
     """`silk benchmark bandai --model` (C++ engine) and `silk_train.py eval` (PyTorch) agree."""
-    model = FIXTURES / "tiny.safetensors"
     py = json.loads(run(TRAINER, "eval", "--model", model, "--data", SAMPLES, "--json").stdout)
     cli = subprocess.run([str(ROOT / "build" / "release" / "silk"), "benchmark", "bandai", "--data", str(SAMPLES),
                           "--model", str(model), "--json"], capture_output=True, text=True, check=True)

@@ -342,6 +342,7 @@ test('clips report their skeleton, profile and timing; disposed clips refuse use
   assert.equal(clip.localPositions().length, 273 * 22 * 3);
   assert.equal(silk.model.preset, 'tiny');
   assert.equal(silk.model.source, 'tiny.safetensors');
+  assert.equal(silk.model.outputMode, 'absolute');  // the fixture predates the key: absolute rows
   const copy = clip.clone();
   clip.dispose();
   assert.throws(() => clip.frames, /disposed/);

@@ -30,6 +30,18 @@ enum class VelocityMode { Paper, Causal };
 std::string to_string(VelocityMode mode);
 VelocityMode parse_velocity_mode(const std::string& text);  // "paper" | "causal"
 
+/// What the network's output rows for the missing frames mean.
+///   absolute:               the frame's normalised static features (the paper's, §3.1).
+///   interpolation-residual: their normalised difference to the gap's linear blend
+///                           (interpolated_gap), so a zero output is that blend. Next to the
+///                           keys the blend is nearly right and the network only corrects it;
+///                           an absolute output has the same error there as mid-gap, which
+///                           loses to interpolation at short gaps of unseen styles.
+/// Both modes read the same input tokens; only the output's meaning differs.
+enum class OutputMode { Absolute, InterpolationResidual };
+std::string to_string(OutputMode mode);
+OutputMode parse_output_mode(const std::string& text);  // "absolute" | "interpolation-residual"
+
 struct FeatureLayout {
   int joints = 0;
   int static_size() const { return 9 * joints + 4; }
@@ -93,12 +105,27 @@ class FeatureStatsAccumulator {
 std::vector<float> normalised_input(const std::vector<double>& statics, const FeatureLayout& layout,
                                     const WindowShape& shape, VelocityMode mode,
                                     const FeatureStats& stats);
-/// The training target: normalised static features of every token.
+/// The gap's linear blend of static rows: shape.missing rows, missing frame C + i getting
+/// s_{C−1} + w (s_T − s_{C−1}) with w = (i + 1) / (M + 1). Reads only rows C − 1 and T of
+/// `statics` (the window's rows, features.hpp's reference), so the gap may hold anything.
+std::vector<double> interpolated_gap(const std::vector<double>& statics, const FeatureLayout& layout,
+                                     const WindowShape& shape);
+
+/// The training target: the normalised static features of every token, the missing ones
+/// as `mode` says (for interpolation-residual: (s − blend) / std; the known tokens are the
+/// same in both modes).
 std::vector<float> normalised_output(const std::vector<double>& statics, const FeatureLayout& layout,
-                                     const WindowShape& shape, const FeatureStats& stats);
-/// Undoes the output normalisation of `rows` rows.
+                                     const WindowShape& shape, const FeatureStats& stats,
+                                     OutputMode mode = OutputMode::Absolute);
+/// Undoes the output normalisation of `rows` rows (absolute mode).
 std::vector<double> denormalise_output(const float* rows, int count, const FeatureLayout& layout,
                                        const FeatureStats& stats);
+/// The missing frames' static rows from the network's output rows for them (shape.missing
+/// rows of 9J + 4 floats): the inverse of normalised_output. `statics` are the window's rows;
+/// the residual mode reads rows C − 1 and T of them, the absolute mode nothing.
+std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
+                               const FeatureLayout& layout, const WindowShape& shape,
+                               const FeatureStats& stats, OutputMode mode);
 
 /// Reconstruction: static feature rows (denormalised, relative to `reference`) back to
 /// local poses. Root yaw from atan2 of (sin, cos); global rotations R_y(θ) · GS(6D); the hip's

@@ -23,6 +23,7 @@ struct SilkModel {
   std::string preset;  // "tiny", "small", "paper", ...
   TransformerConfig network;
   VelocityMode velocity_mode = VelocityMode::Causal;
+  OutputMode output_mode = OutputMode::Absolute;  // features.output_mode (absent: absolute)
   int context = 10;
   // The skeleton it was trained on.
   std::string profile_name;
@@ -41,10 +42,10 @@ struct SilkModel {
 
 /// Parses and checks a model file's bytes completely before anything uses it: the container
 /// (safetensors.hpp), the config's presence and JSON, the format and version, the feature
-/// layout and its version, the velocity mode, the sizes (d_in = 18J + 8, d_out = 9J + 4,
-/// d_model a multiple of the heads), the skeleton (parents before children, hip in range, a
-/// forward axis), the statistics (sizes, finite, std > 0), and every tensor's shape. Each
-/// failure is one sentence that starts with `source_name`.
+/// layout and its version, the velocity and output modes, the sizes (d_in = 18J + 8,
+/// d_out = 9J + 4, d_model a multiple of the heads), the skeleton (parents before children,
+/// hip in range, a forward axis), the statistics (sizes, finite, std > 0), and every tensor's
+/// shape. Each failure is one sentence that starts with `source_name`.
 SilkModel parse_model_file(std::string_view bytes, const std::string& source_name);
 SilkModel read_model_file(const std::string& path);
 

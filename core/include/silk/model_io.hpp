@@ -41,7 +41,8 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 
 /// Writes the network's prediction into the missing frames [C, C + M) of the window.
 /// `output_rows` holds shape.tokens() rows of 9J + 4 normalised floats (the network's whole
-/// output; only the missing tokens' rows are read). Each missing frame is reconstructed
+/// output; only the missing tokens' rows are read), meant as `mode` says (features.hpp; the
+/// residual mode adds the blend of frames C − 1 and T). Each missing frame is reconstructed
 /// (features.hpp) relative to the window's reference, and every joint's local rotation and
 /// the hip's local position are written; every other local position is kept, and the hip's
 /// is solved against the window's own positions of its ancestors in that frame, so FK of the
@@ -54,7 +55,7 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 /// P̂_j = R_y(θ_ref + θ̂) p̂_j + R_y(θ_ref) r̂ + r_ref, the same placement as the hip's.
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
-                        const float* output_rows, const FeatureStats& stats,
+                        const float* output_rows, const FeatureStats& stats, OutputMode mode,
                         std::vector<dvec3>* predicted_positions = nullptr);
 
 /// Re-expresses `count` static rows relative to the trajectory of row `reference_row`, in
