@@ -111,6 +111,11 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                                                  " of the window is not finite; nothing was changed");
   const std::vector<double> keys =
       mode == OutputMode::Absolute ? std::vector<double>{} : window_statics(local_window, skeleton, profile, shape);
+  if (mode == OutputMode::InterpolationResidual)
+    for (int f : {C - 1, shape.target()})
+      require(row_finite(keys, f, layout.static_size()),
+              "frame " + std::to_string(f) + " of the window is not finite: the network's output is a "
+              "correction to the blend of frames " + std::to_string(C - 1) + " and " + std::to_string(shape.target()));
   const std::vector<double> rows = decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
 
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;

@@ -210,6 +210,15 @@ TEST_CASE("apply_model_output refuses a short window and a hip without finite an
   no_reference.rotation(kShape.context - 1, 0) = dquat(kNaN, kNaN, kNaN, kNaN);
   CHECK_THROWS_WITH(apply_model_output(no_reference, m.clip.skeleton, m.profile, kShape, zeros.data(), stats, OutputMode::Absolute),
                     Catch::Contains("frame 9"));
+  // A residual output needs the target it blends towards.
+  Poses no_target = m.clip.local.slice(0, kShape.frames());
+  no_target.rotation(kShape.target(), 3) = dquat(kNaN, kNaN, kNaN, kNaN);
+  const Poses before = no_target;
+  CHECK_THROWS_WITH(apply_model_output(no_target, m.clip.skeleton, m.profile, kShape, zeros.data(), stats,
+                                       OutputMode::InterpolationResidual),
+                    Catch::Contains("frame " + std::to_string(kShape.target())) && Catch::Contains("blend"));
+  for (int f = kShape.context; f < kShape.target(); ++f)  // refused before anything was written
+    REQUIRE(same_frame(no_target, before, f));
   // Zeros (the mean pose) with a mismatched statistics size are refused too.
   FeatureStats wrong = stats;
   wrong.output_std.pop_back();
