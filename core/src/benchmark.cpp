@@ -271,6 +271,12 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
   const std::vector<FootJoint> feet = skating_joints(ik_rig(test.skeleton, test.profile));
   const std::vector<bool> moving = joints_on_hip_path(test.skeleton, test.profile.hip);
   const std::vector<int> parents = test.skeleton.parents();
+  // KA: both keys of every window, the last context frame and the target.
+  const auto mean_key_acceleration = [](const std::vector<Poses>& globals, int context, int L) {
+    double sum = 0.0;
+    for (const Poses& g : globals) sum += key_acceleration(g, context - 1) + key_acceleration(g, context + L);
+    return sum / (2.0 * static_cast<double>(globals.size()));
+  };
   // Foot skating reads frames [C − 1, C + L): L + 1 frames per window.
   const auto skating_frames = [&](const std::vector<Poses>& globals, int L) {
     Poses out(S * (L + 1), J);
@@ -282,6 +288,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     std::vector<Poses> truths;
     for (int s = 0; s < S; ++s) truths.push_back(forward_kinematics(test.skeleton, windows[s].slice(0, C + L + 2)));
     result.truth_foot_skating[L] = feet.empty() ? 0.0 : foot_skating(skating_frames(truths, L), L + 1, feet);
+    result.truth_key_acceleration[L] = mean_key_acceleration(truths, C, L);
   }
 
   for (const auto& [name, method] : methods) {
@@ -316,7 +323,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
       }
       scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L),
                              feet.empty() ? 0.0 : foot_skating(skating_frames(filled_globals, L), L + 1, feet),
-                             bone_error};
+                             bone_error, mean_key_acceleration(filled_globals, C, L)};
       if (progress) progress("scoring", ++done, total);
     }
     result.methods.push_back(std::move(scores));
@@ -372,7 +379,8 @@ std::string format_table(const BenchmarkResult& result) {
   } metrics[] = {{"L2Q", &Scores::l2q, "%.4f"},
                  {"L2P", &Scores::l2p, "%.4f"},
                  {"NPSS", &Scores::npss, "%.5f"},
-                 {"FS", &Scores::foot_skating, "%.4f"}};
+                 {"FS", &Scores::foot_skating, "%.4f"},
+                 {"KA", &Scores::key_acceleration, "%.4f"}};
   for (const auto& metric : metrics) {
     char cell[64];
     std::snprintf(cell, sizeof cell, "\n%-16s", metric.name);
@@ -398,12 +406,15 @@ std::string format_table(const BenchmarkResult& result) {
       }
       out << "\n";
     }
-    if (metric.field == &Scores::foot_skating && !result.truth_foot_skating.empty()) {
+    const std::map<int, double>* truth = metric.field == &Scores::foot_skating       ? &result.truth_foot_skating
+                                         : metric.field == &Scores::key_acceleration ? &result.truth_key_acceleration
+                                                                                     : nullptr;
+    if (truth && !truth->empty()) {
       std::snprintf(cell, sizeof cell, "%-16s", "ground truth");
       out << cell;
-      for (const auto& [L, fs] : result.truth_foot_skating) {
+      for (const auto& [L, own] : *truth) {
         char value[32];
-        std::snprintf(value, sizeof value, metric.format, fs);
+        std::snprintf(value, sizeof value, metric.format, own);
         std::snprintf(cell, sizeof cell, "%18s", value);
         out << cell;
       }
@@ -412,29 +423,34 @@ std::string format_table(const BenchmarkResult& result) {
   }
   out << "\nFS: foot skating (Zhang et al. 2018), the mean over ankles, toes and frames of v (2 - 2^(h/H))\n"
          "for h < H = 2.5, else 0: v the horizontal speed (units/frame; cm for Bandai Namco), h the height\n"
-         "above the joint's standing height\n";
+         "above the joint's standing height\n"
+         "KA: key acceleration, the mean over both keys of every window (last context frame, target) of\n"
+         "the largest joint acceleration |P(t+1) - 2P(t) + P(t-1)| (units/frame^2): a pop at a key\n";
   return out.str();
 }
 
 nlohmann::json to_json(const BenchmarkResult& result) {
   nlohmann::json methods = nlohmann::json::object();
   for (const auto& m : result.methods) {
-    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, bone_j;
+    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, bone_j;
     for (const auto& [L, s] : m.by_length) {
       l2p_j[std::to_string(L)] = s.l2p;
       l2q_j[std::to_string(L)] = s.l2q;
       npss_j[std::to_string(L)] = s.npss;
       fs_j[std::to_string(L)] = s.foot_skating;
+      ka_j[std::to_string(L)] = s.key_acceleration;
       bone_j[std::to_string(L)] = s.bone_length_error;
     }
-    methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}, {"FS", fs_j}, {"bone_length_error", bone_j}};
+    methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}, {"FS", fs_j}, {"KA", ka_j},
+                         {"bone_length_error", bone_j}};
   }
-  nlohmann::json truth_fs = nlohmann::json::object();
+  nlohmann::json truth_fs = nlohmann::json::object(), truth_ka = nlohmann::json::object();
   for (const auto& [L, fs] : result.truth_foot_skating) truth_fs[std::to_string(L)] = fs;
+  for (const auto& [L, ka] : result.truth_key_acceleration) truth_ka[std::to_string(L)] = ka;
   return {{"protocol", result.protocol},
           {"windows", result.windows},
           {"methods", methods},
-          {"ground_truth", {{"FS", truth_fs}}}};
+          {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}}}};
 }
 
 }  // namespace silk

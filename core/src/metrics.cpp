@@ -192,6 +192,19 @@ double foot_skating(const Poses& global, int window_length, const std::vector<Fo
   return pairs > 0 ? sum / static_cast<double>(pairs) : 0.0;
 }
 
+double key_acceleration(const Poses& global, int frame) {
+  if (frame < 1 || frame + 1 >= global.frames)
+    throw Error("key acceleration: frame " + std::to_string(frame) + " needs a frame before and after it in " +
+                std::to_string(global.frames) + " frames.");
+  if (global.positions.size() != count(global))
+    throw Error("key acceleration: the position count does not match frames times joints.");
+  double largest = 0.0;
+  for (int j = 0; j < global.joints; ++j)
+    largest = std::max(largest, glm::length(global.position(frame + 1, j) - 2.0 * global.position(frame, j) +
+                                            global.position(frame - 1, j)));
+  return largest;
+}
+
 double bone_length_error(const Poses& global, const std::vector<int>& parents, const std::vector<dvec3>& offsets,
                          const std::vector<bool>& moving) {
   const std::size_t J = static_cast<std::size_t>(global.joints);

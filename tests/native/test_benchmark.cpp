@@ -159,14 +159,24 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
     CHECK(interp.at(L).l2p > interp.at(L - (L == 15 ? 10 : 15)).l2p);
     CHECK(zerov.at(L).l2q > zerov.at(L - (L == 15 ? 10 : 15)).l2q);
   }
+  for (int L : {15, 30, 45}) {  // zero velocity holds the pose, then jumps onto the target key
+    INFO("KA at L = " << L << ": zerov " << zerov.at(L).key_acceleration << ", interp "
+                      << interp.at(L).key_acceleration << ", truth " << r.truth_key_acceleration.at(L));
+    CHECK(zerov.at(L).key_acceleration > 3 * r.truth_key_acceleration.at(L));
+    CHECK(zerov.at(L).key_acceleration > interp.at(L).key_acceleration);
+    CHECK(r.truth_key_acceleration.at(L) > 0);
+  }
 
   const nlohmann::json j = to_json(r);
   CHECK(j["protocol"] == "lafan1");
   CHECK(j["windows"] == static_cast<int>(windows.size()));
   CHECK(j["methods"]["interp"]["L2P"]["30"].get<double>() == interp.at(30).l2p);
   CHECK(j["methods"]["zerov"]["NPSS"]["45"].get<double>() == zerov.at(45).npss);
+  CHECK(j["methods"]["zerov"]["KA"]["30"].get<double>() == zerov.at(30).key_acceleration);
+  CHECK(j["ground_truth"]["KA"]["5"].get<double>() == r.truth_key_acceleration.at(5));
   const std::string table = format_table(r);
-  CHECK_THAT(table, Catch::Contains("L2Q") && Catch::Contains("NPSS") && Catch::Contains("(1.00x)"));
+  CHECK_THAT(table, Catch::Contains("L2Q") && Catch::Contains("NPSS") && Catch::Contains("(1.00x)") &&
+                        Catch::Contains("\nKA ") && Catch::Contains("KA: key acceleration"));
 }
 
 TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion signs, and blanks the gap") {
@@ -200,6 +210,7 @@ TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion sig
       CHECK(s.l2p < 1e-9);
       CHECK(s.l2q < 1e-9);
       CHECK(s.npss < 1e-9);
+      CHECK(s.key_acceleration == Approx(r.truth_key_acceleration.at(L)).epsilon(1e-9));  // no pop at the keys
     }
   CHECK(gap_blanked);
 

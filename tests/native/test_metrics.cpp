@@ -270,6 +270,20 @@ TEST_CASE("foot skating is Zhang et al.'s v (2 - 2^(h/H)), averaged over every f
   CHECK_THROWS_AS(silk::foot_skating(p, 4, {{0, 0.0, 0.0}}), silk::Error);
 }
 
+TEST_CASE("key acceleration is the largest joint's second difference at the frame") {
+  Poses p(4, 2);
+  for (int f = 0; f < 4; ++f) {
+    p.position(f, 0) = dvec3(3.0 * f, 1, 0);                       // steady: no acceleration
+    p.position(f, 1) = dvec3(0, f == 2 ? 5.0 : 0.0, f >= 2 ? 4.0 : 0.0);  // a pop at frame 2
+  }
+  CHECK(silk::key_acceleration(p, 1) == Approx(std::hypot(5.0, 4.0)));   // (0, 5, 4) − 0 + 0
+  CHECK(silk::key_acceleration(p, 2) == Approx(std::hypot(10.0, 4.0)));  // (0, 0, 4) − 2 (0, 5, 4) + 0
+  for (int f = 0; f < 4; ++f) p.position(f, 1) = dvec3(0, f * f, 0);    // constant acceleration 2
+  CHECK(silk::key_acceleration(p, 2) == Approx(2.0));
+  CHECK_THROWS_WITH(silk::key_acceleration(p, 0), Catch::Contains("frame 0"));
+  CHECK_THROWS_AS(silk::key_acceleration(p, 3), silk::Error);
+}
+
 TEST_CASE("bone-length error is 0 for FK-consistent poses and measures a stretched bone") {
   const std::vector<int> parents = {-1, 0, 1};
   const std::vector<dvec3> offsets = {dvec3(0.0), dvec3(0, 10, 0), dvec3(3, 4, 0)};

@@ -89,6 +89,8 @@ struct Scores {
   // last context frame gives the first transition frame's speed), on the profile's feet
   // (ik.hpp skating_joints); 0 for a skeleton without feet. And the bone-length error.
   double foot_skating = 0, bone_length_error = 0;
+  // KA: key_acceleration (metrics.hpp) averaged over both keys of every window.
+  double key_acceleration = 0;
 };
 struct MethodScores {
   std::string method;
@@ -98,7 +100,8 @@ struct BenchmarkResult {
   std::string protocol;
   int windows = 0;
   std::vector<MethodScores> methods;
-  std::map<int, double> truth_foot_skating;  // the ground truth's own, per L
+  std::map<int, double> truth_foot_skating;       // the ground truth's own, per L
+  std::map<int, double> truth_key_acceleration;  // likewise
 };
 
 /// Scores every method at every length of the protocol.
@@ -121,10 +124,11 @@ std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model,
                                                          int threads = 1);
 
 /// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp", then foot
-/// skating (FS, cm/frame) with the ground truth's own as a last row.
+/// skating (FS, cm/frame) and key acceleration (KA, cm/frame²), each with the ground truth's
+/// own as a last row.
 std::string format_table(const BenchmarkResult& result);
 /// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, "L2Q", "NPSS",
-///  "FS", "bone_length_error"}, ...}, "ground_truth": {"FS": {"5": x, ...}}}
+///  "FS", "KA", "bone_length_error"}, ...}, "ground_truth": {"FS": {"5": x, ...}, "KA": {...}}}
 nlohmann::json to_json(const BenchmarkResult& result);
 
 }  // namespace silk

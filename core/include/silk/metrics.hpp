@@ -61,6 +61,13 @@ double skating_weight(double h, double margin);
 /// Throws silk::Error for a window_length < 2 or frames not a multiple of it.
 double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet);
 
+/// The largest joint acceleration at `frame`: max_j |P_j(f + 1) − 2 P_j(f) + P_j(f − 1)|
+/// (units/frame²). The benchmark's KA is its mean over the two keys of every window, the last
+/// context frame and the target: each key's acceleration involves one in-between frame, so
+/// a jump into or out of the gap (a pop at the key) shows there while L2P, L2Q and NPSS, which
+/// read the gap alone, do not see it. Throws silk::Error when frame ± 1 is outside the poses.
+double key_acceleration(const Poses& global, int frame);
+
 /// Bone-length error: the largest | |P_j − P_p(j)| − |o_j| | over frames and joints j with a
 /// parent, o_j from `offsets` (one local position per joint, the skeleton's bone), skipping the
 /// joints whose local position moves (`moving`: the root path to the hip). 0 for any pose FK
