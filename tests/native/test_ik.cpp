@@ -263,9 +263,12 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
                            << " cm/frame; largest ankle acceleration " << accel_before << " -> " << accel_after
                            << " cm/frame² (the capture's own " << accel_truth << ")");
   REQUIRE(flat > 20);
-  CHECK(speed_after < 0.25 * speed_before);  // 0.96 -> 0.19 when written
+  // 0.96 -> 0.19 with the absolute-output model; 0.64 -> 0.23 with the residual one, whose
+  // feet slide less to begin with.
+  CHECK(speed_after < 0.5 * speed_before);
   // When written: 5.2 -> 6.0, the capture's 4.8; without the smoothness term an earlier model's
-  // 9.1 became 13.1 (the foot stopped within a frame where a hold began).
+  // 9.1 became 13.1 (the foot stopped within a frame where a hold began). The residual model:
+  // 3.8 -> 6.5 (7.7 with the smoothness weight of 1 that suited the absolute model).
   CHECK(accel_after < 1.5 * std::max(accel_before, accel_truth));
   // The default is limbs+feet, for InbetweenSteps as for the pipeline.
   InbetweenSteps steps(model, clip, keys);

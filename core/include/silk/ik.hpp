@@ -113,13 +113,17 @@ struct IkSettings {
   // below skate_height (the skating measure's H), the cost of moving the foot away from the
   // prediction (per cm² and frame next to a key) and that of changing the correction from one
   // frame to the next (without it a foot that lands is stopped within a frame: 13 cm/frame²
-  // on a test walk whose own feet never exceed 5; with it 8, below the prediction's 9). All values were tuned on 294 train-split
-  // takes (dataset-2 IDs ending in 5, never a test take) with the shipped model: README, "IK".
+  // on a test walk whose own feet never exceed 5; with it 8, below the prediction's 9). All
+  // values were tuned on 294 train-split takes (dataset-2 IDs ending in 5, never a test take):
+  // README, "IK". With the absolute-output model fidelity was 6 and smoothness 1. The
+  // interpolation-residual model skates half as much by itself: 6 then moved feet it had
+  // placed well (+3.1 % L2P at L = 5) and 1 let a landing foot stop hard (7.7 cm/frame² on
+  // the test walk); 16 and 3 give +1.9 % and 6.5, with the feet at the ground truth's skating.
   double contact_weight = 100.0;
   double skate_weight = 1.0;
   double skate_height = kSkatingHeight;
-  double fidelity = 6.0;
-  double smoothness = 1.0;
+  double fidelity = 16.0;
+  double smoothness = 3.0;
 };
 
 /// Two-bone IK (formulas above) on global positions a, b, c and global rotations of the upper
