@@ -1,0 +1,586 @@
+// Skeleton mapping (mapping.hpp; docs/retargeting.md): structure from the hierarchy and the
+// motion, bones from their lengths, sides from names or the motion.
+#include "silk/mapping.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <functional>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "silk/error.hpp"
+#include "silk/kinematics.hpp"
+
+namespace silk {
+namespace {
+
+// --- Names ---------------------------------------------------------------------------------
+
+// A name cut into lowercase words at separators and case changes, its namespace dropped
+// ("mixamorig:LeftUpLeg" -> left up leg, "UpperLeg_L" -> upper leg l, "LHipJoint" -> l hip joint).
+std::vector<std::string> name_words(const std::string& full_name) {
+  const std::size_t colon = full_name.find_last_of(":|");
+  const std::string name = colon == std::string::npos ? full_name : full_name.substr(colon + 1);
+  std::vector<std::string> words(1);
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (!std::isalnum(c)) {
+      if (!words.back().empty()) words.emplace_back();
+      continue;
+    }
+    const bool upper = std::isupper(c);
+    const bool after_lower = i > 0 && std::islower(static_cast<unsigned char>(name[i - 1]));
+    const bool before_lower = i + 1 < name.size() && std::islower(static_cast<unsigned char>(name[i + 1])) && i > 0 &&
+                              std::isupper(static_cast<unsigned char>(name[i - 1]));
+    const bool digit_edge = i > 0 && (std::isdigit(c) != 0) != (std::isdigit(static_cast<unsigned char>(name[i - 1])) != 0);
+    if ((upper && (after_lower || before_lower)) || digit_edge) {
+      if (!words.back().empty()) words.emplace_back();
+    }
+    words.back() += static_cast<char>(std::tolower(c));
+  }
+  if (words.back().empty()) words.pop_back();
+  return words;
+}
+
+// The name without side marks, prefixes and digits: "mixamorig7:LeftUpLeg" -> "upleg",
+// "thigh_l" -> "thigh", "CC_Base_L_Thigh" -> "thigh", "DEF-thigh.L" -> "thigh".
+std::string neutral_name(const std::string& name) {
+  static const std::vector<std::string> prefixes = {"cc", "base", "def", "bip", "mixamorig", "b", "j", "jnt", "bn"};
+  std::string out;
+  bool leading = true;
+  for (const std::string& w : name_words(name)) {
+    if (w == "left" || w == "right" || w == "l" || w == "r") continue;
+    if (std::all_of(w.begin(), w.end(), [](unsigned char c) { return std::isdigit(c); })) continue;
+    if (leading && std::find(prefixes.begin(), prefixes.end(), w) != prefixes.end()) continue;
+    leading = false;
+    out += w;
+  }
+  // Daz and others glue the side to the word: "lThigh" -> "lthigh", "rShin" -> "rshin".
+  return out;
+}
+
+// Usual names of each part across the conventions mapping.hpp lists, side marks removed.
+const std::map<std::string, std::vector<std::string>>& usual_names() {
+  static const std::map<std::string, std::vector<std::string>> names = {
+      {"hips", {"hips", "hip", "pelvis"}},
+      {"spine", {"spine", "chest", "upperchest", "abdomen", "abdomenlower", "abdomenupper", "chestlower",
+                 "chestupper", "lowerback", "upperback", "torso", "waist", "stomach"}},
+      {"neck", {"neck", "lowerneck", "upperneck", "neckup", "necklower", "neckupper"}},
+      {"head", {"head"}},
+      {"clavicle", {"shoulder", "clavicle", "collar", "collarbone"}},
+      {"upper arm", {"arm", "upperarm", "uparm", "shldr", "shldrbend", "shoulder"}},
+      {"forearm", {"forearm", "lowerarm", "elbow", "forearmbend", "lowarm"}},
+      {"hand", {"hand", "wrist"}},
+      {"thigh", {"upleg", "upperleg", "thigh", "thighbend", "hip", "leg"}},
+      {"shin", {"leg", "lowerleg", "shin", "calf", "knee", "lowleg"}},
+      {"foot", {"foot", "ankle"}},
+      {"toe", {"toe", "toes", "toebase", "ball", "toe"}},
+  };
+  return names;
+}
+
+bool is_usual_name(const std::string& part, const std::string& joint_name) {
+  std::string n = neutral_name(joint_name);
+  const auto& list = usual_names().at(part);
+  if (std::find(list.begin(), list.end(), n) != list.end()) return true;
+  // Daz's glued side: "lthigh" is "thigh".
+  if (n.size() > 1 && (n[0] == 'l' || n[0] == 'r')) return std::find(list.begin(), list.end(), n.substr(1)) != list.end();
+  return false;
+}
+
+// What a part's name says: agreement with the usual names, or the part it usually names.
+std::string name_note(const std::string& part, const std::string& joint_name) {
+  if (is_usual_name(part, joint_name)) return "its name is a usual one for it";
+  for (const auto& [other, list] : usual_names()) {
+    (void)list;
+    if (other != part && is_usual_name(other, joint_name)) return "named like a " + other + ", which the structure overrules";
+  }
+  return "its name is not a known one";
+}
+
+bool is_end_marker(const std::string& name) {
+  for (const std::string& w : name_words(name))
+    if (w == "end" || w == "top" || w == "nub" || w == "tip" || w == "site") return true;
+  return false;
+}
+
+// --- Structure -----------------------------------------------------------------------------
+
+struct Tree {
+  const Skeleton& s;
+  std::vector<std::vector<int>> children;
+  std::vector<int> depth;
+  std::vector<double> length_from_root;  // sum of bone lengths from the root
+
+  explicit Tree(const Skeleton& skeleton) : s(skeleton), children(skeleton.joints.size()), depth(skeleton.joints.size(), 0),
+                                             length_from_root(skeleton.joints.size(), 0.0) {
+    for (int j = 0; j < s.size(); ++j) {
+      const int p = s.joints[j].parent;
+      if (p >= 0) {
+        children[p].push_back(j);
+        depth[j] = depth[p] + 1;
+        length_from_root[j] = length_from_root[p] + glm::length(s.joints[j].offset);
+      }
+    }
+  }
+  int lca(int a, int b) const {
+    while (a != b) {
+      if (depth[a] >= depth[b]) a = s.joints[a].parent;
+      else b = s.joints[b].parent;
+      if (a < 0 || b < 0) return -1;
+    }
+    return a;
+  }
+  // Joints from `from` (exclusive) down to `to` (inclusive); `from` must be an ancestor.
+  std::vector<int> path(int from, int to) const {
+    std::vector<int> out;
+    for (int j = to; j >= 0 && j != from; j = s.joints[j].parent) out.push_back(j);
+    std::reverse(out.begin(), out.end());
+    return out;
+  }
+  bool leaf(int j) const { return children[j].empty(); }
+};
+
+// Global positions averaged over the samples, and the tips of leaves (their End Site).
+struct MeanPose {
+  std::vector<dvec3> joint, tip;
+};
+
+MeanPose mean_pose(const Skeleton& s, const Poses& g) {
+  MeanPose m{std::vector<dvec3>(s.joints.size(), dvec3(0.0)), std::vector<dvec3>(s.joints.size(), dvec3(0.0))};
+  for (int f = 0; f < g.frames; ++f)
+    for (int j = 0; j < s.size(); ++j) {
+      m.joint[j] += g.position(f, j);
+      m.tip[j] += g.position(f, j) + g.rotation(f, j) * s.joints[j].end_site;
+    }
+  for (int j = 0; j < s.size(); ++j) {
+    m.joint[j] /= double(std::max(1, g.frames));
+    m.tip[j] /= double(std::max(1, g.frames));
+  }
+  return m;
+}
+
+// The world's up axis: the coordinate axis along which the mean pose is tallest, pointing
+// away from the lowest joints (a character stands above its ground). +Y unless another axis
+// is clearly taller: BVH files are Y-up almost always.
+dvec3 find_up(const MeanPose& m) {
+  dvec3 lo(1e300), hi(-1e300), mean(0.0);
+  for (const dvec3& p : m.tip) lo = glm::min(lo, p), hi = glm::max(hi, p), mean += p;
+  mean /= double(std::max<std::size_t>(1, m.tip.size()));
+  const dvec3 extent = hi - lo;
+  int axis = 1;
+  for (int a : {0, 2})
+    if (extent[a] > 1.5 * extent[axis]) axis = a;
+  dvec3 up(0.0);
+  up[axis] = axis == 1 ? 1.0 : (mean[axis] - lo[axis] >= hi[axis] - mean[axis] ? 1.0 : -1.0);
+  return up;
+}
+
+// A chain of joints from the branch point down to a leaf, and its pair of consecutive long
+// bones (the thigh and shin, the upper arm and forearm). Joints whose
+// bone never bends against the previous one (twist joints: in line in every sampled frame)
+// join the previous bone. Returns the index into `chain` of the upper bone's joint, or -1.
+int longest_bone_pair(const std::vector<int>& chain, const Skeleton& s, const Poses& g) {
+  // bone i runs from chain[i] to chain[i + 1] (the last: to the leaf's End Site).
+  const int n = static_cast<int>(chain.size());
+  std::vector<double> len(static_cast<std::size_t>(n), 0.0);
+  for (int i = 0; i + 1 < n; ++i) len[i] = glm::length(s.joints[chain[i + 1]].offset);
+  if (n > 0) len[n - 1] = glm::length(s.joints[chain[n - 1]].end_site);
+  const auto in_line = [&](int i) {  // bone i continues bone i − 1 in every frame
+    if (g.frames < 10 || i < 1 || i + 1 >= n || len[i] <= 0.0 || len[i - 1] <= 0.0) return false;
+    for (int f = 0; f < g.frames; ++f) {
+      const dvec3 a = glm::normalize(g.position(f, chain[i]) - g.position(f, chain[i - 1]));
+      const dvec3 b = glm::normalize(g.position(f, chain[i + 1]) - g.position(f, chain[i]));
+      if (glm::dot(a, b) < std::cos(0.25 * 3.14159265358979 / 180.0)) return false;
+    }
+    return true;
+  };
+  // Segments: runs of bones joined through twist joints, each starting at its first joint.
+  std::vector<int> start;
+  std::vector<double> seg;
+  for (int i = 0; i < n; ++i) {
+    if (len[i] <= 0.0) continue;
+    if (!start.empty() && in_line(i) && start.back() < i) {
+      seg.back() += len[i];
+      continue;
+    }
+    start.push_back(i);
+    seg.push_back(len[i]);
+  }
+  // The lower bone of the pair is the last long one (what follows, a foot or a hand and its
+  // toes or fingers, is short): then a long clavicle that starts at the sternum is no arm.
+  double longest = 0.0;
+  for (double l : seg) longest = std::max(longest, l);
+  int best = -1;
+  for (std::size_t k = 1; k < seg.size(); ++k)
+    if (seg[k] >= 0.5 * longest) best = static_cast<int>(k) - 1;
+  if (best < 0) return -1;
+  // The joint that starts the segment after the pair must exist (the foot, the hand).
+  const int lower = start[best + 1];
+  const int after = best + 2 < static_cast<int>(start.size()) ? start[best + 2] : n;
+  if (after >= n) {
+    // The lower segment ends at the leaf's End Site: its end is no joint.
+    if (lower + 1 >= n) return -1;
+  }
+  return start[best] | (lower << 16);
+}
+
+std::string side_name(int s) { return s == 0 ? "left" : "right"; }
+
+}  // namespace
+
+int name_side(const std::string& name) {
+  int side = 0;
+  for (const std::string& w : name_words(name)) {
+    if (w == "left" || w == "l") side = side == -1 ? 2 : 1;
+    if (w == "right" || w == "r") side = side == 1 ? 2 : -1;
+  }
+  if (side == 0) {
+    // Daz glues the side to the first word: "lThigh", "rShin" (a lowercase l/r, then a capital).
+    const std::size_t colon = name.find_last_of(":|");
+    const std::string n = colon == std::string::npos ? name : name.substr(colon + 1);
+    if (n.size() > 2 && (n[0] == 'l' || n[0] == 'r') && std::isupper(static_cast<unsigned char>(n[1])) &&
+        std::islower(static_cast<unsigned char>(n[2])))
+      side = n[0] == 'l' ? 1 : -1;
+  }
+  return side == 2 ? 0 : side;
+}
+
+BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
+  if (s.size() < 1 || g.frames < 1) throw Error("not a humanoid: the skeleton has no joints or no pose");
+  const Tree tree(s);
+  const MeanPose mean = mean_pose(s, g);
+  BodyMapping m;
+  m.up = find_up(mean);
+  const auto height = [&](const dvec3& p) { return glm::dot(p, m.up); };
+
+  std::vector<int> leaves;
+  for (int j = 0; j < s.size(); ++j)
+    if (tree.leaf(j)) leaves.push_back(j);
+  if (leaves.size() < 5)
+    throw Error("not a humanoid: the skeleton has " + std::to_string(leaves.size()) +
+                " chain ends, and a body needs five (head, two hands, two feet)");
+  std::sort(leaves.begin(), leaves.end(), [&](int a, int b) { return height(mean.tip[a]) < height(mean.tip[b]); });
+  double top = -1e300, bottom = 1e300;
+  for (int j = 0; j < s.size(); ++j) top = std::max(top, height(mean.tip[j])), bottom = std::min(bottom, height(mean.tip[j]));
+  const double tall = top - bottom;
+
+  // Feet: the lowest leaf, and the lowest other leaf whose chains meet well above it.
+  const int foot1 = leaves[0];
+  int foot2 = -1;
+  for (std::size_t i = 1; i < leaves.size() && foot2 < 0; ++i) {
+    const int a = tree.lca(foot1, leaves[i]);
+    if (a >= 0 && a != leaves[i] && height(mean.joint[a]) - height(mean.tip[foot1]) > 0.3 * tall) foot2 = leaves[i];
+  }
+  if (foot2 < 0)
+    throw Error("no legs: no two chains run down from a common joint to the lowest points of the body");
+  const int legs = tree.lca(foot1, foot2);
+
+  // Hips: from where the legs meet, up to the first joint another long subtree hangs from.
+  std::function<int(int)> leaf_count = [&](int j) {
+    int n = tree.leaf(j) ? 1 : 0;
+    for (int c : tree.children[j]) n += leaf_count(c);
+    return n;
+  };
+  int hips = -1, upper = -1;
+  for (int a = legs, below = -1; a >= 0 && hips < 0; below = a, a = s.joints[a].parent) {
+    int best = -1, most = 0;
+    for (int c : tree.children[a]) {
+      if (c == below || s.is_ancestor(c, foot1) || s.is_ancestor(c, foot2)) continue;
+      const int n = leaf_count(c);
+      if (n > most) most = n, best = c;
+    }
+    if (most >= 3) hips = a, upper = best;
+  }
+  if (hips < 0) throw Error("no spine: no chain with a head and two arms rises from where the legs meet");
+  m.hips = hips;
+
+  // Hands: the two leaves of the upper body furthest along the bones from the hips whose
+  // chains meet near the body (not two fingers of one hand).
+  std::vector<int> upper_leaves;
+  for (int j : leaves)
+    if (s.is_ancestor(upper, j)) upper_leaves.push_back(j);
+  std::sort(upper_leaves.begin(), upper_leaves.end(),
+            [&](int a, int b) { return tree.length_from_root[a] > tree.length_from_root[b]; });
+  int hand1 = -1, hand2 = -1;
+  for (std::size_t i = 0; i < upper_leaves.size() && hand2 < 0; ++i)
+    for (std::size_t k = i + 1; k < upper_leaves.size() && hand2 < 0; ++k) {
+      const int a = tree.lca(upper_leaves[i], upper_leaves[k]);
+      const double reach = tree.length_from_root[upper_leaves[k]] - tree.length_from_root[hips];
+      if (a >= 0 && tree.length_from_root[a] - tree.length_from_root[hips] < 0.6 * reach)
+        hand1 = upper_leaves[i], hand2 = upper_leaves[k];
+    }
+  if (hand2 < 0) throw Error("no arms: the upper body has no two long chains that branch from one joint");
+  const int chest = tree.lca(hand1, hand2);
+  // Head: the highest leaf of the upper body outside both arms.
+  const auto in_arm = [&](int leaf, int hand) {
+    const std::vector<int> p = tree.path(chest, hand);
+    return !p.empty() && s.is_ancestor(p.front(), leaf);
+  };
+  int head_leaf = -1;
+  for (int j : upper_leaves) {
+    if (in_arm(j, hand1) || in_arm(j, hand2)) continue;
+    if (head_leaf < 0 || height(mean.tip[j]) > height(mean.tip[head_leaf])) head_leaf = j;
+  }
+  if (head_leaf < 0) throw Error("no head: nothing but the arms hangs from the chest");
+  if (!s.is_ancestor(chest, head_leaf) || head_leaf == chest)
+    throw Error("no neck: the head's chain does not start at the chest the arms hang from ('" + s.joints[chest].name + "')");
+
+  m.spine = tree.path(hips, chest);
+  if (m.spine.empty()) throw Error("no spine: the arms hang from the hips themselves");
+  std::vector<int> neck = tree.path(chest, head_leaf);
+  if (neck.size() >= 2 && is_end_marker(s.joints[neck.back()].name)) neck.pop_back();
+  m.neck = neck.front();
+  m.head = neck.back();
+
+  // Legs and arms: the two longest consecutive bones of each chain.
+  std::array<LimbJoints, 2> limb;
+  const std::array<int, 2> feet = {foot1, foot2}, hands = {hand1, hand2};
+  for (int k = 0; k < 2; ++k) {
+    const std::vector<int> leg = tree.path(hips, feet[k]);
+    const int pair = longest_bone_pair(leg, s, g);
+    if (pair < 0) throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
+    const int thigh = pair & 0xffff, shin = pair >> 16;
+    limb[k].thigh = leg[thigh];
+    limb[k].shin = leg[shin];
+    // The foot starts after the shin's bone: the next joint past every twist joint of it.
+    int foot = shin + 1;
+    while (foot + 1 < static_cast<int>(leg.size()) && glm::length(s.joints[leg[foot + 1]].offset) <= 0.0) ++foot;
+    limb[k].foot = leg[foot];
+    if (foot + 1 < static_cast<int>(leg.size())) limb[k].toe = leg[foot + 1];
+
+    const std::vector<int> arm = tree.path(chest, hands[k]);
+    const int apair = longest_bone_pair(arm, s, g);
+    if (apair < 0) throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
+    const int ua = apair & 0xffff, fa = apair >> 16;
+    limb[k].upper_arm = arm[ua];
+    limb[k].forearm = arm[fa];
+    limb[k].hand = arm[fa + 1];
+    if (ua >= 1) limb[k].clavicle = arm[ua - 1];
+  }
+
+  // Sides: names, when every named limb joint of one chain agrees and the two chains differ.
+  const auto named_side = [&](const LimbJoints& l) {
+    int sum = 0;
+    for (int j : {l.thigh, l.shin, l.foot}) sum += name_side(s.joints[j].name);
+    return sum;
+  };
+  // The motion's forward: the toes point forward on average (else the hands' side is unknown).
+  dvec3 fwd(0.0);
+  for (int k = 0; k < 2; ++k) {
+    const int foot = limb[k].foot, tip = limb[k].toe >= 0 ? limb[k].toe : foot;
+    dvec3 d = (tip == foot ? mean.tip[foot] : mean.joint[tip]) - mean.joint[foot];
+    fwd += d - glm::dot(d, m.up) * m.up;
+  }
+  const dvec3 lateral_guess = glm::cross(m.up, fwd);  // left = up × forward
+  const auto leftness = [&](const LimbJoints& l) { return glm::dot(mean.joint[l.thigh] - mean.joint[hips], lateral_guess); };
+  std::string side_reason;
+  const int n0 = named_side(limb[0]), n1 = named_side(limb[1]);
+  if (n0 != 0 && n1 != 0 && (n0 > 0) != (n1 > 0)) {
+    if (n0 < 0) std::swap(limb[0], limb[1]);
+    side_reason = "left and right from the names";
+  } else {
+    if (glm::length(fwd) < 1e-9) throw Error("no sides: the names mark no left and right, and the feet point nowhere");
+    if (leftness(limb[0]) < leftness(limb[1])) std::swap(limb[0], limb[1]);
+    side_reason = "left and right from the motion (the toes point forward, left = up x forward)";
+  }
+  // The arms' sides: the arm on the left leg's side of the body is the left arm.
+  {
+    const dvec3 lat = mean.joint[limb[0].thigh] - mean.joint[limb[1].thigh];
+    const auto arm_side = [&](const LimbJoints& l) {
+      return name_side(s.joints[l.upper_arm].name) + name_side(s.joints[l.forearm].name) + name_side(s.joints[l.hand].name);
+    };
+    const int a0 = arm_side(limb[0]), a1 = arm_side(limb[1]);
+    const bool named = a0 != 0 && a1 != 0 && (a0 > 0) != (a1 > 0) && side_reason.find("names") != std::string::npos;
+    const bool swap_arms = named ? a0 < 0
+                                 : glm::dot(mean.joint[limb[0].upper_arm] - mean.joint[limb[1].upper_arm], lat) < 0.0;
+    if (swap_arms) {
+      std::swap(limb[0].clavicle, limb[1].clavicle), std::swap(limb[0].upper_arm, limb[1].upper_arm);
+      std::swap(limb[0].forearm, limb[1].forearm), std::swap(limb[0].hand, limb[1].hand);
+    }
+  }
+  m.left = limb[0];
+  m.right = limb[1];
+
+  // The hips' forward axis: (left thigh − right thigh) × up per frame, in the hips' frame.
+  dvec3 forward_local(0.0);
+  for (int f = 0; f < g.frames; ++f) {
+    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
+    lat -= glm::dot(lat, m.up) * m.up;
+    const double n = glm::length(lat);
+    if (!(n > 0.0)) continue;
+    forward_local += glm::conjugate(g.rotation(f, hips)) * glm::cross(lat / n, m.up);
+  }
+  if (!(glm::length(forward_local) > 0.0)) throw Error("no sides: the two thighs coincide in every frame");
+  m.forward = glm::normalize(forward_local);
+
+  // Parts and reasons.
+  const auto add = [&](const std::string& part, const std::string& kind, int joint, const std::string& how) {
+    if (joint < 0) return;
+    m.parts.push_back({part, joint, how + "; " + name_note(kind, s.joints[joint].name)});
+  };
+  add("hips", "hips", hips, "where the legs and the spine meet");
+  for (std::size_t i = 0; i < m.spine.size(); ++i)
+    add("spine " + std::to_string(i + 1), "spine", m.spine[i],
+        i + 1 == m.spine.size() ? "the chest: the joint both arms branch from" : "between the hips and the chest");
+  add("neck", "neck", m.neck, "first joint from the chest toward the highest chain end");
+  add("head", "head", m.head, "the top of the neck's chain");
+  for (int k = 0; k < 2; ++k) {
+    const LimbJoints& l = m.side(k);
+    const std::string sd = side_name(k) + " ";
+    add(sd + "clavicle", "clavicle", l.clavicle, "between the chest and the upper arm; " + side_reason);
+    add(sd + "upper arm", "upper arm", l.upper_arm, "first of the arm's two longest bones");
+    add(sd + "forearm", "forearm", l.forearm, "second of the arm's two longest bones (the elbow is their bend)");
+    add(sd + "hand", "hand", l.hand, "where the forearm ends");
+    add(sd + "thigh", "thigh", l.thigh, "first of the leg's two longest bones; " + side_reason);
+    add(sd + "shin", "shin", l.shin, "second of the leg's two longest bones (the knee is their bend)");
+    add(sd + "foot", "foot", l.foot, "where the shin ends");
+    add(sd + "toe", "toe", l.toe, "the joint after the foot");
+  }
+  return m;
+}
+
+namespace {
+
+// At most 64 evenly spaced frames of the clip, as global poses.
+Poses sampled_global(const Clip& clip) {
+  const int F = clip.frames(), n = std::min(F, 64);
+  Poses local(n, clip.local.joints);
+  for (int i = 0; i < n; ++i) {
+    const int f = n == 1 ? 0 : static_cast<int>((static_cast<long long>(i) * (F - 1)) / (n - 1));
+    for (int j = 0; j < local.joints; ++j) {
+      local.rotation(i, j) = clip.local.rotation(f, j);
+      local.position(i, j) = clip.local.position(f, j);
+    }
+  }
+  return forward_kinematics(clip.skeleton, local);
+}
+
+}  // namespace
+
+BodyMapping map_skeleton(const Clip& clip) {
+  if (clip.frames() < 1) throw Error("not a humanoid: the clip has no frames");
+  return map_skeleton(clip.skeleton, sampled_global(clip));
+}
+
+BodyMapping mapping_from_json(std::string_view text, const std::string& source, const Clip& clip) {
+  const Skeleton& s = clip.skeleton;
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw Error(source + ": expected a JSON object mapping body parts to joint names");
+  const auto joint = [&](const nlohmann::json& obj, const std::string& key, const std::string& field, bool optional) {
+    if (!obj.contains(key) || obj.at(key).is_null()) {
+      if (optional) return -1;
+      throw Error(source + ": \"" + field + "\" is missing: expected the name of a joint");
+    }
+    if (!obj.at(key).is_string()) throw Error(source + ": \"" + field + "\" must be a joint name (a string)");
+    const std::string name = obj.at(key).get<std::string>();
+    const int i = s.find(name);
+    if (i < 0) throw Error(source + ": \"" + field + "\" names '" + name + "', which is not a joint of the clip");
+    return i;
+  };
+  BodyMapping m;
+  m.hips = joint(j, "hips", "hips", false);
+  if (!j.contains("spine") || !j.at("spine").is_array() || j.at("spine").empty() || j.at("spine").size() > 4)
+    throw Error(source + ": \"spine\" must be a list of 1 to 4 joint names, from the hips up");
+  for (std::size_t i = 0; i < j.at("spine").size(); ++i) {
+    const auto& v = j.at("spine")[i];
+    if (!v.is_string()) throw Error(source + ": \"spine\"[" + std::to_string(i) + "] must be a joint name");
+    const int k = s.find(v.get<std::string>());
+    if (k < 0) throw Error(source + ": \"spine\"[" + std::to_string(i) + "] names '" + v.get<std::string>() + "', which is not a joint of the clip");
+    m.spine.push_back(k);
+  }
+  m.neck = joint(j, "neck", "neck", false);
+  m.head = joint(j, "head", "head", false);
+  for (int k = 0; k < 2; ++k) {
+    const std::string sd = side_name(k);
+    if (!j.contains(sd) || !j.at(sd).is_object()) throw Error(source + ": \"" + sd + "\" must be an object of the " + sd + " limbs' joints");
+    const auto& o = j.at(sd);
+    LimbJoints& l = k == 0 ? m.left : m.right;
+    l.clavicle = joint(o, "clavicle", sd + ".clavicle", true);
+    l.upper_arm = joint(o, "upper_arm", sd + ".upper_arm", false);
+    l.forearm = joint(o, "forearm", sd + ".forearm", false);
+    l.hand = joint(o, "hand", sd + ".hand", false);
+    l.thigh = joint(o, "thigh", sd + ".thigh", false);
+    l.shin = joint(o, "shin", sd + ".shin", false);
+    l.foot = joint(o, "foot", sd + ".foot", false);
+    l.toe = joint(o, "toe", sd + ".toe", true);
+  }
+  // Each chain must run down the hierarchy.
+  const auto below = [&](int upper_joint, int lower, const std::string& what) {
+    if (upper_joint == lower || !s.is_ancestor(upper_joint, lower))
+      throw Error(source + ": " + what + ": '" + s.joints[lower].name + "' does not hang below '" + s.joints[upper_joint].name + "'");
+  };
+  int prev = m.hips;
+  for (int k : m.spine) below(prev, k, "spine"), prev = k;
+  below(m.chest(), m.neck, "neck");
+  if (m.head != m.neck) below(m.neck, m.head, "head");
+  for (int k = 0; k < 2; ++k) {
+    const LimbJoints& l = m.side(k);
+    const std::string sd = side_name(k);
+    int top = m.chest();
+    if (l.clavicle >= 0) below(top, l.clavicle, sd + " clavicle"), top = l.clavicle;
+    below(top, l.upper_arm, sd + " arm"), below(l.upper_arm, l.forearm, sd + " arm"), below(l.forearm, l.hand, sd + " arm");
+    below(m.hips, l.thigh, sd + " leg"), below(l.thigh, l.shin, sd + " leg"), below(l.shin, l.foot, sd + " leg");
+    if (l.toe >= 0) below(l.foot, l.toe, sd + " toe");
+  }
+  if (j.contains("up")) {
+    const std::string up = j.at("up").is_string() ? j.at("up").get<std::string>() : "";
+    const std::map<std::string, dvec3> axes = {{"x", {1, 0, 0}}, {"y", {0, 1, 0}}, {"z", {0, 0, 1}},
+                                               {"-x", {-1, 0, 0}}, {"-y", {0, -1, 0}}, {"-z", {0, 0, -1}}};
+    if (!axes.count(up)) throw Error(source + ": \"up\" must be one of x, y, z, -x, -y, -z");
+    m.up = axes.at(up);
+  } else {
+    m.up = find_up(mean_pose(s, sampled_global(clip)));
+  }
+  // Forward, measured as map_skeleton does.
+  const Poses g = sampled_global(clip);
+  dvec3 forward_local(0.0);
+  for (int f = 0; f < g.frames; ++f) {
+    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
+    lat -= glm::dot(lat, m.up) * m.up;
+    if (glm::length(lat) > 0.0) forward_local += glm::conjugate(g.rotation(f, m.hips)) * glm::cross(glm::normalize(lat), m.up);
+  }
+  if (!(glm::length(forward_local) > 0.0)) throw Error(source + ": the two thighs coincide in every frame");
+  m.forward = glm::normalize(forward_local);
+  const auto add = [&](const std::string& part, int jt) {
+    if (jt >= 0) m.parts.push_back({part, jt, "given by " + source});
+  };
+  add("hips", m.hips);
+  for (std::size_t i = 0; i < m.spine.size(); ++i) add("spine " + std::to_string(i + 1), m.spine[i]);
+  add("neck", m.neck), add("head", m.head);
+  for (int k = 0; k < 2; ++k) {
+    const LimbJoints& l = m.side(k);
+    const std::string sd = side_name(k) + " ";
+    add(sd + "clavicle", l.clavicle), add(sd + "upper arm", l.upper_arm), add(sd + "forearm", l.forearm);
+    add(sd + "hand", l.hand), add(sd + "thigh", l.thigh), add(sd + "shin", l.shin), add(sd + "foot", l.foot);
+    add(sd + "toe", l.toe);
+  }
+  return m;
+}
+
+std::string mapping_to_json(const BodyMapping& m, const Skeleton& s) {
+  const auto name = [&](int j) { return j < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.joints[j].name); };
+  nlohmann::json j;
+  j["hips"] = name(m.hips);
+  j["spine"] = nlohmann::json::array();
+  for (int k : m.spine) j["spine"].push_back(name(k));
+  j["neck"] = name(m.neck);
+  j["head"] = name(m.head);
+  for (int k = 0; k < 2; ++k) {
+    const LimbJoints& l = m.side(k);
+    nlohmann::json o;
+    o["clavicle"] = name(l.clavicle), o["upper_arm"] = name(l.upper_arm), o["forearm"] = name(l.forearm);
+    o["hand"] = name(l.hand), o["thigh"] = name(l.thigh), o["shin"] = name(l.shin), o["foot"] = name(l.foot);
+    o["toe"] = name(l.toe);
+    j[side_name(k)] = o;
+  }
+  const char* axes[] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(m.up[a]) > 0.5) j["up"] = std::string(m.up[a] < 0 ? "-" : "") + axes[a];
+  return j.dump();
+}
+
+}  // namespace silk
