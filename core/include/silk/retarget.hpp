@@ -1,0 +1,74 @@
+// Retargeting between a clip's skeleton and the model's, through a common reference pose
+// (docs/retargeting.md has the derivation).
+//
+// Zero poses are not trusted: LaFAN1 and Bandai Namco lay every bone along its parent's +X
+// when all rotations are zero, other rigs stand in a T-pose or raise their arms. Each mapped
+// joint j gets instead an anatomical frame A_j = [P, S, P × S] in its own local axes:
+//   P  the direction of its bone (toward the next part: thigh → shin, chest → head, ...; an
+//      end joint, hand or toe, continues its parent's bone), averaged over the clip;
+//   S  the body's forward (for feet and toes, which point forward: its left), as the joint
+//      sees it on average over the clip, made perpendicular to P.
+// The model's frames come from its mean pose (the mean of its training features). A joint of
+// the clip and its part in the model then differ by the constant O_j = A_clip A_modelᵀ, and
+//   model   G_m = W G_j O_j          clip   G_j = Wᵀ G_m O_jᵀ
+// with W the turn of the clip's up axis onto +Y. A limb joint is then swung (the shortest
+// arc) so that its bone points where the other skeleton's does: positions of mapped joints
+// follow the source up to the skeletons' proportions, whatever lies between them (twist
+// joints, extra spine joints), and the hips' translation is scaled by the legs' length.
+#pragma once
+#include <vector>
+
+#include "silk/clip.hpp"
+#include "silk/mapping.hpp"
+
+namespace silk {
+
+struct SilkModel;
+
+/// The model's side: its skeleton (joints, parents, offsets), mapping and mean pose.
+struct ModelRig {
+  Skeleton skeleton;
+  BodyMapping mapping;
+  Poses mean;  // one global pose, in root space, from the model's feature means
+};
+/// Throws silk::Error when the model's skeleton is not a humanoid the mapping finds.
+ModelRig model_rig(const SilkModel& model);
+
+class Retarget {
+ public:
+  /// Measures the clip's frames from its motion. `model` must outlive the Retarget.
+  Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig& model);
+
+  /// One local pose of the clip's skeleton (rotations and positions of every joint) to one
+  /// of the model's, in the model's units.
+  void to_model(const dquat* rotations, const dvec3* positions, dquat* model_rotations, dvec3* model_positions) const;
+
+  /// One local pose of the model's skeleton back onto the clip's: `rotations`, `positions`
+  /// hold the clip's pose to start from (joints the mapping does not cover keep theirs) and
+  /// receive the result.
+  void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
+
+  /// Model units per clip unit (the legs' length ratio).
+  double scale() const { return scale_; }
+  const BodyMapping& mapping() const { return mapping_; }
+
+ private:
+  struct Link {
+    int model = -1, clip = -1;  // the joint on either side
+    int model_next = -1, clip_next = -1;  // the part its bone points to, for the swing (-1: none)
+    dquat offset{1, 0, 0, 0};   // O_j: model local axes -> clip local axes
+  };
+  const Skeleton& clip_skeleton_;
+  const ModelRig& model_;
+  BodyMapping mapping_;
+  std::vector<Link> links_;           // in the model's joint order
+  std::vector<int> link_of_clip_;     // clip joint -> link index or -1
+  std::vector<int> link_of_model_;    // model joint -> link index or -1
+  std::vector<dquat> model_rest_local_;  // unmapped model joints: their mean local rotation
+  std::vector<dvec3> model_offsets_;
+  dquat up_{1, 0, 0, 0};              // W
+  double scale_ = 1.0;
+  int clip_mover_ = -1;               // the clip joint whose position channels move the hips
+};
+
+}  // namespace silk

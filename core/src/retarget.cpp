@@ -1,0 +1,351 @@
+// Retargeting through anatomical frames (retarget.hpp; docs/retargeting.md).
+#include "silk/retarget.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "silk/error.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/model_file.hpp"
+#include "silk/rotation.hpp"
+
+namespace silk {
+namespace {
+
+constexpr double kTiny = 1e-12;
+
+// The shortest-arc rotation taking direction v to direction w; identity when either is zero.
+dquat arc(dvec3 v, dvec3 w) {
+  const double lv = glm::length(v), lw = glm::length(w);
+  if (!(lv > kTiny) || !(lw > kTiny)) return dquat(1, 0, 0, 0);
+  v /= lv, w /= lw;
+  const double c = glm::dot(v, w);
+  if (c < -1.0 + 1e-12) {  // opposite: half a turn about any perpendicular
+    dvec3 axis = glm::cross(v, std::abs(v.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
+    return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
+  }
+  // q = (1 + c, v × w) normalised: half the angle between v and w about v × w.
+  return glm::normalize(dquat(1.0 + c, glm::cross(v, w)));
+}
+
+// The parts whose frames and swings the retargeting uses, on one skeleton. `primary` runs
+// from joint `from` to joint `to`; the secondary is the body's forward, or its left (`lateral`).
+struct Role {
+  int joint = -1;
+  int from = -1, to = -1;
+  bool lateral = false;
+  int next = -1;  // the part the bone points to (the swing), -1 for none
+  int from2 = -1, to2 = -1;  // when set: the secondary runs from2 → to2 instead
+};
+
+struct Roles {
+  std::vector<Role> spine;  // hips first, then the spine chain
+  Role neck, head;
+  Role limb[2][8];  // clavicle, upper arm, forearm, hand, thigh, shin, foot, toe
+};
+
+Roles roles_of(const BodyMapping& m, const Skeleton& sk) {
+  Roles r;
+  // A rigid child gives the secondary when its bone is long enough to have a direction.
+  double leg = 0.0;
+  for (int j : {m.left.shin, m.left.foot}) leg += glm::length(sk.joints[j].offset);
+  const auto rigid = [&](int child, int fallback) {
+    return glm::length(sk.joints[child].offset) > 0.05 * leg ? child : fallback;
+  };
+  const int neck = m.neck, head = m.head, chest = m.chest();
+  // The hips and the chest carry rigid pairs of children (the thighs, the clavicles): their
+  // frames take the line between them as the primary, so those children land exactly.
+  r.spine.push_back({m.hips, m.right.thigh, m.left.thigh, false, -1, m.hips, rigid(m.spine.front(), neck)});
+  for (std::size_t i = 0; i < m.spine.size(); ++i) {
+    const int j = m.spine[i];
+    const bool is_chest = i + 1 == m.spine.size();
+    if (is_chest) {
+      const bool clavicles = m.left.clavicle >= 0 && m.right.clavicle >= 0;
+      r.spine.push_back({j, clavicles ? m.right.clavicle : m.right.upper_arm, clavicles ? m.left.clavicle : m.left.upper_arm,
+                         false, -1, j, rigid(neck, head)});
+    } else {
+      r.spine.push_back({j, j, neck, false, m.spine[i + 1]});
+    }
+  }
+  const bool one = neck == head;
+  r.neck = {neck, one ? chest : neck, one ? neck : head, false, one ? -1 : head};
+  r.head = {head, one ? chest : neck, head, false, -1};
+  if (one) r.neck.from = chest, r.neck.to = neck;
+  for (int s = 0; s < 2; ++s) {
+    const LimbJoints& l = m.side(s);
+    Role* L = r.limb[s];
+    L[0] = {l.clavicle, l.clavicle, l.upper_arm, false, l.upper_arm};
+    L[1] = {l.upper_arm, l.upper_arm, l.forearm, false, l.forearm};
+    L[2] = {l.forearm, l.forearm, l.hand, false, l.hand};
+    L[3] = {l.hand, l.forearm, l.hand, false, -1};
+    L[4] = {l.thigh, l.thigh, l.shin, false, l.shin};
+    L[5] = {l.shin, l.shin, l.foot, false, l.foot};
+    L[6] = l.toe >= 0 ? Role{l.foot, l.foot, l.toe, true, l.toe} : Role{l.foot, l.shin, l.foot, true, -1};
+    L[7] = {l.toe, l.foot, l.toe, true, -1};
+    if (l.clavicle < 0) L[0] = Role{};
+    if (l.toe < 0) L[7] = Role{};
+  }
+  return r;
+}
+
+// The anatomical frame of one role in its joint's local axes, averaged over the poses.
+dmat3 anatomical_frame(const Role& role, const BodyMapping& m, const Poses& g) {
+  dvec3 p(0.0), s(0.0);
+  for (int f = 0; f < g.frames; ++f) {
+    const dquat inv = glm::conjugate(g.rotation(f, role.joint));
+    p += inv * (g.position(f, role.to) - g.position(f, role.from));
+    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
+    lat -= glm::dot(lat, m.up) * m.up;
+    if (!(glm::length(lat) > kTiny)) continue;
+    lat = glm::normalize(lat);
+    if (role.from2 >= 0) s += inv * (g.position(f, role.to2) - g.position(f, role.from2));
+    else s += inv * (role.lateral ? lat : glm::cross(lat, m.up));  // forward = left × up
+  }
+  if (!(glm::length(p) > kTiny)) p = dvec3(1, 0, 0);
+  p = glm::normalize(p);
+  s -= glm::dot(s, p) * p;
+  if (!(glm::length(s) > kTiny)) s = glm::cross(p, std::abs(p.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
+  s = glm::normalize(s);
+  return dmat3(p, s, glm::cross(p, s));
+}
+
+// One frame's globals from locals (rotations, positions per joint).
+void frame_fk(const Skeleton& sk, const dquat* r, const dvec3* p, std::vector<dquat>& gr, std::vector<dvec3>& gp) {
+  const int J = sk.size();
+  gr.resize(static_cast<std::size_t>(J));
+  gp.resize(static_cast<std::size_t>(J));
+  for (int j = 0; j < J; ++j) {
+    const int parent = sk.joints[j].parent;
+    if (parent < 0) {
+      gr[j] = r[j], gp[j] = p[j];
+    } else {
+      gr[j] = gr[parent] * r[j];
+      gp[j] = gp[parent] + gr[parent] * p[j];
+    }
+  }
+}
+
+// The vector from joint `from` to its descendant `to`, in `from`'s local axes, through the
+// locals of the joints between them.
+dvec3 chain_vector(const Skeleton& sk, int from, int to, const dquat* r, const dvec3* p) {
+  dvec3 v = p[to];
+  for (int k = sk.joints[to].parent; k != from && k >= 0; k = sk.joints[k].parent) v = p[k] + r[k] * v;
+  return v;
+}
+
+// Leg length: thigh to shin to foot, left and right averaged, in one pose.
+double leg_length(const BodyMapping& m, const Poses& g, int f) {
+  double sum = 0.0;
+  for (int s = 0; s < 2; ++s) {
+    const LimbJoints& l = m.side(s);
+    sum += glm::length(g.position(f, l.shin) - g.position(f, l.thigh)) + glm::length(g.position(f, l.foot) - g.position(f, l.shin));
+  }
+  return sum / 2.0;
+}
+
+Poses sampled_global(const Clip& clip, int most) {
+  const int F = clip.frames(), n = std::min(F, most);
+  Poses local(n, clip.local.joints);
+  for (int i = 0; i < n; ++i) {
+    const int f = n == 1 ? 0 : static_cast<int>((static_cast<long long>(i) * (F - 1)) / (n - 1));
+    for (int j = 0; j < local.joints; ++j) {
+      local.rotation(i, j) = clip.local.rotation(f, j);
+      local.position(i, j) = clip.local.position(f, j);
+    }
+  }
+  return forward_kinematics(clip.skeleton, local);
+}
+
+bool moves(const Joint& j) {
+  for (const Channel& c : j.channels)
+    if (c.kind == Channel::Kind::Position) return true;
+  return false;
+}
+
+}  // namespace
+
+ModelRig model_rig(const SilkModel& model) {
+  ModelRig rig;
+  const int J = static_cast<int>(model.joints.size());
+  for (int j = 0; j < J; ++j) {
+    Joint joint;
+    joint.name = model.joints[j];
+    joint.parent = model.parents[j];
+    joint.offset = model.offsets[j];
+    if (j == model.hip || joint.parent < 0)
+      for (Axis a : {Axis::X, Axis::Y, Axis::Z}) joint.channels.push_back({Channel::Kind::Position, a});
+    for (Axis a : {Axis::Z, Axis::Y, Axis::X}) joint.channels.push_back({Channel::Kind::Rotation, a});
+    rig.skeleton.joints.push_back(joint);
+  }
+  // The mean pose: the static block's mean root-space positions and 6D rotations.
+  const std::vector<double>& mean = model.stats.output_mean;
+  if (mean.size() != static_cast<std::size_t>(9 * J + 4)) throw Error(model.source + ": its statistics do not fit its skeleton");
+  rig.mean = Poses(1, J);
+  for (int j = 0; j < J; ++j) {
+    const double* p = mean.data() + 4 + 3 * j;
+    rig.mean.position(0, j) = dvec3(p[0], p[1], p[2]);
+    rig.mean.rotation(0, j) = mat_to_quat(mat_from_6d(mean.data() + 4 + 3 * J + 6 * j));
+  }
+  try {
+    rig.mapping = map_skeleton(rig.skeleton, rig.mean);
+  } catch (const Error& e) {
+    throw Error(model.source + ": its skeleton is not one the retargeting can map (" + e.what() + ")");
+  }
+  return rig;
+}
+
+Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig& model)
+    : clip_skeleton_(clip.skeleton), model_(model), mapping_(mapping) {
+  const Skeleton& cs = clip.skeleton;
+  const Skeleton& ms = model.skeleton;
+  up_ = arc(mapping.up, dvec3(0, 1, 0));
+  Poses g = sampled_global(clip, 256);
+  for (dquat& q : g.rotations) q = up_ * q;
+  for (dvec3& p : g.positions) p = up_ * p;
+  BodyMapping up_mapping = mapping;
+  up_mapping.up = dvec3(0, 1, 0);
+
+  double clip_leg = 0.0;
+  for (int f = 0; f < g.frames; ++f) clip_leg += leg_length(mapping, g, f);
+  clip_leg /= double(std::max(1, g.frames));
+  // The model's bones are its offsets (its mean pose averages positions, which shortens a
+  // bending leg); the clip's are measured in its poses (position channels may carry them).
+  const Poses model_rest = forward_kinematics(ms, [&] {
+    Poses rest(1, ms.size());
+    for (int j = 0; j < ms.size(); ++j) rest.position(0, j) = ms.joints[j].offset;
+    return rest;
+  }());
+  const double model_leg = leg_length(model.mapping, model_rest, 0);
+  if (!(clip_leg > kTiny) || !std::isfinite(clip_leg))
+    throw Error("cannot retarget: the clip's legs ('" + cs.joints[mapping.left.thigh].name + "', '" +
+                cs.joints[mapping.right.thigh].name + "') have no length");
+  scale_ = model_leg / clip_leg;
+
+  // Pair the roles of both skeletons; the spine chains pair first with first, chest with chest.
+  const Roles mr = roles_of(model.mapping, ms), cr = roles_of(up_mapping, cs);
+  std::vector<std::pair<Role, Role>> pairs;
+  const std::size_t mn = mr.spine.size(), cn = cr.spine.size();
+  for (std::size_t i = 0; i < mn; ++i) {
+    const std::size_t k = i == 0 ? 0 : mn == 2 ? cn - 1 : 1 + ((i - 1) * (cn - 2) + (mn - 2) / 2) / (mn - 2);
+    pairs.push_back({mr.spine[i], cr.spine[std::min(k, cn - 1)]});
+  }
+  pairs.push_back({mr.neck, cr.neck});
+  pairs.push_back({mr.head, cr.head});
+  for (int s = 0; s < 2; ++s)
+    for (int k = 0; k < 8; ++k)
+      if (mr.limb[s][k].joint >= 0 && cr.limb[s][k].joint >= 0) pairs.push_back({mr.limb[s][k], cr.limb[s][k]});
+
+  link_of_clip_.assign(cs.joints.size(), -1);
+  link_of_model_.assign(ms.joints.size(), -1);
+  for (const auto& [m, c] : pairs) {
+    if (link_of_model_[m.joint] >= 0) continue;  // a neck that is also the head
+    Link link;
+    link.model = m.joint;
+    link.clip = c.joint;
+    const dmat3 am = anatomical_frame(m, model.mapping, model.mean), ac = anatomical_frame(c, up_mapping, g);
+    link.offset = glm::normalize(mat_to_quat(ac * glm::transpose(am)));
+    link_of_model_[m.joint] = static_cast<int>(links_.size());
+    if (link_of_clip_[c.joint] < 0) link_of_clip_[c.joint] = static_cast<int>(links_.size());
+    links_.push_back(link);
+  }
+  // The swings: a link's bone points toward the next part, on both sides.
+  for (const auto& [m, c] : pairs) {
+    const int i = link_of_model_[m.joint];
+    if (i < 0 || links_[i].clip != c.joint || m.next < 0 || c.next < 0) continue;
+    if (link_of_model_[m.next] < 0) continue;
+    links_[i].model_next = m.next;
+    links_[i].clip_next = links_[link_of_model_[m.next]].clip;
+  }
+  for (const Joint& j : ms.joints) model_offsets_.push_back(j.offset);
+  // Model joints without a partner keep their mean local rotation.
+  model_rest_local_.assign(ms.joints.size(), dquat(1, 0, 0, 0));
+  for (int j = 0; j < ms.size(); ++j) {
+    const int p = ms.joints[j].parent;
+    if (p >= 0) model_rest_local_[j] = glm::normalize(glm::conjugate(model.mean.rotation(0, p)) * model.mean.rotation(0, j));
+  }
+  // The joint whose position channels carry the hips.
+  for (int j = mapping.hips; j >= 0 && clip_mover_ < 0; j = cs.joints[j].parent)
+    if (moves(cs.joints[j])) clip_mover_ = j;
+}
+
+void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* out_r, dvec3* out_p) const {
+  const Skeleton& cs = clip_skeleton_;
+  const Skeleton& ms = model_.skeleton;
+  std::vector<dquat> cg;
+  std::vector<dvec3> cp;
+  frame_fk(cs, rotations, positions, cg, cp);
+  for (std::size_t j = 0; j < cg.size(); ++j) cg[j] = up_ * cg[j], cp[j] = up_ * cp[j];
+
+  const int M = ms.size();
+  std::vector<dquat> mg(static_cast<std::size_t>(M));
+  std::vector<dvec3> mp(static_cast<std::size_t>(M));
+  const int hips = model_.mapping.hips;
+  for (int m = 0; m < M; ++m) {
+    const int parent = ms.joints[m].parent;
+    const dquat pg = parent < 0 ? dquat(1, 0, 0, 0) : mg[parent];
+    const dvec3 pp = parent < 0 ? dvec3(0.0) : mp[parent];
+    mp[m] = m == hips ? scale_ * cp[mapping_.hips] : pp + pg * ms.joints[m].offset;
+    const int li = link_of_model_[m];
+    if (li < 0) {
+      mg[m] = pg * model_rest_local_[m];
+      out_r[m] = model_rest_local_[m];
+      continue;
+    }
+    const Link& l = links_[li];
+    mg[m] = cg[l.clip] * glm::conjugate(l.offset);
+    if (l.model_next >= 0) {
+      const dvec3 v = chain_vector(ms, m, l.model_next, model_rest_local_.data(), model_offsets_.data());
+      mg[m] = arc(mg[m] * v, cp[l.clip_next] - cp[l.clip]) * mg[m];
+    }
+    out_r[m] = glm::normalize(glm::conjugate(pg) * mg[m]);
+    out_p[m] = ms.joints[m].offset;
+  }
+  for (int m = 0; m < M; ++m) {
+    if (m == hips) {
+      const int parent = ms.joints[m].parent;
+      const dquat pg = parent < 0 ? dquat(1, 0, 0, 0) : mg[parent];
+      const dvec3 pp = parent < 0 ? dvec3(0.0) : mp[parent];
+      out_p[m] = glm::conjugate(pg) * (mp[m] - pp);
+    } else {
+      out_p[m] = ms.joints[m].offset;
+    }
+  }
+}
+
+void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rotations, dvec3* positions) const {
+  const Skeleton& cs = clip_skeleton_;
+  const Skeleton& ms = model_.skeleton;
+  std::vector<dquat> mg;
+  std::vector<dvec3> mp;
+  frame_fk(ms, model_r, model_p, mg, mp);
+
+  const int J = cs.size();
+  std::vector<dquat> g(static_cast<std::size_t>(J));
+  std::vector<dvec3> p(static_cast<std::size_t>(J));
+  for (int j = 0; j < J; ++j) {
+    const int parent = cs.joints[j].parent;
+    const dquat pg = parent < 0 ? up_ : g[parent];
+    p[j] = parent < 0 ? up_ * positions[j] : p[parent] + g[parent] * positions[j];
+    const int li = link_of_clip_[j];
+    if (li < 0) {
+      g[j] = pg * rotations[j];
+      continue;
+    }
+    const Link& l = links_[li];
+    g[j] = mg[l.model] * l.offset;
+    if (l.clip_next >= 0) {
+      const dvec3 v = chain_vector(cs, j, l.clip_next, rotations, positions);
+      g[j] = arc(g[j] * v, mp[l.model_next] - mp[l.model]) * g[j];
+    }
+    rotations[j] = glm::normalize(glm::conjugate(pg) * g[j]);
+  }
+  // The hips' translation: the model's, unscaled, moved into the joint that carries it.
+  if (clip_mover_ >= 0) {
+    const dvec3 delta = mp[model_.mapping.hips] / scale_ - p[mapping_.hips];
+    const int parent = cs.joints[clip_mover_].parent;
+    const dquat pg = parent < 0 ? up_ : g[parent];
+    positions[clip_mover_] += glm::conjugate(pg) * delta;
+  }
+}
+
+}  // namespace silk
