@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 
 #include "silk/baselines.hpp"
 #include "silk/error.hpp"
+#include "silk/kinematics.hpp"
 #include "silk/model_io.hpp"
 #include "silk/profile.hpp"
 #include "silk/transformer.hpp"
@@ -72,8 +75,24 @@ void check_model_inbetweens(const SilkModel& model, int max_gap) {
 }
 
 InbetweenResult empty_result(const Clip& clip, const std::vector<int>& keys) {
-  return {clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false)};
+  return {clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false), {}};
 }
+
+// The clip's local pose at a fractional frame (clamped to the clip): slerp of every joint's
+// rotation and lerp of its position between the two frames around it.
+void sample_pose(const Poses& local, double frame, dquat* r, dvec3* p) {
+  const double t = std::clamp(frame, 0.0, double(local.frames - 1));
+  const int k = std::min(static_cast<int>(std::floor(t)), local.frames - 1);
+  const int k2 = std::min(k + 1, local.frames - 1);
+  const double w = t - k;
+  for (int j = 0; j < local.joints; ++j) {
+    r[j] = w == 0.0 ? local.rotation(k, j) : slerp_shorter_arc(local.rotation(k, j), local.rotation(k2, j), w);
+    p[j] = local.position(k, j) + w * (local.position(k2, j) - local.position(k, j));
+  }
+}
+
+// Model frames per clip frame.
+double model_rate(const Clip& clip) { return clip.frame_time * 30.0; }
 
 }  // namespace
 
@@ -144,7 +163,7 @@ Inbetweener& Inbetweener::operator=(Inbetweener&&) noexcept = default;
 
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys) {
   if (options_.method == InbetweenMethod::Silk) {
-    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik);
+    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, options_.mapping, options_.retarget);
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -175,46 +194,145 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys)
   return result;
 }
 
+bool fits_directly(const SilkModel& model, const Clip& clip) {
+  if (std::abs(model_rate(clip) - 1.0) > 1e-3) return false;
+  try {
+    check_skeleton_fits(model, clip.skeleton, "the clip");
+  } catch (const Error&) {
+    return false;
+  }
+  return true;
+}
+
+std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip& clip, const BodyMapping* mapping) {
+  BodyMapping found;
+  if (!mapping) {
+    try {
+      found = map_skeleton(clip);
+    } catch (const Error& e) {
+      throw Error(std::string("SILK cannot run on this clip's skeleton: ") + e.what() +
+                  " (interpolation and zero velocity still work)");
+    }
+  }
+  return std::make_shared<const Retarget>(clip, mapping ? *mapping : found, std::make_shared<const ModelRig>(model_rig(model)));
+}
+
 InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
-                               IkMode ik)
-    : model_(model), input_(clip), ik_(ik) {
+                               IkMode ik, const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget)
+    : model_(model), input_(clip), retarget_(std::move(retarget)), ik_(ik) {
   check_model_inbetweens(model, max_gap);
   check_keys(clip, keys);
-  check_skeleton_fits(model, clip.skeleton, "the clip");
   profile_ = model.profile();
-  if (ik_ != IkMode::Off) rig_ = ik_rig(clip.skeleton, profile_);
   result_ = empty_result(clip, keys);
-  for (const Gap& g : result_.gaps)
-    if (g.length() > max_gap)
+  const double rate = model_rate(clip);
+  if (retarget_ && (retarget_->clip_skeleton().names() != clip.skeleton.names() ||
+                    retarget_->clip_skeleton().parents() != clip.skeleton.parents()))
+    throw Error("the retargeting given was prepared for another skeleton than the clip's");
+  if (!retarget_ && (mapping || !fits_directly(model, clip))) retarget_ = retarget_for(model, clip, mapping);
+  if (retarget_) {
+    char line[160];
+    std::snprintf(line, sizeof line, "retargeted onto the model's skeleton (scale %.3g)%s", retarget_->scale(),
+                  std::abs(rate - 1.0) > 1e-3 ? "" : ", at 30 fps");
+    result_.retargeting = line;
+    if (std::abs(rate - 1.0) > 1e-3) {
+      std::snprintf(line, sizeof line, ", resampled from %.4g fps to 30", 1.0 / clip.frame_time);
+      result_.retargeting += line;
+    }
+  }
+  if (ik_ != IkMode::Off) rig_ = ik_rig(retarget_ ? retarget_->model().skeleton : clip.skeleton, profile_);
+  for (const Gap& g : result_.gaps) {
+    const long model_gap = std::max(0L, std::lround((g.target - g.start_key) * rate) - 1);
+    if (model_gap > max_gap) {
+      char limit[200];
+      std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %ld frames of this clip; it was trained on up to 30)",
+                    max_gap, max_gap / 30.0, std::lround(max_gap / rate));
       throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
-                  std::to_string(g.length()) + " frames; SILK fills at most " + std::to_string(max_gap) +
-                  " (it was trained on up to 30): add a key inside it");
+                  std::to_string(g.length()) + " frames; " + limit + ": add a key inside it");
+    }
+  }
   prepare();
 }
 
+InbetweenSteps::~InbetweenSteps() = default;
+
 int InbetweenSteps::token_count() const {
-  return done() ? 0 : WindowShape{model_.context, result_.gaps[next_].length()}.tokens();
+  if (done()) return 0;
+  return WindowShape{model_.context, retarget_ ? missing_ : result_.gaps[next_].length()}.tokens();
 }
 
 void InbetweenSteps::prepare() {
   tokens_.clear();
   if (done()) return;
   const Gap& gap = result_.gaps[next_];
-  const WindowShape shape{model_.context, gap.length()};
-  window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
-  tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats);
+  if (!retarget_) {
+    const WindowShape shape{model_.context, gap.length()};
+    window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
+    tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats);
+    return;
+  }
+  // The window on the model's time: key a and key b on model frames C − 1 and C + M.
+  const int C = model_.context;
+  const double span = gap.target - gap.start_key;
+  missing_ = static_cast<int>(std::max(0L, std::lround(span * model_rate(input_)) - 1));
+  step_ = span / (missing_ + 1);
+  const WindowShape shape{C, missing_};
+  const Skeleton& ms = retarget_->model().skeleton;
+  window_ = Poses(shape.frames(), ms.size());
+  const int J = input_.skeleton.size();
+  std::vector<dquat> r(static_cast<std::size_t>(J));
+  std::vector<dvec3> p(static_cast<std::size_t>(J));
+  const auto put = [&](const Poses& from, double frame, int row) {
+    sample_pose(from, frame, r.data(), p.data());
+    retarget_->to_model(r.data(), p.data(), &window_.rotation(row, 0), &window_.position(row, 0));
+  };
+  for (int i = 0; i < C; ++i) put(result_.clip.local, gap.start_key - (C - 1 - i) * step_, i);
+  for (int i = 0; i < missing_; ++i) put(result_.clip.local, gap.start_key, C + i);  // overwritten
+  put(result_.clip.local, gap.target, shape.target());
+  put(input_.local, gap.target + step_, shape.target() + 1);
+  make_rotations_continuous(window_);
+  tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats);
 }
 
 void InbetweenSteps::apply(const float* output_rows) {
   if (done()) throw Error("every gap is filled already");
   const Gap& gap = result_.gaps[next_];
-  const WindowShape shape{model_.context, gap.length()};
-  apply_model_output(window_, input_.skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
+  const WindowShape shape{model_.context, retarget_ ? missing_ : gap.length()};
+  const Skeleton& skeleton = retarget_ ? retarget_->model().skeleton : input_.skeleton;
+  apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
                      ik_ == IkMode::Off ? nullptr : &predicted_);
-  if (ik_ != IkMode::Off) apply_ik(window_, input_.skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
-  take_gap(window_, gap, model_.context, result_);
+  if (ik_ != IkMode::Off) apply_ik(window_, skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
+  if (retarget_) take_retargeted_gap();
+  else take_gap(window_, gap, model_.context, result_);
   ++next_;
   prepare();
+}
+
+void InbetweenSteps::take_retargeted_gap() {
+  const Gap& gap = result_.gaps[next_];
+  Poses& out = result_.clip.local;
+  const int J = out.joints, MJ = window_.joints, C = model_.context;
+  std::vector<dquat> mr(static_cast<std::size_t>(MJ));
+  std::vector<dvec3> mp(static_cast<std::size_t>(MJ));
+  for (int f = gap.start_key + 1; f < gap.target; ++f) {
+    // The model's pose at the frame's time, between model frames C − 1 + k and C + k.
+    const double u = (f - gap.start_key) / step_;
+    const int k = std::min(static_cast<int>(std::floor(u)), missing_);
+    const double w = u - k;
+    for (int j = 0; j < MJ; ++j) {
+      mr[j] = slerp_shorter_arc(window_.rotation(C - 1 + k, j), window_.rotation(C + k, j), w);
+      mp[j] = window_.position(C - 1 + k, j) + w * (window_.position(C + k, j) - window_.position(C - 1 + k, j));
+    }
+    // The interpolation baseline between the keys for what the mapping does not cover.
+    const double wf = double(f - gap.start_key) / double(gap.target - gap.start_key);
+    for (int j = 0; j < J; ++j) {
+      out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
+      out.position(f, j) = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
+    }
+    retarget_->from_model(mr.data(), mp.data(), &out.rotation(f, 0), &out.position(f, 0));
+    result_.filled[static_cast<std::size_t>(f)] = true;
+  }
+  for (int j = 0; j < J; ++j)
+    make_continuous(&out.rotation(gap.start_key + 1, j), gap.length(), J, out.rotation(gap.start_key, j));
 }
 
 InbetweenResult inbetween(const Clip& clip, const std::vector<int>& keys, const InbetweenOptions& options) {

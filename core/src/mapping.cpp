@@ -149,27 +149,45 @@ struct MeanPose {
   std::vector<dvec3> joint, tip;
 };
 
+// Relative to each frame's centroid of the chain ends, so that a clip that travels (or a
+// static node left at the origin) does not stretch the mean pose.
 MeanPose mean_pose(const Skeleton& s, const Poses& g) {
   MeanPose m{std::vector<dvec3>(s.joints.size(), dvec3(0.0)), std::vector<dvec3>(s.joints.size(), dvec3(0.0))};
-  for (int f = 0; f < g.frames; ++f)
+  std::vector<bool> leaf(s.joints.size(), true);
+  for (const Joint& j : s.joints)
+    if (j.parent >= 0) leaf[j.parent] = false;
+  for (int f = 0; f < g.frames; ++f) {
+    dvec3 centre(0.0);
+    int n = 0;
+    for (int j = 0; j < s.size(); ++j)
+      if (leaf[j]) centre += g.position(f, j), ++n;
+    centre /= double(std::max(1, n));
     for (int j = 0; j < s.size(); ++j) {
-      m.joint[j] += g.position(f, j);
-      m.tip[j] += g.position(f, j) + g.rotation(f, j) * s.joints[j].end_site;
+      m.joint[j] += g.position(f, j) - centre;
+      m.tip[j] += g.position(f, j) + g.rotation(f, j) * s.joints[j].end_site - centre;
     }
+  }
   for (int j = 0; j < s.size(); ++j) {
     m.joint[j] /= double(std::max(1, g.frames));
     m.tip[j] /= double(std::max(1, g.frames));
   }
+  for (int j = 0; j < s.size(); ++j)
+    if (!leaf[j]) m.tip[j] = m.joint[j];
   return m;
 }
 
 // The world's up axis: the coordinate axis along which the mean pose is tallest, pointing
 // away from the lowest joints (a character stands above its ground). +Y unless another axis
 // is clearly taller: BVH files are Y-up almost always.
-dvec3 find_up(const MeanPose& m) {
+dvec3 find_up(const MeanPose& m, const Skeleton& s) {
+  std::vector<bool> leaf(s.joints.size(), true);
+  for (const Joint& j : s.joints)
+    if (j.parent >= 0) leaf[j.parent] = false;
   dvec3 lo(1e300), hi(-1e300), mean(0.0);
-  for (const dvec3& p : m.tip) lo = glm::min(lo, p), hi = glm::max(hi, p), mean += p;
-  mean /= double(std::max<std::size_t>(1, m.tip.size()));
+  int leaves = 0;
+  for (int j = 0; j < s.size(); ++j)
+    if (leaf[j]) lo = glm::min(lo, m.tip[j]), hi = glm::max(hi, m.tip[j]), mean += m.tip[j], ++leaves;
+  mean /= double(std::max(1, leaves));
   const dvec3 extent = hi - lo;
   int axis = 1;
   for (int a : {0, 2})
@@ -254,7 +272,7 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   const Tree tree(s);
   const MeanPose mean = mean_pose(s, g);
   BodyMapping m;
-  m.up = find_up(mean);
+  m.up = find_up(mean, s);
   const auto height = [&](const dvec3& p) { return glm::dot(p, m.up); };
 
   std::vector<int> leaves;
@@ -265,7 +283,7 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
                 " chain ends, and a body needs five (head, two hands, two feet)");
   std::sort(leaves.begin(), leaves.end(), [&](int a, int b) { return height(mean.tip[a]) < height(mean.tip[b]); });
   double top = -1e300, bottom = 1e300;
-  for (int j = 0; j < s.size(); ++j) top = std::max(top, height(mean.tip[j])), bottom = std::min(bottom, height(mean.tip[j]));
+  for (int j : leaves) top = std::max(top, height(mean.tip[j])), bottom = std::min(bottom, height(mean.tip[j]));
   const double tall = top - bottom;
 
   // Feet: the lowest leaf, and the lowest other leaf whose chains meet well above it.
@@ -533,7 +551,7 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
     if (!axes.count(up)) throw Error(source + ": \"up\" must be one of x, y, z, -x, -y, -z");
     m.up = axes.at(up);
   } else {
-    m.up = find_up(mean_pose(s, sampled_global(clip)));
+    m.up = find_up(mean_pose(s, sampled_global(clip)), s);
   }
   // Forward, measured as map_skeleton does.
   const Poses g = sampled_global(clip);

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "silk/error.hpp"
+#include "silk/ik.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/model_file.hpp"
 #include "silk/rotation.hpp"
@@ -36,6 +37,7 @@ struct Role {
   bool lateral = false;
   int next = -1;  // the part the bone points to (the swing), -1 for none
   int from2 = -1, to2 = -1;  // when set: the secondary runs from2 → to2 instead
+  int rigid_from = -1, rigid_to = -1;  // a rigid child's bone, the secondary when rigs agree
 };
 
 struct Roles {
@@ -44,25 +46,22 @@ struct Roles {
   Role limb[2][8];  // clavicle, upper arm, forearm, hand, thigh, shin, foot, toe
 };
 
-Roles roles_of(const BodyMapping& m, const Skeleton& sk) {
+Roles roles_of(const BodyMapping& m) {
   Roles r;
-  // A rigid child gives the secondary when its bone is long enough to have a direction.
-  double leg = 0.0;
-  for (int j : {m.left.shin, m.left.foot}) leg += glm::length(sk.joints[j].offset);
-  const auto rigid = [&](int child, int fallback) {
-    return glm::length(sk.joints[child].offset) > 0.05 * leg ? child : fallback;
-  };
   const int neck = m.neck, head = m.head, chest = m.chest();
   // The hips and the chest carry rigid pairs of children (the thighs, the clavicles): their
-  // frames take the line between them as the primary, so those children land exactly.
-  r.spine.push_back({m.hips, m.right.thigh, m.left.thigh, false, -1, m.hips, rigid(m.spine.front(), neck)});
+  // frames take the line between them as the primary, so those children land exactly, and
+  // the direction of the torso above them (to the neck, to the head) as the secondary: how
+  // the torso rises from the pelvis is the body's, not the rig's (a rig's first spine joint
+  // may sit straight above the hips or behind them).
+  r.spine.push_back({m.hips, m.right.thigh, m.left.thigh, false, -1, m.hips, neck, m.hips, m.spine.front()});
   for (std::size_t i = 0; i < m.spine.size(); ++i) {
     const int j = m.spine[i];
     const bool is_chest = i + 1 == m.spine.size();
     if (is_chest) {
       const bool clavicles = m.left.clavicle >= 0 && m.right.clavicle >= 0;
       r.spine.push_back({j, clavicles ? m.right.clavicle : m.right.upper_arm, clavicles ? m.left.clavicle : m.left.upper_arm,
-                         false, -1, j, rigid(neck, head)});
+                         false, -1, j, head, j, neck});
     } else {
       r.spine.push_back({j, j, neck, false, m.spine[i + 1]});
     }
@@ -186,6 +185,8 @@ ModelRig model_rig(const SilkModel& model) {
     rig.mean.position(0, j) = dvec3(p[0], p[1], p[2]);
     rig.mean.rotation(0, j) = mat_to_quat(mat_from_6d(mean.data() + 4 + 3 * J + 6 * j));
   }
+  const IkRig ik = ik_rig(rig.skeleton, model.profile());
+  for (const Foot& foot : ik.feet) rig.ankle_ground += foot.ankle_ground / double(ik.feet.size());
   try {
     rig.mapping = map_skeleton(rig.skeleton, rig.mean);
   } catch (const Error& e) {
@@ -194,8 +195,9 @@ ModelRig model_rig(const SilkModel& model) {
   return rig;
 }
 
-Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig& model)
-    : clip_skeleton_(clip.skeleton), model_(model), mapping_(mapping) {
+Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr<const ModelRig> model_rig)
+    : clip_skeleton_(clip.skeleton), model_(std::move(model_rig)), mapping_(mapping) {
+  const ModelRig& model = *model_;
   const Skeleton& cs = clip.skeleton;
   const Skeleton& ms = model.skeleton;
   up_ = arc(mapping.up, dvec3(0, 1, 0));
@@ -222,7 +224,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig&
   scale_ = model_leg / clip_leg;
 
   // Pair the roles of both skeletons; the spine chains pair first with first, chest with chest.
-  const Roles mr = roles_of(model.mapping, ms), cr = roles_of(up_mapping, cs);
+  const Roles mr = roles_of(model.mapping), cr = roles_of(up_mapping);
   std::vector<std::pair<Role, Role>> pairs;
   const std::size_t mn = mr.spine.size(), cn = cr.spine.size();
   for (std::size_t i = 0; i < mn; ++i) {
@@ -244,6 +246,19 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig&
     link.clip = c.joint;
     const dmat3 am = anatomical_frame(m, model.mapping, model.mean), ac = anatomical_frame(c, up_mapping, g);
     link.offset = glm::normalize(mat_to_quat(ac * glm::transpose(am)));
+    // The torso's direction averages over the clip's motion; a rigid child's bone (the first
+    // spine joint, the neck) is exact, but means the same only on rigs of one build. Take the
+    // child when both agree within kSameRig (on Bandai Namco's own clips, walks and runs
+    // alike, they agree within 2 degrees; LaFAN1's first spine joint sits 20-36 off).
+    if (m.rigid_from >= 0 && c.rigid_from >= 0 && glm::length(ms.joints[m.rigid_to].offset) > kTiny &&
+        glm::length(cs.joints[c.rigid_to].offset) > kTiny) {
+      Role mr2 = m, cr2 = c;
+      mr2.from2 = m.rigid_from, mr2.to2 = m.rigid_to, cr2.from2 = c.rigid_from, cr2.to2 = c.rigid_to;
+      const dquat rigid = glm::normalize(
+          mat_to_quat(anatomical_frame(cr2, up_mapping, g) * glm::transpose(anatomical_frame(mr2, model.mapping, model.mean))));
+      constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
+      if (2.0 * std::acos(std::min(1.0, std::abs(glm::dot(rigid, link.offset)))) < kSameRig) link.offset = rigid;
+    }
     link_of_model_[m.joint] = static_cast<int>(links_.size());
     if (link_of_clip_[c.joint] < 0) link_of_clip_[c.joint] = static_cast<int>(links_.size());
     links_.push_back(link);
@@ -266,11 +281,36 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig&
   // The joint whose position channels carry the hips.
   for (int j = mapping.hips; j >= 0 && clip_mover_ < 0; j = cs.joints[j].parent)
     if (moves(cs.joints[j])) clip_mover_ = j;
+
+  // The lift: the model's standing ankle height less the clip's, measured on the model's
+  // skeleton (the lower ankle of each sampled frame, its tenth percentile).
+  if (model.ankle_ground > 0.0) {
+    const Poses local = [&] {
+      Poses l(g.frames, cs.size());
+      const Poses sampled = global_to_local(cs, [&] {
+        Poses back = g;
+        for (dquat& q : back.rotations) q = glm::conjugate(up_) * q;
+        for (dvec3& p : back.positions) p = glm::conjugate(up_) * p;
+        return back;
+      }());
+      return sampled;
+    }();
+    std::vector<double> low;
+    Poses model_pose(1, ms.size());
+    for (int f = 0; f < local.frames; ++f) {
+      to_model(&local.rotations[static_cast<std::size_t>(f) * cs.size()], &local.positions[static_cast<std::size_t>(f) * cs.size()],
+               model_pose.rotations.data(), model_pose.positions.data());
+      const Poses mg = forward_kinematics(ms, model_pose);
+      low.push_back(std::min(mg.position(0, model.mapping.left.foot).y, mg.position(0, model.mapping.right.foot).y));
+    }
+    std::sort(low.begin(), low.end());
+    lift_ = model.ankle_ground - low[low.size() / 10];
+  }
 }
 
 void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* out_r, dvec3* out_p) const {
   const Skeleton& cs = clip_skeleton_;
-  const Skeleton& ms = model_.skeleton;
+  const Skeleton& ms = model_->skeleton;
   std::vector<dquat> cg;
   std::vector<dvec3> cp;
   frame_fk(cs, rotations, positions, cg, cp);
@@ -279,12 +319,12 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
   const int M = ms.size();
   std::vector<dquat> mg(static_cast<std::size_t>(M));
   std::vector<dvec3> mp(static_cast<std::size_t>(M));
-  const int hips = model_.mapping.hips;
+  const int hips = model_->mapping.hips;
   for (int m = 0; m < M; ++m) {
     const int parent = ms.joints[m].parent;
     const dquat pg = parent < 0 ? dquat(1, 0, 0, 0) : mg[parent];
     const dvec3 pp = parent < 0 ? dvec3(0.0) : mp[parent];
-    mp[m] = m == hips ? scale_ * cp[mapping_.hips] : pp + pg * ms.joints[m].offset;
+    mp[m] = m == hips ? scale_ * cp[mapping_.hips] + dvec3(0.0, lift_, 0.0) : pp + pg * ms.joints[m].offset;
     const int li = link_of_model_[m];
     if (li < 0) {
       mg[m] = pg * model_rest_local_[m];
@@ -292,7 +332,7 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
       continue;
     }
     const Link& l = links_[li];
-    mg[m] = cg[l.clip] * glm::conjugate(l.offset);
+    mg[m] = cg[l.clip] * l.offset;
     if (l.model_next >= 0) {
       const dvec3 v = chain_vector(ms, m, l.model_next, model_rest_local_.data(), model_offsets_.data());
       mg[m] = arc(mg[m] * v, cp[l.clip_next] - cp[l.clip]) * mg[m];
@@ -314,7 +354,7 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
 
 void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rotations, dvec3* positions) const {
   const Skeleton& cs = clip_skeleton_;
-  const Skeleton& ms = model_.skeleton;
+  const Skeleton& ms = model_->skeleton;
   std::vector<dquat> mg;
   std::vector<dvec3> mp;
   frame_fk(ms, model_r, model_p, mg, mp);
@@ -332,7 +372,7 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
       continue;
     }
     const Link& l = links_[li];
-    g[j] = mg[l.model] * l.offset;
+    g[j] = mg[l.model] * glm::conjugate(l.offset);
     if (l.clip_next >= 0) {
       const dvec3 v = chain_vector(cs, j, l.clip_next, rotations, positions);
       g[j] = arc(g[j] * v, mp[l.model_next] - mp[l.model]) * g[j];
@@ -341,7 +381,7 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
   }
   // The hips' translation: the model's, unscaled, moved into the joint that carries it.
   if (clip_mover_ >= 0) {
-    const dvec3 delta = mp[model_.mapping.hips] / scale_ - p[mapping_.hips];
+    const dvec3 delta = (mp[model_->mapping.hips] - dvec3(0.0, lift_, 0.0)) / scale_ - p[mapping_.hips];
     const int parent = cs.joints[clip_mover_].parent;
     const dquat pg = parent < 0 ? up_ : g[parent];
     positions[clip_mover_] += glm::conjugate(pg) * delta;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
+#include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
 #include "silk/profile.hpp"
 #include "silk/transformer.hpp"
@@ -91,7 +93,25 @@ std::string axis_name(const silk::dvec3& v) {
   return buf;
 }
 
-int cmd_info(const std::vector<std::string>& args) {
+std::string read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw silk::Error(path + ": cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+int cmd_info(const std::vector<std::string>& all_args) {
+  std::vector<std::string> args;
+  std::string mapping_path;
+  for (std::size_t i = 0; i < all_args.size(); ++i) {
+    if (all_args[i] == "--mapping") {
+      if (i + 1 >= all_args.size()) throw UsageError("--mapping needs a value");
+      mapping_path = all_args[++i];
+    } else {
+      args.push_back(all_args[i]);
+    }
+  }
   if (args.size() != 1) throw UsageError("info takes one BVH file");
   const silk::Clip clip = silk::read_bvh_file(args[0]);
   const silk::Skeleton& sk = clip.skeleton;
@@ -107,6 +127,17 @@ int cmd_info(const std::vector<std::string>& args) {
     if (!p.known) std::printf("            %s\n", p.message.c_str());
   } catch (const silk::Error& e) {
     std::printf("profile     none: %s\n", e.what());
+  }
+  try {
+    const silk::BodyMapping m = mapping_path.empty()
+                                    ? silk::map_skeleton(clip)
+                                    : silk::mapping_from_json(read_text_file(mapping_path), mapping_path, clip);
+    std::printf("mapping     up %s, hips forward %s%s\n", axis_name(m.up).c_str(), axis_name(m.forward).c_str(),
+                mapping_path.empty() ? "" : (", from " + mapping_path).c_str());
+    for (const auto& part : m.parts)
+      std::printf("  %-16s %-24s %s\n", part.name.c_str(), sk.joints[part.joint].name.c_str(), part.reason.c_str());
+  } catch (const silk::Error& e) {
+    std::printf("mapping     none, so SILK is off for this clip (interpolation still works): %s\n", e.what());
   }
   std::printf("\n%4s  %-24s %-24s %s\n", "#", "joint", "parent", "channels");
   for (int j = 0; j < sk.size(); ++j) {
@@ -145,7 +176,7 @@ bool same_file(const std::string& a, const std::string& b) {
 }
 
 int cmd_inbetween(const std::vector<std::string>& args) {
-  std::string in, out, keys_text, model_path = default_model(), method_text = "silk";
+  std::string in, out, keys_text, model_path = default_model(), method_text = "silk", mapping_path;
   std::string ik_text = silk::to_string(silk::kDefaultIkMode);
   bool force = false, model_given = false;
   int max_gap = silk::InbetweenOptions{}.max_gap, threads = 1;
@@ -162,6 +193,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
     else if (a == "-o" || a == "--output") out = value();
     else if (a == "--force") force = true;
     else if (a == "--max-gap") max_gap = count_option(a, value());
+    else if (a == "--mapping") mapping_path = value();
     else if (a == "--threads") threads = count_option(a, value()); else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "' for inbetween");
     else if (in.empty()) in = a;
     else throw UsageError("inbetween takes one input clip, found a second: '" + a + "'");
@@ -191,8 +223,12 @@ int cmd_inbetween(const std::vector<std::string>& args) {
     if (!model_given && !fs::exists(model_path))
       throw silk::Error("the shipped model is not at " + model_path + "; pass --model FILE or --method interp");
     model = silk::read_model_file(model_path);
-    silk::check_skeleton_fits(model, clip.skeleton, in);
     options.model = &model;
+  }
+  silk::BodyMapping mapping;
+  if (!mapping_path.empty()) {
+    mapping = silk::mapping_from_json(read_text_file(mapping_path), mapping_path, clip);
+    options.mapping = &mapping;
   }
 
   const auto started = std::chrono::steady_clock::now();
@@ -204,6 +240,8 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   std::printf("method %s%s%s\n", method_text.c_str(),
               options.model ? (" (" + model_path + ", preset " + model.preset + ")").c_str() : "",
               options.model ? (", IK " + ik_text).c_str() : "");
+  if (!result.retargeting.empty())
+    std::printf("%s%s\n", result.retargeting.c_str(), mapping_path.empty() ? " (mapping: silk info)" : (", mapping " + mapping_path).c_str());
   int filled = 0;
   for (const silk::Gap& g : result.gaps) {
     std::printf("  gap %d-%d: %d frames between keys %d and %d\n", g.start_key + 1, g.target - 1, g.length(),

@@ -10,6 +10,17 @@
 //   after    frame b + 1 of the input clip (it gives the target's velocity; the input's frame,
 //            even when it lies in the next gap); past the clip's end, key b again.
 // Frames outside the gaps are returned exactly as they came.
+//
+// A clip of another skeleton or frame rate than the model's (Bandai Namco at 30 fps) reaches
+// it through the mapping (mapping.hpp) and the retargeting (retarget.hpp): each window is
+// sampled at the model's rate on the clip's own time (context and the frame after the target
+// one model frame apart, the gap of b − a clip frames spanning round((b − a) · 30 · frame_time)
+// model frames, stretched by at most half a frame so both keys fall on model frames),
+// retargeted onto the model's skeleton, filled there (network, reconstruction, IK), and each
+// gap frame of the clip is the model's motion at its time, retargeted back. Joints the
+// mapping does not cover follow the interpolation baseline between the keys. Keys are always
+// frames of the clip, and the limits are the model's, in seconds: max_gap model frames is
+// max_gap / 30 s.
 #pragma once
 #include <memory>
 #include <string>
@@ -18,7 +29,9 @@
 
 #include "silk/clip.hpp"
 #include "silk/ik.hpp"
+#include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
+#include "silk/retarget.hpp"
 
 namespace silk {
 
@@ -52,13 +65,31 @@ struct InbetweenOptions {
   // IK after the network (ik.hpp), for Silk only: off, limbs (each limb's end toward the
   // network's predicted position) or limbs+feet (and feet locked during contacts).
   IkMode ik = kDefaultIkMode;
+  // The clip's mapping onto the body parts, for SILK on a skeleton other than the model's:
+  // null to find it (map_skeleton); a given mapping also sends the model's own skeleton
+  // through the retargeting.
+  const BodyMapping* mapping = nullptr;
+  // A retargeting prepared for the clip's skeleton (Retarget), reused across runs instead of
+  // measuring the clip again: the benchmark's windows, the npm package's clip.mapping.
+  std::shared_ptr<const Retarget> retarget;
 };
 
 struct InbetweenResult {
   Clip clip;
   std::vector<Gap> gaps;
   std::vector<bool> filled;  // per frame: true where the clip was in-betweened
+  // How the clip reached the model: empty when it is the model's skeleton at 30 fps, else one
+  // line ("retargeted onto the model's skeleton (scale 0.93), 120 fps resampled to 30").
+  std::string retargeting;
 };
+
+/// True when SILK runs on the clip without retargeting: the model's skeleton at 30 fps.
+bool fits_directly(const SilkModel& model, const Clip& clip);
+
+/// The retargeting of the clip's skeleton onto the model's: `mapping` or, when null, the one
+/// map_skeleton finds. Throws silk::Error saying why SILK cannot run on a skeleton that is
+/// not a humanoid.
+std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip& clip, const BodyMapping* mapping = nullptr);
 
 /// Fills gaps again and again with one method: the network and its buffers are made once, for
 /// the longest gap allowed, so a run allocates nothing for them (an animator moving keys
@@ -94,7 +125,9 @@ class InbetweenSteps {
  public:
   /// Throws silk::Error as Inbetweener's constructor and run() do for the Silk method.
   InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
-                 int max_gap = InbetweenOptions{}.max_gap, IkMode ik = kDefaultIkMode);
+                 int max_gap = InbetweenOptions{}.max_gap, IkMode ik = kDefaultIkMode,
+                 const BodyMapping* mapping = nullptr, std::shared_ptr<const Retarget> retarget = nullptr);
+  ~InbetweenSteps();
 
   bool done() const { return next_ >= result_.gaps.size(); }
   /// The current gap's network input: token_count() rows of the model's d_in floats.
@@ -109,10 +142,16 @@ class InbetweenSteps {
 
  private:
   void prepare();  // the window and tokens of gap next_
+  void take_retargeted_gap();  // the clip's gap frames from the model's window
 
   const SilkModel& model_;
   const Clip& input_;
   SkeletonProfile profile_;
+  // The retargeting path (null for a clip that fits directly): the model's rig, the clip's
+  // retargeting, and the current window's model frames and their step in clip frames.
+  std::shared_ptr<const Retarget> retarget_;
+  int missing_ = 0;
+  double step_ = 1.0;
   IkMode ik_;
   IkRig rig_;
   InbetweenResult result_;

@@ -14,8 +14,11 @@
 // with W the turn of the clip's up axis onto +Y. A limb joint is then swung (the shortest
 // arc) so that its bone points where the other skeleton's does: positions of mapped joints
 // follow the source up to the skeletons' proportions, whatever lies between them (twist
-// joints, extra spine joints), and the hips' translation is scaled by the legs' length.
+// joints, extra spine joints), and the hips' translation is scaled by the legs' length and
+// lifted so that the clip's standing ankles (their tenth-percentile height) stand at the
+// model's (an ankle joint sits 7 cm above the sole in LaFAN1, 11.7 cm in Bandai Namco).
 #pragma once
+#include <memory>
 #include <vector>
 
 #include "silk/clip.hpp"
@@ -30,14 +33,16 @@ struct ModelRig {
   Skeleton skeleton;
   BodyMapping mapping;
   Poses mean;  // one global pose, in root space, from the model's feature means
+  double ankle_ground = 0.0;  // the standing height of its ankles (its profile's), 0 if unknown
 };
 /// Throws silk::Error when the model's skeleton is not a humanoid the mapping finds.
 ModelRig model_rig(const SilkModel& model);
 
 class Retarget {
  public:
-  /// Measures the clip's frames from its motion. `model` must outlive the Retarget.
-  Retarget(const Clip& clip, const BodyMapping& mapping, const ModelRig& model);
+  /// Measures the clip's frames from its motion. The result serves every clip of the same
+  /// skeleton (windows of the clip, other takes of the rig).
+  Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr<const ModelRig> model);
 
   /// One local pose of the clip's skeleton (rotations and positions of every joint) to one
   /// of the model's, in the model's units.
@@ -51,6 +56,8 @@ class Retarget {
   /// Model units per clip unit (the legs' length ratio).
   double scale() const { return scale_; }
   const BodyMapping& mapping() const { return mapping_; }
+  const Skeleton& clip_skeleton() const { return clip_skeleton_; }
+  const ModelRig& model() const { return *model_; }
 
  private:
   struct Link {
@@ -58,8 +65,8 @@ class Retarget {
     int model_next = -1, clip_next = -1;  // the part its bone points to, for the swing (-1: none)
     dquat offset{1, 0, 0, 0};   // O_j: model local axes -> clip local axes
   };
-  const Skeleton& clip_skeleton_;
-  const ModelRig& model_;
+  Skeleton clip_skeleton_;
+  std::shared_ptr<const ModelRig> model_;
   BodyMapping mapping_;
   std::vector<Link> links_;           // in the model's joint order
   std::vector<int> link_of_clip_;     // clip joint -> link index or -1
@@ -68,6 +75,7 @@ class Retarget {
   std::vector<dvec3> model_offsets_;
   dquat up_{1, 0, 0, 0};              // W
   double scale_ = 1.0;
+  double lift_ = 0.0;  // model units the hips rise so the clip's feet stand as the model's do
   int clip_mover_ = -1;               // the clip joint whose position channels move the hips
 };
 
