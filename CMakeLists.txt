@@ -122,6 +122,7 @@ if(SILK_BUILD_BENCH)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE silk_core)
     target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+    target_compile_definitions(${name} PRIVATE SILK_DEFAULT_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/models/silk-small-bandai.safetensors")
   endforeach()
 endif()
 

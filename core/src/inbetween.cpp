@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "silk/baselines.hpp"
 #include "silk/error.hpp"
@@ -162,8 +163,13 @@ Inbetweener::Inbetweener(Inbetweener&&) noexcept = default;
 Inbetweener& Inbetweener::operator=(Inbetweener&&) noexcept = default;
 
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys) {
+  return run(clip, keys, options_.mapping, options_.retarget);
+}
+
+InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys, const BodyMapping* mapping,
+                                 std::shared_ptr<const Retarget> retarget) {
   if (options_.method == InbetweenMethod::Silk) {
-    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, options_.mapping, options_.retarget);
+    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, mapping, std::move(retarget));
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -325,7 +331,8 @@ void InbetweenSteps::take_retargeted_gap() {
     // The interpolation baseline between the keys for what the mapping does not cover.
     const double wf = double(f - gap.start_key) / double(gap.target - gap.start_key);
     for (int j = 0; j < J; ++j) {
-      out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
+      if (!retarget_->covers(j))
+        out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
       out.position(f, j) = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
     }
     retarget_->from_model(mr.data(), mp.data(), &out.rotation(f, 0), &out.position(f, 0));

@@ -15,18 +15,17 @@ namespace {
 
 constexpr double kTiny = 1e-12;
 
-// The shortest-arc rotation taking direction v to direction w; identity when either is zero.
-dquat arc(dvec3 v, dvec3 w) {
-  const double lv = glm::length(v), lw = glm::length(w);
-  if (!(lv > kTiny) || !(lw > kTiny)) return dquat(1, 0, 0, 0);
-  v /= lv, w /= lw;
+// The shortest-arc rotation taking direction v to direction w; identity when either is zero:
+// q = (|v||w| + v·w, v × w) normalised, half the angle between them about v × w.
+dquat arc(const dvec3& v, const dvec3& w) {
+  const double lvw = std::sqrt(glm::dot(v, v) * glm::dot(w, w));
+  if (!(lvw > kTiny)) return dquat(1, 0, 0, 0);
   const double c = glm::dot(v, w);
-  if (c < -1.0 + 1e-12) {  // opposite: half a turn about any perpendicular
-    dvec3 axis = glm::cross(v, std::abs(v.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
+  if (c < (-1.0 + 1e-12) * lvw) {  // opposite: half a turn about any perpendicular
+    const dvec3 axis = glm::cross(v, std::abs(v.x) < 0.6 * std::sqrt(glm::dot(v, v)) ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
     return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
   }
-  // q = (1 + c, v × w) normalised: half the angle between v and w about v × w.
-  return glm::normalize(dquat(1.0 + c, glm::cross(v, w)));
+  return glm::normalize(dquat(lvw + c, glm::cross(v, w)));
 }
 
 // The parts whose frames and swings the retargeting uses, on one skeleton. `primary` runs
@@ -311,14 +310,15 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
 void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* out_r, dvec3* out_p) const {
   const Skeleton& cs = clip_skeleton_;
   const Skeleton& ms = model_->skeleton;
-  std::vector<dquat> cg;
-  std::vector<dvec3> cp;
+  // Scratch per thread: this runs for every frame of every window, and a Retarget is shared.
+  thread_local std::vector<dquat> cg, mg;
+  thread_local std::vector<dvec3> cp, mp;
   frame_fk(cs, rotations, positions, cg, cp);
   for (std::size_t j = 0; j < cg.size(); ++j) cg[j] = up_ * cg[j], cp[j] = up_ * cp[j];
 
   const int M = ms.size();
-  std::vector<dquat> mg(static_cast<std::size_t>(M));
-  std::vector<dvec3> mp(static_cast<std::size_t>(M));
+  mg.resize(static_cast<std::size_t>(M));
+  mp.resize(static_cast<std::size_t>(M));
   const int hips = model_->mapping.hips;
   for (int m = 0; m < M; ++m) {
     const int parent = ms.joints[m].parent;
@@ -355,13 +355,13 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
 void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rotations, dvec3* positions) const {
   const Skeleton& cs = clip_skeleton_;
   const Skeleton& ms = model_->skeleton;
-  std::vector<dquat> mg;
-  std::vector<dvec3> mp;
+  thread_local std::vector<dquat> mg, g;
+  thread_local std::vector<dvec3> mp, p;
   frame_fk(ms, model_r, model_p, mg, mp);
 
   const int J = cs.size();
-  std::vector<dquat> g(static_cast<std::size_t>(J));
-  std::vector<dvec3> p(static_cast<std::size_t>(J));
+  g.resize(static_cast<std::size_t>(J));
+  p.resize(static_cast<std::size_t>(J));
   for (int j = 0; j < J; ++j) {
     const int parent = cs.joints[j].parent;
     const dquat pg = parent < 0 ? up_ : g[parent];

@@ -53,6 +53,9 @@ class Retarget {
   /// receive the result.
   void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
 
+  /// True when the clip's joint follows the model (from_model ignores its input rotation).
+  bool covers(int clip_joint) const { return link_of_clip_[static_cast<std::size_t>(clip_joint)] >= 0; }
+
   /// Model units per clip unit (the legs' length ratio).
   double scale() const { return scale_; }
   const BodyMapping& mapping() const { return mapping_; }
