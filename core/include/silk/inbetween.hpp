@@ -106,6 +106,11 @@ class Inbetweener {
   /// frames of the clip, the clip's skeleton is not the model's, or a gap is longer than
   /// options.max_gap.
   InbetweenResult run(const Clip& clip, const std::vector<int>& keys);
+  /// The same with this run's mapping and retargeting in place of the options' (each null:
+  /// found from the clip, as there): one engine serves clips of many rigs, each with its
+  /// Retarget measured once (the npm package keeps one per clip).
+  InbetweenResult run(const Clip& clip, const std::vector<int>& keys, const BodyMapping* mapping,
+                      std::shared_ptr<const Retarget> retarget);
 
  private:
   struct Network;
