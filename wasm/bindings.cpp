@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <utility>
@@ -24,9 +25,11 @@
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/mapping.hpp"
 #include "silk/metrics.hpp"
 #include "silk/model_file.hpp"
 #include "silk/profile.hpp"
+#include "silk/retarget.hpp"
 
 namespace {
 
@@ -111,13 +114,40 @@ bool has_channel(const silk::Joint& joint, silk::Channel::Kind kind) {
   return false;
 }
 
+std::string axis_name(const silk::dvec3& v) {
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(std::abs(v[k]) - 1.0) < 1e-9) return std::string(v[k] > 0 ? "+" : "-") + "XYZ"[k];
+  char text[96];
+  std::snprintf(text, sizeof text, "(%.3f, %.3f, %.3f)", v.x, v.y, v.z);
+  return text;
+}
+
+val vector3(const silk::dvec3& v) { return typed_array(std::vector<double>{v.x, v.y, v.z}); }
+
+/// The clip's skeleton as a body: its mapping and the retargetings measured from its motion.
+/// Copies of a clip and the clips in-betweened from it share one: their skeleton is the same,
+/// and a Retarget serves every clip of a skeleton, so an animator's re-in-betweens measure the
+/// clip once (docs/retargeting.md). A new mapping starts a new one.
+struct Body {
+  bool looked = false;  // map_skeleton ran (or a mapping was given)
+  std::shared_ptr<const silk::BodyMapping> mapping;  // null: not a humanoid, `error` says why
+  std::string error;
+  std::string given_by;  // where a given mapping came from; empty for the one found
+  struct Measured {
+    std::weak_ptr<const silk::SilkModel> model;
+    std::string mapping_json;  // a run's own mapping (empty: the body's)
+    std::shared_ptr<const silk::Retarget> retarget;  // null: the clip fits the model directly
+  };
+  std::vector<Measured> retargets;  // newest last
+};
+
 /// A clip, with the BVH text it came from (shared by the clips in-betweened from it) so that
 /// toBvh() reprints only the frames that changed and keeps every other byte.
 class ClipHandle {
  public:
   ClipHandle(silk::Clip clip, std::string name, std::shared_ptr<const std::string> source)
       : clip_(std::move(clip)), name_(std::move(name)), source_(std::move(source)),
-        rewrite_(static_cast<std::size_t>(clip_.frames()), false) {
+        rewrite_(static_cast<std::size_t>(clip_.frames()), false), body_(std::make_shared<Body>()) {
     try {
       profile_ = silk::match_profile(clip_.skeleton);
     } catch (const silk::Error& e) {
@@ -211,7 +241,93 @@ class ClipHandle {
 
   ClipHandle copy() const { return *this; }
 
+  /// {mapping, error}: mapping is {parts: [{part, joint, index, reason}], joints: {part:
+  /// joint}, up, upVector, forward, json, givenBy}, or null for a skeleton that is not a
+  /// humanoid, and error then says why.
+  val body() const {
+    return guarded([&] {
+      const silk::BodyMapping* m = body_mapping();
+      val result = val::object();
+      result.set("error", body_->error);
+      result.set("mapping", val::null());
+      if (!m) return result;
+      val parts = val::array(), joints = val::object();
+      for (const silk::BodyMapping::Part& p : m->parts) {
+        const std::string& joint = clip_.skeleton.joints[static_cast<std::size_t>(p.joint)].name;
+        val part = val::object();
+        part.set("part", p.name);
+        part.set("joint", joint);
+        part.set("index", p.joint);
+        part.set("reason", p.reason);
+        parts.call<void>("push", part);
+        joints.set(p.name, joint);
+      }
+      val out = val::object();
+      out.set("parts", parts);
+      out.set("joints", joints);
+      out.set("up", axis_name(m->up));
+      out.set("upVector", vector3(m->up));
+      out.set("forward", vector3(m->forward));
+      out.set("json", silk::mapping_to_json(*m, clip_.skeleton));
+      out.set("givenBy", body_->given_by);
+      result.set("mapping", out);
+      return result;
+    });
+  }
+
+  /// Maps the skeleton as the JSON text says (errors name `source` and the field), or, for
+  /// empty text, as map_skeleton finds it again. Only this clip and what is made from it from
+  /// now on see the change.
+  val set_mapping(const std::string& json, const std::string& source) {
+    return guarded([&] {
+      auto body = std::make_shared<Body>();
+      if (!json.empty()) {
+        body->mapping = std::make_shared<const silk::BodyMapping>(silk::mapping_from_json(json, source, clip_));
+        body->looked = true;
+        body->given_by = source;
+      }
+      body_ = std::move(body);
+      return val(true);
+    });
+  }
+
+  /// The retargeting of this clip onto `model`, measured on first use and kept: null where
+  /// the clip is the model's skeleton at its rate and no mapping was given. `mapping_json`,
+  /// when not empty, is a run's own mapping instead of the clip's. Throws silk::Error for a
+  /// skeleton that is not a humanoid, or a bad mapping.
+  std::shared_ptr<const silk::Retarget> retarget(const std::shared_ptr<const silk::SilkModel>& model,
+                                                 const std::string& mapping_json, const std::string& source) const {
+    auto& list = body_->retargets;
+    list.erase(std::remove_if(list.begin(), list.end(), [](const Body::Measured& m) { return m.model.expired(); }), list.end());
+    for (const Body::Measured& m : list)
+      if (m.model.lock() == model && m.mapping_json == mapping_json) return m.retarget;
+    std::shared_ptr<const silk::Retarget> r;
+    if (!mapping_json.empty()) {
+      const silk::BodyMapping given = silk::mapping_from_json(mapping_json, source, clip_);
+      r = silk::retarget_for(*model, clip_, &given);
+    } else if (!body_->given_by.empty() || !silk::fits_directly(*model, clip_)) {
+      // Without a mapping the core finds none again and says why SILK cannot run.
+      r = silk::retarget_for(*model, clip_, body_mapping());
+    }
+    // A few: a user trying mappings on one clip, or models, each measured once.
+    if (list.size() >= 4) list.erase(list.begin());
+    list.push_back({model, mapping_json, r});
+    return r;
+  }
+
  private:
+  const silk::BodyMapping* body_mapping() const {
+    if (!body_->looked) {
+      body_->looked = true;
+      try {
+        body_->mapping = std::make_shared<const silk::BodyMapping>(silk::map_skeleton(clip_));
+      } catch (const silk::Error& e) {
+        body_->error = e.what();
+      }
+    }
+    return body_->mapping.get();
+  }
+
   void check_pose(silk::Poses& next, int f, int j) const {
     const silk::Joint& joint = clip_.skeleton.joints[static_cast<std::size_t>(j)];
     silk::dquat& q = next.rotation(f, j);
@@ -238,6 +354,7 @@ class ClipHandle {
   std::shared_ptr<const std::string> source_;
   std::vector<bool> rewrite_;
   silk::SkeletonProfile profile_;
+  std::shared_ptr<Body> body_;
 };
 
 val parse_bvh(std::string text, const std::string& name) {
@@ -293,6 +410,7 @@ val result_object(const ClipHandle& input, silk::InbetweenResult&& r, double ms)
   out.set("filled", typed_array(filled));
   out.set("gaps", typed_array(gaps));
   out.set("ms", ms);
+  out.set("retargeting", r.retargeting);
   out.set("clip", val(input.derived(std::move(r.clip), r.filled)));
   return out;
 }
@@ -302,12 +420,17 @@ val result_object(const ClipHandle& input, silk::InbetweenResult&& r, double ms)
 class EngineHandle {
  public:
   EngineHandle(std::shared_ptr<const silk::SilkModel> model, const silk::InbetweenOptions& options)
-      : model_(std::move(model)), inbetweener_(with_model(options, model_.get())) {}
+      : model_(std::move(model)), silk_(options.method == silk::InbetweenMethod::Silk),
+        inbetweener_(with_model(options, model_.get())) {}
 
-  val run(const ClipHandle& clip, const val& keys) {
+  /// `mapping_json`: this run's own mapping (empty: the clip's), SILK only; its errors name
+  /// `mapping_source`.
+  val run(const ClipHandle& clip, const val& keys, const std::string& mapping_json, const std::string& mapping_source) {
     return guarded([&] {
       const auto started = std::chrono::steady_clock::now();
-      silk::InbetweenResult r = inbetweener_.run(clip.clip(), keys_from(keys));
+      std::shared_ptr<const silk::Retarget> retarget;
+      if (model_ && silk_) retarget = clip.retarget(model_, mapping_json, mapping_source);
+      silk::InbetweenResult r = inbetweener_.run(clip.clip(), keys_from(keys), nullptr, std::move(retarget));
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
       return result_object(clip, std::move(r), ms);
     });
@@ -320,6 +443,7 @@ class EngineHandle {
   }
 
   std::shared_ptr<const silk::SilkModel> model_;  // before the inbetweener, which points into it
+  bool silk_;
   silk::Inbetweener inbetweener_;
 };
 
@@ -340,9 +464,9 @@ val create_engine(const val& model, const std::string& method, int max_gap, cons
 class StepsHandle {
  public:
   StepsHandle(std::shared_ptr<const silk::SilkModel> model, const ClipHandle& clip, const std::vector<int>& keys,
-              int max_gap, silk::IkMode ik)
+              int max_gap, silk::IkMode ik, std::shared_ptr<const silk::Retarget> retarget)
       : model_(std::move(model)), input_(std::make_shared<const ClipHandle>(clip)),
-        steps_(*model_, input_->clip(), keys, max_gap, ik),
+        steps_(*model_, input_->clip(), keys, max_gap, ik, nullptr, std::move(retarget)),
         started_(std::chrono::steady_clock::now()) {}
 
   bool done() const { return steps_.done(); }
@@ -372,11 +496,18 @@ class StepsHandle {
   std::chrono::steady_clock::time_point started_;
 };
 
-val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, const std::string& ik) {
+/// `mapping_json`: the run's own mapping (empty: the clip's); its errors name `mapping_source`.
+val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, const std::string& ik,
+                 const std::string& mapping_json, const std::string& mapping_source) {
   return guarded([&] {
-    return val(StepsHandle(model.model, clip, keys_from(keys), max_gap, silk::parse_ik_mode(ik)));
+    const silk::IkMode mode = silk::parse_ik_mode(ik);
+    const std::vector<int> list = keys_from(keys);
+    return val(StepsHandle(model.model, clip, list, max_gap, mode, clip.retarget(model.model, mapping_json, mapping_source)));
   });
 }
+
+/// Whether SILK runs on the clip as it is (the model's skeleton at 30 fps): no retargeting.
+bool fits_directly(const ModelHandle& model, const ClipHandle& clip) { return silk::fits_directly(*model.model, clip.clip()); }
 
 /// The IK settings' names (off, limbs, limbs+feet) and the default one.
 val ik_modes() {
@@ -444,6 +575,7 @@ EMSCRIPTEN_BINDINGS(silk_core) {
   function("parseKeys", &parse_keys);
   function("createEngine", &create_engine);
   function("createSteps", &create_steps);
+  function("fitsDirectly", &fits_directly);
   function("ikModes", &ik_modes);
   function("defaultIkMode", &default_ik_mode);
   function("l2q", &l2q);
@@ -465,6 +597,8 @@ EMSCRIPTEN_BINDINGS(silk_core) {
       .function("globalPoses", &ClipHandle::global_poses)
       .function("setLocal", &ClipHandle::set_local)
       .function("toBvh", &ClipHandle::to_bvh)
+      .function("body", &ClipHandle::body)
+      .function("setMapping", &ClipHandle::set_mapping)
       .function("copy", &ClipHandle::copy);
   class_<ModelHandle>("Model").function("info", &ModelHandle::info);
   class_<EngineHandle>("Engine").function("run", &EngineHandle::run);

@@ -9,6 +9,7 @@ export class Clip {
   #handle;
   #skeleton = null;
   #profile = null;
+  #body = null;
 
   /** @internal Clips come from Silk.parseBvh() and Silk.inbetween(). */
   constructor(core, handle) {
@@ -51,6 +52,43 @@ export class Clip {
     return this.#profile;
   }
 
+  /**
+   * The skeleton as the body parts SILK knows, found from its hierarchy, bone lengths and
+   * motion (or given by setMapping): { parts: [{ part, joint, index, reason }], joints:
+   * { part: joint name }, up ('+Y', ...), upVector, forward (the hips' local axis the body
+   * faces), json (the mapping as setMapping reads it), givenBy ('' when found) }. Null for a
+   * skeleton that is not a humanoid: mappingError says why, and only interpolation and zero
+   * velocity work on it. Frozen.
+   */
+  get mapping() { return this.#mapped().mapping; }
+
+  /** Why the skeleton has no mapping ("no legs: ..."); '' when it has one. */
+  get mappingError() { return this.#mapped().error; }
+
+  /**
+   * Maps the skeleton as given: JSON text or an object such as { hips: 'Hips', spine: [...],
+   * neck, head, left: { clavicle?, upper_arm, forearm, hand, thigh, shin, foot, toe? },
+   * right: {...}, up?: 'y' } (clip.mapping.json is one). null goes back to the mapping found.
+   * Throws an Error naming `source` and the field (mapping: "left.thigh" names 'Thigh', which
+   * is not a joint of the clip). Clips in-betweened from this one keep it.
+   */
+  setMapping(mapping, source = 'mapping') {
+    check(this.#core, this.handle.setMapping(mappingText(mapping), source));
+    this.#body = null;
+  }
+
+  #mapped() {
+    if (!this.#body) {
+      const { mapping, error } = check(this.#core, this.handle.body());
+      if (mapping) {
+        mapping.upVector = Array.from(mapping.upVector);
+        mapping.forward = Array.from(mapping.forward);
+      }
+      this.#body = { mapping: mapping && deepFreeze(mapping), error };
+    }
+    return this.#body;
+  }
+
   /** Float64Array(F·J·4): each joint's rotation relative to its parent. */
   localRotations() { return check(this.#core, this.handle.localRotations()); }
   /** Float64Array(F·J·3): each joint's position in its parent's frame (its OFFSET where it has no position channels). */
@@ -85,4 +123,20 @@ export class Clip {
     release(this, this.#handle);
     this.#handle = null;
   }
+}
+
+/** A mapping as the core reads it: JSON text ('' for none). */
+export function mappingText(mapping) {
+  if (mapping === null || mapping === undefined) return '';
+  if (typeof mapping === 'string') return mapping;
+  if (typeof mapping === 'object') return JSON.stringify(mapping);
+  throw new Error(`a mapping is JSON text or an object, not ${typeof mapping}`);
+}
+
+function deepFreeze(value) {
+  if (value && typeof value === 'object' && !ArrayBuffer.isView(value)) {
+    for (const v of Object.values(value)) deepFreeze(v);
+    Object.freeze(value);
+  }
+  return value;
 }

@@ -22,7 +22,7 @@ export interface CreateSilkOptions {
   onnxUrl?: string | URL;
   /** For 'ort': where ONNX Runtime Web's own .wasm files are served (ort.env.wasm.wasmPaths). */
   ortWasmPaths?: string | Record<string, string>;
-  /** The longest gap SILK fills, in frames (default 120). */
+  /** The longest gap SILK fills, in model frames at 30 fps (default 120, 4 s); silk.limitsFor(clip) gives it in a clip's frames. */
   maxGap?: number;
   /** The core's .wasm, when it is not beside silk.js (a module of its own is made). */
   wasmBinary?: Bytes;
@@ -43,7 +43,7 @@ export interface Skeleton {
 export interface SkeletonProfile {
   /** "lafan1", "bandai-namco", ...; "heuristic" when guessed; "none" when not even the hips were found. */
   readonly name: string;
-  /** True for a built-in profile (a trained model may fit the skeleton). */
+  /** True for a built-in profile (a model may be trained on the skeleton as it is). SILK runs on other humanoids through clip.mapping. */
   readonly known: boolean;
   /** Index of the hip joint (-1 for "none"). */
   readonly hip: number;
@@ -51,6 +51,78 @@ export interface SkeletonProfile {
   readonly forward: Float64Array;
   /** Why no trained model fits, for a profile that is not known. */
   readonly message: string;
+}
+
+/** One body part the model knows and the clip's joint that plays it. */
+export interface MappedPart {
+  /** "hips", "spine 1" ... "spine 4", "neck", "head", "left clavicle", "left upper arm", "left forearm", "left hand", "left thigh", "left shin", "left foot", "left toe", and the same on the right. */
+  readonly part: string;
+  /** The joint's name. */
+  readonly joint: string;
+  /** The joint's index in clip.skeleton. */
+  readonly index: number;
+  /** One line: how it was found ("first of the leg's two longest bones; ..."), or "given by mapping". */
+  readonly reason: string;
+}
+
+/** How a skeleton's joints play the body parts the model knows (see docs/retargeting.md). */
+export interface BodyMapping {
+  /** Every mapped part: hips, the spine chain (1 to 4 joints), neck, head, each side's limbs (clavicle and toe where there are). */
+  readonly parts: readonly MappedPart[];
+  /** Part name -> joint name, e.g. joints['left thigh'] === 'LeftUpLeg'. */
+  readonly joints: Readonly<Record<string, string>>;
+  /** The world's up axis in the clip: '+Y', '-Z', ... */
+  readonly up: string;
+  readonly upVector: readonly [number, number, number];
+  /** The hips' local axis that points where the body faces, measured from the motion. */
+  readonly forward: readonly [number, number, number];
+  /** The mapping as JSON text, in the form setMapping and options.mapping read. */
+  readonly json: string;
+  /** Where a given mapping came from (setMapping's source); '' for the one found. */
+  readonly givenBy: string;
+}
+
+/**
+ * A mapping given by hand: joint names of the clip. clavicle, toe and up are optional; the
+ * body's forward is measured from the motion.
+ */
+export interface MappingSpec {
+  hips: string;
+  /** From the hips up, 1 to 4 joints; the last is the chest the neck and arms hang from. */
+  spine: string[];
+  neck: string;
+  head: string;
+  left: LimbSpec;
+  right: LimbSpec;
+  up?: 'x' | 'y' | 'z' | '-x' | '-y' | '-z';
+}
+
+export interface LimbSpec {
+  clavicle?: string | null;
+  upper_arm: string;
+  forearm: string;
+  hand: string;
+  thigh: string;
+  shin: string;
+  foot: string;
+  toe?: string | null;
+}
+
+/** SILK's limits: in model frames (silk.limits) or in a clip's frames (silk.limitsFor(clip)). */
+export interface Limits {
+  /** Frames per second of the frames below (30 for the model's). */
+  readonly fps: number;
+  /** The frames SILK reads before a gap's first key: 10 model frames, round(10 × fps / 30) of a clip's. */
+  readonly context: number;
+  readonly contextSeconds: number;
+  /** The longest gap SILK fills (silk.maxGap model frames, 4 s by default). */
+  readonly maxGap: number;
+  readonly maxGapSeconds: number;
+}
+
+export interface ClipLimits extends Limits {
+  /** The clip's seconds per frame. */
+  readonly frameTime: number;
 }
 
 export interface Poses {
@@ -68,6 +140,21 @@ export class Clip {
   readonly duration: number;
   readonly skeleton: Skeleton;
   readonly profile: SkeletonProfile;
+  /**
+   * The skeleton as the body parts SILK knows, found from its hierarchy, bone lengths and
+   * motion or given by setMapping (frozen). Null for a skeleton that is not a humanoid:
+   * SILK cannot run on it (interpolation and zero velocity can), mappingError says why.
+   */
+  readonly mapping: BodyMapping | null;
+  /** Why there is no mapping ("no legs: ..."); '' when there is one. */
+  readonly mappingError: string;
+  /**
+   * Maps the skeleton as given (JSON text or an object); null: back to the mapping found.
+   * Throws an Error naming `source` (default 'mapping') and the field, e.g.
+   * `mapping: "left.thigh" names 'Thigh', which is not a joint of the clip`. Clips
+   * in-betweened from this one keep it.
+   */
+  setMapping(mapping: string | MappingSpec | null, source?: string): void;
   /** F·J·4: each joint's rotation relative to its parent. */
   localRotations(): Float64Array;
   /** F·J·3: each joint's position in its parent's frame (its OFFSET without position channels). */
@@ -111,6 +198,11 @@ export interface InbetweenOptions {
   method?: Method;
   /** Default: silk.defaultIk ('limbs+feet', as `silk inbetween`). Ignored by interp and zero. */
   ik?: IkMode;
+  /**
+   * SILK only: this run's mapping of the clip's skeleton (JSON text or an object) instead of
+   * clip.mapping; errors name "options.mapping" and the field.
+   */
+  mapping?: string | MappingSpec;
 }
 
 export interface InbetweenResult {
@@ -122,6 +214,12 @@ export interface InbetweenResult {
   ms: number;
   /** Milliseconds inside the core (with the 'ort' backend: the network included). */
   coreMs: number;
+  /**
+   * How the clip reached the model, for SILK: e.g. "retargeted onto the model's skeleton
+   * (scale 0.932), resampled from 120 fps to 30"; '' for the model's own skeleton at 30 fps
+   * (and for interp and zero).
+   */
+  retargeting: string;
 }
 
 export interface ModelInfo {
@@ -156,10 +254,16 @@ export interface Metrics {
 export class Silk {
   private constructor();
   readonly backend: Backend;
-  /** The longest gap (in frames) SILK fills (createSilk's maxGap); longer gaps are refused. */
+  /** The longest gap SILK fills, in model frames at 30 fps (createSilk's maxGap); longer gaps are refused. */
   readonly maxGap: number;
   /** The loaded model, or null. */
   readonly model: ModelInfo | null;
+  /** SILK's context and longest gap in model frames (30 fps) and seconds (frozen). */
+  readonly limits: Limits;
+  /** The same in the frames of a clip (or of a frame time in seconds): context round(10 × fps / 30), the longest gap the core accepts. */
+  limitsFor(clip: Clip | number): ClipLimits;
+  /** True when SILK runs on the clip without retargeting: the model's own skeleton at 30 fps. */
+  fitsDirectly(clip: Clip): boolean;
   readonly metrics: Metrics;
   /** Every IK setting options.ik takes, in order: ['off', 'limbs', 'limbs+feet'] (frozen). */
   readonly ikModes: readonly IkMode[];

@@ -10,7 +10,7 @@
 // Every clip and the Silk object hold wasm memory: dispose() frees it at once, and it is freed
 // anyway once they are garbage.
 
-import { Clip } from './clip.js';
+import { Clip, mappingText } from './clip.js';
 import { check, loadBytes, loadCore, own, release, resolveUrl } from './core.js';
 
 export { Clip };
@@ -19,6 +19,10 @@ export { Clip };
 export const defaultModelUrl = new URL('../models/silk-small-bandai.safetensors', import.meta.url);
 
 const METHODS = ['silk', 'interp', 'zero'];
+/** The rate the model works at: clips of other rates are resampled to it on their own time. */
+const MODEL_FPS = 30;
+/** What the core's messages call options.mapping. */
+const MAPPING_SOURCE = 'options.mapping';
 
 /**
  * Loads the core and the model.
@@ -28,7 +32,8 @@ const METHODS = ['silk', 'interp', 'zero'];
  *  backend     'wasm' (the core's own engine) or 'ort' (ONNX Runtime Web runs the network)
  *  onnxBytes, onnxUrl  the same model as .onnx, for 'ort' (default: modelUrl with .onnx)
  *  ortWasmPaths  where ONNX Runtime Web's own .wasm files are served, when not beside it
- *  maxGap      the longest gap SILK fills (default 120 frames)
+ *  maxGap      the longest gap SILK fills (default 120 model frames, 4 s: silk.limitsFor(clip)
+ *              gives it in a clip's frames)
  *  wasmBinary, wasmUrl  where the core's .wasm comes from (default: beside this file)
  */
 export async function createSilk(options = {}) {
@@ -92,11 +97,18 @@ export class Silk {
     this.#network = network;
     this.#maxGap = maxGap;
     this.backend = backend;
-    /** The longest gap (in frames) SILK fills; longer gaps are refused with a message. */
+    /** The longest gap SILK fills, in model frames (30 fps); longer gaps are refused with a message. */
     this.maxGap = maxGap;
     /** The model's description ({ preset, profile, joints, context, velocityMode, ... }), or null. */
     const info = model?.info();
     this.model = info ? Object.freeze({ ...info, training: JSON.parse(info.training) }) : null;
+    const context = this.model?.context ?? 10;
+    /**
+     * SILK's limits on the model's time: { fps: 30, context, contextSeconds, maxGap,
+     * maxGapSeconds } (context and maxGap in model frames). limitsFor(clip) gives them in a
+     * clip's frames.
+     */
+    this.limits = Object.freeze({ fps: MODEL_FPS, context, contextSeconds: context / MODEL_FPS, maxGap, maxGapSeconds: maxGap / MODEL_FPS });
     /**
      * The IK settings of options.ik, in order: 'off' (the network alone), 'limbs' (each arm
      * and leg reaches toward the network's predicted positions), 'limbs+feet' (and feet held
@@ -121,6 +133,33 @@ export class Silk {
     return new Clip(this.#core, check(this.#core, this.#core.parseBvh(text, name)));
   }
 
+  /**
+   * SILK's limits in the frames of a clip (or of a frame time in seconds): { fps, frameTime,
+   * context, contextSeconds, maxGap, maxGapSeconds }. context is the model's context on the
+   * clip's time, round(10 × fps / 30) frames (1/3 s); maxGap the longest gap, in the clip's
+   * frames, that spans at most silk.maxGap model frames (the core's own test: a gap between
+   * keys a and b spans round((b − a) × 30 / fps) − 1).
+   */
+  limitsFor(clip) {
+    const frameTime = typeof clip === 'number' ? clip : clip.frameTime;
+    if (!(frameTime > 0) || !Number.isFinite(frameTime)) throw new Error(`a frame time of ${frameTime} s has no frames per second`);
+    const rate = frameTime * MODEL_FPS, limit = this.maxGap;  // model frames per clip frame
+    const spans = (g) => Math.round((g + 1) * rate) - 1;
+    let maxGap = Math.max(0, Math.floor((limit + 1.5) / rate) - 1);
+    while (maxGap > 0 && spans(maxGap) > limit) --maxGap;
+    while (spans(maxGap + 1) <= limit) ++maxGap;
+    const context = Math.max(1, Math.round(this.limits.context / rate));
+    return Object.freeze({ fps: 1 / frameTime, frameTime, context, contextSeconds: context * frameTime, maxGap, maxGapSeconds: maxGap * frameTime });
+  }
+
+  /**
+   * True when SILK runs on the clip as it is: the model's own skeleton at 30 fps. Any other
+   * humanoid is retargeted onto the model's skeleton and resampled (result.retargeting says how).
+   */
+  fitsDirectly(clip) {
+    return !!this.#model && this.#core.fitsDirectly(this.#model, clip.handle);
+  }
+
   /** Keys such as "0-9,40,80" as an Int32Array of frames; throws naming the bad item. */
   parseKeys(text, frames) {
     return check(this.#core, this.#core.parseKeys(text, frames));
@@ -130,9 +169,14 @@ export class Silk {
    * Fills every gap between consecutive keys (frame numbers, increasing: an array, an
    * Int32Array or text such as "0-9,40,80"). Resolves to { clip, filled, gaps, ms }: the new
    * clip, a Uint8Array with 1 at each in-betweened frame, the gaps as { startKey, target,
-   * length }, and the milliseconds it took. options.method: 'silk' (default), 'interp' or 'zero'.
-   * options.ik (silk only): one of silk.ikModes, 'off', 'limbs' or 'limbs+feet' (default
-   * silk.defaultIk, 'limbs+feet', as silk inbetween).
+   * length }, and the milliseconds it took, and retargeting: how the clip reached the model
+   * ("retargeted onto the model's skeleton (scale 0.932), resampled from 120 fps to 30"; ''
+   * for the model's own skeleton at 30 fps). options.method: 'silk' (default), 'interp' or
+   * 'zero'. options.ik (silk only): one of silk.ikModes, 'off', 'limbs' or 'limbs+feet'
+   * (default silk.defaultIk, 'limbs+feet', as silk inbetween). options.mapping (silk only):
+   * this run's mapping of the skeleton (JSON text or an object, as clip.setMapping takes) in
+   * place of clip.mapping. SILK runs on any humanoid; the retargeting is measured once per
+   * clip (and mapping) and reused by every run on it.
    */
   async inbetween(clip, keys, options = {}) {
     const method = options.method ?? 'silk';
@@ -140,7 +184,8 @@ export class Silk {
     const ik = this.#ik(options);
     const started = performance.now();
     const core = this.#core;
-    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap, ik));
+    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap, ik,
+      mappingText(options.mapping), MAPPING_SOURCE));
     try {
       while (!steps.done()) check(core, steps.apply(await this.#network.run(steps.tokens(), steps.tokenCount())));
       return this.#result(check(core, steps.result()), started);
@@ -156,7 +201,8 @@ export class Silk {
     if (method === 'silk' && this.#network) throw new Error("the 'ort' backend runs its network asynchronously: use inbetween()");
     const ik = this.#ik(options);
     const started = performance.now();
-    const result = check(this.#core, this.#engine(method, ik).run(clip.handle, this.#keys(clip, keys)));
+    const mapping = method === 'silk' ? mappingText(options.mapping) : '';
+    const result = check(this.#core, this.#engine(method, ik).run(clip.handle, this.#keys(clip, keys), mapping, MAPPING_SOURCE));
     return this.#result(result, started);
   }
 
@@ -196,9 +242,9 @@ export class Silk {
     return typeof keys === 'string' ? this.parseKeys(keys, clip.frames) : Int32Array.from(keys);
   }
 
-  #result({ clip, filled, gaps, ms }, started) {
+  #result({ clip, filled, gaps, ms, retargeting }, started) {
     const list = [];
     for (let i = 0; i < gaps.length; i += 2) list.push({ startKey: gaps[i], target: gaps[i + 1], length: gaps[i + 1] - gaps[i] - 1 });
-    return { clip: new Clip(this.#core, clip), filled, gaps: list, ms: performance.now() - started, coreMs: ms };
+    return { clip: new Clip(this.#core, clip), filled, gaps: list, ms: performance.now() - started, coreMs: ms, retargeting };
   }
 }

@@ -8,6 +8,8 @@ import { fileURLToPath } from 'node:url';
 export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
 export const silkCli = process.env.SILK_CLI ?? path.join(root, 'build/release/silk');
 export const shippedModel = path.join(root, 'models/silk-small-bandai');
+/** The shared motion capture beside the project (read-only): CMU, LaFAN1 excerpts, Bandai Namco. */
+export const sharedData = process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data');
 
 /** Runs the silk CLI; returns stdout, throws with stderr on a non-zero exit. */
 export function silk(...args) {

@@ -196,7 +196,7 @@ test('bad keys, methods and skeletons are refused with the core\'s messages', ()
   assert.throws(() => silk.inbetweenSync(clip, '0-9,200'), /190 frames; SILK fills at most 120/);
   assert.throws(() => silk.inbetweenSync(clip, '0-9,20', { method: 'cubic' }), /unknown method 'cubic'/);
   const other = silk.parseBvh(twoJointBvh([[0, 90, 0, 0, 0, 0, 0, 0, 0], [1, 90, 0, 0, 0, 0, 0, 0, 0], [2, 90, 0, 0, 0, 0, 0, 0, 0]]), 'two.bvh');
-  assert.throws(() => silk.inbetweenSync(other, '0,2'), /the clip/);
+  assert.throws(() => silk.inbetweenSync(other, '0,2'), /^Error: SILK cannot run on this clip's skeleton: not a humanoid: .*\(interpolation and zero velocity still work\)$/);
   assert.equal(silk.inbetweenSync(other, '0,2', { method: 'interp' }).gaps.length, 1);  // interpolation needs no model
 });
 
