@@ -1,8 +1,9 @@
 // The web app (web/app/) end to end in Debian's Chromium (headless, software WebGL): the sample
 // renders; a Bandai Namco test take uploaded through the file picker gets keys set on the
 // timeline, SILK's in-between differs from interpolation, and the downloaded BVH parses in the
-// core (Node side); drag-and-drop loads a file; a malformed file and an unknown skeleton give
-// messages and leave the page working; a 200 MiB file, a binary file and a million tiny frames
+// core (Node side); drag-and-drop loads a file; a malformed file and a skeleton that is not a
+// humanoid give messages and leave the page working; a CMU take at 120 fps gets SILK, with its
+// mapping, its resampling and its keys and limits on its own time; a 200 MiB file, a binary file and a million tiny frames
 // each give a clear message while the page's thread is never blocked for more than 100 ms.
 // Screenshots go to build/browser-artifacts/.
 //
@@ -18,6 +19,7 @@ import { open, openApp, root, screenshot } from './browser.mjs';
 
 const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
 const malformed = path.join(root, 'tests/data/malformed/non_numeric.bvh');
+const cmuTake = path.join(process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data'), 'cmu/131_01.bvh');
 let env, page, silk, tmp;
 
 before(async () => {
@@ -204,8 +206,8 @@ test('keys the model cannot use are explained', async () => {
   await idle();
   const s = await state();
   const texts = s.messages.map((m) => `${m.level}: ${m.text}`).join('\n');
-  assert.match(texts, /warn: The gap 3→40 \(36 frames\) has only 4 frames up to its first key; SILK reads 10 context frames/);
-  assert.match(texts, /error: The gap 40→200 \(159 frames\) is longer than 120 frames, the most SILK fills: it stays as in the take/);
+  assert.match(texts, /warn: The gap 3→40 \(36 frames, 1\.2 s\) has only 4 frames up to its first key; SILK reads 10 context frames \(0\.33 s\)/);
+  assert.match(texts, /error: The gap 40→200 \(159 frames, 5\.3 s\) is longer than 120 frames \(4 s\), the most SILK fills: it stays as in the take/);
   assert.deepEqual(s.result.gaps, [{ startKey: 3, target: 40, length: 36 }]);
   await screenshot(page, 'unusable-keys');
   await page.evaluate(() => window.silkApp.setKeys('0-9,40'));
@@ -231,6 +233,60 @@ test('an unknown skeleton: interpolation only, with a message; drag-and-drop loa
   assert.equal(s.result.method, 'interp');
   assert.ok(await page.isDisabled('input[name=method][value=silk]'));
   await screenshot(page, 'unknown-skeleton');
+});
+
+test('a CMU take at 120 fps gets SILK: the mapping, the resampling, keys and limits on its own time', async () => {
+  assert.ok(fs.existsSync(cmuTake), `${cmuTake} is missing (SILK_SHARED_DATA)`);
+  await upload(cmuTake);
+  const s = await state();
+  assert.equal(s.clip.name, '131_01.bvh');
+  assert.equal(s.clip.fits, true);
+  assert.equal(s.clip.direct, false);
+  assert.equal(s.method, 'silk', 'back to SILK after the stick figure\'s interpolation');
+  assert.equal(await page.isDisabled('input[name=method][value=silk]'), false);
+  const notes = s.messages.map((m) => `${m.level}: ${m.text}`).join('\n');
+  assert.match(notes, /info: SILK is on for this clip: its skeleton is mapped onto the model's \(22 body parts\) and retargeted, resampled from 120 fps to 30\./);
+  // Keys a second apart and 1/3 s of context, in the take's frames.
+  assert.equal(s.keys, '0-39,160,320,480,640,800,960');
+  assert.match(s.limits, /^SILK reads 40 context frames \(0\.33 s\) and fills gaps of up to 485 frames \(4\.04 s\) at 120 fps\.$/);
+  assert.equal(s.result.method, 'silk');
+  assert.deepEqual(s.result.gaps.map((g) => [g.startKey, g.target]), [[39, 160], [160, 320], [320, 480], [480, 640], [640, 800], [800, 960]]);
+  assert.match(s.result.retargeting, /^retargeted onto the model's skeleton \(scale \d+(\.\d+)?\), resampled from 120 fps to 30$/);
+  assert.equal(s.retargeting, `SILK: ${s.result.retargeting}.`);
+  assert.match(await page.textContent('#status'), /^SILK: 915 frames in 6 gaps, /);
+  assert.ok(!s.messages.some((m) => m.level === 'error'), notes);
+  // The mapping: part → joint, with the reason.
+  assert.equal(s.clip.mapping['left thigh'], 'LeftHip');
+  assert.match(await page.textContent('#mapping-summary'), /^mapping: 22 body parts, up \+Y$/);
+  await page.click('#mapping-summary');
+  const rows = await page.$$eval('#mapping-parts li', (list) => list.map((li) => ({ text: li.textContent, visible: li.offsetHeight > 0 })));
+  assert.equal(rows.length, 22);
+  assert.ok(rows.every((r) => r.visible));
+  assert.ok(rows.some((r) => /^left thigh → LeftHipfirst of the leg's two longest bones/.test(r.text)), JSON.stringify(rows));
+  await screenshot(page, 'cmu-120fps');
+  await page.click('#mapping-summary');
+
+  // The download: the keys and what lies past the last one are the take's bytes, the gaps new.
+  const bvh = await download();
+  assert.equal(bvh.name, '131_01-silk.bvh');
+  const lines = (t) => t.split('\n').slice(t.split('\n').findIndex((l) => l.startsWith('Frame Time:')) + 1);
+  const take = lines(fs.readFileSync(cmuTake, 'utf8')), ours = lines(bvh.text);
+  assert.equal(ours.length, take.length);
+  const keys = new Set([...Array(40).keys(), 160, 320, 480, 640, 800, 960]);
+  for (let f = 0; f < 994; ++f) {
+    if (f > 39 && f < 960 && !keys.has(f)) assert.notEqual(ours[f], take[f], `frame ${f} is in-betweened`);
+    else assert.equal(ours[f], take[f], `frame ${f} is the take's`);
+  }
+  const filled = silk.parseBvh(bvh.text, bvh.name);
+  assert.ok(filled.globalPositions().every(Number.isFinite));
+
+  // A gap past 4 s at 120 fps is refused in the take's frames and in seconds.
+  await page.evaluate(() => window.silkApp.setKeys('0-39,600'));
+  await idle();
+  const long = await state();
+  assert.ok(long.messages.some((m) => m.level === 'error' &&
+    /^The gap 39→600 \(560 frames, 4\.67 s\) is longer than 485 frames \(4\.04 s\), the most SILK fills/.test(m.text)), JSON.stringify(long.messages));
+  assert.deepEqual(env.errors, []);
 });
 
 test('limits: a 200 MiB file, a binary file and a million tiny frames never block the page', async () => {

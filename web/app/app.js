@@ -7,7 +7,7 @@ import { Player } from './player.js';
 import { Timeline } from './timeline.js';
 import { Viewer } from './viewer.js';
 import { CoreWorker } from './worker-client.js';
-import { defaultKeys, formatKeys, keyList, parseKeyText, planGaps } from './plan.js';
+import { defaultKeys, formatKeys, keyList, parseKeyText, planGaps, seconds } from './plan.js';
 
 const $ = (id) => document.getElementById(id);
 const SAMPLES = ['dataset-2_walk_normal_001.bvh', 'dataset-2_walk_normal_002.bvh', 'dataset-2_walk_normal_003.bvh',
@@ -87,19 +87,22 @@ async function load(source, label) {
   state.clip = clip;
   state.source = { source, label };
   state.result = null;
-  state.flags = defaultKeys(clip.frames, state.core.context);
+  clip.limits ??= { fps: clip.frameTime > 0 ? 1 / clip.frameTime : 30, context: state.core.context, maxGap: state.core.maxGap };
+  state.flags = defaultKeys(clip.frames, clip.limits.context, clip.limits.fps);
   const notes = [];
   const silkRadio = document.querySelector('input[name=method][value=silk]');
   silkRadio.disabled = !clip.fits;
   if (!clip.fits) {
     notes.push({ level: 'warn', text: clip.fitMessage });
     if (state.method === 'silk') setMethod('interp');
-  } else if (state.method !== 'silk' && state.autoSwitched) {
-    setMethod('silk');
+  } else {
+    notes.push({ level: 'info', text: `SILK is on for this clip: ${howSilkReads(clip)}.` });
+    if (state.method !== 'silk' && state.autoSwitched) setMethod('silk');
   }
   messages.set('file', notes);
-  const fps = clip.frameTime > 0 ? Math.round(1 / clip.frameTime) : '?';
-  $('clip-info').textContent = `${clip.name}: ${clip.frames} frames at ${fps} fps, ${clip.names.length} joints (${clip.profile.name})`;
+  const fps = clip.frameTime > 0 ? fpsText(1 / clip.frameTime) : '?';
+  $('clip-info').textContent = `${clip.name}: ${clip.frames} frames at ${fps} fps, ${clip.names.length} joints`;
+  showSkeleton(clip);
   viewer.setClip(clip);
   $('scrub').max = String(clip.frames - 1);
   player.setClip(clip.frames, clip.frameTime);
@@ -109,6 +112,55 @@ async function load(source, label) {
   await nextPaint();
   keysChanged();
   return true;
+}
+
+const fpsText = (fps) => String(Number(fps.toFixed(fps < 10 ? 2 : 1)));
+
+/** How SILK reaches the clip, before a run says so itself (result.retargeting). */
+function howSilkReads(clip) {
+  if (clip.direct) return "the model's own skeleton at 30 fps, read as it is";
+  const fps = clip.limits.fps, resampled = Math.abs(fps - 30) > 0.03 ? `, resampled from ${fpsText(fps)} fps to 30` : '';
+  return `its skeleton is mapped onto the model's (${clip.mapping.parts.length} body parts) and retargeted${resampled}`;
+}
+
+/** The Skeleton box: SILK's limits in the clip's frames and seconds, how it is retargeted, and the mapping. */
+function showSkeleton(clip) {
+  const { fps, context, maxGap } = clip.limits;
+  $('limits').textContent = clip.fits
+    ? `SILK reads ${context} context frames (${seconds(context / fps)}) and fills gaps of up to ${maxGap} frames (${seconds(maxGap / fps)}) at ${fpsText(fps)} fps.`
+    : 'SILK is off: no limits.';
+  showRetargeting();
+  const list = $('mapping-parts');
+  if (!clip.mapping) {
+    $('mapping-summary').textContent = 'not a humanoid';
+    const li = document.createElement('li');
+    li.textContent = clip.mappingError;
+    list.replaceChildren(li);
+    return;
+  }
+  const by = clip.mapping.givenBy ? `, given by ${clip.mapping.givenBy}` : '';
+  $('mapping-summary').textContent = `mapping: ${clip.mapping.parts.length} body parts, up ${clip.mapping.up}${by}`;
+  list.replaceChildren(...clip.mapping.parts.map(({ part, joint, reason }) => {
+    const li = document.createElement('li');
+    const name = document.createElement('b'), why = document.createElement('span');
+    name.textContent = part;
+    why.className = 'reason';
+    why.textContent = reason;
+    li.append(name, ` → ${joint}`, why);
+    li.title = reason;
+    return li;
+  }));
+}
+
+/** The last SILK run's own line once there is one; before, what it will do. */
+function showRetargeting() {
+  const clip = state.clip, r = state.result;
+  let text = '';
+  if (clip?.fits) {
+    if (r?.method !== 'silk') text = `SILK: ${howSilkReads(clip)}.`;
+    else text = r.retargeting ? `SILK: ${r.retargeting}.` : "SILK: the model's own skeleton at 30 fps, no retargeting.";
+  }
+  $('retargeting').textContent = text;
 }
 
 async function recover(message) {
@@ -141,8 +193,8 @@ function keysChanged() {
 
 function replan() {
   if (!state.clip) return;
-  const { context, maxGap } = state.core;
-  state.plan = planGaps(state.keys, state.clip.frames, { method: state.method, context, maxGap });
+  const { context, maxGap, fps } = state.clip.limits;
+  state.plan = planGaps(state.keys, state.clip.frames, { method: state.method, context, maxGap, fps });
   messages.set('keys', state.plan.issues);
   timeline.set({ frames: state.clip.frames, keys: state.keys, gaps: state.plan.gaps, filled: state.result?.filled ?? null, frame: player.frame });
 }
@@ -192,6 +244,7 @@ async function run() {
     r.endToEndMs = (await viewer.rendered()) - started;  // the new pose is drawn
     state.result = r;
     state.runs += 1;
+    showRetargeting();
     const frames = r.gaps.reduce((n, g) => n + g.length, 0);
     const status = $('status');
     status.dataset.ms = r.ms.toFixed(2);
@@ -261,7 +314,7 @@ $('keys').addEventListener('change', () => {
   }
   keysChanged();
 });
-$('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.core.context))));
+$('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.clip.limits.context, state.clip.limits.fps))));
 $('keys-clear').addEventListener('click', () => editKeys((flags) => flags.fill(0)));
 $('download').addEventListener('click', download);
 $('play').addEventListener('click', () => player.toggle());
@@ -305,9 +358,12 @@ window.silkApp = {
   ready,
   idle,
   state: () => ({
-    clip: state.clip && { name: state.clip.name, frames: state.clip.frames, joints: state.clip.names.length, fits: state.clip.fits },
+    clip: state.clip && { name: state.clip.name, frames: state.clip.frames, joints: state.clip.names.length, fits: state.clip.fits,
+      direct: state.clip.direct, limits: state.clip.limits, mappingError: state.clip.mappingError,
+      mapping: state.clip.mapping && Object.fromEntries(state.clip.mapping.parts.map((p) => [p.part, p.joint])) },
+    retargeting: $('retargeting').textContent, limits: $('limits').textContent,
     keys: $('keys').value, method: state.method, ikModes: state.core?.ikModes ?? null, runs: state.runs,
-    result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps },
+    result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps, retargeting: state.result.retargeting },
     gaps: state.plan.gaps, messages: [...document.querySelectorAll('#messages li')].map((li) => ({ level: li.dataset.level, text: li.textContent })),
   }),
   pixelStats: () => viewer.pixelStats(),

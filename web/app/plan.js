@@ -42,15 +42,30 @@ export function parseKeyText(text, frames) {
   return flags;
 }
 
-/** Default keys of a clip: the first 10 frames as context, then a key every 40 frames (at most ~600 frames in). */
-export function defaultKeys(frames, context = 10) {
+/**
+ * Default keys of a clip of `fps` frames per second: its first `context` frames as SILK's
+ * context (10 model frames, 1/3 s), then a key every 4/3 s, so that the first gap lasts 1 s,
+ * up to ~21 s in. On the clip's time, so that a 120 fps take gets the keys a 30 fps one does.
+ */
+export function defaultKeys(frames, context = 10, fps = 30) {
   const flags = new Uint8Array(frames);
+  const step = Math.max(2, Math.round((40 * fps) / 30)), end = Math.round((640 * fps) / 30) + 1;
   flags.fill(1, 0, Math.min(context, frames));
-  for (let f = 40; f < Math.min(frames, 641); f += 40) flags[f] = 1;
+  for (let f = step; f < Math.min(frames, end); f += step) flags[f] = 1;
   return flags;
 }
 
 const range = (a, b) => (a === b ? `${a}` : `${a}–${b}`);
+
+/** Seconds as the page writes them: "4 s", "0.33 s", "1.3 s". */
+export function seconds(s) {
+  return `${Number(s.toPrecision(s >= 1 ? 3 : 2))} s`;
+}
+
+/** `n` frames and their duration: "120 frames, 4 s". */
+function frameSpan(n, fps) {
+  return `${n} frame${n === 1 ? '' : 's'}, ${seconds(n / fps)}`;
+}
 
 /**
  * What the in-between of `keys` (increasing frame numbers) will do: { gaps, issues, filled }.
@@ -58,9 +73,11 @@ const range = (a, b) => (a === b ? `${a}` : `${a}–${b}`);
  * usable (it stays as in the take) and says why. issues: { level: 'error' | 'warn' | 'info',
  * text, gap? } for the page. filled: how many frames will be generated.
  *   method   'silk', 'interp' or 'zero'; only SILK has the limits below
- *   context  the model's context frames (10); maxGap the longest gap SILK fills (120)
+ *   context  SILK's context in the clip's frames (10 model frames: round(10 × fps / 30));
+ *   maxGap   the longest gap SILK fills, in the clip's frames (silk.limitsFor(clip))
+ *   fps      the clip's frames per second, for the seconds the messages give
  */
-export function planGaps(keys, frames, { method = 'silk', context = 10, maxGap = 120 } = {}) {
+export function planGaps(keys, frames, { method = 'silk', context = 10, maxGap = 120, fps = 30 } = {}) {
   const gaps = [], issues = [];
   if (keys.length < 2) {
     issues.push({ level: 'info', text: keys.length ? 'One key: click another frame to make a gap to fill.' : 'No keys: click frames on the timeline (or drag over a range) to make keys.' });
@@ -83,11 +100,12 @@ export function planGaps(keys, frames, { method = 'silk', context = 10, maxGap =
     return true;  // a key (or a frame between adjacent keys, i.e. a key)
   };
   for (const g of gaps) {
-    const name = `gap ${g.startKey}→${g.target} (${g.length} frame${g.length === 1 ? '' : 's'})`;
+    const name = `gap ${g.startKey}→${g.target} (${frameSpan(g.length, fps)})`;
     if (method === 'silk' && g.length > maxGap) {
       g.usable = false;
-      g.reason = `longer than ${maxGap}, the most SILK fills`;
-      issues.push({ level: 'error', gap: g, text: `The ${name} is longer than ${maxGap} frames, the most SILK fills: it stays as in the take. Add a key inside it, or use interpolation.` });
+      const limit = `${maxGap} frames (${seconds(maxGap / fps)})`;
+      g.reason = `longer than ${limit}, the most SILK fills`;
+      issues.push({ level: 'error', gap: g, text: `The ${name} is longer than ${limit}, the most SILK fills: it stays as in the take. Add a key inside it, or use interpolation.` });
       continue;
     }
     filled += g.length;
@@ -95,7 +113,7 @@ export function planGaps(keys, frames, { method = 'silk', context = 10, maxGap =
     const first = g.startKey - context + 1;
     if (first < 0) {
       g.reason = `only ${g.startKey + 1} context frames`;
-      issues.push({ level: 'warn', gap: g, text: `The ${name} has only ${g.startKey + 1} frame${g.startKey ? 's' : ''} up to its first key; SILK reads ${context} context frames, so frame 0 stands in for the ${-first} missing.` });
+      issues.push({ level: 'warn', gap: g, text: `The ${name} has only ${g.startKey + 1} frame${g.startKey ? 's' : ''} up to its first key; SILK reads ${context} context frames (${seconds(context / fps)}), so frame 0 stands in for the ${-first} missing.` });
     }
     const unknown = [];
     for (let f = Math.max(0, first); f < g.startKey; ++f) if (!known(f, g.startKey)) unknown.push(f);

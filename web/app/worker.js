@@ -3,9 +3,9 @@
 // parses them, in-betweens, runs the forward kinematics for display and writes the BVH.
 //
 // Requests { id, type, ...args }; replies { id, ok: true, result } or { id, ok: false, error }.
-//   init    { modelUrl? }                   -> { model, maxGap, context, ikModes, defaultIk }
+//   init    { modelUrl? }                   -> { model, maxGap, context, limits, ikModes, defaultIk }
 //   load    { file } | { url, name } | { text, name } -> the clip for display (see describe())
-//   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, ms, coreMs }
+//   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, ms, coreMs, retargeting }
 //   bvh     {}                              -> { name, blob }: the result (or the take) as BVH
 import { createSilk } from '../silk.js';
 import { checkSize, checkText } from './limits.js';
@@ -19,6 +19,8 @@ const handlers = {
       model: silk.model && { source: silk.model.source, preset: silk.model.preset, profile: silk.model.profile, joints: silk.model.joints, context: silk.model.context },
       maxGap: silk.maxGap,
       context: silk.model?.context ?? 10,
+      // In model frames (30 fps) and seconds; a clip's own are in its description.
+      limits: silk.limits ? { ...silk.limits } : null,
       ikModes: Array.isArray(silk.ikModes) ? [...silk.ikModes] : null,
       defaultIk: typeof silk.defaultIk === 'string' ? silk.defaultIk : null,
     };
@@ -48,14 +50,14 @@ const handlers = {
     const options = { method };
     // IK is a SILK setting, and only where this version of the package has it (silk.ikModes).
     if (method === 'silk' && ik && Array.isArray(silk.ikModes) && silk.ikModes.includes(ik)) options.ik = ik;
-    const { clip: filledClip, filled, gaps, coreMs } = await fill(Int32Array.from(keys), options);
+    const { clip: filledClip, filled, gaps, coreMs, retargeting = '' } = await fill(Int32Array.from(keys), options);
     const coreDone = performance.now();
     result?.dispose();
     result = filledClip;
     resultMethod = method;
     const positions = Float32Array.from(result.globalPositions());
     const flags = Uint8Array.from(filled);  // a copy of our own: transferring must never touch the core's memory
-    const reply = { positions, filled: flags, gaps, coreMs, ms: coreDone - t0, totalMs: performance.now() - t0, method };
+    const reply = { positions, filled: flags, gaps, coreMs, ms: coreDone - t0, totalMs: performance.now() - t0, method, retargeting };
     return transfer(reply, [positions.buffer, flags.buffer]);
   },
 
@@ -86,15 +88,17 @@ async function readSource({ file, url, name, text }) {
 }
 
 /**
- * The in-between of every gap the method can fill. SILK refuses a gap longer than silk.maxGap:
- * the keys are cut there into runs that are in-betweened one by one, and the long gap keeps
- * the take's frames (the page has said why).
+ * The in-between of every gap the method can fill. SILK refuses a gap longer than its limit
+ * (silk.maxGap model frames, in the clip's frames from limitsFor): the keys are cut there into
+ * runs that are in-betweened one by one, and the long gap keeps the take's frames (the page
+ * has said why).
  */
 async function fill(keys, options) {
   const runs = [];
+  const maxGap = clipLimits(clip).maxGap;
   let start = 0;
   for (let i = 1; i <= keys.length; ++i) {
-    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > silk.maxGap)) {
+    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > maxGap)) {
       if (i - start >= 2) runs.push(keys.subarray(start, i));
       start = i;
     }
@@ -105,7 +109,7 @@ async function fill(keys, options) {
   const rotations = merged.localRotations(), positions = merged.localPositions();
   const filled = new Uint8Array(clip.frames), gaps = [];
   const J = clip.skeleton.names.length;
-  let coreMs = 0;
+  let coreMs = 0, retargeting = '';
   for (const run of runs) {
     const part = await silk.inbetween(clip, run, options);
     const r = part.clip.localRotations(), p = part.clip.localPositions();
@@ -115,13 +119,24 @@ async function fill(keys, options) {
     for (let f = a; f < b; ++f) filled[f] |= part.filled[f];
     gaps.push(...part.gaps);
     coreMs += part.coreMs;
+    retargeting ||= part.retargeting ?? '';
     part.clip.dispose();
   }
   merged.setLocal(rotations, positions);
-  return { clip: merged, filled, gaps, coreMs };
+  return { clip: merged, filled, gaps, coreMs, retargeting };
 }
 
-/** What the page draws: joints, parents, world positions (Float32Array F·J·3), bounds, and whether the model fits. */
+/** SILK's limits in the clip's frames; a package without limitsFor has them in model frames only. */
+function clipLimits(c) {
+  if (typeof silk.limitsFor === 'function') return silk.limitsFor(c);
+  return { fps: 1 / c.frameTime, frameTime: c.frameTime, context: silk.model?.context ?? 10, maxGap: silk.maxGap };
+}
+
+/**
+ * What the page draws and says: joints, parents, world positions (Float32Array F·J·3),
+ * bounds; whether SILK runs on it (any humanoid: fits), else why not (fitMessage); the
+ * mapping's parts; SILK's limits in its frames; and whether it is retargeted or resampled.
+ */
 function describe(c) {
   const { names, parents } = c.skeleton;
   const profile = c.profile;
@@ -143,16 +158,27 @@ function describe(c) {
   const hip = profile.hip >= 0 ? profile.hip : 0;
   const travel = [0, 2].map((k) => positions[((F - 1) * J + hip) * 3 + k] - positions[hip * 3 + k]);
   const model = silk.model;
+  // SILK runs on any humanoid: the mapping onto the model's body parts decides, not the profile.
+  const mapping = c.mapping;
   let fits = false, fitMessage = '';
   if (!model) fitMessage = 'no model is loaded: interpolation and zero velocity only';
-  else if (!profile.known || profile.name !== model.profile || J !== model.joints)
-    fitMessage = `${profile.message || `its skeleton (${J} joints, ${profile.name}) is not the one ${model.source} was trained on (${model.profile}, ${model.joints} joints)`}. SILK is off for this clip: interpolation and zero velocity still work.`;
+  else if (!mapping) fitMessage = `${capitalise(c.mappingError)}. SILK is off for this clip: interpolation and zero velocity still work.`;
   else fits = true;
+  const limits = clipLimits(c);
+  const direct = !!model && silk.fitsDirectly(c);
   return {
     name: c.name, frames: F, frameTime: c.frameTime, names, parents: Int32Array.from(parents),
     profile: { name: profile.name, known: profile.known, hip: profile.hip, message: profile.message },
     fits, fitMessage, positions, bounds: { min, max, height: hi - lo > 1e-3 ? hi - lo : Math.max(1, ...max.map((v, k) => v - min[k])), travel },
+    mapping: mapping && { parts: mapping.parts.map((p) => ({ ...p })), up: mapping.up, givenBy: mapping.givenBy },
+    mappingError: c.mappingError,
+    limits: { fps: limits.fps, context: limits.context, maxGap: limits.maxGap },
+    direct,
   };
+}
+
+function capitalise(text) {
+  return text ? text[0].toUpperCase() + text.slice(1) : text;
 }
 
 function progress(text) {
