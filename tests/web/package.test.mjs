@@ -1,7 +1,8 @@
 // The npm package as a user gets it: `npm pack` gives a tarball with the API, the wasm module
 // and the model, which installs into an empty folder without the network (npm's cache holds
 // its one dependency, onnxruntime-web, after `npm ci`) and works from plain Node: a Bandai
-// Namco sample in-betweened with interp and with SILK, on both backends.
+// Namco sample in-betweened with interp and with SILK, on both backends, and a CMU take at
+// 120 fps (the shared data, SILK_SHARED_DATA) mapped and in-betweened by SILK on both.
 // Needs `scripts/build wasm` (web/dist/).
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -9,7 +10,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { test } from 'node:test';
 
-import { root, shippedModel, tempDir } from './support.mjs';
+import { root, sharedData, shippedModel, tempDir } from './support.mjs';
 
 // The shipped model when it is in the package; else the tiny fixture, handed over as bytes.
 const shipped = fs.existsSync(`${shippedModel}.safetensors`) && fs.existsSync(`${shippedModel}.onnx`);
@@ -27,7 +28,7 @@ const program = `
 import fs from 'node:fs';
 import { createSilk } from 'silk-web';
 
-const [clipFile, model] = process.argv.slice(2);
+const [clipFile, otherRig, model] = process.argv.slice(2);
 const options = model ? { modelBytes: fs.readFileSync(model + '.safetensors') } : {};
 const silk = await createSilk(options);
 const ort = await createSilk({ ...options, backend: 'ort', ...(model && { onnxBytes: fs.readFileSync(model + '.onnx') }) });
@@ -38,12 +39,17 @@ const viaOrt = await ort.inbetween(clip, '0-9,40,70');
 let error = null;
 try { silk.parseBvh('HIERARCHY\\n', 'bad.bvh'); } catch (e) { error = e instanceof Error && e.message; }
 const a = viaWasm.clip.globalPositions(), b = viaOrt.clip.globalPositions();
+const other = silk.parseBvh(fs.readFileSync(otherRig, 'utf8'), 'other.bvh');
+const otherKeys = silk.limitsFor(other).context;
+const otherRuns = [await silk.inbetween(other, [0, otherKeys, 3 * otherKeys]), await ort.inbetween(other, [0, otherKeys, 3 * otherKeys])];
 console.log(JSON.stringify({
   frames: clip.frames, joints: clip.skeleton.names.length, profile: clip.profile.name, preset: silk.model.preset,
   interpGaps: interp.gaps, silkGaps: viaWasm.gaps, filled: viaWasm.filled.reduce((s, v) => s + v, 0),
   moved: a.some((v, i) => Math.abs(v - clip.globalPositions()[i]) > 1e-3),
   ortDifference: a.reduce((w, v, i) => Math.max(w, Math.abs(v - b[i]) / Math.max(1, Math.abs(v))), 0),
   bvhLines: viaWasm.clip.toBvh().split('\\n').length, error,
+  otherThigh: other.mapping.joints['left thigh'], otherRetargeting: otherRuns.map((r) => r.retargeting),
+  otherFinite: otherRuns.every((r) => r.clip.globalPositions().every(Number.isFinite)),
 }));
 `;
 
@@ -62,7 +68,9 @@ test('npm pack gives a tarball that installs offline into an empty folder and ru
   fs.writeFileSync(path.join(app, 'package.json'), JSON.stringify({ name: 'app', private: true, type: 'module' }));
   npm(['install', '--offline', path.join(dir, packed.filename)], app);
   fs.writeFileSync(path.join(app, 'use.mjs'), program);
-  const args = [path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh'), ...(shipped ? [] : [fixture])];
+  // A rig of its own at 120 fps goes through the mapping and the resampling.
+  const args = [path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh'), path.join(sharedData, 'cmu/131_01.bvh'),
+    ...(shipped ? [] : [fixture])];
   const out = JSON.parse(execFileSync(process.execPath, ['use.mjs', ...args], { cwd: app, encoding: 'utf8' }));
 
   assert.equal(out.frames, 273);
@@ -77,4 +85,7 @@ test('npm pack gives a tarball that installs offline into an empty folder and ru
   assert.ok(out.ortDifference <= 1e-4, `ONNX Runtime Web vs the wasm engine: ${out.ortDifference}`);
   assert.equal(out.bvhLines, fs.readFileSync(args[0], 'utf8').split('\n').length);
   assert.equal(out.error, "bad.bvh:1: expected 'ROOT' after HIERARCHY, found end of file");
+  assert.equal(out.otherThigh, 'LeftHip');
+  for (const line of out.otherRetargeting) assert.match(line, /^retargeted onto the model's skeleton \(scale [\d.]+\), resampled from 120 fps to 30$/);
+  assert.ok(out.otherFinite);
 });
