@@ -277,6 +277,12 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     for (const Poses& g : globals) sum += key_acceleration(g, context - 1) + key_acceleration(g, context + L);
     return sum / (2.0 * static_cast<double>(globals.size()));
   };
+  // RS: the transitions [C − 1 → C, ..., C + L − 1 → C + L] of every window's local poses.
+  const auto mean_rotation_step = [](const std::vector<Poses>& locals, int context, int L) {
+    double sum = 0.0;
+    for (const Poses& p : locals) sum += rotation_step(p, context - 1, context + L);
+    return sum / static_cast<double>(locals.size());
+  };
   // Foot skating reads frames [C − 1, C + L): L + 1 frames per window.
   const auto skating_frames = [&](const std::vector<Poses>& globals, int L) {
     Poses out(S * (L + 1), J);
@@ -287,6 +293,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     if (C + L + 2 > protocol.test_window) continue;  // refused below
     std::vector<Poses> truths;
     for (int s = 0; s < S; ++s) truths.push_back(forward_kinematics(test.skeleton, windows[s].slice(0, C + L + 2)));
+    result.truth_rotation_step[L] = mean_rotation_step(windows, C, L);
     result.truth_foot_skating[L] = feet.empty() ? 0.0 : foot_skating(skating_frames(truths, L), L + 1, feet);
     result.truth_key_acceleration[L] = mean_key_acceleration(truths, C, L);
   }
@@ -299,6 +306,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
                     std::to_string(protocol.test_window) + " frames");
       Poses truth(S * L, J), prediction(S * L, J);
       std::vector<Poses> filled_globals;
+      double step_sum = 0.0;
       double bone_error = 0.0;
       std::vector<dquat> reference(J);
       for (int s = 0; s < S; ++s) {
@@ -306,6 +314,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         Poses filled = window;
         blank_gap(filled, test.profile.hip, C, C + L);
         method(filled, C, C + L);
+        step_sum += rotation_step(filled, C - 1, C + L);
         for (int f = 0; f < window.frames; ++f)
           if ((f < C || f >= C + L) && !frames_equal(window, filled, f))
             throw Error("method '" + name + "' changed frame " + std::to_string(f) +
@@ -323,7 +332,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
       }
       scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L),
                              feet.empty() ? 0.0 : foot_skating(skating_frames(filled_globals, L), L + 1, feet),
-                             bone_error, mean_key_acceleration(filled_globals, C, L)};
+                             bone_error, mean_key_acceleration(filled_globals, C, L), step_sum / S};
       if (progress) progress("scoring", ++done, total);
     }
     result.methods.push_back(std::move(scores));
@@ -380,7 +389,8 @@ std::string format_table(const BenchmarkResult& result) {
                  {"L2P", &Scores::l2p, "%.4f"},
                  {"NPSS", &Scores::npss, "%.5f"},
                  {"FS", &Scores::foot_skating, "%.4f"},
-                 {"KA", &Scores::key_acceleration, "%.4f"}};
+                 {"KA", &Scores::key_acceleration, "%.4f"},
+                 {"RS", &Scores::rotation_step, "%.2f"}};
   for (const auto& metric : metrics) {
     char cell[64];
     std::snprintf(cell, sizeof cell, "\n%-16s", metric.name);
@@ -408,6 +418,7 @@ std::string format_table(const BenchmarkResult& result) {
     }
     const std::map<int, double>* truth = metric.field == &Scores::foot_skating       ? &result.truth_foot_skating
                                          : metric.field == &Scores::key_acceleration ? &result.truth_key_acceleration
+                                         : metric.field == &Scores::rotation_step    ? &result.truth_rotation_step
                                                                                      : nullptr;
     if (truth && !truth->empty()) {
       std::snprintf(cell, sizeof cell, "%-16s", "ground truth");
@@ -425,32 +436,37 @@ std::string format_table(const BenchmarkResult& result) {
          "for h < H = 2.5, else 0: v the horizontal speed (units/frame; cm for Bandai Namco), h the height\n"
          "above the joint's standing height\n"
          "KA: key acceleration, the mean over both keys of every window (last context frame, target) of\n"
-         "the largest joint acceleration |P(t+1) - 2P(t) + P(t-1)| (units/frame^2): a pop at a key\n";
+         "the largest joint acceleration |P(t+1) - 2P(t) + P(t-1)| (units/frame^2): a pop at a key\n"
+         "RS: rotation step, the mean over windows of the largest change of any joint's local rotation\n"
+         "from one frame to the next (degrees), last context frame to target: a joint that spins, a pop\n";
   return out.str();
 }
 
 nlohmann::json to_json(const BenchmarkResult& result) {
   nlohmann::json methods = nlohmann::json::object();
   for (const auto& m : result.methods) {
-    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, bone_j;
+    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, rs_j, bone_j;
     for (const auto& [L, s] : m.by_length) {
       l2p_j[std::to_string(L)] = s.l2p;
       l2q_j[std::to_string(L)] = s.l2q;
       npss_j[std::to_string(L)] = s.npss;
       fs_j[std::to_string(L)] = s.foot_skating;
       ka_j[std::to_string(L)] = s.key_acceleration;
+      rs_j[std::to_string(L)] = s.rotation_step;
       bone_j[std::to_string(L)] = s.bone_length_error;
     }
     methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}, {"FS", fs_j}, {"KA", ka_j},
-                         {"bone_length_error", bone_j}};
+                         {"RS", rs_j}, {"bone_length_error", bone_j}};
   }
-  nlohmann::json truth_fs = nlohmann::json::object(), truth_ka = nlohmann::json::object();
+  nlohmann::json truth_fs = nlohmann::json::object(), truth_ka = nlohmann::json::object(),
+                 truth_rs = nlohmann::json::object();
   for (const auto& [L, fs] : result.truth_foot_skating) truth_fs[std::to_string(L)] = fs;
   for (const auto& [L, ka] : result.truth_key_acceleration) truth_ka[std::to_string(L)] = ka;
+  for (const auto& [L, rs] : result.truth_rotation_step) truth_rs[std::to_string(L)] = rs;
   return {{"protocol", result.protocol},
           {"windows", result.windows},
           {"methods", methods},
-          {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}}}};
+          {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}, {"RS", truth_rs}}}};
 }
 
 }  // namespace silk

@@ -205,6 +205,24 @@ double key_acceleration(const Poses& global, int frame) {
   return largest;
 }
 
+double rotation_step(const Poses& local, int first, int last) {
+  if (first < 0 || first > last || last >= local.frames)
+    throw Error("rotation step: frames " + std::to_string(first) + " to " + std::to_string(last) +
+                " are not within the " + std::to_string(local.frames) + " frames.");
+  if (local.rotations.size() != count(local))
+    throw Error("rotation step: the rotation count does not match frames times joints.");
+  double largest = 0.0;
+  for (int f = first; f < last; ++f)
+    for (int j = 0; j < local.joints; ++j) {
+      const dquat q = glm::conjugate(local.rotation(f, j)) * local.rotation(f + 1, j);
+      // 2 atan2(|v|, |w|) is 2 acos |w| for a unit quaternion, without acos's loss of
+      // precision near 1 (steps of a fraction of a degree), and tolerant of a small drift in norm.
+      const double v = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+      largest = std::max(largest, 2.0 * std::atan2(v, std::abs(q.w)));
+    }
+  return largest * 180.0 / 3.14159265358979323846;
+}
+
 double bone_length_error(const Poses& global, const std::vector<int>& parents, const std::vector<dvec3>& offsets,
                          const std::vector<bool>& moving) {
   const std::size_t J = static_cast<std::size_t>(global.joints);

@@ -165,6 +165,13 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
     CHECK(zerov.at(L).key_acceleration > 3 * r.truth_key_acceleration.at(L));
     CHECK(zerov.at(L).key_acceleration > interp.at(L).key_acceleration);
     CHECK(r.truth_key_acceleration.at(L) > 0);
+    // RS: zero velocity turns every joint from the held pose to the target's in one frame;
+    // interpolation spreads that turn over the gap, so it steps less than the capture itself.
+    INFO("RS at L = " << L << ": zerov " << zerov.at(L).rotation_step << ", interp "
+                      << interp.at(L).rotation_step << ", truth " << r.truth_rotation_step.at(L));
+    CHECK(zerov.at(L).rotation_step > 2 * r.truth_rotation_step.at(L));
+    CHECK(interp.at(L).rotation_step < r.truth_rotation_step.at(L));
+    CHECK(r.truth_rotation_step.at(L) > 0);
   }
 
   const nlohmann::json j = to_json(r);
@@ -174,9 +181,12 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
   CHECK(j["methods"]["zerov"]["NPSS"]["45"].get<double>() == zerov.at(45).npss);
   CHECK(j["methods"]["zerov"]["KA"]["30"].get<double>() == zerov.at(30).key_acceleration);
   CHECK(j["ground_truth"]["KA"]["5"].get<double>() == r.truth_key_acceleration.at(5));
+  CHECK(j["methods"]["interp"]["RS"]["15"].get<double>() == interp.at(15).rotation_step);
+  CHECK(j["ground_truth"]["RS"]["45"].get<double>() == r.truth_rotation_step.at(45));
   const std::string table = format_table(r);
   CHECK_THAT(table, Catch::Contains("L2Q") && Catch::Contains("NPSS") && Catch::Contains("(1.00x)") &&
-                        Catch::Contains("\nKA ") && Catch::Contains("KA: key acceleration"));
+                        Catch::Contains("\nKA ") && Catch::Contains("KA: key acceleration") &&
+                        Catch::Contains("\nRS ") && Catch::Contains("RS: rotation step"));
 }
 
 TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion signs, and blanks the gap") {
@@ -211,6 +221,7 @@ TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion sig
       CHECK(s.l2q < 1e-9);
       CHECK(s.npss < 1e-9);
       CHECK(s.key_acceleration == Approx(r.truth_key_acceleration.at(L)).epsilon(1e-9));  // no pop at the keys
+      CHECK(s.rotation_step == Approx(r.truth_rotation_step.at(L)).epsilon(1e-9));        // signs do not count
     }
   CHECK(gap_blanked);
 

@@ -207,11 +207,12 @@ TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot sk
   REQUIRE(json.status == 0);
   const nlohmann::json j = nlohmann::json::parse(json.out);
   for (const char* method : {"zerov", "interp", "silk", "silk+limbs", "silk+limbs+feet"})
-    for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "bone_length_error"})
+    for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "bone_length_error"})
       for (const char* L : {"5", "15", "30", "45"}) CHECK(j["methods"][method][metric][L].is_number());
   for (const char* L : {"5", "15", "30", "45"}) {
     CHECK(j["ground_truth"]["FS"][L].get<double>() > 0);
     CHECK(j["ground_truth"]["KA"][L].get<double>() > 0);
+    CHECK(j["ground_truth"]["RS"][L].get<double>() > 0);
     CHECK(j["methods"]["zerov"]["FS"][L].get<double>() == 0);  // a still foot does not skate
     CHECK(j["methods"]["silk+limbs+feet"]["bone_length_error"][L].get<double>() < 1e-6);
     CHECK(j["methods"]["silk+limbs+feet"]["FS"][L].get<double>() < j["methods"]["silk"]["FS"][L].get<double>());

@@ -284,6 +284,32 @@ TEST_CASE("key acceleration is the largest joint's second difference at the fram
   CHECK_THROWS_AS(silk::key_acceleration(p, 3), silk::Error);
 }
 
+TEST_CASE("rotation step is the largest local rotation change in a frame, whatever the signs") {
+  Poses p(5, 3);
+  for (int f = 0; f < 5; ++f) {
+    p.rotation(f, 0) = silk::axis_quat(silk::Axis::Y, 10.0 * f);                    // turns 10° a frame
+    p.rotation(f, 1) = silk::axis_quat(silk::Axis::X, f == 3 ? 120.0 : 30.0);       // a pop at frame 3
+    p.rotation(f, 2) = (f % 2 ? -1.0 : 1.0) * silk::axis_quat(silk::Axis::Z, 45.0);  // still, flipping sign
+  }
+  CHECK(silk::rotation_step(p, 0, 2) == Approx(10.0));
+  CHECK(silk::rotation_step(p, 0, 3) == Approx(90.0));  // 30° → 120° about X
+  CHECK(silk::rotation_step(p, 3, 4) == Approx(90.0));  // and back
+  CHECK(silk::rotation_step(p, 2, 2) == 0.0);           // no transition
+  // The angle is that of L(f)⁻¹ L(f + 1), not of the difference of two joints' rotations:
+  // a parent's turn is not the child's. And a quaternion's negation is the same rotation.
+  for (int f = 0; f < 5; ++f) p.rotation(f, 1) = -p.rotation(f, 0);
+  CHECK(silk::rotation_step(p, 0, 4) == Approx(10.0));
+  Poses still(3, 1);
+  for (int f = 0; f < 3; ++f) still.rotation(f, 0) = (f == 1 ? -1.0 : 1.0) * silk::axis_quat(silk::Axis::X, 170.0);
+  CHECK(silk::rotation_step(still, 0, 2) < 1e-6);
+  // A half turn in a frame is 180°, the largest step there is.
+  still.rotation(2, 0) = silk::axis_quat(silk::Axis::X, -10.0);
+  CHECK(silk::rotation_step(still, 0, 2) == Approx(180.0));
+  CHECK_THROWS_WITH(silk::rotation_step(p, 0, 5), Catch::Contains("frames 0 to 5"));
+  CHECK_THROWS_AS(silk::rotation_step(p, 3, 2), silk::Error);
+  CHECK_THROWS_AS(silk::rotation_step(p, -1, 2), silk::Error);
+}
+
 TEST_CASE("bone-length error is 0 for FK-consistent poses and measures a stretched bone") {
   const std::vector<int> parents = {-1, 0, 1};
   const std::vector<dvec3> offsets = {dvec3(0.0), dvec3(0, 10, 0), dvec3(3, 4, 0)};

@@ -91,6 +91,9 @@ struct Scores {
   double foot_skating = 0, bone_length_error = 0;
   // KA: key_acceleration (metrics.hpp) averaged over both keys of every window.
   double key_acceleration = 0;
+  // RS: rotation_step (metrics.hpp, degrees) of the transitions from the last context frame
+  // to the target, averaged over windows.
+  double rotation_step = 0;
 };
 struct MethodScores {
   std::string method;
@@ -102,6 +105,7 @@ struct BenchmarkResult {
   std::vector<MethodScores> methods;
   std::map<int, double> truth_foot_skating;       // the ground truth's own, per L
   std::map<int, double> truth_key_acceleration;  // likewise
+  std::map<int, double> truth_rotation_step;     // likewise
 };
 
 /// Scores every method at every length of the protocol.
@@ -124,11 +128,12 @@ std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model,
                                                          int threads = 1);
 
 /// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp", then foot
-/// skating (FS, cm/frame) and key acceleration (KA, cm/frame²), each with the ground truth's
-/// own as a last row.
+/// skating (FS, cm/frame), key acceleration (KA, cm/frame²) and rotation step (RS, degrees),
+/// each with the ground truth's own as a last row.
 std::string format_table(const BenchmarkResult& result);
 /// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, "L2Q", "NPSS",
-///  "FS", "KA", "bone_length_error"}, ...}, "ground_truth": {"FS": {"5": x, ...}, "KA": {...}}}
+///  "FS", "KA", "RS", "bone_length_error"}, ...},
+///  "ground_truth": {"FS": {"5": x, ...}, "KA": {...}, "RS": {...}}}
 nlohmann::json to_json(const BenchmarkResult& result);
 
 }  // namespace silk

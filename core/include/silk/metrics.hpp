@@ -68,6 +68,15 @@ double foot_skating(const Poses& global, int window_length, const std::vector<Fo
 /// read the gap alone, do not see it. Throws silk::Error when frame ± 1 is outside the poses.
 double key_acceleration(const Poses& global, int frame);
 
+/// The largest rotation step of frames [first, last]: over every joint j and transition
+/// f → f + 1 with first <= f < last, the angle in degrees of L_j(f)⁻¹ L_j(f + 1) for the
+/// LOCAL rotations L, 2 acos |w| (a quaternion and its negation are one rotation, so a sign
+/// flip is no step). The benchmark's RS is its mean over windows of [last context frame,
+/// target]: a joint that spins in one frame (a pop, such as a limb whose IK flips its bend
+/// plane) shows there, however briefly, while the position metrics barely see a twist of a
+/// bone about itself. Throws silk::Error unless 0 <= first <= last < frames.
+double rotation_step(const Poses& local, int first, int last);
+
 /// Bone-length error: the largest | |P_j − P_p(j)| − |o_j| | over frames and joints j with a
 /// parent, o_j from `offsets` (one local position per joint, the skeleton's bone), skipping the
 /// joints whose local position moves (`moving`: the root path to the hip). 0 for any pose FK
