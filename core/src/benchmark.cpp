@@ -174,6 +174,7 @@ Dataset load_dataset(std::vector<std::string> paths, const Progress& progress) {
     if (i == 0) {
       data.skeleton = clip.skeleton;
       data.profile = match_profile(clip.skeleton);
+      data.feet = skating_joints(ik_rig(data.skeleton, data.profile));
     } else {
       check_skeleton(data.skeleton, clip, paths[i], paths[0]);
     }
@@ -184,32 +185,26 @@ Dataset load_dataset(std::vector<std::string> paths, const Progress& progress) {
   return data;
 }
 
-BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& protocol,
-                             const Progress& progress) {
-  if (paths.empty()) throw Error("no training clips to compute the benchmark statistics from");
-  sort_by_name(paths);
-  Skeleton skeleton;
-  SkeletonProfile profile;
+namespace {
+
+// Sums of every joint's global position and its square over the statistics windows.
+struct StatsSums {
   BenchmarkStats stats;
   std::vector<dvec3> sum, sum_sq;
   long long samples = 0;
 
-  for (std::size_t i = 0; i < paths.size(); ++i) {
-    const Clip clip = read_continuous(paths[i]);
-    if (i == 0) {
-      skeleton = stats.skeleton = clip.skeleton;
-      profile = match_profile(skeleton);
-      sum.assign(skeleton.size(), dvec3(0.0));
-      sum_sq.assign(skeleton.size(), dvec3(0.0));
-    } else {
-      check_skeleton(skeleton, clip, paths[i], paths[0]);
+  void add(const Clip& clip, const SkeletonProfile& profile, const Protocol& protocol) {
+    if (sum.empty()) {
+      stats.skeleton = clip.skeleton;
+      sum.assign(clip.skeleton.size(), dvec3(0.0));
+      sum_sq.assign(clip.skeleton.size(), dvec3(0.0));
     }
     for (int start : window_starts(clip.frames(), protocol.stats_window, protocol.stats_offset)) {
       Poses window = clip.local.slice(start, protocol.stats_window);
-      normalise_window(window, skeleton, profile, protocol.context - 1);
+      normalise_window(window, clip.skeleton, profile, protocol.context - 1);
       if (stats.windows == 0)
-        for (int j = 0; j < skeleton.size(); ++j) stats.offsets.push_back(window.position(0, j));
-      const Poses global = forward_kinematics(skeleton, window);
+        for (int j = 0; j < clip.skeleton.size(); ++j) stats.offsets.push_back(window.position(0, j));
+      const Poses global = forward_kinematics(clip.skeleton, window);
       for (int f = 0; f < global.frames; ++f)
         for (int j = 0; j < global.joints; ++j) {
           const dvec3& p = global.position(f, j);
@@ -219,21 +214,52 @@ BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& pro
       samples += global.frames;
       ++stats.windows;
     }
+  }
+
+  BenchmarkStats finish(const Protocol& protocol) {
+    if (stats.windows == 0)
+      throw Error("the training clips are too short for a single statistics window of " +
+                  std::to_string(protocol.stats_window + 1) + " frames");
+    for (std::size_t j = 0; j < sum.size(); ++j) {
+      const dvec3 mean = sum[j] / double(samples);
+      dvec3 sd = glm::sqrt(glm::max(sum_sq[j] / double(samples) - mean * mean, dvec3(0.0)));  // ddof = 0
+      // A coordinate that never moves (Bandai Namco's joint_Root height) scores 0 either way.
+      for (int k = 0; k < 3; ++k)
+        if (sd[k] < 1e-9) sd[k] = 1.0;
+      stats.mean.push_back(mean);
+      stats.std.push_back(sd);
+    }
+    return stats;
+  }
+};
+
+}  // namespace
+
+BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& protocol,
+                             const Progress& progress) {
+  if (paths.empty()) throw Error("no training clips to compute the benchmark statistics from");
+  sort_by_name(paths);
+  Skeleton skeleton;
+  SkeletonProfile profile;
+  StatsSums sums;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const Clip clip = read_continuous(paths[i]);
+    if (i == 0) {
+      skeleton = clip.skeleton;
+      profile = match_profile(skeleton);
+    } else {
+      check_skeleton(skeleton, clip, paths[i], paths[0]);
+    }
+    sums.add(clip, profile, protocol);
     if (progress) progress("statistics from training clips", static_cast<int>(i + 1), static_cast<int>(paths.size()));
   }
-  if (stats.windows == 0)
-    throw Error("the training clips are too short for a single statistics window of " +
-                std::to_string(protocol.stats_window + 1) + " frames");
-  for (std::size_t j = 0; j < sum.size(); ++j) {
-    const dvec3 mean = sum[j] / double(samples);
-    dvec3 sd = glm::sqrt(glm::max(sum_sq[j] / double(samples) - mean * mean, dvec3(0.0)));  // ddof = 0
-    // A coordinate that never moves (Bandai Namco's joint_Root height) scores 0 either way.
-    for (int k = 0; k < 3; ++k)
-      if (sd[k] < 1e-9) sd[k] = 1.0;
-    stats.mean.push_back(mean);
-    stats.std.push_back(sd);
-  }
-  return stats;
+  return sums.finish(protocol);
+}
+
+BenchmarkStats compute_stats(const Dataset& data, const Protocol& protocol) {
+  StatsSums sums;
+  for (const Clip& clip : data.clips) sums.add(clip, data.profile, protocol);
+  return sums.finish(protocol);
 }
 
 std::vector<Poses> test_windows(const Dataset& test, const Protocol& protocol, const BenchmarkStats& stats) {
@@ -268,7 +294,21 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
   const int S = result.windows;
   int done = 0;
   const int total = static_cast<int>(methods.size() * protocol.lengths.size());
-  const std::vector<FootJoint> feet = skating_joints(ik_rig(test.skeleton, test.profile));
+  const std::vector<FootJoint>& feet = test.feet;
+  // The joints L2P, L2Q and NPSS read: the mapped ones of a clip of another rig, else all.
+  std::vector<int> scored = test.scored;
+  if (scored.empty())
+    for (int j = 0; j < J; ++j) scored.push_back(j);
+  const int K = static_cast<int>(scored.size());
+  std::vector<dvec3> scored_std;
+  for (int j : scored) scored_std.push_back(stats.std[j]);
+  const auto select = [&](const Poses& from, int first, int count, Poses& out, int at) {
+    for (int f = 0; f < count; ++f)
+      for (int k = 0; k < K; ++k) {
+        out.rotation(at + f, k) = from.rotation(first + f, scored[k]);
+        out.position(at + f, k) = from.position(first + f, scored[k]);
+      }
+  };
   const std::vector<bool> moving = joints_on_hip_path(test.skeleton, test.profile.hip);
   const std::vector<int> parents = test.skeleton.parents();
   // KA: both keys of every window, the last context frame and the target.
@@ -277,10 +317,17 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     for (const Poses& g : globals) sum += key_acceleration(g, context - 1) + key_acceleration(g, context + L);
     return sum / (2.0 * static_cast<double>(globals.size()));
   };
+  // The scored joints of every frame (RS reads local poses, so fingers that capture noise
+  // spins in do not decide it).
+  const auto only_scored = [&](const Poses& from) {
+    Poses out(from.frames, K);
+    select(from, 0, from.frames, out, 0);
+    return out;
+  };
   // RS: the transitions [C − 1 → C, ..., C + L − 1 → C + L] of every window's local poses.
-  const auto mean_rotation_step = [](const std::vector<Poses>& locals, int context, int L) {
+  const auto mean_rotation_step = [&](const std::vector<Poses>& locals, int context, int L) {
     double sum = 0.0;
-    for (const Poses& p : locals) sum += rotation_step(p, context - 1, context + L);
+    for (const Poses& p : locals) sum += rotation_step(only_scored(p), context - 1, context + L);
     return sum / static_cast<double>(locals.size());
   };
   // Foot skating reads frames [C − 1, C + L): L + 1 frames per window.
@@ -304,7 +351,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
       if (C + L + 2 > protocol.test_window)
         throw Error("transition length " + std::to_string(L) + " does not fit a test window of " +
                     std::to_string(protocol.test_window) + " frames");
-      Poses truth(S * L, J), prediction(S * L, J);
+      Poses truth(S * L, K), prediction(S * L, K);
       std::vector<Poses> filled_globals;
       double step_sum = 0.0;
       double bone_error = 0.0;
@@ -314,7 +361,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         Poses filled = window;
         blank_gap(filled, test.profile.hip, C, C + L);
         method(filled, C, C + L);
-        step_sum += rotation_step(filled, C - 1, C + L);
+        step_sum += rotation_step(only_scored(filled), C - 1, C + L);
         for (int f = 0; f < window.frames; ++f)
           if ((f < C || f >= C + L) && !frames_equal(window, filled, f))
             throw Error("method '" + name + "' changed frame " + std::to_string(f) +
@@ -327,10 +374,10 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         bone_error = std::max(bone_error, bone_length_error(predicted_global, parents, stats.offsets, moving));
         for (int j = 0; j < J; ++j) reference[j] = truth_global.rotation(C - 1, j);
         align_signs(predicted_global, reference);
-        copy_frames(truth_global, C, L, truth, s * L);
-        copy_frames(predicted_global, 0, L, prediction, s * L);
+        select(truth_global, C, L, truth, s * L);
+        select(predicted_global, 0, L, prediction, s * L);
       }
-      scores.by_length[L] = {l2p(truth, prediction, stats.std), l2q(truth, prediction), npss(truth, prediction, L),
+      scores.by_length[L] = {l2p(truth, prediction, scored_std), l2q(truth, prediction), npss(truth, prediction, L),
                              feet.empty() ? 0.0 : foot_skating(skating_frames(filled_globals, L), L + 1, feet),
                              bone_error, mean_key_acceleration(filled_globals, C, L), step_sum / S};
       if (progress) progress("scoring", ++done, total);
@@ -349,7 +396,8 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
 }
 
 std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
-                                                         int threads) {
+                                                         int threads, std::shared_ptr<const Retarget> retarget,
+                                                         double frame_time) {
   std::vector<std::pair<std::string, Method>> methods;
   for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
     InbetweenOptions options;
@@ -357,14 +405,15 @@ std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model,
     options.max_gap = max_gap;
     options.threads = threads;
     options.ik = ik;
+    options.retarget = retarget;
     methods.emplace_back(ik == IkMode::Off ? "silk" : "silk+" + to_string(ik),
-                         inbetweener_method(std::make_shared<Inbetweener>(options), skeleton));
+                         inbetweener_method(std::make_shared<Inbetweener>(options), skeleton, frame_time));
   }
   return methods;
 }
 
-Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton) {
-  return [inbetweener, clip = Clip{skeleton, 1.0 / 30.0, {}}](Poses& window, int context, int target) mutable {
+Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton, double frame_time) {
+  return [inbetweener, clip = Clip{skeleton, frame_time, {}}](Poses& window, int context, int target) mutable {
     std::vector<int> keys;
     for (int k = 0; k < context; ++k) keys.push_back(k);
     keys.push_back(target);
@@ -465,6 +514,7 @@ nlohmann::json to_json(const BenchmarkResult& result) {
   for (const auto& [L, rs] : result.truth_rotation_step) truth_rs[std::to_string(L)] = rs;
   return {{"protocol", result.protocol},
           {"windows", result.windows},
+          {"default_method", result.default_method},
           {"methods", methods},
           {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}, {"RS", truth_rs}}}};
 }

@@ -87,7 +87,12 @@ void sample_pose(const Poses& local, double frame, dquat* r, dvec3* p) {
   const int k2 = std::min(k + 1, local.frames - 1);
   const double w = t - k;
   for (int j = 0; j < local.joints; ++j) {
-    r[j] = w == 0.0 ? local.rotation(k, j) : slerp_shorter_arc(local.rotation(k, j), local.rotation(k2, j), w);
+    // A key read exactly: the frame after it may lie in a gap not filled yet.
+    if (w == 0.0) {
+      r[j] = local.rotation(k, j), p[j] = local.position(k, j);
+      continue;
+    }
+    r[j] = slerp_shorter_arc(local.rotation(k, j), local.rotation(k2, j), w);
     p[j] = local.position(k, j) + w * (local.position(k2, j) - local.position(k, j));
   }
 }

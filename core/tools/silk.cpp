@@ -42,9 +42,10 @@ usage:
   silk forward --model FILE --tokens FILE.json
       runs the network alone on normalised tokens ({"tokens": [[d_in floats], ...]}) and
       prints {"output": [[d_out floats], ...]}: for parity checks against other engines
-  silk benchmark lafan1 --data DIR [--json]
+  silk benchmark lafan1 --data DIR [--model FILE] [--json]
       the LaFAN1 benchmark (RMIB) on a folder of LaFAN1 files (walk1_subject5.bvh, ...):
-      statistics from subjects 1-4, test windows from subject 5
+      statistics from subjects 1-4, test windows from subject 5; a model of another skeleton
+      runs through the retargeting (docs/retargeting.md)
   silk benchmark bandai --data DIR [--split test-takes|test-styles] [--test-files F...]
                         [--model FILE] [--json]
       the same protocol on Bandai Namco (BVH files found below DIR); --test-files scores
@@ -52,6 +53,10 @@ usage:
       per IK setting ("silk" with --ik off, "silk+limbs", "silk+limbs+feet"), in-betweened
       exactly as silk inbetween does; FS (foot skating) is printed for every row and for the
       ground truth
+  silk benchmark clips FILE... [--model FILE] [--json]
+      the Bandai Namco protocol on clips of any humanoid rig and frame rate (windows of 65
+      frames at 40, context 10, L = 5/15/30/45, in 30 fps frames converted to each clip's),
+      scored on the clips' own frames and mapped joints
 )";
 
 struct UsageError : silk::Error {
@@ -300,11 +305,11 @@ struct BenchmarkArgs {
 };
 
 BenchmarkArgs parse_benchmark_args(const std::vector<std::string>& args) {
-  if (args.empty()) throw UsageError("benchmark needs a protocol: lafan1 or bandai");
+  if (args.empty()) throw UsageError("benchmark needs a protocol: lafan1, bandai or clips");
   BenchmarkArgs b;
   b.protocol = args[0];
-  if (b.protocol != "lafan1" && b.protocol != "bandai")
-    throw UsageError("unknown benchmark '" + b.protocol + "': expected lafan1 or bandai");
+  if (b.protocol != "lafan1" && b.protocol != "bandai" && b.protocol != "clips")
+    throw UsageError("unknown benchmark '" + b.protocol + "': expected lafan1, bandai or clips");
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> std::string {
@@ -318,15 +323,38 @@ BenchmarkArgs parse_benchmark_args(const std::vector<std::string>& args) {
     else if (a == "--test-files" && b.protocol == "bandai") {
       while (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) b.test_files.push_back(args[++i]);
       if (b.test_files.empty()) throw UsageError("--test-files needs at least one file");
+    } else if (b.protocol == "clips" && (a.empty() || a[0] != '-')) {
+      b.test_files.push_back(a);
     } else throw UsageError("unknown option '" + a + "' for benchmark " + b.protocol);
+  }
+  if (b.protocol == "clips") {
+    if (b.test_files.empty()) throw UsageError("benchmark clips needs at least one BVH file");
+    return b;
   }
   if (b.data.empty()) throw UsageError("benchmark " + b.protocol + " needs --data DIR");
   return b;
 }
 
+int print_benchmark(const silk::BenchmarkResult& result, bool json) {
+  if (json) std::cout << silk::to_json(result).dump(2) << "\n";
+  else std::cout << silk::format_table(result);
+  return 0;
+}
+
 int cmd_benchmark(const std::vector<std::string>& args) {
   const BenchmarkArgs b = parse_benchmark_args(args);
   const auto started = std::chrono::steady_clock::now();
+  if (b.protocol == "clips") {
+    silk::SilkModel model;
+    if (!b.model.empty()) model = silk::read_model_file(b.model);
+    const silk::BenchmarkResult result =
+        silk::benchmark_clips(b.test_files, b.model.empty() ? nullptr : &model, 1, stderr_progress());
+    print_benchmark(result, b.json);
+    if (!b.json)
+      std::printf("\n%zu clips, %.1f s\n", b.test_files.size(),
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    return 0;
+  }
   silk::Protocol protocol;
   protocol.name = b.protocol;
   std::vector<std::string> train, test;
@@ -354,19 +382,30 @@ int cmd_benchmark(const std::vector<std::string>& args) {
   const std::vector<silk::Poses> windows = silk::test_windows(data, protocol, stats);
   std::vector<std::pair<std::string, silk::Method>> methods = silk::baseline_methods(data.profile);
   silk::SilkModel model;
+  std::string retargeting;
   if (!b.model.empty()) {
     model = silk::read_model_file(b.model);
-    silk::check_skeleton_fits(model, data.skeleton, data.names.front());
-    for (auto& method : silk::silk_methods(model, data.skeleton, protocol.lengths.back()))
+    // Another skeleton than the model's goes through the retargeting, measured on the first
+    // training clip (never on a test clip).
+    std::shared_ptr<const silk::Retarget> retarget;
+    if (!silk::fits_directly(model, data.clips.front())) {
+      retarget = silk::retarget_for(model, silk::read_bvh_file(train.front()));
+      char line[160];
+      std::snprintf(line, sizeof line, "SILK through the retargeting onto the model's skeleton (scale %.3g), measured on %s\n",
+                    retarget->scale(), train.front().c_str());
+      retargeting = line;
+    }
+    for (auto& method : silk::silk_methods(model, data.skeleton, protocol.lengths.back(), 1, retarget,
+                                           data.clips.front().frame_time))
       methods.push_back(std::move(method));
   }
-  const silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
+  silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
+  result.default_method = b.model.empty() ? "interp" : "silk+" + silk::to_string(silk::kDefaultIkMode);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
-  if (b.json) {
-    std::cout << silk::to_json(result).dump(2) << "\n";
-  } else {
-    std::cout << silk::format_table(result);
+  print_benchmark(result, b.json);
+  if (!b.json) {
+    std::printf("%s", retargeting.c_str());
     std::printf("\n%zu training files (%lld statistics windows), %zu test files, %.1f s\n", train.size(),
                 stats.windows, test.size(), seconds);
   }

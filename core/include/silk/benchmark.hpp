@@ -66,12 +66,16 @@ struct Dataset {
   SkeletonProfile profile;
   std::vector<std::string> names;  // file names, sorted
   std::vector<Clip> clips;         // rotations made continuous over the whole clip
+  std::vector<FootJoint> feet;     // foot skating's joints (none: FS is 0)
+  std::vector<int> scored;         // the joints L2P, L2Q and NPSS read (empty: all)
 };
 Dataset load_dataset(std::vector<std::string> paths, const Progress& progress = {});
 
 /// Statistics over the training windows of `paths` (read one file at a time).
 BenchmarkStats compute_stats(std::vector<std::string> paths, const Protocol& protocol,
                              const Progress& progress = {});
+/// The same over the clips of a dataset, with its profile.
+BenchmarkStats compute_stats(const Dataset& data, const Protocol& protocol);
 
 /// The normalised test windows of a dataset: local rotations of every joint; local positions
 /// per frame for the root and the joints down to the hip, the statistics' offsets elsewhere.
@@ -106,6 +110,7 @@ struct BenchmarkResult {
   std::map<int, double> truth_foot_skating;       // the ground truth's own, per L
   std::map<int, double> truth_key_acceleration;  // likewise
   std::map<int, double> truth_rotation_step;     // likewise
+  std::string default_method;  // the row a user gets by default ("silk+limbs+feet", or "interp")
 };
 
 /// Scores every method at every length of the protocol.
@@ -119,13 +124,26 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
 
 /// The in-betweening pipeline as a Method: each window is a clip whose frames before `context`
 /// and the target are keys, filled by `inbetweener` exactly as `silk inbetween` fills a gap.
-Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton);
+Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton,
+                          double frame_time = 1.0 / 30.0);
 
 /// The model's rows: one per IK setting, "silk" (IK off: the network alone, as the Python
 /// evaluation scores it), "silk+limbs" and "silk+limbs+feet", each in-betweened as
 /// `silk inbetween --ik ...` does. `max_gap`: the protocol's longest L.
+/// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
 std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
-                                                         int threads = 1);
+                                                         int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
+                                                         double frame_time = 1.0 / 30.0);
+
+/// The Bandai Namco protocol on clips of any humanoid rig and frame rate: windows of 65 frames
+/// at a stride of 40, 10 context frames and L = 5, 15, 30, 45, all in 30 fps frames and
+/// converted to each clip's own (round(n · fps / 30)); scored on the clips' own frames and
+/// their mapped joints, L2P with statistics from the clips themselves (windows of 50 at 20).
+/// Clips of one skeleton and rate are scored together and the groups merged, each weighed by
+/// its windows; FS, KA and RS in model units (cm) per 30 fps frame. Rows: zerov, interp and,
+/// with a model, every SILK row through the retargeting (measured on each group's first clip).
+BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const SilkModel* model, int threads = 1,
+                                const Progress& progress = {});
 
 /// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp", then foot
 /// skating (FS, cm/frame), key acceleration (KA, cm/frame²) and rotation step (RS, degrees),
