@@ -1,6 +1,7 @@
 #include "silk/benchmark.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -101,11 +102,21 @@ std::vector<int> window_starts(int frames, int window, int offset) {
 }
 
 std::string lafan1_subject(const std::string& path) {
+  // The subject is the last underscore-separated word "subjectN" of the name: the original
+  // files end with it (walk1_subject5), trimmed excerpts add a suffix (walk1_subject1__frames0-1799).
   const std::string s = stem(path);
-  const std::size_t underscore = s.rfind('_');
-  if (underscore == std::string::npos || s.compare(underscore + 1, 7, "subject") != 0)
-    throw Error(file_name(path) + ": a LaFAN1 file name ends with _subjectN (like walk1_subject5.bvh)");
-  return s.substr(underscore + 1);
+  std::string subject;
+  for (std::size_t begin = 0; begin <= s.size();) {
+    const std::size_t end = std::min(s.find('_', begin), s.size());
+    const std::string word = s.substr(begin, end - begin);
+    if (word.size() > 7 && word.compare(0, 7, "subject") == 0 &&
+        std::all_of(word.begin() + 7, word.end(), [](unsigned char c) { return std::isdigit(c); }))
+      subject = word;
+    begin = end + 1;
+  }
+  if (subject.empty())
+    throw Error(file_name(path) + ": a LaFAN1 file name holds _subjectN (like walk1_subject5.bvh)");
+  return subject;
 }
 
 BandaiSplit bandai_split(const std::string& path) {

@@ -254,6 +254,77 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
   return out;
 }
 
+namespace {
+
+// The twist of each decoded rotation about its first column (the joint's bone: the model's
+// skeleton lays every bone along its joint's +X), measured against the keys' slerp, may turn
+// at most kTwistRate per frame. The network's second column can pass close to its first,
+// where its twist is noise: on motion unlike its training a forearm then turns 160 degrees
+// within a frame while the hand stays put, which no position metric sees. The limit holds
+// from both keys (where the twist is the keys' own), so the result is continuous, and a twist
+// the network turns slowly is kept as it is.
+constexpr double kTwistRate = 20.0 * 3.14159265358979323846 / 180.0;
+
+double wrap_angle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
+
+void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                      const WindowShape& shape) {
+  const int O = layout.output_size(), J = layout.joints, M = shape.missing;
+  if (M < 1) return;
+  const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
+  const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
+  std::vector<dvec3> bone(static_cast<std::size_t>(M)), base(static_cast<std::size_t>(M));
+  std::vector<double> twist(static_cast<std::size_t>(M)), path;
+  for (int j = 0; j < J; ++j) {
+    const dquat qa = mat_to_quat(mat_from_6d(start + 6 * j)), qb = mat_to_quat(mat_from_6d(end + 6 * j));
+    bool usable = true;
+    for (int i = 0; i < M && usable; ++i) {
+      const double* six = rows.data() + at(i, O) + kRoot + 3 * J + 6 * j;
+      const dvec3 a(six[0], six[2], six[4]), b(six[1], six[3], six[5]);
+      if (!(glm::length(a) > 1e-12)) { usable = false; break; }
+      const dvec3 c0 = glm::normalize(a);
+      // The keys' slerp turned onto the network's bone by the shortest arc: its second
+      // column is the reference the twist is measured from (defined unless the bones oppose).
+      const dmat3 slerp = quat_to_mat(slerp_shorter_arc(qa, qb, double(i + 1) / (M + 1)));
+      const double along = glm::dot(slerp[0], c0);
+      if (along < -0.99) { usable = false; break; }
+      const dvec3 axis = glm::cross(slerp[0], c0);
+      const dquat onto = glm::normalize(dquat(1.0 + along, axis.x, axis.y, axis.z));
+      dvec3 s = onto * slerp[1];
+      s = glm::normalize(s - glm::dot(c0, s) * c0);
+      const dvec3 u = b - glm::dot(c0, b) * c0;
+      bone[i] = c0, base[i] = s;
+      twist[i] = glm::length(u) > 1e-12 ? std::atan2(glm::dot(glm::cross(s, u), c0), glm::dot(s, u)) : 0.0;
+    }
+    if (!usable) continue;
+    // Unwrapped from the start key's 0, so a twist that winds on stays continuous; the
+    // target's own twist is the multiple of a full turn the unwrapped path ends nearest.
+    for (int i = 0; i < M; ++i) twist[i] = (i == 0 ? 0.0 : twist[i - 1]) + wrap_angle(twist[i] - (i == 0 ? 0.0 : twist[i - 1]));
+    const double full_turn = 2.0 * 3.14159265358979323846;
+    const double target = full_turn * std::round(twist[M - 1] / full_turn);
+    // Forward from the start key and back from the target, alternately: each pass keeps the
+    // path within kTwistRate of its neighbour while following it, and a few of them settle on
+    // a path that meets the limit from both keys.
+    path = twist;
+    for (int pass = 0; pass < 8; ++pass) {
+      double previous = 0.0;
+      for (int i = 0; i < M; ++i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
+      previous = target;
+      for (int i = M - 1; i >= 0; --i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
+    }
+    for (int i = 0; i < M; ++i) {
+      const double psi = path[i];
+      if (std::abs(wrap_angle(psi - twist[i])) < 1e-9) continue;
+      const dvec3 col = std::cos(psi) * base[i] + std::sin(psi) * glm::cross(bone[i], base[i]);
+      double* six = rows.data() + at(i, O) + kRoot + 3 * J + 6 * j;
+      const double length = glm::length(dvec3(six[1], six[3], six[5]));
+      six[1] = length * col.x, six[3] = length * col.y, six[5] = length * col.z;
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
                                const FeatureLayout& layout, const WindowShape& shape,
                                const FeatureStats& stats, OutputMode mode) {
@@ -263,6 +334,7 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   std::vector<double> out = interpolated_gap(statics, layout, shape);
   for (std::size_t i = 0; i < out.size(); ++i)
     out[i] += static_cast<double>(missing_rows[i]) * stats.output_std[i % static_cast<std::size_t>(O)];
+  limit_twist_rate(out, statics, layout, shape);
   return out;
 }
 

@@ -54,6 +54,8 @@ TEST_CASE("windows follow RMIB's strict rule i + W < frames") {
 TEST_CASE("file names give the LaFAN1 subject and the Bandai Namco split") {
   CHECK(lafan1_subject("some/dir/walk1_subject5.bvh") == "subject5");
   CHECK(lafan1_subject("fallAndGetUp3_subject1.bvh") == "subject1");
+  CHECK(lafan1_subject("run1_subject5__frames0-1799.bvh") == "subject5");  // a trimmed excerpt
+  CHECK_THROWS(lafan1_subject("walk1_subjectX.bvh"));
   CHECK_THROWS_WITH(lafan1_subject("walk1.bvh"), Catch::Contains("walk1.bvh"));
 
   CHECK(bandai_split("dataset-2_walk_normal_001.bvh") == BandaiSplit::TestTakes);

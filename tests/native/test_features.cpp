@@ -427,6 +427,47 @@ TEST_CASE("the interpolation-residual output: the missing rows less the gap's bl
   CHECK_THROWS_WITH(parse_output_mode("delta"), Catch::Contains("'delta'") && Catch::Contains("interpolation-residual"));
 }
 
+TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twists are kept") {
+  // One joint, keys at rest, a gap of 8 whose decoded rotations twist about the bone (the
+  // first column, +X) by the angles given: a flip of 170 degrees within a frame, and back.
+  const FeatureLayout layout{1};
+  const WindowShape shape{2, 8};
+  const int O = layout.output_size();
+  FeatureStats stats;
+  stats.output_mean.assign(O, 0.0);
+  stats.output_std.assign(O, 1.0);
+  stats.input_mean.assign(static_cast<std::size_t>(layout.input_size()), 0.0);
+  stats.input_std.assign(static_cast<std::size_t>(layout.input_size()), 1.0);
+  std::vector<double> statics(static_cast<std::size_t>(shape.tokens() * O), 0.0);
+  for (int t = 0; t < shape.tokens(); ++t) {
+    double* six = statics.data() + t * O + 7;  // root 4, position 3, then the 6D
+    six[0] = 1, six[3] = 1;                    // columns (1, 0, 0) and (0, 1, 0): at rest
+    statics[t * O + 2] = 1;                    // cos of the root's yaw
+  }
+  const auto decoded_twists = [&](const std::vector<double>& degrees) {
+    std::vector<float> residual(static_cast<std::size_t>(shape.missing * O), 0.0f);
+    for (int i = 0; i < shape.missing; ++i) {
+      const double a = degrees[i] * 3.14159265358979 / 180.0;
+      float* six = residual.data() + i * O + 7;
+      six[3] = static_cast<float>(std::cos(a) - 1.0);  // column 1 = (0, cos a, sin a)
+      six[5] = static_cast<float>(std::sin(a));
+    }
+    const std::vector<double> rows = decode_gap(residual.data(), statics, layout, shape, stats, OutputMode::InterpolationResidual);
+    std::vector<double> out;
+    for (int i = 0; i < shape.missing; ++i) out.push_back(std::atan2(rows[i * O + 7 + 5], rows[i * O + 7 + 3]) * 180.0 / 3.14159265358979);
+    return out;
+  };
+  const std::vector<double> flip = decoded_twists({0, 0, 0, 170, 170, 170, 0, 0});
+  double step = std::abs(flip[0]);
+  for (int i = 1; i < 8; ++i) step = std::max(step, std::abs(flip[i] - flip[i - 1]));
+  step = std::max(step, std::abs(flip[7]));
+  CHECK(step <= 20.0 + 1e-6);
+  CHECK(flip[4] > 20.0);  // it still turns toward the network's twist
+  const std::vector<double> slow = {10, 20, 30, 40, 40, 30, 20, 10};
+  const std::vector<double> kept = decoded_twists(slow);
+  for (int i = 0; i < 8; ++i) CHECK(kept[i] == Approx(slow[i]).margin(1e-4));
+}
+
 TEST_CASE("velocity mode names and argument errors") {
   CHECK(to_string(VelocityMode::Paper) == "paper");
   CHECK(to_string(VelocityMode::Causal) == "causal");
