@@ -140,7 +140,20 @@ IkRig ik_rig(const Skeleton& skeleton, const SkeletonProfile& profile) {
   return rig;
 }
 
-void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& pole,
+namespace {
+
+// The bend (|(b − a) × (c − b)| / (l1 l2), the sine of the middle joint's angle) from which the
+// limb's own plane is trusted fully; below it the hinge blends toward the hint (ik.hpp).
+constexpr double kClearBend = 0.3;  // about 17.5°
+
+// (b − a) × (c − b) / (l1 l2): along the hinge axis m = n_old × u_old, of length the bend.
+dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, double l2) {
+  return glm::cross(b - a, c - b) / (l1 * l2);
+}
+
+}  // namespace
+
+void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
                     dquat& upper_rotation, dquat& middle_rotation) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b);
   const double scale = std::max({l1, l2, 1.0});
@@ -156,16 +169,30 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
     return;
   }
 
-  // The limb's plane before: u_old along a → c, n_old the middle joint's side of that line,
-  // m = n_old × u_old its normal (the knee's hinge axis). A straight limb takes the pole's side.
+  // The limb's line before (u_old) and its hinge m ⊥ u_old. The hinge of the positions alone
+  // is the direction of a cross product of nearly parallel bones when the limb is nearly
+  // straight: rounding and the network's error turn it anywhere. So it fades into the hint as
+  // the bend toward the hint's side vanishes (weight 3t² − 2t³: its rate of turn times the
+  // weight stays bounded, so no rounding is amplified). A limb bent against its hint (a knee or
+  // elbow bent backwards, the network's error) takes the hint's side. Two simpler rules jump:
+  // forcing the hint's sign on the own hinge flips it where it turns ⊥ the hint (an elbow the
+  // network swings through there popped 74° in one frame), and a blend by the bend alone
+  // cancels where a limb bent against the hint reaches w = 1/2 (90° in a frame).
+  const dvec3 x = (b - a) / l1;
   dvec3 u_old = c - a;
-  if (!normalise(u_old, scale)) u_old = glm::normalize(b - a);
-  dvec3 n_old = perpendicular_part(b - a, u_old);
-  if (!normalise(n_old, scale)) {
-    n_old = perpendicular_part(pole - a, u_old);
-    if (!normalise(n_old, scale)) n_old = any_perpendicular(u_old);
+  if (!normalise(u_old, scale)) u_old = x;
+  const dvec3 bent = bend_vector(a, b, c, l1, l2);
+  dvec3 own = bent;
+  const bool has_own = normalise(own, 1.0);
+  // The hint's part ⊥ u_old, scaled first so that no length overflows; none if not finite.
+  const double largest = std::max({std::abs(hinge.x), std::abs(hinge.y), std::abs(hinge.z)});
+  dvec3 hint = std::isfinite(largest) && largest > 0.0 ? perpendicular_part(hinge / largest, u_old) : dvec3(0.0);
+  const bool has_hint = normalise(hint, 1.0);
+  dvec3 m = has_hint ? hint : has_own ? own : any_perpendicular(u_old);
+  if (has_own && has_hint) {
+    const double t = std::clamp(glm::dot(bent, hint) / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
+    m = glm::normalize(w * own + (1.0 - w) * hint);  // w > 0: own · hint > 0, so |m| >= 1/√2
   }
-  const dvec3 m = glm::normalize(glm::cross(n_old, u_old));
 
   // The target's direction u and clamped distance d; a target at a keeps the old direction.
   dvec3 u = target - a;
@@ -174,39 +201,60 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
   d = std::clamp(d, std::abs(l1 - l2), l1 + l2);
   d = std::max(d, kTiny * scale);  // l1 = l2 and a target at a: the limb folds onto itself
 
-  // Bend side: toward the pole, else in the old plane (n = u × m is n_old when u = u_old).
-  dvec3 n = perpendicular_part(pole - a, u);
-  if (!normalise(n, scale)) {
-    n = glm::cross(u, m);
-    if (!normalise(n, 1.0)) n = any_perpendicular(u);
-  }
+  // Only the swing changes: the hinge is carried by the shortest arc from u_old to u, and the
+  // middle joint bends to the side n = u × m' (n_old when u = u_old).
+  dvec3 m2 = perpendicular_part(shortest_arc(u_old, u) * m, u);
+  if (!normalise(m2, 1.0)) m2 = any_perpendicular(u);
+  const dvec3 n = glm::normalize(glm::cross(u, m2));
   // Law of cosines at a: cos α = (l1² + d² − l2²) / (2 l1 d).
   const double cos_a = std::clamp((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0);
   const double sin_a = std::sqrt(std::max(0.0, 1.0 - cos_a * cos_a));
   const dvec3 b2 = a + l1 * (cos_a * u + sin_a * n);
   const dvec3 c2 = a + d * u;
-  const dvec3 m2 = glm::normalize(glm::cross(n, u));
 
-  // R1 = F' Fᵀ takes the upper bone and the hinge axis to theirs; R2 the shortest arc from the
-  // turned lower bone to c' − b' (both lie in the new plane: an arc about m').
-  const dquat r1 = frame_rotation((b - a) / l1, m, (b2 - a) / l1, m2);
+  // R1 = F' Fᵀ takes the upper bone and the hinge (made ⊥ to the bone: a blended hinge of a
+  // nearly straight limb is ⊥ to u_old, not quite to it) to theirs; R2 the shortest arc from
+  // the turned lower bone to c' − b' (in the new plane: an arc about m').
+  dvec3 mx = perpendicular_part(m, x);
+  if (!normalise(mx, 1.0)) mx = any_perpendicular(x);
+  const dquat r1 = frame_rotation(x, mx, (b2 - a) / l1, m2);
   const dquat r2 = shortest_arc(r1 * (c - b), c2 - b2);
   upper_rotation = glm::normalize(r1 * upper_rotation);
   middle_rotation = glm::normalize(r2 * r1 * middle_rotation);
 }
 
-void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target) {
+void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
+                const dvec3& hinge) {
   const Poses g = frame_global(local, skeleton, frame);
   dquat gu = g.rotation(0, limb.upper), gm = g.rotation(0, limb.middle);
   const dquat ge = g.rotation(0, limb.end);
   const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
-  solve_two_bone(a, b, c, target, b, gu, gm);
+  solve_two_bone(a, b, c, target, gu * hinge, gu, gm);
   // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
   const int parent = skeleton.joints[limb.upper].parent;
   const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
   local.rotation(frame, limb.upper) = glm::normalize(glm::conjugate(gp) * gu);
   local.rotation(frame, limb.middle) = glm::normalize(glm::conjugate(gu) * gm);
   local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
+}
+
+dvec3 limb_hinge(const Poses& global, const Limb& limb) {
+  // Per frame the hinge in the upper joint's frame, as long as the bend; each frame's sign is
+  // aligned with the most bent frame's (the surest), so that a straight frame's noise, short
+  // and of either sign, weighs next to nothing.
+  std::vector<dvec3> axes;
+  std::size_t surest = 0;
+  for (int f = 0; f < global.frames; ++f) {
+    const dvec3 a = global.position(f, limb.upper), b = global.position(f, limb.middle),
+                c = global.position(f, limb.end);
+    const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+    if (!(l1 > kTiny * std::max(l1, 1.0)) || !(l2 > kTiny * std::max(l2, 1.0))) continue;
+    axes.push_back(glm::conjugate(global.rotation(f, limb.upper)) * bend_vector(a, b, c, l1, l2));
+    if (glm::length(axes.back()) > glm::length(axes[surest])) surest = axes.size() - 1;
+  }
+  dvec3 sum(0.0);
+  for (const dvec3& v : axes) sum += glm::dot(v, axes[surest]) < 0.0 ? -v : v;
+  return normalise(sum, 1.0) ? sum : dvec3(0.0);
 }
 
 namespace {
@@ -268,7 +316,8 @@ struct FootSteps {
 };
 
 FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i,
-                     const Foot& foot, int first, int end, const IkSettings& settings) {
+                     const Foot& foot, int first, int end, const std::vector<bool>& released,
+                     const IkSettings& settings) {
   FootSteps out{std::vector<double>(static_cast<std::size_t>(end - first + 1), 0.0),
                 std::vector<dvec2>(static_cast<std::size_t>(end - first + 1), dvec2(0.0))};
   for (int t = first; t <= end && t < global.frames; ++t) {
@@ -278,7 +327,7 @@ FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contac
     for (const bool toe : {false, true}) {
       const int joint = toe ? foot.toe : foot.ankle;
       if (joint < 0) continue;
-      const bool on = c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle);
+      const bool on = !released[k] && (c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle));
       const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
       const double w = on ? settings.contact_weight : settings.skate_weight * skating_weight(h, settings.skate_height);
       const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
@@ -313,6 +362,10 @@ std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
   return d;
 }
 
+// Rounds of releasing the frames a leg cannot hold (apply_ik); each round releases at least
+// one frame or ends, and a few suffice in practice.
+constexpr int kReleaseRounds = 8;
+
 double leg_length(const Poses& global, int f, const Limb& leg) {
   return glm::length(global.position(f, leg.middle) - global.position(f, leg.upper)) +
          glm::length(global.position(f, leg.end) - global.position(f, leg.middle));
@@ -322,8 +375,11 @@ double leg_length(const Poses& global, int f, const Limb& leg) {
 // least kStraightLeg of its length (or as bent as it was): a foot held further than the
 // leg reaches would otherwise straighten the leg, lift the ankle and swing the knee.
 constexpr double kStraightLeg = 0.999;
+double leg_reach(const dvec3& hip, const dvec3& ankle, double length) {
+  return std::max(kStraightLeg * length, glm::length(ankle - hip));
+}
 dvec3 within_reach(const dvec3& hip, const dvec3& ankle, dvec3 target, double length) {
-  const double reach = std::max(kStraightLeg * length, glm::length(ankle - hip));
+  const double reach = leg_reach(hip, ankle, length);
   const double dy = target.y - hip.y, room = reach * reach - dy * dy;
   const dvec2 out(target.x - hip.x, target.z - hip.z);
   const double away = glm::length(out);
@@ -346,13 +402,22 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     throw Error("IK: expected the predicted positions of " + std::to_string(J) + " joints in " +
                 std::to_string(end - first) + " frames");
 
+  // Each limb's hinge in its upper joint's frame, from the whole window as it is (the keys and
+  // context bend it surely): the bend plane of a nearly straight limb in the gap.
+  std::vector<dvec3> hinges;
+  {
+    const Poses window = forward_kinematics(skeleton, local);
+    for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(window, limb));
+  }
+
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk).
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
-    for (const Limb& limb : rig.limbs) {
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
+      const Limb& limb = rig.limbs[l];
       const dvec3 fk = g.position(0, limb.end);
       const dvec3& target = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
-      solve_limb(local, skeleton, f, limb, fk + settings.limb_blend * (target - fk));
+      solve_limb(local, skeleton, f, limb, fk + settings.limb_blend * (target - fk), hinges[l]);
     }
   }
 
@@ -362,16 +427,33 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-      const std::vector<dvec2> delta =
-          foot_correction(foot_steps(global, contacts, N, i, foot, first, end, settings), settings.fidelity);
-      // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const Limb& leg = rig.limbs[static_cast<std::size_t>(foot.limb)];
+      // A foot is held only while the leg reaches it: a frame whose held ankle lies beyond the
+      // leg's reach is released (weighted as a free foot) and Δ solved again, until none is.
+      // Clamped to the reach instead, such a hold straightened the leg for frames and let go
+      // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
+      std::vector<bool> released(static_cast<std::size_t>(end - first + 1), false);
+      std::vector<dvec2> delta;
+      for (int round = 0; round < kReleaseRounds; ++round) {
+        delta = foot_correction(foot_steps(global, contacts, N, i, foot, first, end, released, settings),
+                                settings.fidelity);
+        bool more = false;
+        for (int f = first; f < end; ++f) {
+          const std::size_t k = static_cast<std::size_t>(f - first);
+          if (released[k] || contacts[static_cast<std::size_t>(f) * N + i] == FootContact::None) continue;
+          const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
+          const dvec3 held = ankle + dvec3(delta[k].x, 0.0, delta[k].y);
+          if (glm::length(held - hip) > leg_reach(hip, ankle, leg_length(global, f, leg))) released[k] = more = true;
+        }
+        if (!more) break;
+      }
+      // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];
         if (d == dvec2(0.0)) continue;
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
         const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
-        solve_limb(local, skeleton, f, leg, target);
+        solve_limb(local, skeleton, f, leg, target, hinges[static_cast<std::size_t>(foot.limb)]);
       }
     }
   }

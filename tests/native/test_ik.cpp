@@ -75,15 +75,105 @@ TEST_CASE("two-bone IK keeps the end's global rotation and the bend side of the 
   const dvec3 side = (b - a) - glm::dot(b - a, u) * u;
   CHECK(side.y < -1.0);
 
-  // An explicit pole on the other side flips the bend there.
+  // A hint of the opposite sign (the hinge is +Z here) flips the bend to its side.
   const Poses g0 = forward_kinematics(s, chain_pose(s, 40));
   dquat gu = g0.rotation(0, 1), gm = g0.rotation(0, 2);
   const dvec3 a0 = g0.position(0, 1), b0 = g0.position(0, 2), c0 = g0.position(0, 3);
-  solve_two_bone(a0, b0, c0, dvec3(60, 0, 0), dvec3(30, 50, 0), gu, gm);
+  solve_two_bone(a0, b0, c0, dvec3(60, 0, 0), dvec3(0, 0, -1), gu, gm);
   const dvec3 knee = a0 + gu * s.joints[2].offset;
   const dvec3 end = knee + gm * s.joints[3].offset;
   CHECK(knee.y > 1.0);
   CHECK(glm::length(end - dvec3(60, 0, 0)) < 1e-9);
+}
+
+namespace {
+
+// solve_two_bone on a limb a → b → c whose joints' global rotations are the identity: the new
+// middle and end positions.
+std::pair<dvec3, dvec3> solved(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target,
+                               const dvec3& hinge, dquat* upper = nullptr) {
+  dquat gu(1, 0, 0, 0), gm(1, 0, 0, 0);
+  solve_two_bone(a, b, c, target, hinge, gu, gm);
+  if (upper) *upper = gu;
+  const dvec3 knee = a + gu * (b - a);
+  return {knee, knee + gm * (c - b)};
+}
+
+// The shortest-arc rotation from direction v to direction w (not opposite).
+dquat arc(const dvec3& v, const dvec3& w) {
+  const dvec3 axis = glm::cross(glm::normalize(v), glm::normalize(w));
+  return glm::angleAxis(std::atan2(glm::length(axis), glm::dot(glm::normalize(v), glm::normalize(w))),
+                        glm::normalize(axis));
+}
+
+// The hinge of a limb's positions, (b − a) × (c − b) normalised.
+dvec3 hinge_of(const dvec3& a, const dvec3& b, const dvec3& c) { return glm::normalize(glm::cross(b - a, c - b)); }
+
+}  // namespace
+
+TEST_CASE("two-bone IK: a nearly straight limb bends to its hint's side, whatever its noise") {
+  // A straight limb along +X whose middle joint is off the line by 1e-4 in every direction (the
+  // rounding and the network's error of a straight knee), bent toward a target closer than its
+  // length. With the hint +Z the knee goes to −Y (n = u × m) every time, to within the noise;
+  // without one it follows the noise (its own plane), which the old rule let flip.
+  const dvec3 a(0.0), c(75, 0, 0), target(60, 0, 5);
+  std::vector<dvec3> knees;
+  for (int k = 0; k < 64; ++k) {
+    const double angle = 2.0 * 3.14159265358979 * k / 64.0;
+    const dvec3 off = 1e-4 * dvec3(0.0, std::cos(angle), std::sin(angle));
+    const dvec3 b = dvec3(40, 0, 0) + off;
+    const auto [knee, end] = solved(a, b, c, target, dvec3(0, 0, 1));
+    INFO("noise at " << k * 360 / 64 << " deg");
+    CHECK(glm::length(end - target) < 1e-9);
+    CHECK(knee.y < -10.0);
+    knees.push_back(knee);
+    const auto [own_knee, own_end] = solved(a, b, c, target, dvec3(0.0));
+    CHECK(glm::length(own_end - target) < 1e-9);
+    CHECK(glm::dot(own_knee - a, glm::normalize(off)) > 10.0);
+  }
+  for (const dvec3& knee : knees) CHECK(glm::length(knee - knees.front()) < 1e-2);
+}
+
+TEST_CASE("two-bone IK turns a nearly straight limb by its swing alone, with or without a hint") {
+  // Straightened toward an unreachable target, the upper joint turns by the shortest arc from
+  // the old line to the new one: no twist about the limb, whichever way the noise bends it
+  // (the old rule took the new plane from the noise and twisted a leg by up to 180°).
+  const dvec3 a(0.0), c(75, 0, 0);
+  for (const dvec3& target : {dvec3(0, 200, 30), dvec3(-50, -120, 80), dvec3(150, 10, 0)})
+    for (const dvec3& hint : {dvec3(0.0), dvec3(0, 0, 1), dvec3(1, 1, 1)})
+      for (int k = 0; k < 16; ++k) {
+        const double angle = 2.0 * 3.14159265358979 * k / 16.0;
+        const dvec3 b = dvec3(40, 0, 0) + 1e-4 * dvec3(0.0, std::cos(angle), std::sin(angle));
+        dquat upper;
+        const auto [knee, end] = solved(a, b, c, target, hint, &upper);
+        const dvec3 u = glm::normalize(target);
+        const dquat swing = arc(c - a, u);
+        INFO("target " << target.x << " " << target.y << " " << target.z << ", hint " << hint.x << " " << hint.y
+                       << " " << hint.z << ", noise at " << k * 360 / 16 << " deg");
+        CHECK(std::abs(glm::dot(upper, swing)) > std::cos(1e-3));  // within 0.1°
+        CHECK(glm::length(end - a - 75.0 * u) < 1e-6);
+      }
+}
+
+TEST_CASE("two-bone IK: a bent limb keeps its own plane, carried by the swing") {
+  // Bent 40° (hinge +Z, knee toward −Y), with a hint 60° off its hinge on the same side: the
+  // limb's own plane wins, turned by the shortest arc from the old line to the new.
+  const Skeleton s = chain_skeleton(40, 35);
+  const Poses g = forward_kinematics(s, chain_pose(s, 40));
+  const dvec3 a = g.position(0, 1), b = g.position(0, 2), c = g.position(0, 3);
+  const dvec3 own = hinge_of(a, b, c);
+  REQUIRE(own.z > 0.999);
+  for (const dvec3& hint : {dvec3(0, 0.866, 0.5), dvec3(0, -0.866, 0.5), dvec3(0.0), dvec3(0, 0, 1)})
+    for (const dvec3& target : {dvec3(45, -5, 8), dvec3(20, 40, -10), dvec3(0, 0, 60)}) {
+      dquat gu = g.rotation(0, 1), gm = g.rotation(0, 2);
+      solve_two_bone(a, b, c, target, hint, gu, gm);
+      const dvec3 knee = a + gu * s.joints[2].offset, end = knee + gm * s.joints[3].offset;
+      INFO("hint " << hint.x << " " << hint.y << " " << hint.z << ", target " << target.x << " " << target.y << " "
+                   << target.z);
+      CHECK(glm::length(end - target) < 1e-9);
+      const dvec3 carried = arc(c - a, target - a) * own;
+      CHECK(glm::length(hinge_of(a, knee, end) - carried) < 1e-9);
+    }
 }
 
 TEST_CASE("two-bone IK straightens toward an unreachable target, and degenerate cases give no NaN") {
@@ -120,6 +210,51 @@ TEST_CASE("two-bone IK straightens toward an unreachable target, and degenerate 
   p = chain_pose(s, 0);
   solve_limb(p, s, 0, kChain, dvec3(50, 20, 0));
   CHECK(glm::length(forward_kinematics(s, p).position(0, 3) - dvec3(50, 20, 0)) < 1e-9);
+
+  // Hints of every kind on the degenerate limbs: none, a usual one, one along the limb (no
+  // direction ⊥ it), a tiny one, a huge one.
+  for (const auto& [l1, l2, bend] : {std::tuple{40.0, 40.0, 0.0}, std::tuple{40.0, 40.0, 30.0}, std::tuple{0.0, 35.0, 20.0},
+                                     std::tuple{40.0, 0.0, 20.0}, std::tuple{0.0, 0.0, 0.0}, std::tuple{40.0, 35.0, 0.0}})
+    for (const dvec3& hint : {dvec3(0.0), dvec3(0, 0, 1), dvec3(1, 0, 0), dvec3(1e-300, 0, 0), dvec3(0, 1e300, 0),
+                             dvec3(std::nan(""), 0, 0)}) {
+      const Skeleton z = chain_skeleton(l1, l2);
+      for (const dvec3& target : {dvec3(0.0), dvec3(10, 0, 0), dvec3(0, 20, 5), dvec3(-80, 0, 0), dvec3(75, 0, 0)}) {
+        Poses q = chain_pose(z, bend);
+        solve_limb(q, z, 0, kChain, target, hint);
+        const Poses h = forward_kinematics(z, q);
+        for (int j = 0; j < z.size(); ++j) CHECK(finite(h.rotation(0, j)));
+        CHECK(glm::length(h.position(0, 2) - h.position(0, 1)) == Approx(l1).margin(1e-9));
+        CHECK(glm::length(h.position(0, 3) - h.position(0, 2)) == Approx(l2).margin(1e-9));
+      }
+    }
+}
+
+TEST_CASE("a limb's hinge from a real walk: the same in every part of it, and none for a straight limb") {
+  const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
+  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  const Poses global = forward_kinematics(clip.skeleton, clip.local);
+  for (const Limb& leg : {rig.limbs[rig.feet[0].limb], rig.limbs[rig.feet[1].limb]}) {
+    const dvec3 whole = limb_hinge(global, leg);
+    CHECK(glm::length(whole) == Approx(1.0));
+    // A knee is a hinge in the thigh's frame: every window of the walk gives the same axis, and
+    // every clearly bent frame's own hinge is near it.
+    for (int start = 0; start + 60 <= global.frames; start += 60) {
+      const dvec3 part = limb_hinge(global.slice(start, 60), leg);
+      INFO(clip.skeleton.joints[leg.upper].name << ", frames from " << start);
+      CHECK(glm::dot(part, whole) > std::cos(glm::radians(5.0)));
+    }
+    for (int f = 0; f < global.frames; ++f) {
+      const dvec3 a = global.position(f, leg.upper), b = global.position(f, leg.middle), c = global.position(f, leg.end);
+      const dvec3 bend = glm::cross(b - a, c - b) / (glm::length(b - a) * glm::length(c - b));
+      if (glm::length(bend) < 0.5) continue;  // bent by 30° or more
+      const dvec3 own = glm::conjugate(global.rotation(f, leg.upper)) * glm::normalize(bend);
+      INFO(clip.skeleton.joints[leg.upper].name << ", frame " << f);
+      CHECK(glm::dot(own, whole) > std::cos(glm::radians(20.0)));
+    }
+  }
+  const Skeleton s = chain_skeleton(40, 35);
+  CHECK(limb_hinge(forward_kinematics(s, chain_pose(s, 0)), kChain) == dvec3(0.0));
+  CHECK(glm::length(limb_hinge(forward_kinematics(s, chain_pose(s, 30)), kChain) - dvec3(0, 0, 1)) < 1e-12);
 }
 
 TEST_CASE("IK modes parse by name, and the rig comes from the built-in profiles") {

@@ -5,17 +5,30 @@
 // Two-bone IK (solve_two_bone). A limb is a chain upper → middle → end (hip → knee → ankle,
 // shoulder → elbow → wrist) with global positions a, b, c and bone lengths l1 = |b − a|,
 // l2 = |c − b|. For a target t, with u = (t − a)/|t − a| and d = |t − a| clamped to
-// [|l1 − l2|, l1 + l2] (an unreachable target straightens the limb toward it):
-//   bend side   n = the part of (pole − a) perpendicular to u, normalised (the pole is the
-//               middle joint of the pose itself unless given: the knee keeps its bend);
+// [|l1 − l2|, l1 + l2] (an unreachable target straightens the limb toward it), u_old the
+// direction of c − a and the bend β = |(b − a) × (c − b)| / (l1 l2) (the sine of the middle
+// joint's angle):
+//   hinge       m = normalise(w m_own + (1 − w) h), m_own = (b − a) × (c − b) normalised
+//               (the limb's own plane), h the hint's part ⊥ u_old normalised, w = 3t² − 2t³
+//               with t = clamp(β (m_own · h) / 0.3, 0, 1): the limb's own hinge when it is
+//               clearly bent to the hint's side, the hint's when it is straight (its own is
+//               then noise) or bent against the hint. Without a hint m = m_own (any ⊥ u_old
+//               if straight);
+//   swing only  m' = arc(u_old → u) m (the shortest arc), bend side n = u × m';
 //   law of cosines at a:  cos α = (l1² + d² − l2²) / (2 l1 d);
 //   new middle  b' = a + l1 (cos α u + sin α n),   new end  c' = a + d u.
-// Rotations: the upper joint's global rotation is turned by R1 = F' Fᵀ, F = [x, m, x × m]
-// the frame of the upper bone x = (b − a)/l1 and the bend normal m = n_old × u_old (the limb's
-// plane before, from its own middle joint), F' the same for b' and m' = n × u; so the knee's
-// hinge axis m goes to m'. The middle joint is then turned by the shortest arc R2 from
-// R1 (c − b) to c' − b' (an arc about m'). The end joint keeps its global rotation (a foot
-// stays as the network turned it). Then b and c land on b' and c' exactly.
+// Rotations: the upper joint's global rotation is turned by R1 = F' Fᵀ, F = [x, m_x, x × m_x]
+// the frame of the upper bone x = (b − a)/l1 and m_x = m made ⊥ x, F' the same for b' and m';
+// so the middle joint's hinge axis goes to m' and the limb twists no more than its swing. The
+// middle joint is then turned by the shortest arc R2 from R1 (c − b) to c' − b' (an arc about
+// m'). The end joint keeps its global rotation (a foot stays as the network turned it). Then
+// b and c land on b' and c' exactly.
+//
+// The hint (limb_hinge, apply_ik): the limb's hinge in its upper joint's frame, the mean over
+// every frame of the window of gu⁻¹ (b − a) × (c − b) / (l1 l2) (each weighted by its bend and
+// sign-aligned with the most bent frame's), turned by the frame's upper global rotation gu. A
+// knee or an elbow is a hinge fixed in the upper bone, so the bent frames (the keys and
+// context among them) give it where a straight one cannot.
 //
 // Foot contacts (detect_contacts). A foot joint j (ankle or toe) enters contact in frame f
 // when it is low and slow:
@@ -46,11 +59,13 @@
 // λ_f = fidelity / k_f, k_f the frames from f to the nearest known frame (1 next to the
 // context or the target): the prediction is surest next to the keys and least sure mid-gap,
 // where it drifts most. E is quadratic, so Δ solves a tridiagonal system (ik.cpp) and is
-// smooth: a foot eases into and out of a hold with no pop. The ankle is moved to its
-// position + Δ by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe
-// moves with it; a target further from the hip than the leg reaches (bent by 0.1 %, or as
-// bent as the prediction) is pulled toward the hip at its height. Frames outside the gap are
-// never touched, and only rotations change: bone lengths stay exact.
+// smooth: a foot eases into and out of a hold with no pop. A foot is held only while the leg
+// reaches it: a touching frame whose ankle + Δ lies further from the hip than the leg reaches
+// (bent by 0.1 %, or as bent as the prediction) is released, weighted as a free foot, and Δ
+// solved again until no frame is (at most 8 rounds). The ankle is moved to its position + Δ
+// by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe moves with
+// it; a target still beyond the reach is pulled toward the hip at its height. Frames outside
+// the gap are never touched, and only rotations change: bone lengths stay exact.
 #pragma once
 #include <string>
 #include <vector>
@@ -127,16 +142,23 @@ struct IkSettings {
 };
 
 /// Two-bone IK (formulas above) on global positions a, b, c and global rotations of the upper
-/// and middle joints; writes their new global rotations. `pole`: a point the middle joint
-/// bends toward (pass b to keep the bend). Degenerate cases give no NaN: a zero-length bone
-/// turns only the other one toward the target; a target at a or a pole on the limb's line
-/// falls back to the limb's own bend plane, then to any plane.
-void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& pole,
+/// and middle joints; writes their new global rotations. `hinge`: the hint, a world axis the
+/// middle joint's hinge is near (any length; zero: none, the limb's own plane). A hint of
+/// the opposite sign to a bent limb's own hinge flips the bend to the other side. Degenerate
+/// cases give no NaN: a zero-length bone turns only the other one toward the target; a target
+/// at a keeps the old direction; a straight limb without a usable hint bends in any plane.
+void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
                     dquat& upper_rotation, dquat& middle_rotation);
 
 /// Solves one limb of frame `frame` of local poses toward a world-space target: the upper and
 /// middle joints' local rotations change, and the end's so that its global rotation is kept.
-void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target);
+/// `hinge`: the hint in the upper joint's frame (as limb_hinge gives it; zero: none).
+void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
+                const dvec3& hinge = dvec3(0.0));
+
+/// The hinge of a limb over the frames of global poses, in its upper joint's frame (the hint,
+/// above): a unit vector, or zero when no frame bends the limb.
+dvec3 limb_hinge(const Poses& global, const Limb& limb);
 
 enum class FootContact { None, Ankle, Toe, Both };
 /// Contacts of every frame of `global` (frames × feet, frame-major), as defined above.
@@ -145,8 +167,9 @@ std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, 
 /// IK over frames [first, end) of a window of local poses. `predicted`: the network's global
 /// positions of every joint in those frames ((end − first) × joints, frame-major, as
 /// apply_model_output gives them). Limbs: each limb's end moves toward its predicted position
-/// (limb_blend). LimbsFeet: then the feet are locked (above). Contacts outside [first, end)
-/// are read from the window as it is (the keys and context). The rotations written continue
+/// (limb_blend). LimbsFeet: then the feet are locked (above). Each limb's hint is limb_hinge
+/// of the whole window as given. Contacts outside [first, end) are read from the window as it
+/// is (the keys and context). The rotations written continue
 /// the sign chain of frame first − 1. Frames outside [first, end) are not touched; Off or an
 /// empty rig touches nothing.
 void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int first, int end,
