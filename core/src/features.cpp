@@ -256,16 +256,22 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
 
 namespace {
 
-// The twist of each decoded rotation about its first column (the joint's bone: the model's
-// skeleton lays every bone along its joint's +X), measured against the keys' slerp, may turn
-// at most kTwistRate per frame. The network's second column can pass close to its first,
-// where its twist is noise: on motion unlike its training a forearm then turns 160 degrees
-// within a frame while the hand stays put, which no position metric sees. The limit holds
-// from both keys (where the twist is the keys' own), so the result is continuous, and a twist
-// the network turns slowly is kept as it is.
-constexpr double kTwistRate = 20.0 * 3.14159265358979323846 / 180.0;
+// How fast each decoded rotation twists about its first column (the joint's bone: the model's
+// skeleton lays every bone along its joint's +X) is limited to kTwistRate per frame. The
+// network's second column can pass close to its first, where its twist is noise: on motion
+// unlike its training a forearm then turns 178 degrees within a frame while the hand stays
+// put, which no position metric sees. A twist step is the turn about the bone between two
+// frames once the bone's own swing (the shortest arc) is taken out; the steps from the start
+// key through the gap to the target are reshaped to stay within the limit while their sum,
+// the twist the target needs, is kept, so the result reaches the target and a twist the
+// network (or a capture) turns at a human speed is kept as it is.
+constexpr double kTwistRate = 30.0 * 3.14159265358979323846 / 180.0;
 
-double wrap_angle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
+// The signed turn about unit `axis` from `from` to `to` (both made perpendicular to it).
+double turn_about(const dvec3& axis, const dvec3& from, const dvec3& to) {
+  const dvec3 f = from - glm::dot(from, axis) * axis, t = to - glm::dot(to, axis) * axis;
+  return std::atan2(glm::dot(glm::cross(f, t), axis), glm::dot(f, t));
+}
 
 void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                       const WindowShape& shape) {
@@ -273,52 +279,40 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
   if (M < 1) return;
   const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
   const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
-  std::vector<dvec3> bone(static_cast<std::size_t>(M)), base(static_cast<std::size_t>(M));
+  std::vector<dmat3> R(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
   for (int j = 0; j < J; ++j) {
-    const dquat qa = mat_to_quat(mat_from_6d(start + 6 * j)), qb = mat_to_quat(mat_from_6d(end + 6 * j));
+    R[0] = mat_from_6d(start + 6 * j);
+    for (int i = 0; i < M; ++i) R[i + 1] = mat_from_6d(rows.data() + at(i, O) + kRoot + 3 * J + 6 * j);
+    R[M + 1] = mat_from_6d(end + 6 * j);
     bool usable = true;
-    for (int i = 0; i < M && usable; ++i) {
-      const double* six = rows.data() + at(i, O) + kRoot + 3 * J + 6 * j;
-      const dvec3 a(six[0], six[2], six[4]), b(six[1], six[3], six[5]);
-      if (!(glm::length(a) > 1e-12)) { usable = false; break; }
-      const dvec3 c0 = glm::normalize(a);
-      // The keys' slerp turned onto the network's bone by the shortest arc: its second
-      // column is the reference the twist is measured from (defined unless the bones oppose).
-      const dmat3 slerp = quat_to_mat(slerp_shorter_arc(qa, qb, double(i + 1) / (M + 1)));
-      const double along = glm::dot(slerp[0], c0);
-      if (along < -0.99) { usable = false; break; }
-      const dvec3 axis = glm::cross(slerp[0], c0);
-      const dquat onto = glm::normalize(dquat(1.0 + along, axis.x, axis.y, axis.z));
-      dvec3 s = onto * slerp[1];
-      s = glm::normalize(s - glm::dot(c0, s) * c0);
-      const dvec3 u = b - glm::dot(c0, b) * c0;
-      bone[i] = c0, base[i] = s;
-      twist[i] = glm::length(u) > 1e-12 ? std::atan2(glm::dot(glm::cross(s, u), c0), glm::dot(s, u)) : 0.0;
+    double sum = 0.0;
+    for (int i = 1; i <= M + 1 && usable; ++i) {
+      const dvec3 a0 = R[i - 1][0], a1 = R[i][0];
+      const double along = glm::dot(a0, a1);
+      if (along < -0.99) usable = false;  // the bone turned half round: no swing to take out
+      const dvec3 axis = glm::cross(a0, a1);
+      const dquat swing = glm::normalize(dquat(1.0 + along, axis.x, axis.y, axis.z));
+      sum += turn_about(a1, swing * R[i - 1][1], R[i][1]);
+      if (i <= M) twist[i - 1] = sum;
     }
     if (!usable) continue;
-    // Unwrapped from the start key's 0, so a twist that winds on stays continuous; the
-    // target's own twist is the multiple of a full turn the unwrapped path ends nearest.
-    for (int i = 0; i < M; ++i) twist[i] = (i == 0 ? 0.0 : twist[i - 1]) + wrap_angle(twist[i] - (i == 0 ? 0.0 : twist[i - 1]));
-    const double full_turn = 2.0 * 3.14159265358979323846;
-    const double target = full_turn * std::round(twist[M - 1] / full_turn);
-    // Forward from the start key and back from the target, alternately: each pass keeps the
-    // path within kTwistRate of its neighbour while following it, and a few of them settle on
-    // a path that meets the limit from both keys.
     path = twist;
+    // Forward from the start key and back to the target's twist, alternately: each pass keeps
+    // the path within kTwistRate of its neighbour while following it; a few of them settle on
+    // a path that meets the limit from both keys.
     for (int pass = 0; pass < 8; ++pass) {
       double previous = 0.0;
       for (int i = 0; i < M; ++i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
-      previous = target;
+      previous = sum;
       for (int i = M - 1; i >= 0; --i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
     }
     for (int i = 0; i < M; ++i) {
-      const double psi = path[i];
-      if (std::abs(wrap_angle(psi - twist[i])) < 1e-9) continue;
-      const dvec3 col = std::cos(psi) * base[i] + std::sin(psi) * glm::cross(bone[i], base[i]);
+      const double turn = path[i] - twist[i];
+      if (std::abs(turn) < 1e-12) continue;
       double* six = rows.data() + at(i, O) + kRoot + 3 * J + 6 * j;
-      const double length = glm::length(dvec3(six[1], six[3], six[5]));
-      six[1] = length * col.x, six[3] = length * col.y, six[5] = length * col.z;
+      const dvec3 b = glm::angleAxis(turn, R[i + 1][0]) * dvec3(six[1], six[3], six[5]);
+      six[1] = b.x, six[3] = b.y, six[5] = b.z;
     }
   }
 }

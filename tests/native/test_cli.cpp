@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -146,11 +147,23 @@ TEST_CASE("silk inbetween writes the clip with its gaps filled and every other l
              Catch::Contains("keys must increase"));
   CHECK_THAT(run("inbetween " + quoted(in) + " --keys 0,200 --model " + quoted(model) + " -o " + quoted((dir / "x.bvh").string())).out,
              Catch::Contains("add a key"));
+  // Another rig goes through the retargeting; a skeleton that is no humanoid is refused with
+  // the reason, and nothing is written.
   const std::string lafan = silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh");
-  CHECK_THAT(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --model " + quoted(model) + " -o " + quoted((dir / "x.bvh").string())).out,
-             Catch::Contains("not the one") && Catch::Contains("--method interp"));
+  CHECK_THAT(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --model " + quoted(model) + " -o " + quoted((dir / "l.bvh").string())).out,
+             Catch::Contains("retargeted onto the model's skeleton"));
+  const std::string chain = (dir / "chain.bvh").string();
+  {
+    std::ofstream f(chain);
+    f << "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+         " JOINT b\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 10 0\n  }\n }\n}\n"
+         "MOTION\nFrames: 50\nFrame Time: 0.0333333\n";
+    for (int i = 0; i < 50; ++i) f << i << " 0 0 0 0 " << i << " 0 0 0\n";
+  }
+  CHECK_THAT(run("inbetween " + quoted(chain) + " --keys 0-9,40 --model " + quoted(model) + " -o " + quoted((dir / "x.bvh").string())).out,
+             Catch::Contains("SILK cannot run") && Catch::Contains("interpolation"));
   CHECK(!fs::exists(dir / "x.bvh"));
-  CHECK(run("inbetween " + quoted(lafan) + " --keys 0-9,40 --method interp -o " + quoted((dir / "x.bvh").string())).status == 0);
+  CHECK(run("inbetween " + quoted(chain) + " --keys 0-9,40 --method interp -o " + quoted((dir / "x.bvh").string())).status == 0);
   CHECK(run("inbetween " + quoted(in) + " --keys 0,20 --method sideways -o " + quoted((dir / "y.bvh").string())).status == 1);
 }
 

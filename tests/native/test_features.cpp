@@ -461,8 +461,8 @@ TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twist
   double step = std::abs(flip[0]);
   for (int i = 1; i < 8; ++i) step = std::max(step, std::abs(flip[i] - flip[i - 1]));
   step = std::max(step, std::abs(flip[7]));
-  CHECK(step <= 20.0 + 1e-6);
-  CHECK(flip[4] > 20.0);  // it still turns toward the network's twist
+  CHECK(step <= 30.0 + 1e-6);  // kTwistRate
+  CHECK(flip[4] > 30.0);  // it still turns toward the network's twist
   const std::vector<double> slow = {10, 20, 30, 40, 40, 30, 20, 10};
   const std::vector<double> kept = decoded_twists(slow);
   for (int i = 0; i < 8; ++i) CHECK(kept[i] == Approx(slow[i]).margin(1e-4));

@@ -126,8 +126,13 @@ TEST_CASE("the pipeline refuses what it cannot do, saying why") {
   options.max_gap = 20;
   CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("30 frames") && Catch::Contains("add a key"));
   options.max_gap = 120;
-  const Clip lafan = read_bvh_file(test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh"));
-  CHECK_THROWS_WITH(inbetween(lafan, {0, 9, 40}, options), Catch::Contains("--method interp"));
+  // A skeleton that is no humanoid (one chain) has no mapping: SILK says so, interpolation runs.
+  const Clip chain = parse_bvh(
+      "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      " JOINT b\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 10 0\n  }\n }\n}\n"
+      "MOTION\nFrames: 3\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n1 0 0 0 0 0 0 0 0\n2 0 0 0 0 0 0 0 0\n",
+      "chain.bvh");
+  CHECK_THROWS_WITH(inbetween(chain, {0, 2}, options), Catch::Contains("SILK cannot run") && Catch::Contains("interpolation"));
   model.velocity_mode = VelocityMode::Paper;
   CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("causal"));
   // Interpolation works on any skeleton, the CMU one included.
