@@ -9,11 +9,21 @@ set(SILK_UNPACKED_DATA ${CMAKE_SOURCE_DIR}/.data CACHE PATH "Unpacked data folde
 add_library(silk_catch_main OBJECT catch_main.cpp)
 target_link_libraries(silk_catch_main PUBLIC Catch2::Catch2)
 
+# Synthetic rigs with a known answer (synthetic_rig.hpp), for the tests of the mapping, the
+# retargeting and SILK on any rig.
+add_library(silk_synthetic_rig OBJECT synthetic_rig.cpp)
+target_link_libraries(silk_synthetic_rig PUBLIC silk_core)
+target_compile_options(silk_synthetic_rig PRIVATE -Wall -Wextra -Werror)
+set(SILK_SYNTHETIC_RIG_TESTS test_mapping test_retarget test_inbetween_any_rig)
+
 # One executable per test file: a module's tests build and run on their own.
 file(GLOB SILK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src IN LISTS SILK_TEST_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} test_support.cpp $<TARGET_OBJECTS:silk_catch_main>)
+  if(name IN_LIST SILK_SYNTHETIC_RIG_TESTS)
+    target_sources(${name} PRIVATE $<TARGET_OBJECTS:silk_synthetic_rig>)
+  endif()
   target_link_libraries(${name} PRIVATE silk_core Catch2::Catch2)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
   target_compile_definitions(${name} PRIVATE
