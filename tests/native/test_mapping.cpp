@@ -1,0 +1,387 @@
+// The skeleton mapping (mapping.hpp, docs/retargeting.md): on synthetic rigs whose answer is
+// known (synthetic_rig.hpp), on the real LaFAN1 and CMU clips, through JSON, and its refusals.
+#include <catch2/catch.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/mapping.hpp"
+#include "synthetic_rig.hpp"
+#include "test_support.hpp"
+
+using namespace silk;
+
+namespace {
+
+Clip bandai_walk() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")); }
+
+// The parts that differ between what map_skeleton found and what was expected, one per line.
+std::string differences(const std::map<std::string, std::string>& found, const std::map<std::string, std::string>& expected) {
+  std::string out;
+  for (const auto& [part, joint] : expected) {
+    const auto f = found.find(part);
+    if (f == found.end()) out += part + ": expected " + joint + ", found nothing\n";
+    else if (f->second != joint) out += part + ": expected " + joint + ", found " + f->second + "\n";
+  }
+  for (const auto& [part, joint] : found)
+    if (!expected.count(part)) out += part + ": found " + joint + ", expected nothing\n";
+  return out;
+}
+
+// map_skeleton on the rig: "" when it finds exactly the expected parts and up axis, else what
+// differs (or the refusal).
+std::string mapping_problem(const test::SyntheticRig& rig, const BodyMapping& bandai_mapping) {
+  try {
+    const BodyMapping m = map_skeleton(rig.clip);
+    std::string problem = differences(test::parts_by_name(m, rig.clip.skeleton), test::expected_parts(rig, bandai_mapping));
+    const dvec3 up = rig.spec.z_up ? dvec3(0, 0, 1) : dvec3(0, 1, 0);
+    if (m.up != up) problem += "up: expected " + std::string(rig.spec.z_up ? "+Z" : "+Y") + ", found another axis\n";
+    return problem;
+  } catch (const Error& e) {
+    return std::string("refused: ") + e.what();
+  }
+}
+
+bool one_sentence(const std::string& message) {
+  return !message.empty() && message.find('\n') == std::string::npos && message.find(". ") == std::string::npos;
+}
+
+std::string refusal(const Clip& clip) {
+  try {
+    map_skeleton(clip);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The clip without the joint `name` and everything below it.
+Clip without(const Clip& clip, const std::string& name) {
+  const int cut = clip.skeleton.find(name);
+  std::vector<int> keep, index(clip.skeleton.joints.size(), -1);
+  for (int j = 0; j < clip.skeleton.size(); ++j)
+    if (!clip.skeleton.is_ancestor(cut, j)) index[j] = static_cast<int>(keep.size()), keep.push_back(j);
+  Clip out;
+  out.frame_time = clip.frame_time;
+  out.local = Poses(clip.frames(), static_cast<int>(keep.size()));
+  for (std::size_t k = 0; k < keep.size(); ++k) {
+    Joint joint = clip.skeleton.joints[keep[k]];
+    if (joint.parent >= 0) joint.parent = index[joint.parent];
+    out.skeleton.joints.push_back(joint);
+    for (int f = 0; f < clip.frames(); ++f) {
+      out.local.rotation(f, static_cast<int>(k)) = clip.local.rotation(f, keep[k]);
+      out.local.position(f, static_cast<int>(k)) = clip.local.position(f, keep[k]);
+    }
+  }
+  for (Joint& j : out.skeleton.joints) j.has_end_site = true;
+  for (const Joint& j : out.skeleton.joints)
+    if (j.parent >= 0) out.skeleton.joints[j.parent].has_end_site = false;
+  return out;
+}
+
+// What a mapping says, as joint indices, for comparing two mappings of one skeleton.
+std::vector<int> joints_of(const BodyMapping& m) {
+  std::vector<int> out = {m.hips, m.neck, m.head};
+  out.insert(out.end(), m.spine.begin(), m.spine.end());
+  for (const LimbJoints* l : {&m.left, &m.right})
+    out.insert(out.end(), {l->clavicle, l->upper_arm, l->forearm, l->hand, l->thigh, l->shin, l->foot, l->toe});
+  return out;
+}
+
+// A mapping's JSON with one change made to it.
+std::string edited(const BodyMapping& m, const Skeleton& s, void (*edit)(nlohmann::json&)) {
+  nlohmann::json j = nlohmann::json::parse(mapping_to_json(m, s));
+  edit(j);
+  return j.dump();
+}
+
+// The rigs map_skeleton does not map as the original yet (each has its own test case below).
+bool known_to_differ(const test::RigSpec& spec) { return spec.twist || spec.z_up; }
+
+}  // namespace
+
+TEST_CASE("on every synthetic rig the mapping finds the Bandai Namco original's parts") {
+  const Clip bandai = bandai_walk();
+  const BodyMapping original = map_skeleton(bandai);
+  REQUIRE(original.parts.size() == 21);  // every part, clavicles and toes included
+  int rigs = 0;
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+    if (known_to_differ(spec)) continue;
+    INFO("rig " << spec.kind);
+    const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+    CHECK(mapping_problem(rig, original) == "");
+    ++rigs;
+  }
+  CHECK(rigs >= 20);
+}
+
+TEST_CASE("a rig without usable names is mapped from its motion, and misleading names are overruled") {
+  const Clip bandai = bandai_walk();
+  for (const char* kind : {"numbered", "misleading"}) {
+    INFO("rig " << kind);
+    test::RigSpec spec;
+    for (const test::RigSpec& s : test::synthetic_rig_kinds())
+      if (s.kind == kind) spec = s;
+    const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+    const BodyMapping m = map_skeleton(rig.clip);
+    for (const BodyMapping::Part& part : m.parts) {
+      INFO(part.name << ": " << part.reason);
+      if (spec.names == test::RigNames::Numbered) {
+        CHECK_THAT(part.reason, Catch::Contains("not a known one"));
+        if (part.name == "left thigh") CHECK_THAT(part.reason, Catch::Contains("from the motion"));
+      }
+      // The hips are called "Spine", the left foot "LeftToe".
+      if (spec.names == test::RigNames::Misleading && part.name == "hips")
+        CHECK_THAT(part.reason, Catch::Contains("named like a spine, which the structure overrules"));
+      if (spec.names == test::RigNames::Misleading && part.name == "left foot")
+        CHECK_THAT(part.reason, Catch::Contains("named like a toe, which the structure overrules"));
+    }
+  }
+}
+
+// Fails today: map_skeleton takes the joint right after the forearm's first bone for the hand,
+// here the twist joint halfway along the forearm ("left hand: expected Hand_L, found
+// ForeArmTwist_L"). The forearm's segment (the two halves in line) is found; the hand is not
+// taken at its end. On the model's side the hand then follows the twist joint's rotation.
+TEST_CASE("a twist joint halfway along each forearm is not taken for the hand", "[!mayfail]") {
+  const Clip bandai = bandai_walk();
+  const BodyMapping original = map_skeleton(bandai);
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+    if (!spec.twist || spec.z_up) continue;
+    INFO("rig " << spec.kind);
+    CHECK(mapping_problem(test::make_synthetic_rig(bandai, spec), original) == "");
+  }
+}
+
+// Fails today: find_up takes the tallest axis (+Z here) but points it toward the chain ends'
+// mean height, +Z only when that lies above the middle of the body. A body's chain ends (two
+// feet at the bottom, two hands at the hips' height, one head at the top) lie below it, so
+// the Z-up walk reads as -Z up and is refused ("no spine: no chain with a head and two arms
+// rises from where the legs meet"); with fingers and the arms bent (the "everything" rig on
+// the run) it happens to come out +Z. +Y alone is safe, being taken +1 whatever the chain ends say.
+TEST_CASE("a Z-up rig is read with +Z up and the original's parts", "[!mayfail]") {
+  const Clip bandai = bandai_walk();
+  const BodyMapping original = map_skeleton(bandai);
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+    if (!spec.z_up) continue;
+    INFO("rig " << spec.kind);
+    CHECK(mapping_problem(test::make_synthetic_rig(bandai, spec), original) == "");
+  }
+}
+
+// Fails today: map_skeleton gives the spine every joint from the hips to the chest, five on a
+// rig like the Unreal mannequin's spine_01 .. spine_05, but mapping.hpp allows 1 to 4 and
+// mapping_from_json refuses the JSON mapping_to_json writes of it ("\"spine\" must be a list
+// of 1 to 4 joint names"), so `silk inbetween --mapping` cannot take back what `silk info`
+// prints. Found by fuzz_mapping (tests/data/fuzz-regressions/fuzz_mapping/spine_of_five_joints.bin).
+TEST_CASE("a rig with five spine joints: its mapping reads back from its JSON", "[!mayfail]") {
+  const Clip bandai = bandai_walk();
+  test::RigSpec spec;
+  spec.kind = "five-spine-joints";
+  spec.names = test::RigNames::Unreal;
+  spec.extra_spine = 3;
+  const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+  REQUIRE(mapping_problem(rig, map_skeleton(bandai)) == "");
+  const BodyMapping m = map_skeleton(rig.clip);
+  CHECK(m.spine.size() == 5);
+  const BodyMapping back = mapping_from_json(mapping_to_json(m, rig.clip.skeleton), "mapping.json", rig.clip);
+  CHECK(joints_of(back) == joints_of(m));
+}
+
+// Fails today: a clip that stands still in its zero pose (here a T-pose, legs and arms
+// straight) for 10 frames or more is refused ("no foot: the leg ending at 'Toes_R' has no
+// joint below its shin"): with the knee straight in every frame, the thigh and the shin are
+// in line, so they are joined as a bone and its twist joint, and the leg is left one long
+// bone. Found by fuzz_mapping (its standing humanoid, still). A single frame maps, as the
+// in-line test needs 10.
+TEST_CASE("a rig standing still in a T-pose with straight knees and elbows maps", "[!mayfail]") {
+  const Clip bandai = bandai_walk();
+  test::RigSpec spec;
+  spec.kind = "still-t-pose";
+  spec.zero_pose = test::ZeroPose::TPose;
+  const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+  Clip still = rig.clip;
+  still.local = rig.clip.local.slice(0, 20);
+  for (int f = 0; f < still.frames(); ++f)
+    for (int j = 0; j < still.skeleton.size(); ++j) {
+      still.local.rotation(f, j) = dquat(1, 0, 0, 0);
+      if (j > 0) still.local.position(f, j) = still.skeleton.joints[j].offset;
+    }
+  Clip one = still;
+  one.local = still.local.slice(0, 1);
+  CHECK_NOTHROW(map_skeleton(one));
+  CHECK_NOTHROW(map_skeleton(still));
+}
+
+TEST_CASE("LaFAN1 excerpts map onto their usual joints") {
+  const std::map<std::string, std::string> expected = {
+      {"hips", "Hips"},         {"spine 1", "Spine"},          {"spine 2", "Spine1"},         {"spine 3", "Spine2"},
+      {"neck", "Neck"},         {"head", "Head"},              {"left clavicle", "LeftShoulder"}, {"left upper arm", "LeftArm"},
+      {"left forearm", "LeftForeArm"}, {"left hand", "LeftHand"}, {"left thigh", "LeftUpLeg"}, {"left shin", "LeftLeg"},
+      {"left foot", "LeftFoot"}, {"left toe", "LeftToe"},      {"right clavicle", "RightShoulder"}, {"right upper arm", "RightArm"},
+      {"right forearm", "RightForeArm"}, {"right hand", "RightHand"}, {"right thigh", "RightUpLeg"}, {"right shin", "RightLeg"},
+      {"right foot", "RightFoot"}, {"right toe", "RightToe"}};
+  const std::vector<std::string> files = test::list_files(test::shared_data("lafan1-excerpts"), ".bvh");
+  REQUIRE(files.size() >= 6);
+  for (const std::string& file : files) {
+    INFO(file);
+    const Clip clip = read_bvh_file(file);
+    const BodyMapping m = map_skeleton(clip);
+    CHECK(differences(test::parts_by_name(m, clip.skeleton), expected) == "");
+    CHECK(m.up == dvec3(0, 1, 0));
+  }
+}
+
+TEST_CASE("CMU 131 maps LeftHip, LeftKnee, LeftAnkle, LeftCollar, LeftShoulder, LeftElbow, LeftWrist") {
+  const std::map<std::string, std::string> expected = {
+      {"hips", "Hips"},          {"spine 1", "lowerback"},       {"spine 2", "Chest"},          {"spine 3", "Chest2"},
+      {"neck", "lowerneck"},     {"head", "Head"},               {"left clavicle", "LeftCollar"}, {"left upper arm", "LeftShoulder"},
+      {"left forearm", "LeftElbow"}, {"left hand", "LeftWrist"}, {"left thigh", "LeftHip"},     {"left shin", "LeftKnee"},
+      {"left foot", "LeftAnkle"}, {"left toe", "LeftToe"},       {"right clavicle", "RightCollar"}, {"right upper arm", "RightShoulder"},
+      {"right forearm", "RightElbow"}, {"right hand", "RightWrist"}, {"right thigh", "RightHip"}, {"right shin", "RightKnee"},
+      {"right foot", "RightAnkle"}, {"right toe", "RightToe"}};
+  for (const char* name : {"cmu/131_01.bvh", "cmu/131_02.bvh", "cmu/131_03.bvh"}) {
+    INFO(name);
+    const Clip clip = read_bvh_file(test::shared_data(name));
+    const BodyMapping m = map_skeleton(clip);
+    CHECK(differences(test::parts_by_name(m, clip.skeleton), expected) == "");
+    CHECK(m.up == dvec3(0, 1, 0));
+  }
+}
+
+TEST_CASE("a mapping written as JSON reads back as the same joints") {
+  std::vector<Clip> clips = {bandai_walk(), read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh")),
+                             read_bvh_file(test::shared_data("cmu/131_02.bvh"))};
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds())
+    if (!known_to_differ(spec)) clips.push_back(test::make_synthetic_rig(clips[0], spec).clip);
+  for (const Clip& clip : clips) {
+    INFO(clip.skeleton.joints[1].name << " (" << clip.skeleton.size() << " joints)");
+    const BodyMapping m = map_skeleton(clip);
+    const std::string text = mapping_to_json(m, clip.skeleton);
+    const BodyMapping back = mapping_from_json(text, "mapping.json", clip);
+    CHECK(joints_of(back) == joints_of(m));
+    CHECK(back.up == m.up);
+    CHECK(glm::length(back.forward - m.forward) < 1e-9);
+    CHECK(mapping_to_json(back, clip.skeleton) == text);
+    CHECK(back.parts.size() == m.parts.size());
+  }
+  // The up axis given in the file wins over the one measured.
+  const Clip& bandai = clips[0];
+  const BodyMapping m = map_skeleton(bandai);
+  const BodyMapping z = mapping_from_json(edited(m, bandai.skeleton, [](nlohmann::json& j) { j["up"] = "-z"; }), "m.json", bandai);
+  CHECK(z.up == dvec3(0, 0, -1));
+  // clavicle, toe and up may be left out.
+  const BodyMapping bare = mapping_from_json(edited(m, bandai.skeleton, [](nlohmann::json& j) {
+                                               j.erase("up");
+                                               j["left"].erase("clavicle"), j["left"].erase("toe");
+                                             }),
+                                             "m.json", bandai);
+  CHECK(bare.left.clavicle == -1);
+  CHECK(bare.left.toe == -1);
+  CHECK(bare.up == dvec3(0, 1, 0));
+}
+
+TEST_CASE("a JSON mapping's errors name the file and the field") {
+  const Clip bandai = bandai_walk();
+  const BodyMapping m = map_skeleton(bandai);
+  const Skeleton& s = bandai.skeleton;
+  const auto message = [&](const std::string& text) {
+    try {
+      mapping_from_json(text, "rig.json", bandai);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const struct {
+    std::string text;
+    std::vector<std::string> says;
+  } bad[] = {
+      {edited(m, s, [](nlohmann::json& j) { j["hips"] = "Pelvis"; }), {"\"hips\"", "'Pelvis'", "not a joint of the clip"}},
+      {edited(m, s, [](nlohmann::json& j) { j["left"]["hand"] = "Hand"; }), {"\"left.hand\"", "'Hand'", "not a joint"}},
+      {edited(m, s, [](nlohmann::json& j) { j["spine"][1] = "Chestt"; }), {"\"spine\"[1]", "'Chestt'"}},
+      {edited(m, s, [](nlohmann::json& j) { std::swap(j["left"]["thigh"], j["left"]["shin"]); }),
+       {"left leg", "'UpperLeg_L' does not hang below 'LowerLeg_L'"}},
+      {edited(m, s, [](nlohmann::json& j) { j["right"]["upper_arm"] = "UpperArm_L"; }), {"right arm", "does not hang below"}},
+      {edited(m, s, [](nlohmann::json& j) { j["spine"] = {"Chest", "Spine"}; }), {"spine", "'Spine' does not hang below 'Chest'"}},
+      {edited(m, s, [](nlohmann::json& j) { j["left"].erase("hand"); }), {"\"left.hand\" is missing"}},
+      {edited(m, s, [](nlohmann::json& j) { j.erase("neck"); }), {"\"neck\" is missing"}},
+      {edited(m, s, [](nlohmann::json& j) { j.erase("right"); }), {"\"right\" must be an object"}},
+      {edited(m, s, [](nlohmann::json& j) { j["spine"] = nlohmann::json::array(); }), {"\"spine\" must be a list of 1 to 4"}},
+      {edited(m, s, [](nlohmann::json& j) { j["head"] = 5; }), {"\"head\" must be a joint name"}},
+      {edited(m, s, [](nlohmann::json& j) { j["up"] = "w"; }), {"\"up\" must be one of x, y, z, -x, -y, -z"}},
+      {edited(m, s, [](nlohmann::json& j) { j["up"] = 1; }), {"\"up\" must be one of"}},
+      {"{\"hips\": ", {"expected a JSON object"}},
+      {"[1, 2]", {"expected a JSON object"}},
+  };
+  for (const auto& b : bad) {
+    INFO(b.text);
+    const std::string said = message(b.text);
+    CHECK_THAT(said, Catch::StartsWith("rig.json: "));
+    for (const std::string& part : b.says) CHECK_THAT(said, Catch::Contains(part));
+    CHECK(one_sentence(said));
+  }
+}
+
+TEST_CASE("a skeleton that is no humanoid is refused in one sentence naming what is missing") {
+  // Three joints in a chain.
+  const Clip chain = parse_bvh(
+      "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      " JOINT b\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+      "  JOINT c\n  {\n   OFFSET 0 10 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n"
+      "   End Site\n   {\n    OFFSET 0 10 0\n   }\n  }\n }\n}\n"
+      "MOTION\nFrames: 2\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0 0 0 0\n1 0 0 5 0 0 5 0 0 5 0 0\n",
+      "chain.bvh");
+  const Clip bandai = bandai_walk();
+  const Clip one_leg = without(bandai, "UpperLeg_R");
+  const Clip no_head = without(bandai, "Neck");
+  const Clip one_arm = without(bandai, "Shoulder_R");
+  const struct {
+    const char* what;
+    const Clip* clip;
+    std::vector<std::string> says;
+  } cases[] = {
+      {"a chain of three joints", &chain, {"not a humanoid", "1 chain ends", "head, two hands, two feet"}},
+      {"one leg", &one_leg, {"not a humanoid", "4 chain ends", "two feet"}},
+      {"no neck and head", &no_head, {"not a humanoid", "4 chain ends", "head"}},
+      {"one arm", &one_arm, {"not a humanoid", "4 chain ends", "two hands"}},
+  };
+  for (const auto& c : cases) {
+    INFO(c.what);
+    const std::string said = refusal(*c.clip);
+    INFO("refusal: " << said);
+    REQUIRE(!said.empty());
+    for (const std::string& part : c.says) CHECK_THAT(said, Catch::Contains(part));
+    CHECK(one_sentence(said));
+  }
+  Clip empty = chain;
+  empty.local = Poses(0, chain.skeleton.size());
+  CHECK_THAT(refusal(empty), Catch::Contains("no frames"));
+}
+
+// Fails today: with fingers the one-legged body has chain ends enough, the lowest other chain
+// end whose chain meets the foot well above it is a fingertip, and the refusal blames the
+// spine ("no spine: no chain with a head and two arms rises from where the legs meet") for
+// what is a missing leg.
+TEST_CASE("a one-legged skeleton with fingers is refused for its missing leg", "[!mayfail]") {
+  const Clip bandai = bandai_walk();
+  test::RigSpec fingers;
+  fingers.kind = "fingers";
+  fingers.fingers = true;
+  const std::string said = refusal(without(test::make_synthetic_rig(bandai, fingers).clip, "UpperLeg_R"));
+  CHECK_THAT(said, Catch::StartsWith("no legs") || Catch::StartsWith("no foot"));
+  CHECK(one_sentence(said));
+}
+
+TEST_CASE("name_side reads the conventions' side marks") {
+  for (const char* left : {"LeftUpLeg", "mixamorig:LeftArm", "thigh_l", "L_Hand", "lShin", "LHipJoint", "DEF-thigh.L", "Hand_L"})
+    CHECK(name_side(left) == 1);
+  for (const char* right : {"RightUpLeg", "mixamorig7:RightHand", "calf_r", "R_Foot", "rThigh", "RThumb", "Toes_R"})
+    CHECK(name_side(right) == -1);
+  for (const char* neither : {"Hips", "spine_01", "LeftRight", "j12", "Lower", "Root"}) CHECK(name_side(neither) == 0);
+}
