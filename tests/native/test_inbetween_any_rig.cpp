@@ -1,0 +1,365 @@
+// SILK on any humanoid rig and frame rate, end to end (inbetween.hpp, docs/retargeting.md):
+// on synthetic rigs whose answer is known (synthetic_rig.hpp) the in-between is the one SILK
+// makes on the Bandai Namco clip itself; on every real clip of the shared data it runs.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "silk/bvh.hpp"
+#include "silk/error.hpp"
+#include "silk/inbetween.hpp"
+#include "silk/kinematics.hpp"
+#include "silk/mapping.hpp"
+#include "silk/model_file.hpp"
+#include "synthetic_rig.hpp"
+#include "test_support.hpp"
+
+using namespace silk;
+
+namespace {
+
+const SilkModel& shipped_model() {
+  static const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+  return model;
+}
+
+// A Bandai Namco clip and its keys at 30 fps: every frame up to the first gap, then two more.
+// The keys are multiples of 5, so they fall on frames at 24 fps too.
+struct Take {
+  Clip clip;
+  std::vector<int> keys;  // 0..keys[0], then the rest
+};
+
+std::vector<Take> takes() {
+  return {{read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")), {20, 50, 80}},
+          {read_bvh_file(test::source_path("samples/bandai/dataset-2_run_normal_001.bvh")), {15, 40, 65}}};
+}
+
+std::vector<int> keys_of(const Take& take) {
+  std::vector<int> keys;
+  for (int f = 0; f < take.keys[0]; ++f) keys.push_back(f);
+  keys.insert(keys.end(), take.keys.begin(), take.keys.end());
+  return keys;
+}
+
+// The same keys on the rig's frames (exact: each is a multiple of 5 frames at 30 fps).
+std::vector<int> rig_keys(const test::SyntheticRig& rig, const Take& take) {
+  std::vector<int> keys;
+  for (int f = 0; f <= rig.frame_at(take.keys[0]); ++f) keys.push_back(f);
+  for (std::size_t i = 1; i < take.keys.size(); ++i) keys.push_back(rig.frame_at(take.keys[i]));
+  return keys;
+}
+
+test::RigSpec rig_kind(const std::string& kind) {
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds())
+    if (spec.kind == kind) return spec;
+  throw std::logic_error("no rig kind " + kind);
+}
+
+struct Difference {
+  double sum = 0.0, max = 0.0;
+  int count = 0;
+  std::string worst, retargeting;
+  double mean() const { return count ? sum / count : 0.0; }
+  std::string line() const {
+    char text[300];
+    std::snprintf(text, sizeof text, "mean %.3f cm, max %.3f cm (%s) [%s]", mean(), max, worst.c_str(),
+                  retargeting.empty() ? "fits the model directly" : retargeting.c_str());
+    return text;
+  }
+};
+
+// SILK on the rig against SILK on the Bandai Namco clip: the distance between each mapped
+// joint's global position in the two, in the Bandai Namco world, over every gap frame of the
+// rig at a 30 fps frame's time. Also checks what every in-between must keep: finite unit
+// rotations, the frames outside the gaps exactly as they were, in the clip and in the file.
+// The reference is SILK on the Bandai Namco clip as it is (`through_retargeting` false: the
+// model's own skeleton at 30 fps goes to the network directly) or sent through the
+// retargeting onto itself (a mapping given does that), which isolates what the rig changes
+// from what the retargeting costs.
+Difference silk_difference(const test::SyntheticRig& rig, const Take& take, const InbetweenOptions& options,
+                           bool through_retargeting = false) {
+  InbetweenOptions silk_options = options;
+  silk_options.model = &shipped_model();
+  InbetweenOptions reference_options;
+  reference_options.model = &shipped_model();
+  const BodyMapping own = map_skeleton(take.clip);
+  if (through_retargeting) reference_options.mapping = &own;
+  const InbetweenResult reference = inbetween(take.clip, keys_of(take), reference_options);
+  REQUIRE(reference.retargeting.empty() != through_retargeting);
+  const Poses expected = forward_kinematics(take.clip.skeleton, reference.clip.local);
+
+  const InbetweenResult result = inbetween(rig.clip, rig_keys(rig, take), silk_options);
+  const Clip& out = result.clip;
+  for (int f = 0; f < out.frames(); ++f)
+    for (int j = 0; j < out.skeleton.size(); ++j) {
+      const dquat& q = out.local.rotation(f, j);
+      REQUIRE(std::isfinite(q.w + q.x + q.y + q.z + out.local.position(f, j).x + out.local.position(f, j).y + out.local.position(f, j).z));
+      REQUIRE(glm::length(q) == Approx(1.0).margin(1e-6));
+      if (!result.filled[static_cast<std::size_t>(f)]) {
+        REQUIRE(q == rig.clip.local.rotation(f, j));
+        REQUIRE(out.local.position(f, j) == rig.clip.local.position(f, j));
+      }
+    }
+  const std::vector<std::string> before = test::motion_lines(rig.bvh),
+                                 after = test::motion_lines(write_bvh_over(rig.bvh, out, result.filled));
+  REQUIRE(after.size() == before.size());
+  for (std::size_t f = 0; f < before.size(); ++f)
+    if (!result.filled[f]) REQUIRE(after[f] == before[f]);
+
+  const BodyMapping original = map_skeleton(take.clip);
+  const Poses global = forward_kinematics(rig.clip.skeleton, out.local);
+  Difference d;
+  d.retargeting = result.retargeting;
+  for (int k = take.keys[0] + 1; k < take.keys.back(); ++k) {
+    const int f = rig.frame_at(k);
+    if (f < 0 || !result.filled[static_cast<std::size_t>(f)] || !reference.filled[static_cast<std::size_t>(k)]) continue;
+    for (const BodyMapping::Part& part : original.parts) {
+      const int j = rig.joint_for(part.joint);
+      const double e = glm::length(rig.to_bandai_world(global.position(f, j)) - expected.position(k, part.joint));
+      d.sum += e, ++d.count;
+      if (e > d.max) d.max = e, d.worst = take.clip.skeleton.joints[part.joint].name + " at frame " + std::to_string(k);
+    }
+  }
+  REQUIRE(d.count >= 21 * 8);
+  return d;
+}
+
+// The requirement on SILK's in-between of a rig against the model's own clip: 1 cm mean.
+constexpr double kSameInbetweenCm = 1.0;
+// What a rig may change against the model's own clip sent through the retargeting: at 30 fps
+// nothing but the 6 decimals its file is printed with; at 60, 120 and 240 fps the retargeting
+// measures its frames on other samples of the motion (0.02 to 0.08 cm); at 24 fps the model's
+// frames fall between the clip's, so the windows are interpolated twice (0.19 and 0.46 cm).
+double same_through_retargeting_cm(const test::RigSpec& spec) {
+  return spec.fps == 30.0 ? 0.01 : std::fmod(spec.fps, 30.0) == 0.0 ? 0.1 : 1.0;
+}
+
+// Rigs the user's path does not send through the retargeting as it should today: Z up (read
+// as -Z up: test_mapping.cpp), the model's joint names with another zero pose, unit or up axis
+// (fed to the network as they are: below), a twist joint (taken for the hand:
+// test_mapping.cpp) and the CMU-like rig (its zero-length LowerBack: test_retarget.cpp).
+bool known_to_differ(const test::RigSpec& spec) {
+  const bool model_names = spec.names == test::RigNames::Bandai && !spec.fingers && !spec.twist && spec.extra_spine == 0;
+  const bool model_layout = spec.zero_pose == test::ZeroPose::Bandai && spec.unit == 1.0 && !spec.z_up;
+  return spec.z_up || (model_names && spec.fps == 30.0 && !model_layout) || spec.twist || spec.names == test::RigNames::Cmu;
+}
+
+std::string keys_line(const Take& take) {
+  return "keys 0-" + std::to_string(take.keys[0]) + "," + std::to_string(take.keys[1]) + "," + std::to_string(take.keys[2]);
+}
+
+}  // namespace
+
+// Fails today on the run for every rig SILK retargets, by 0.16 cm or more: retargeting the
+// model's own skeleton onto itself is not the identity. Its anatomical frames, measured on the
+// clip's motion and on the model's mean pose, disagree about the turn about the bone (on the
+// walk) by 22-24 degrees at the upper arms, 24-32 at the hands, 14 at the right forearm,
+// 5-6.5 at the head and toes (positions agree within 0.05 cm), and the network answers a little
+// differently: 0.82 cm mean on the walk (5.3 cm at most, a hand), 1.16 cm on the run (5.3 cm,
+// a toe). Beyond that (see "known_to_differ"): the CMU-like rig 1.02 and 1.26 cm, the model's
+// names with another zero pose, unit or up axis 12.6 cm to 17 m, the twist rig 1.25 cm on the
+// run, and the "everything" rig is refused on the walk (Z up read as -Z).
+TEST_CASE("SILK on every synthetic rig equals SILK on the Bandai Namco clip within 1 cm", "[!mayfail]") {
+  std::string table;
+  for (const Take& take : takes()) {
+    for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+      INFO("rig " << spec.kind << ", " << keys_line(take));
+      const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
+      Difference d;
+      try {
+        d = silk_difference(rig, take, {});
+      } catch (const Error& e) {
+        FAIL_CHECK("refused: " << e.what());
+        table += spec.kind + ": refused (" + e.what() + ")\n";
+        continue;
+      }
+      INFO(d.line());
+      CHECK(d.mean() < kSameInbetweenCm);
+      table += spec.kind + ": " + d.line() + "\n";
+    }
+  }
+  WARN("SILK on each rig against SILK on the Bandai Namco clip (walk " << keys_line(takes()[0]) << ", then run "
+                                                                     << keys_line(takes()[1]) << "):\n" << table);
+}
+
+TEST_CASE("SILK on a synthetic rig equals SILK on the Bandai Namco clip sent through the retargeting") {
+  std::string table;
+  for (const Take& take : takes()) {
+    for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+      if (known_to_differ(spec)) continue;
+      INFO("rig " << spec.kind << ", " << keys_line(take));
+      const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
+      if (fits_directly(shipped_model(), rig.clip)) continue;  // the model's own skeleton and layout
+      const Difference d = silk_difference(rig, take, {}, true);
+      INFO(d.line());
+      CHECK_FALSE(d.retargeting.empty());
+      CHECK(d.mean() < same_through_retargeting_cm(spec));
+      table += spec.kind + ": " + d.line() + "\n";
+    }
+  }
+  WARN("SILK on each rig against SILK on the Bandai Namco clip through the retargeting (walk, then run):\n" << table);
+}
+
+TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's in-between of the Bandai Namco clip through the retargeting") {
+  // The retargeting and the resampling alone, whatever map_skeleton and fits_directly do: a
+  // mapping given sends every rig through the retargeting, the model's names included.
+  std::string table;
+  for (const Take& take : takes()) {
+    const BodyMapping original = map_skeleton(take.clip);
+    for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+      if (spec.names == test::RigNames::Cmu) continue;  // its own test case
+      INFO("rig " << spec.kind << ", " << keys_line(take));
+      const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
+      const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, original), spec.kind, rig.clip);
+      InbetweenOptions options;
+      options.mapping = &mapping;
+      const Difference d = silk_difference(rig, take, options, true);
+      INFO(d.line());
+      CHECK(d.mean() < same_through_retargeting_cm(spec));
+      table += spec.kind + ": " + d.line() + "\n";
+    }
+  }
+  WARN("SILK with each rig's own mapping against SILK on the Bandai Namco clip through the retargeting (walk, then run):\n"
+       << table);
+}
+
+// Fails today: fits_directly compares joint names and parents only, so a clip with the
+// model's names in a T-pose zero pose, along +X, arms up, in metres or inches, or Z up goes
+// to the network as it is, unretargeted, where its local rotations or positions mean
+// something else (walk: 12.8, 14.6 and 12.6 cm mean for the zero poses, 14 m in metres,
+// 36 cm in inches, 17.6 cm Z up; run: 19.0, 21.7 and 18.5 cm, 17 m, 56 cm, 24.7 cm).
+TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted", "[!mayfail]") {
+  for (const Take& take : takes()) {
+    for (const char* kind : {"t-pose", "along-x", "arms-up", "metres", "inches", "z-up"}) {
+      INFO("rig " << kind << ", " << keys_line(take));
+      const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind(kind));
+      const Difference d = silk_difference(rig, take, {});
+      INFO(d.line());
+      CHECK_FALSE(d.retargeting.empty());
+      CHECK(d.mean() < kSameInbetweenCm);
+    }
+  }
+}
+
+// Fails today: 0.50 cm mean (2.2 cm at most) on the walk, 0.83 cm (3.2 cm) on the run, where
+// the other rigs at 30 fps give the same in-between to the printed digits. The CMU-like rig's spine starts at the zero-length
+// LowerBack, which the model's Spine is paired with (test_retarget.cpp: to_model puts the
+// right clavicle 0.62 cm off).
+TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
+  for (const Take& take : takes()) {
+    INFO(keys_line(take));
+    const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind("cmu"));
+    const Difference d = silk_difference(rig, take, {}, true);
+    INFO(d.line());
+    CHECK(d.mean() < same_through_retargeting_cm(rig.spec));
+  }
+}
+
+// Fails today: the twist joint taken for the hand (test_mapping.cpp) turns the model's hand
+// with the twist joint: 0.14 cm mean but 2.9 cm at the right hand on the walk, 0.29 cm and
+// 6.7 cm on the run.
+TEST_CASE("SILK on a rig with forearm twist joints equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
+  for (const Take& take : takes()) {
+    INFO(keys_line(take));
+    const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind("twist"));
+    const Difference d = silk_difference(rig, take, {}, true);
+    INFO(d.line());
+    CHECK(d.mean() < same_through_retargeting_cm(rig.spec));
+    CHECK(d.max < 0.5);
+  }
+}
+
+TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1") {
+  InbetweenOptions options;
+  options.model = &shipped_model();
+  std::vector<std::string> files = test::list_files(test::shared_data("cmu"), ".bvh");
+  for (const std::string& f : test::list_files(test::shared_data("lafan1-excerpts"), ".bvh")) files.push_back(f);
+  REQUIRE(files.size() >= 9);
+  int ran = 0;
+  for (const std::string& file : files) {
+    INFO(file);
+    const std::string text = test::read_text(file);
+    const Clip clip = parse_bvh(text, file);
+    if (clip.frames() < 100) continue;  // the 10-frame excerpt: its own test case below
+    // One second of context, then gaps of one second (30 model frames) each.
+    const int second = static_cast<int>(std::lround(1.0 / clip.frame_time));
+    std::vector<int> keys;
+    for (int f = 0; f < second; ++f) keys.push_back(f);
+    for (int k = 1; k <= 4 && (k + 1) * second < clip.frames(); ++k) keys.push_back((k + 1) * second - 1);
+    const InbetweenResult result = inbetween(clip, keys, options);
+    CHECK_THAT(result.retargeting, Catch::StartsWith("retargeted onto the model's skeleton"));
+    if (second != 30) CHECK_THAT(result.retargeting, Catch::Contains("resampled from"));
+    const std::vector<std::string> before = test::motion_lines(text),
+                                   after = test::motion_lines(write_bvh_over(text, result.clip, result.filled));
+    REQUIRE(after.size() == before.size());
+    int filled = 0;
+    for (int f = 0; f < clip.frames(); ++f) {
+      const bool gap = result.filled[static_cast<std::size_t>(f)];
+      filled += gap;
+      double moved = 0.0;
+      bool same = true;
+      for (int j = 0; j < clip.skeleton.size(); ++j) {
+        const dquat& q = result.clip.local.rotation(f, j);
+        const dvec3& p = result.clip.local.position(f, j);
+        REQUIRE(std::isfinite(q.w + q.x + q.y + q.z + p.x + p.y + p.z));
+        REQUIRE(glm::length(q) == Approx(1.0).margin(1e-6));
+        moved = std::max(moved, 1.0 - std::abs(glm::dot(glm::normalize(q), glm::normalize(clip.local.rotation(f, j)))));
+        same = same && q == clip.local.rotation(f, j) && p == clip.local.position(f, j);
+      }
+      if (gap) {
+        CHECK(moved > 1e-6);  // SILK's motion, not the capture's
+        CHECK(after[static_cast<std::size_t>(f)] != before[static_cast<std::size_t>(f)]);
+      } else {
+        CHECK(same);
+        CHECK(after[static_cast<std::size_t>(f)] == before[static_cast<std::size_t>(f)]);
+      }
+    }
+    CHECK(filled == static_cast<int>(keys.size() - static_cast<std::size_t>(second)) * (second - 1));
+    ++ran;
+  }
+  CHECK(ran == static_cast<int>(files.size()) - 1);
+}
+
+TEST_CASE("a LaFAN1 excerpt of 10 frames: a short gap is filled, no context before the clip needed") {
+  const std::string text = test::read_text(test::shared_data("lafan1-excerpts/dance1_subject2__frames0-9.bvh"));
+  const Clip clip = parse_bvh(text, "dance1_subject2__frames0-9.bvh");
+  REQUIRE(clip.frames() == 10);
+  InbetweenOptions options;
+  options.model = &shipped_model();
+  for (const std::vector<int>& keys : {std::vector<int>{0, 9}, std::vector<int>{0, 1, 2, 5, 9}, std::vector<int>{6, 9}}) {
+    INFO("keys " << keys.front() << " .. " << keys.back() << " (" << keys.size() << ")");
+    // The core fills these, the context before frame 0 repeating frame 0; a refusal fails
+    // here, and would have to be a silk::Error of one line.
+    InbetweenResult result;
+    try {
+      result = inbetween(clip, keys, options);
+    } catch (const Error& e) {
+      FAIL_CHECK("refused: " << e.what());
+      CHECK(std::string(e.what()).find('\n') == std::string::npos);
+      continue;
+    }
+    const std::vector<std::string> before = test::motion_lines(text),
+                                   after = test::motion_lines(write_bvh_over(text, result.clip, result.filled));
+    REQUIRE(after.size() == before.size());
+    for (int f = 0; f < clip.frames(); ++f) {
+      const bool gap = result.filled[static_cast<std::size_t>(f)];
+      CHECK(gap == (f > keys.front() && f < keys.back() && std::find(keys.begin(), keys.end(), f) == keys.end()));
+      if (!gap) CHECK(after[static_cast<std::size_t>(f)] == before[static_cast<std::size_t>(f)]);
+      for (int j = 0; j < clip.skeleton.size(); ++j) {
+        const dquat& q = result.clip.local.rotation(f, j);
+        REQUIRE(std::isfinite(q.w + q.x + q.y + q.z));
+      }
+    }
+  }
+  // Below 10 frames the mapping skips its test for twist joints (bones in line in every
+  // frame), and the clip still maps and runs.
+  Clip nine = clip;
+  nine.local = clip.local.slice(0, 9);
+  CHECK_NOTHROW(map_skeleton(nine));
+  CHECK_NOTHROW(inbetween(nine, {0, 8}, options));
+}
