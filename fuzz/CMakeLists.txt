@@ -18,7 +18,9 @@ foreach(src IN LISTS SILK_FUZZ_SOURCES)
                          -Wall -Wextra -Wpedantic -Wshadow -Werror)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer ${SILK_FUZZ_SANITIZERS})
 endforeach()
-# fuzz_inbetween runs SILK with the tiny parity fixture of this source tree (SILK_FUZZ_MODEL
-# at run time names another).
-target_compile_definitions(fuzz_inbetween PRIVATE
-                           SILK_FUZZ_TINY_MODEL="${PROJECT_SOURCE_DIR}/models/fixtures/tiny.safetensors")
+# fuzz_inbetween runs SILK, and fuzz_mapping retargets onto its skeleton, with the tiny parity
+# fixture of this source tree (SILK_FUZZ_MODEL at run time names another).
+foreach(harness fuzz_inbetween fuzz_mapping)
+  target_compile_definitions(${harness} PRIVATE
+                             SILK_FUZZ_TINY_MODEL="${PROJECT_SOURCE_DIR}/models/fixtures/tiny.safetensors")
+endforeach()

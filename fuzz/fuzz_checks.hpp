@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <memory>
 #include <new>
 #include <string>
 #include <string_view>
@@ -22,8 +23,10 @@
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
 #include "silk/profile.hpp"
+#include "silk/retarget.hpp"
 
 namespace silk::fuzz {
 
@@ -342,6 +345,277 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
         if (quat_distance(again.local.rotation(f, j), clip.local.rotation(f, j)) > 1e-9 ||
             again.local.position(f, j) != clip.local.position(f, j))
           return name + ": write_bvh_over changed frame " + std::to_string(f) + ", outside every gap";
+    }
+  }
+  return "";
+}
+
+// fuzz_mapping: a skeleton and a short motion made from the bytes, mapped and retargeted.
+// The bytes are read as numbers, not text (the reader has its own harnesses): most inputs
+// start from a standing humanoid and change it (rename, insert or add joints, zero-length or
+// stretched bones, move a subtree, position channels), the rest build a random tree; then each
+// joint swings about an axis of its own. map_skeleton returns a mapping or throws a silk::Error
+// of one line; a mapping's joints lie in the skeleton, its up and forward are unit axes, and
+// written as JSON it reads back (mapping_from_json) as the same joints. Retarget onto `model`
+// returns or refuses, and what it returns gives finite poses both ways on a few frames.
+namespace mapping_input {
+
+// The input's bytes in order, zeros once they run out.
+struct Bytes {
+  std::string_view data;
+  std::size_t at = 0;
+  unsigned next() { return at < data.size() ? static_cast<unsigned char>(data[at++]) : 0u; }
+  double signed_unit() { return (static_cast<double>(next()) - 127.5) / 127.5; }  // (-1, 1)
+};
+
+struct Node {
+  std::string name;
+  int parent = -1;
+  dvec3 offset{0.0};
+  dvec3 end_site{0.0};
+  bool moves = false;  // position channels
+};
+
+inline const std::vector<std::string>& names() {
+  static const std::vector<std::string> all = {
+      "Hips", "Spine", "Spine1", "Chest", "Neck", "Head", "HeadTop_End", "LeftShoulder", "LeftArm", "LeftForeArm",
+      "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand", "LeftUpLeg", "LeftLeg", "LeftFoot",
+      "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot", "RightToe", "mixamorig:LeftArm", "thigh_l", "calf_r",
+      "lShin", "rThigh", "LHipJoint", "pelvis", "spine_01", "clavicle_r", "LeftHandIndex1", "ForeArmTwist_L", "j",
+      "Root", "End", "Nub", "LeftRight", "L", "R", "Left", "Right", "UpperArm_L", "Toes_R", "lowerback", "Jaw"};
+  return all;
+}
+
+// A humanoid standing in a T-pose (cm, Y up, facing +Z, left +X) when every rotation is zero.
+inline std::vector<Node> standing_humanoid() {
+  const struct { const char* name; int parent; dvec3 offset, end; } joints[] = {
+      {"Hips", -1, {0, 93, 0}, {0, 0, 0}},          {"Spine", 0, {0, 10, 0}, {0, 0, 0}},
+      {"Chest", 1, {0, 15, 0}, {0, 0, 0}},          {"Neck", 2, {0, 20, 0}, {0, 0, 0}},
+      {"Head", 3, {0, 10, 0}, {0, 15, 0}},          {"LeftShoulder", 2, {5, 15, 0}, {0, 0, 0}},
+      {"LeftArm", 5, {12, 0, 0}, {0, 0, 0}},        {"LeftForeArm", 6, {28, 0, 0}, {0, 0, 0}},
+      {"LeftHand", 7, {25, 0, 0}, {8, 0, 0}},       {"RightShoulder", 2, {-5, 15, 0}, {0, 0, 0}},
+      {"RightArm", 9, {-12, 0, 0}, {0, 0, 0}},      {"RightForeArm", 10, {-28, 0, 0}, {0, 0, 0}},
+      {"RightHand", 11, {-25, 0, 0}, {-8, 0, 0}},   {"LeftUpLeg", 0, {9, -5, 0}, {0, 0, 0}},
+      {"LeftLeg", 13, {0, -42, 0}, {0, 0, 0}},      {"LeftFoot", 14, {0, -42, 0}, {0, 0, 0}},
+      {"LeftToe", 15, {0, -7, 13}, {0, 0, 5}},      {"RightUpLeg", 0, {-9, -5, 0}, {0, 0, 0}},
+      {"RightLeg", 17, {0, -42, 0}, {0, 0, 0}},     {"RightFoot", 18, {0, -42, 0}, {0, 0, 0}},
+      {"RightToe", 19, {0, -7, 13}, {0, 0, 5}}};
+  std::vector<Node> nodes;
+  for (const auto& j : joints) nodes.push_back({j.name, j.parent, j.offset, j.end, j.parent < 0});
+  return nodes;
+}
+
+inline bool in_subtree(const std::vector<Node>& nodes, int root, int j) {
+  for (; j >= 0; j = nodes[static_cast<std::size_t>(j)].parent)
+    if (j == root) return true;
+  return false;
+}
+
+inline dvec3 offset_from(Bytes& in, double size) { return size * dvec3(in.signed_unit(), in.signed_unit(), in.signed_unit()); }
+
+// One change to the humanoid, from five bytes: what, where, and three parameters.
+inline void mutate(std::vector<Node>& nodes, Bytes& in) {
+  const unsigned op = in.next() % 8;
+  const int k = static_cast<int>(in.next() % nodes.size());
+  const unsigned a = in.next(), b = in.next(), c = in.next();
+  Node& node = nodes[static_cast<std::size_t>(k)];
+  const bool root = node.parent < 0;
+  switch (op) {
+    case 0: node.name = names()[a % names().size()]; break;
+    case 1:  // a joint inside k's bone, at a fraction of it
+      if (!root) {
+        const double t = a / 255.0;
+        Node inserted{names()[b % names().size()], node.parent, t * node.offset, dvec3(0.0), false};
+        node.offset *= 1.0 - t;
+        node.parent = static_cast<int>(nodes.size());
+        nodes.push_back(inserted);
+      }
+      break;
+    case 2:  // a new chain end under k
+      nodes.push_back({names()[a % names().size()], k, 20.0 * dvec3((b - 127.5) / 127.5, (c - 127.5) / 127.5, 0.1), dvec3(0.0), false});
+      break;
+    case 3: if (!root) node.offset = dvec3(0.0); break;
+    case 4: node.offset *= a / 32.0, node.end_site *= b / 32.0; break;
+    case 5: {  // remove a chain end
+      bool leaf = true;
+      for (const Node& n : nodes) leaf = leaf && n.parent != k;
+      if (!root && leaf && nodes.size() > 2) {
+        nodes.erase(nodes.begin() + k);
+        for (Node& n : nodes)
+          if (n.parent > k) --n.parent;
+      }
+      break;
+    }
+    case 6: {  // move k's subtree under another joint
+      const int p = static_cast<int>(a % nodes.size());
+      if (!root && !in_subtree(nodes, k, p)) node.parent = p;
+      break;
+    }
+    default: node.moves = !node.moves || root; break;
+  }
+}
+
+inline std::vector<Node> random_tree(Bytes& in) {
+  const int count = 2 + static_cast<int>(in.next() % 63);
+  std::vector<Node> nodes = {{"Root", -1, dvec3(0.0, 90.0, 0.0), dvec3(0.0), true}};
+  for (int j = 1; j < count; ++j) {
+    const int parent = static_cast<int>(in.next() % static_cast<unsigned>(j));
+    const unsigned name = in.next();
+    nodes.push_back({names()[name % names().size()], parent, (name & 0x80) ? dvec3(0.0) : offset_from(in, 40.0), offset_from(in, 10.0), false});
+  }
+  return nodes;
+}
+
+// The nodes as a skeleton in file (depth-first) order, names made unique.
+inline Skeleton skeleton_of(const std::vector<Node>& nodes) {
+  std::vector<int> order;
+  std::vector<int> stack = {0};
+  while (!stack.empty()) {
+    const int j = stack.back();
+    stack.pop_back();
+    order.push_back(j);
+    for (int c = static_cast<int>(nodes.size()) - 1; c >= 0; --c)
+      if (nodes[static_cast<std::size_t>(c)].parent == j) stack.push_back(c);
+  }
+  std::vector<int> index(nodes.size(), -1);
+  for (std::size_t i = 0; i < order.size(); ++i) index[static_cast<std::size_t>(order[i])] = static_cast<int>(i);
+  Skeleton s;
+  for (int j : order) {
+    const Node& n = nodes[static_cast<std::size_t>(j)];
+    Joint joint;
+    joint.name = n.name;
+    for (int copy = 2; s.find(joint.name) >= 0; ++copy) joint.name = n.name + std::to_string(copy);
+    joint.parent = n.parent < 0 ? -1 : index[static_cast<std::size_t>(n.parent)];
+    joint.offset = n.offset;
+    joint.end_site = n.end_site;
+    if (n.moves || n.parent < 0)
+      for (Axis a : {Axis::X, Axis::Y, Axis::Z}) joint.channels.push_back({Channel::Kind::Position, a});
+    for (Axis a : {Axis::Z, Axis::X, Axis::Y}) joint.channels.push_back({Channel::Kind::Rotation, a});
+    s.joints.push_back(joint);
+  }
+  for (Joint& j : s.joints) j.has_end_site = true;
+  for (const Joint& j : s.joints)
+    if (j.parent >= 0) s.joints[static_cast<std::size_t>(j.parent)].has_end_site = false;
+  return s;
+}
+
+// Each joint swings about its own axis; the root walks forward.
+inline Clip clip_of(const Skeleton& s, int frames, Bytes& in) {
+  Clip clip;
+  clip.skeleton = s;
+  clip.frame_time = 1.0 / (15.0 + in.next());
+  clip.local = Poses(frames, s.size());
+  const double speed = in.signed_unit() * 5.0;
+  for (int j = 0; j < s.size(); ++j) {
+    dvec3 axis(in.signed_unit(), in.signed_unit(), in.signed_unit());
+    axis = glm::length(axis) > 1e-3 ? glm::normalize(axis) : dvec3(1.0, 0.0, 0.0);
+    const double amplitude = in.next() * 0.7, phase = in.next() * 0.0246;  // degrees, radians
+    for (int f = 0; f < frames; ++f) {
+      const double angle = amplitude * std::sin(phase + 6.283185307179586 * f / std::max(2, frames));
+      clip.local.rotation(f, j) = glm::angleAxis(angle * 3.141592653589793 / 180.0, axis);
+      clip.local.position(f, j) = s.joints[static_cast<std::size_t>(j)].offset;
+      if (s.joints[static_cast<std::size_t>(j)].parent < 0) clip.local.position(f, j) += dvec3(0.0, 0.0, speed * f);
+    }
+  }
+  return clip;
+}
+
+}  // namespace mapping_input
+
+inline bool unit_axis(const dvec3& v) { return finite(v) && std::abs(glm::length(v) - 1.0) < 1e-9; }
+
+inline std::string check_mapping(std::string_view data, const std::shared_ptr<const ModelRig>& model) {
+  using namespace mapping_input;
+  Bytes in{data};
+  const unsigned mode = in.next();
+  std::vector<Node> nodes;
+  int frames = 0;
+  if (mode % 4 != 3) {
+    nodes = standing_humanoid();
+    frames = 1 + static_cast<int>(in.next() % 24);
+    const unsigned changes = in.next() % 12;
+    for (unsigned i = 0; i < changes; ++i) mutate(nodes, in);
+  } else {
+    nodes = random_tree(in);
+    frames = 1 + static_cast<int>(in.next() % 24);
+  }
+  const Clip clip = clip_of(skeleton_of(nodes), frames, in);
+  const Skeleton& s = clip.skeleton;
+  const int J = s.size();
+
+  std::string problem;
+  BodyMapping m;
+  try {
+    m = map_skeleton(clip);
+  } catch (const silk::Error& e) {
+    const std::string message = e.what();
+    if (message.empty() || message.find('\n') != std::string::npos) return "map_skeleton refused in more than one line";
+    return "";
+  } catch (const std::exception& e) {
+    return std::string("map_skeleton threw ") + typeid(e).name() + " instead of a silk::Error: " + e.what();
+  }
+  const auto valid = [&](int j) { return j >= 0 && j < J; };
+  if (!valid(m.hips) || !valid(m.neck) || !valid(m.head) || m.spine.empty()) return "map_skeleton returned a mapping without hips, spine, neck or head";
+  for (int j : m.spine)
+    if (!valid(j)) return "map_skeleton returned a spine joint outside the skeleton";
+  for (const LimbJoints* l : {&m.left, &m.right}) {
+    for (int j : {l->upper_arm, l->forearm, l->hand, l->thigh, l->shin, l->foot})
+      if (!valid(j)) return "map_skeleton returned a limb without one of its joints";
+    for (int j : {l->clavicle, l->toe})
+      if (j != -1 && !valid(j)) return "map_skeleton returned a clavicle or toe outside the skeleton";
+  }
+  for (const BodyMapping::Part& part : m.parts)
+    if (!valid(part.joint) || part.reason.empty()) return "map_skeleton returned a part '" + part.name + "' without a joint or a reason";
+  if (!unit_axis(m.up) || !unit_axis(m.forward)) return "map_skeleton returned an up or forward axis that is not a finite unit vector";
+
+  // mapping.hpp gives the spine 1 to 4 joints and mapping_from_json reads no more, but
+  // map_skeleton returns every joint from the hips to the chest (test_mapping.cpp, "five spine
+  // joints"): until they agree, such a mapping's JSON must be refused for its spine, and only
+  // that is accepted.
+  const std::string json = mapping_to_json(m, s);
+  BodyMapping back;
+  if (m.spine.size() > 4) {
+    try {
+      mapping_from_json(json, "mapping.json", clip);
+      return "mapping_from_json read a spine of more than 4 joints";
+    } catch (const silk::Error& e) {
+      if (std::string(e.what()).find("1 to 4") == std::string::npos)
+        return std::string("mapping_from_json refused a mapping map_skeleton found: ") + e.what();
+    }
+  } else {
+    if (!returns_or_refuses("mapping_from_json (of mapping_to_json)", "", problem,
+                            [&] { back = mapping_from_json(json, "mapping.json", clip); }))
+      return problem.empty() ? "the mapping map_skeleton found does not read back from its JSON" : problem;
+    const auto joints = [](const BodyMapping& b) {
+      std::vector<int> out = {b.hips, b.neck, b.head};
+      out.insert(out.end(), b.spine.begin(), b.spine.end());
+      for (const LimbJoints* l : {&b.left, &b.right})
+        out.insert(out.end(), {l->clavicle, l->upper_arm, l->forearm, l->hand, l->thigh, l->shin, l->foot, l->toe});
+      return out;
+    };
+    if (joints(back) != joints(m) || back.up != m.up) return "the mapping read back from its JSON has other joints or another up axis";
+  }
+
+  std::unique_ptr<Retarget> retarget;
+  if (!returns_or_refuses("Retarget", "", problem, [&] { retarget = std::make_unique<Retarget>(clip, m, model); }))
+    return problem;
+  if (!(retarget->scale() > 0.0) || !std::isfinite(retarget->scale())) return "Retarget measured a scale that is not positive and finite";
+  const int M = model->skeleton.size();
+  Poses model_pose(1, M);
+  Poses pose = clip.local;
+  for (int f = 0; f < std::min(frames, 3); ++f) {
+    const std::size_t at = static_cast<std::size_t>(f) * static_cast<std::size_t>(J);
+    retarget->to_model(&clip.local.rotations[at], &clip.local.positions[at], model_pose.rotations.data(), model_pose.positions.data());
+    for (int j = 0; j < M; ++j) {
+      const dquat& q = model_pose.rotations[static_cast<std::size_t>(j)];
+      if (!finite(q) || std::abs(glm::length(q) - 1.0) > 1e-6 || !finite(model_pose.positions[static_cast<std::size_t>(j)]))
+        return "to_model gave a non-finite or non-unit pose at frame " + std::to_string(f) + ", model joint " + std::to_string(j);
+    }
+    retarget->from_model(model_pose.rotations.data(), model_pose.positions.data(), &pose.rotations[at], &pose.positions[at]);
+    for (int j = 0; j < J; ++j) {
+      const dquat& q = pose.rotations[at + static_cast<std::size_t>(j)];
+      if (!finite(q) || std::abs(glm::length(q) - 1.0) > 1e-6 || !finite(pose.positions[at + static_cast<std::size_t>(j)]))
+        return "from_model gave a non-finite or non-unit pose at frame " + std::to_string(f) + ", joint " + std::to_string(j);
     }
   }
   return "";

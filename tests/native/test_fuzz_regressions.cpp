@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -30,6 +31,13 @@ std::string check_inbetween(std::string_view data) {
       data, silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors")));
 }
 
+// fuzz_mapping's property with the rig its harness retargets onto: the tiny fixture's.
+std::string check_mapping(std::string_view data) {
+  static const auto rig = std::make_shared<const silk::ModelRig>(
+      silk::model_rig(silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors"))));
+  return silk::fuzz::check_mapping(data, rig);
+}
+
 const std::map<std::string, Check>& harnesses() {
   static const std::map<std::string, Check> all = {
       {"fuzz_bvh_reader", &silk::fuzz::check_parse},
@@ -38,6 +46,7 @@ const std::map<std::string, Check>& harnesses() {
       {"fuzz_keys", &silk::fuzz::check_keys},
       {"fuzz_model_file", &silk::fuzz::check_model_file},
       {"fuzz_inbetween", &check_inbetween},
+      {"fuzz_mapping", &check_mapping},
   };
   return all;
 }
@@ -98,6 +107,12 @@ TEST_CASE("the fuzz properties catch what they are meant to catch") {
   CHECK(check_inbetween("0-9,20") == "");             // no clip
   const std::string lafan = silk::test::read_text(silk::test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
   CHECK(check_inbetween("0-9,30,59\n" + lafan) == "");  // not the model's skeleton: silk refuses, the others run
+
+  // Skeletons from bytes: none at all, the standing humanoid still, changed, and a random tree.
+  CHECK(check_mapping("") == "");
+  CHECK(check_mapping(std::string("\x00\x10\x00", 3)) == "");
+  CHECK(check_mapping(std::string("\x00\x17\x02\x01\x07\x80\x21\x00\x02\x08\x20\xc8\x80\x0f\x90", 15) + std::string(130, '\x40')) == "");
+  CHECK(check_mapping("\x03\x28" + std::string(200, '\x9b')) == "");
 
   std::string problem;
   CHECK_FALSE(silk::fuzz::returns_or_refuses("f", "in:", problem, [] { throw silk::Error("in:1: no"); }));
