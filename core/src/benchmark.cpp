@@ -185,7 +185,12 @@ Dataset load_dataset(std::vector<std::string> paths, const Progress& progress) {
     if (i == 0) {
       data.skeleton = clip.skeleton;
       data.profile = match_profile(clip.skeleton);
-      data.feet = skating_joints(ik_rig(data.skeleton, data.profile));
+      // Foot skating's joints and their standing heights, from the mapping and the first clip.
+      try {
+        data.feet = skating_joints(ik_rig(data.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20)));
+      } catch (const Error&) {
+        data.feet.clear();  // no feet found: FS is 0
+      }
     } else {
       check_skeleton(data.skeleton, clip, paths[i], paths[0]);
     }

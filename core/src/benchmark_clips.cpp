@@ -7,6 +7,7 @@
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
+#include "silk/ik.hpp"
 #include "silk/kinematics.hpp"
 
 namespace silk {
@@ -14,15 +15,6 @@ namespace {
 
 // A count of 30 fps frames in frames of a clip with `rate` clip frames per model frame.
 int clip_frames(int model_frames, double rate) { return static_cast<int>(std::lround(model_frames * rate)); }
-
-// The standing height of a joint: the tenth percentile of its height over the clips.
-double standing_height(const std::vector<Poses>& globals, int joint) {
-  std::vector<double> h;
-  for (const Poses& g : globals)
-    for (int f = 0; f < g.frames; ++f) h.push_back(g.position(f, joint).y);
-  std::sort(h.begin(), h.end());
-  return h.empty() ? 0.0 : h[h.size() / 10];
-}
 
 struct Group {
   std::vector<std::string> paths;
@@ -105,11 +97,10 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
       retarget = retarget_for(*model, first, &g.mapping);
       scale = retarget->scale();
     }
-    std::vector<Poses> globals;
-    for (const Clip& c : g.clips) globals.push_back(forward_kinematics(c.skeleton, c.local));
-    for (const LimbJoints* side : {&g.mapping.left, &g.mapping.right})
-      for (int joint : {side->foot, side->toe})
-        if (joint >= 0) data.feet.push_back({joint, standing_height(globals, joint), kSkatingHeight / scale});
+    for (FootJoint foot : skating_joints(ik_rig(first.skeleton, g.mapping, sampled_global(first, 1 << 20)))) {
+      foot.margin = kSkatingHeight / scale;  // the margin is 2.5 cm whatever the clip's units
+      data.feet.push_back(foot);
+    }
 
     const BenchmarkStats stats = compute_stats(data, protocol);
     const std::vector<Poses> windows = test_windows(data, protocol, stats);

@@ -250,7 +250,22 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
       result_.retargeting += line;
     }
   }
-  if (ik_ != IkMode::Off) rig_ = ik_rig(retarget_ ? retarget_->model().skeleton : clip.skeleton, profile_);
+  // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
+  // keys (on the model's skeleton, on the clip's samples, when it is retargeted there).
+  if (ik_ != IkMode::Off) {
+    if (retarget_) rig_ = ik_rig(retarget_->model().skeleton, retarget_->model().mapping, retarget_->model_samples());
+    else {
+      // Measured on the keys alone: they are what the user gave (the benchmark blanks the rest).
+      Clip known{clip.skeleton, clip.frame_time, Poses(static_cast<int>(keys.size()), clip.local.joints)};
+      for (std::size_t k = 0; k < keys.size(); ++k)
+        for (int j = 0; j < clip.local.joints; ++j) {
+          known.local.rotation(static_cast<int>(k), j) = clip.local.rotation(keys[k], j);
+          known.local.position(static_cast<int>(k), j) = clip.local.position(keys[k], j);
+        }
+      const Poses global = forward_kinematics(known.skeleton, known.local);
+      rig_ = ik_rig(clip.skeleton, map_skeleton(known.skeleton, global), global);
+    }
+  }
   for (const Gap& g : result_.gaps) {
     const long model_gap = std::max(0L, std::lround((g.target - g.start_key) * rate) - 1);
     if (model_gap > max_gap) {

@@ -2,6 +2,8 @@
 // skeleton lists parents before their children, so a parent's global pose is always ready.
 #include "silk/kinematics.hpp"
 
+#include <algorithm>
+
 #include <cstddef>
 #include <string>
 
@@ -66,6 +68,19 @@ void make_rotations_continuous(Poses& local) {
   // Joint j's rotations over time sit `joints` elements apart in the frame-major storage.
   for (int j = 0; j < local.joints; ++j)
     make_continuous(local.rotations.data() + j, local.frames, local.joints);
+}
+
+Poses sampled_global(const Clip& clip, int most) {
+  const int F = clip.frames(), n = std::min(F, std::max(1, most));
+  Poses local(n, clip.local.joints);
+  for (int i = 0; i < n; ++i) {
+    const int f = n == 1 ? 0 : static_cast<int>((static_cast<long long>(i) * (F - 1)) / (n - 1));
+    for (int j = 0; j < local.joints; ++j) {
+      local.rotation(i, j) = clip.local.rotation(f, j);
+      local.position(i, j) = clip.local.position(f, j);
+    }
+  }
+  return forward_kinematics(clip.skeleton, local);
 }
 
 }  // namespace silk

@@ -461,27 +461,10 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   return m;
 }
 
-namespace {
-
-// At most 64 evenly spaced frames of the clip, as global poses.
-Poses sampled_global(const Clip& clip) {
-  const int F = clip.frames(), n = std::min(F, 64);
-  Poses local(n, clip.local.joints);
-  for (int i = 0; i < n; ++i) {
-    const int f = n == 1 ? 0 : static_cast<int>((static_cast<long long>(i) * (F - 1)) / (n - 1));
-    for (int j = 0; j < local.joints; ++j) {
-      local.rotation(i, j) = clip.local.rotation(f, j);
-      local.position(i, j) = clip.local.position(f, j);
-    }
-  }
-  return forward_kinematics(clip.skeleton, local);
-}
-
-}  // namespace
 
 BodyMapping map_skeleton(const Clip& clip) {
   if (clip.frames() < 1) throw Error("not a humanoid: the clip has no frames");
-  return map_skeleton(clip.skeleton, sampled_global(clip));
+  return map_skeleton(clip.skeleton, sampled_global(clip, 64));
 }
 
 BodyMapping mapping_from_json(std::string_view text, const std::string& source, const Clip& clip) {
@@ -551,10 +534,10 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
     if (!axes.count(up)) throw Error(source + ": \"up\" must be one of x, y, z, -x, -y, -z");
     m.up = axes.at(up);
   } else {
-    m.up = find_up(mean_pose(s, sampled_global(clip)), s);
+    m.up = find_up(mean_pose(s, sampled_global(clip, 64)), s);
   }
   // Forward, measured as map_skeleton does.
-  const Poses g = sampled_global(clip);
+  const Poses g = sampled_global(clip, 64);
   dvec3 forward_local(0.0);
   for (int f = 0; f < g.frames; ++f) {
     dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);

@@ -24,6 +24,7 @@ struct BuiltinProfile {
   std::string hip;
   dvec3 forward{0.0};
   std::vector<std::string> joints;
+  double ankle_height = 0.0;
 };
 
 // Parsed and checked once. A malformed profile is a bug of the build, but it still says which.
@@ -44,10 +45,7 @@ BuiltinProfile parse_profile(std::string_view text) {
       return false;
     };
     if (!has(p.hip)) throw Error("hip '" + p.hip + "' is not one of its joints");
-    if (j.contains("feet"))
-      for (const auto& side : j.at("feet"))
-        for (const auto& n : side.get<std::vector<std::string>>())
-          if (!has(n)) throw Error("foot '" + n + "' is not one of its joints");
+    p.ankle_height = j.value("ankle_height", 0.0);
   } catch (const std::exception& e) {
     throw Error("built-in skeleton profile '" + p.name + "' is malformed: " + e.what());
   }
@@ -277,6 +275,12 @@ SkeletonProfile builtin_profile(const std::string& name, const Skeleton& skeleto
   }
   throw Error("there is no built-in skeleton profile '" + name + "' (built-in: " +
               joined_names() + ")");
+}
+
+double builtin_ankle_height(const std::string& name) {
+  for (const auto& p : builtins())
+    if (p.name == name) return p.ankle_height;
+  return 0.0;
 }
 
 std::vector<std::string> builtin_profile_names() {

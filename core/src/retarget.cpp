@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "silk/error.hpp"
-#include "silk/ik.hpp"
+#include "silk/profile.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/model_file.hpp"
 #include "silk/rotation.hpp"
@@ -141,18 +141,6 @@ double leg_length(const BodyMapping& m, const Poses& g, int f) {
   return sum / 2.0;
 }
 
-Poses sampled_global(const Clip& clip, int most) {
-  const int F = clip.frames(), n = std::min(F, most);
-  Poses local(n, clip.local.joints);
-  for (int i = 0; i < n; ++i) {
-    const int f = n == 1 ? 0 : static_cast<int>((static_cast<long long>(i) * (F - 1)) / (n - 1));
-    for (int j = 0; j < local.joints; ++j) {
-      local.rotation(i, j) = clip.local.rotation(f, j);
-      local.position(i, j) = clip.local.position(f, j);
-    }
-  }
-  return forward_kinematics(clip.skeleton, local);
-}
 
 bool moves(const Joint& j) {
   for (const Channel& c : j.channels)
@@ -184,8 +172,7 @@ ModelRig model_rig(const SilkModel& model) {
     rig.mean.position(0, j) = dvec3(p[0], p[1], p[2]);
     rig.mean.rotation(0, j) = mat_to_quat(mat_from_6d(mean.data() + 4 + 3 * J + 6 * j));
   }
-  const IkRig ik = ik_rig(rig.skeleton, model.profile());
-  for (const Foot& foot : ik.feet) rig.ankle_ground += foot.ankle_ground / double(ik.feet.size());
+  rig.ankle_ground = builtin_ankle_height(model.profile_name);
   try {
     rig.mapping = map_skeleton(rig.skeleton, rig.mean);
   } catch (const Error& e) {
@@ -281,29 +268,25 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   for (int j = mapping.hips; j >= 0 && clip_mover_ < 0; j = cs.joints[j].parent)
     if (moves(cs.joints[j])) clip_mover_ = j;
 
-  // The lift: the model's standing ankle height less the clip's, measured on the model's
-  // skeleton (the lower ankle of each sampled frame, its tenth percentile).
+  // The clip's samples on the model's skeleton (what the IK there measures its feet on), and
+  // the lift: the model's standing ankle height less the clip's there (the lower ankle of
+  // each sampled frame, its tenth percentile).
+  Poses clip_world = g;
+  for (dquat& q : clip_world.rotations) q = glm::conjugate(up_) * q;
+  for (dvec3& p : clip_world.positions) p = glm::conjugate(up_) * p;
+  const Poses local = global_to_local(cs, clip_world);
+  Poses model_local(local.frames, ms.size());
+  for (int f = 0; f < local.frames; ++f)
+    to_model(&local.rotation(f, 0), &local.position(f, 0), &model_local.rotation(f, 0), &model_local.position(f, 0));
+  model_samples_ = forward_kinematics(ms, model_local);
   if (model.ankle_ground > 0.0) {
-    const Poses local = [&] {
-      Poses l(g.frames, cs.size());
-      const Poses sampled = global_to_local(cs, [&] {
-        Poses back = g;
-        for (dquat& q : back.rotations) q = glm::conjugate(up_) * q;
-        for (dvec3& p : back.positions) p = glm::conjugate(up_) * p;
-        return back;
-      }());
-      return sampled;
-    }();
     std::vector<double> low;
-    Poses model_pose(1, ms.size());
-    for (int f = 0; f < local.frames; ++f) {
-      to_model(&local.rotations[static_cast<std::size_t>(f) * cs.size()], &local.positions[static_cast<std::size_t>(f) * cs.size()],
-               model_pose.rotations.data(), model_pose.positions.data());
-      const Poses mg = forward_kinematics(ms, model_pose);
-      low.push_back(std::min(mg.position(0, model.mapping.left.foot).y, mg.position(0, model.mapping.right.foot).y));
-    }
+    for (int f = 0; f < model_samples_.frames; ++f)
+      low.push_back(std::min(model_samples_.position(f, model.mapping.left.foot).y,
+                             model_samples_.position(f, model.mapping.right.foot).y));
     std::sort(low.begin(), low.end());
     lift_ = model.ankle_ground - low[low.size() / 10];
+    for (dvec3& p : model_samples_.positions) p.y += lift_;
   }
 }
 

@@ -231,7 +231,7 @@ TEST_CASE("two-bone IK straightens toward an unreachable target, and degenerate 
 
 TEST_CASE("a limb's hinge from a real walk: the same in every part of it, and none for a straight limb") {
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
-  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const Poses global = forward_kinematics(clip.skeleton, clip.local);
   for (const Limb& leg : {rig.limbs[rig.feet[0].limb], rig.limbs[rig.feet[1].limb]}) {
     const dvec3 whole = limb_hinge(global, leg);
@@ -257,13 +257,13 @@ TEST_CASE("a limb's hinge from a real walk: the same in every part of it, and no
   CHECK(glm::length(limb_hinge(forward_kinematics(s, chain_pose(s, 30)), kChain) - dvec3(0, 0, 1)) < 1e-12);
 }
 
-TEST_CASE("IK modes parse by name, and the rig comes from the built-in profiles") {
+TEST_CASE("IK modes parse by name; the rig comes from the mapping, its feet's heights from the clip") {
   CHECK(ik_mode_names() == std::vector<std::string>{"off", "limbs", "limbs+feet"});
   for (const std::string& name : ik_mode_names()) CHECK(to_string(parse_ik_mode(name)) == name);
   CHECK_THROWS_WITH(parse_ik_mode("feet"), Catch::Contains("expected off, limbs or limbs+feet"));
 
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
-  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   REQUIRE(rig.limbs.size() == 4);
   REQUIRE(rig.feet.size() == 2);
   CHECK(clip.skeleton.joints[rig.limbs[0].upper].name == "UpperLeg_L");
@@ -274,15 +274,28 @@ TEST_CASE("IK modes parse by name, and the rig comes from the built-in profiles"
     CHECK(foot.ankle_ground > foot.toe_ground);
   }
   CHECK(skating_joints(rig).size() == 4);
-
-  SkeletonProfile heuristic = match_profile(clip.skeleton);
-  heuristic.known = false;
-  CHECK(ik_rig(clip.skeleton, heuristic).empty());
+  // The capture's own standing heights: its ankles at 11.7 cm, its toes at 4.2.
+  for (const Foot& foot : rig.feet) {
+    CHECK(foot.ankle_ground == Approx(11.7).margin(0.1));
+    CHECK(foot.toe_ground == Approx(4.2).margin(0.1));
+  }
+  // LaFAN1 (a rig the old profiles also knew) and CMU, whose hips carry zero-length joints.
+  for (const char* file : {"lafan1-excerpts/walk1_subject1__frames0-1799.bvh", "cmu/131_01.bvh"}) {
+    INFO(file);
+    const Clip other = read_bvh_file(test::shared_data(file));
+    const IkRig r = ik_rig(other.skeleton, map_skeleton(other), sampled_global(other, 256));
+    CHECK(r.limbs.size() == 4);
+    CHECK(r.feet.size() == 2);
+  }
+  // A limb with a joint between its bones (a twist joint) is left out, not solved wrongly.
+  BodyMapping broken = map_skeleton(clip);
+  broken.left.shin = broken.left.foot;
+  CHECK(ik_rig(clip.skeleton, broken, sampled_global(clip, 64)).limbs.size() == 3);
 }
 
 TEST_CASE("contacts on a real Bandai Namco walk alternate between the feet") {
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
-  const IkRig rig = ik_rig(clip.skeleton, match_profile(clip.skeleton));
+  const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const Poses global = forward_kinematics(clip.skeleton, clip.local);
   const std::vector<FootContact> contacts = detect_contacts(global, rig);
   // Count the changes of "which foot alone is down": walking swaps it at every step.
@@ -319,7 +332,7 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
   const SkeletonProfile profile = model.profile();
-  const IkRig rig = ik_rig(clip.skeleton, profile);
+  const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const std::vector<FootJoint> feet = skating_joints(rig);
   std::vector<int> parents = clip.skeleton.parents();
   std::vector<bool> moving(clip.skeleton.size(), false);

@@ -34,9 +34,8 @@
 // when it is low and slow:
 //   h_j(f) < settings.contact_height   and   s_j(f) < limit(h_j(f)),
 //   limit(h) = contact_speed + (1 − clamp(h / contact_height, 0, 1)) (contact_speed_low − contact_speed),
-// with h_j(f) = P_j,y(f) − g_j its height above its standing height g_j (the profile's
-// foot_ground_heights; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and
-// LaFAN1) and s_j(f) its horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1).
+// with h_j(f) = P_j,y(f) − g_j its height above its standing height g_j (standing_height of
+// the clip; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and LaFAN1) and s_j(f) its horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1).
 // It stays in contact while h_j < release_height and s_j < release_speed (hysteresis). The
 // foot's contact is Both, Ankle, Toe or None. Contacts are detected on the window after the
 // limbs' IK: the keys and context as they are, the gap as predicted.
@@ -71,6 +70,7 @@
 #include <vector>
 
 #include "silk/clip.hpp"
+#include "silk/mapping.hpp"
 #include "silk/metrics.hpp"
 #include "silk/profile.hpp"
 
@@ -97,15 +97,21 @@ struct Foot {
   int limb = -1;  // index in IkRig::limbs of the leg that ends at the ankle
 };
 
-/// The limbs and feet of a skeleton: from its built-in profile (the "limbs", "feet" and
-/// "foot_ground_heights" of core/profiles/*.json, resolved by joint names). A skeleton with
-/// another profile (the heuristic one) gets an empty rig, and IK leaves it alone.
+/// The limbs and feet of a skeleton, from its mapping (mapping.hpp): legs thigh → shin → foot
+/// and arms upper arm → forearm → hand wherever each joint is the parent of the next (a twist
+/// joint between them leaves that limb out), feet their ankle and toe.
 struct IkRig {
   std::vector<Limb> limbs;
   std::vector<Foot> feet;
   bool empty() const { return limbs.empty(); }
 };
-IkRig ik_rig(const Skeleton& skeleton, const SkeletonProfile& profile);
+/// The rig of a mapped skeleton; each foot joint's standing height is estimated from `global`
+/// (poses of the skeleton, such as a clip's samples): standing_height.
+IkRig ik_rig(const Skeleton& skeleton, const BodyMapping& mapping, const Poses& global);
+
+/// The height a joint stands at: the 5th percentile of its height (y) over the poses; on the
+/// Bandai Namco takes it gives the ankle's 11.7 cm and the toe's 4.2 cm of their captures.
+double standing_height(const Poses& global, int joint);
 
 struct IkSettings {
   // How far the limb's end moves from where the predicted rotations put it (FK) toward the

@@ -10,6 +10,10 @@ namespace silk {
 /// Global poses of every frame.
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local);
 
+/// Global poses of at most `most` evenly spaced frames of the clip (its first and last among
+/// them): what the mapping, the retargeting and the IK measure a clip's skeleton on.
+Poses sampled_global(const Clip& clip, int most);
+
 /// Local poses from global ones: L_j = G_p(j)⁻¹ G_j, o_j = G_p(j)⁻¹ (P_j − P_p(j)).
 Poses global_to_local(const Skeleton& skeleton, const Poses& global);
 

@@ -32,4 +32,10 @@ SkeletonProfile builtin_profile(const std::string& name, const Skeleton& skeleto
 /// Names of every built-in profile.
 std::vector<std::string> builtin_profile_names();
 
+/// The height the built-in profile's ankles stand at ("ankle_height", measured once on the
+/// takes of its skeleton), 0 for a profile without it: the retargeting sets a clip's feet on
+/// a model's ground with it. A clip's own standing heights are estimated from the clip
+/// (ik.hpp standing_height).
+double builtin_ankle_height(const std::string& name);
+
 }  // namespace silk

@@ -33,7 +33,7 @@ struct ModelRig {
   Skeleton skeleton;
   BodyMapping mapping;
   Poses mean;  // one global pose, in root space, from the model's feature means
-  double ankle_ground = 0.0;  // the standing height of its ankles (its profile's), 0 if unknown
+  double ankle_ground = 0.0;  // the standing height of its ankles (builtin_ankle_height), 0 if unknown
 };
 /// Throws silk::Error when the model's skeleton is not a humanoid the mapping finds.
 ModelRig model_rig(const SilkModel& model);
@@ -61,6 +61,8 @@ class Retarget {
   const BodyMapping& mapping() const { return mapping_; }
   const Skeleton& clip_skeleton() const { return clip_skeleton_; }
   const ModelRig& model() const { return *model_; }
+  /// The clip's sampled frames retargeted onto the model's skeleton, as global poses.
+  const Poses& model_samples() const { return model_samples_; }
 
  private:
   struct Link {
@@ -78,7 +80,8 @@ class Retarget {
   std::vector<dvec3> model_offsets_;
   dquat up_{1, 0, 0, 0};              // W
   double scale_ = 1.0;
-  double lift_ = 0.0;  // model units the hips rise so the clip's feet stand as the model's do
+  double lift_ = 0.0;
+  Poses model_samples_;  // model units the hips rise so the clip's feet stand as the model's do
   int clip_mover_ = -1;               // the clip joint whose position channels move the hips
 };
 
