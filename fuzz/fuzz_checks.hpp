@@ -568,33 +568,20 @@ inline std::string check_mapping(std::string_view data, const std::shared_ptr<co
     if (!valid(part.joint) || part.reason.empty()) return "map_skeleton returned a part '" + part.name + "' without a joint or a reason";
   if (!unit_axis(m.up) || !unit_axis(m.forward)) return "map_skeleton returned an up or forward axis that is not a finite unit vector";
 
-  // mapping.hpp gives the spine 1 to 4 joints and mapping_from_json reads no more, but
-  // map_skeleton returns every joint from the hips to the chest (test_mapping.cpp, "five spine
-  // joints"): until they agree, such a mapping's JSON must be refused for its spine, and only
-  // that is accepted.
+  // The mapping's JSON reads back as the same joints.
   const std::string json = mapping_to_json(m, s);
   BodyMapping back;
-  if (m.spine.size() > 4) {
-    try {
-      mapping_from_json(json, "mapping.json", clip);
-      return "mapping_from_json read a spine of more than 4 joints";
-    } catch (const silk::Error& e) {
-      if (std::string(e.what()).find("1 to 4") == std::string::npos)
-        return std::string("mapping_from_json refused a mapping map_skeleton found: ") + e.what();
-    }
-  } else {
-    if (!returns_or_refuses("mapping_from_json (of mapping_to_json)", "", problem,
-                            [&] { back = mapping_from_json(json, "mapping.json", clip); }))
-      return problem.empty() ? "the mapping map_skeleton found does not read back from its JSON" : problem;
-    const auto joints = [](const BodyMapping& b) {
-      std::vector<int> out = {b.hips, b.neck, b.head};
-      out.insert(out.end(), b.spine.begin(), b.spine.end());
-      for (const LimbJoints* l : {&b.left, &b.right})
-        out.insert(out.end(), {l->clavicle, l->upper_arm, l->forearm, l->hand, l->thigh, l->shin, l->foot, l->toe});
-      return out;
-    };
-    if (joints(back) != joints(m) || back.up != m.up) return "the mapping read back from its JSON has other joints or another up axis";
-  }
+  if (!returns_or_refuses("mapping_from_json (of mapping_to_json)", "", problem,
+                          [&] { back = mapping_from_json(json, "mapping.json", clip); }))
+    return problem.empty() ? "the mapping map_skeleton found does not read back from its JSON" : problem;
+  const auto joints = [](const BodyMapping& b) {
+    std::vector<int> out = {b.hips, b.neck, b.head};
+    out.insert(out.end(), b.spine.begin(), b.spine.end());
+    for (const LimbJoints* l : {&b.left, &b.right})
+      out.insert(out.end(), {l->clavicle, l->upper_arm, l->forearm, l->hand, l->thigh, l->shin, l->foot, l->toe});
+    return out;
+  };
+  if (joints(back) != joints(m) || back.up != m.up) return "the mapping read back from its JSON has other joints or another up axis";
 
   std::unique_ptr<Retarget> retarget;
   if (!returns_or_refuses("Retarget", "", problem, [&] { retarget = std::make_unique<Retarget>(clip, m, model); }))

@@ -146,7 +146,8 @@ struct Tree {
 
 // Global positions averaged over the samples, and the tips of leaves (their End Site).
 struct MeanPose {
-  std::vector<dvec3> joint, tip;
+  std::vector<dvec3> joint, tip;  // relative to each frame's centroid of the chain ends
+  dvec3 centre{0.0};              // that centroid, averaged: where the body is in the world
 };
 
 // Relative to each frame's centroid of the chain ends, so that a clip that travels (or a
@@ -162,6 +163,7 @@ MeanPose mean_pose(const Skeleton& s, const Poses& g) {
     for (int j = 0; j < s.size(); ++j)
       if (leaf[j]) centre += g.position(f, j), ++n;
     centre /= double(std::max(1, n));
+    m.centre += centre / double(std::max(1, g.frames));
     for (int j = 0; j < s.size(); ++j) {
       m.joint[j] += g.position(f, j) - centre;
       m.tip[j] += g.position(f, j) + g.rotation(f, j) * s.joints[j].end_site - centre;
@@ -176,74 +178,80 @@ MeanPose mean_pose(const Skeleton& s, const Poses& g) {
   return m;
 }
 
-// The world's up axis: the coordinate axis along which the mean pose is tallest, pointing
-// away from the lowest joints (a character stands above its ground). +Y unless another axis
-// is clearly taller: BVH files are Y-up almost always.
+// The world's up axis: the coordinate axis along which the mean pose is tallest, pointing to
+// the side the body stands on (a character is above its ground, so the chain ends' centroid
+// lies on the positive side). +Y unless another axis is clearly taller: BVH files are Y-up
+// almost always.
 dvec3 find_up(const MeanPose& m, const Skeleton& s) {
   std::vector<bool> leaf(s.joints.size(), true);
   for (const Joint& j : s.joints)
     if (j.parent >= 0) leaf[j.parent] = false;
-  dvec3 lo(1e300), hi(-1e300), mean(0.0);
-  int leaves = 0;
+  dvec3 lo(1e300), hi(-1e300);
   for (int j = 0; j < s.size(); ++j)
-    if (leaf[j]) lo = glm::min(lo, m.tip[j]), hi = glm::max(hi, m.tip[j]), mean += m.tip[j], ++leaves;
-  mean /= double(std::max(1, leaves));
+    if (leaf[j]) lo = glm::min(lo, m.tip[j]), hi = glm::max(hi, m.tip[j]);
   const dvec3 extent = hi - lo;
   int axis = 1;
   for (int a : {0, 2})
     if (extent[a] > 1.5 * extent[axis]) axis = a;
   dvec3 up(0.0);
-  up[axis] = axis == 1 ? 1.0 : (mean[axis] - lo[axis] >= hi[axis] - mean[axis] ? 1.0 : -1.0);
+  up[axis] = m.centre[axis] < -0.1 * extent[axis] ? -1.0 : 1.0;
   return up;
 }
 
-// A chain of joints from the branch point down to a leaf, and its pair of consecutive long
-// bones (the thigh and shin, the upper arm and forearm). Joints whose
-// bone never bends against the previous one (twist joints: in line in every sampled frame)
-// join the previous bone. Returns the index into `chain` of the upper bone's joint, or -1.
-int longest_bone_pair(const std::vector<int>& chain, const Skeleton& s, const Poses& g) {
-  // bone i runs from chain[i] to chain[i + 1] (the last: to the leaf's End Site).
+// The two long bones of a limb's chain (joints from the branch point down to a leaf): indices
+// into the chain of the joint that starts each and of the joint where the lower one ends (the
+// foot, the hand). Bone i runs from chain[i] to chain[i + 1] (the last to the leaf's End Site).
+struct LongBones {
+  int upper = -1, lower = -1, end = -1;
+};
+
+// Joints whose bone never bends against the previous one (twist joints: in line in every
+// sampled frame) join that bone when `merge_twists`, and zero-length bones (CMU's LHipJoint)
+// are skipped. The lower bone is the last long one (what follows, a foot or a hand and its
+// toes or fingers, is short): then a long clavicle that starts at the sternum is no arm.
+LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, bool merge_twists) {
   const int n = static_cast<int>(chain.size());
   std::vector<double> len(static_cast<std::size_t>(n), 0.0);
   for (int i = 0; i + 1 < n; ++i) len[i] = glm::length(s.joints[chain[i + 1]].offset);
   if (n > 0) len[n - 1] = glm::length(s.joints[chain[n - 1]].end_site);
-  const auto in_line = [&](int i) {  // bone i continues bone i − 1 in every frame
-    if (g.frames < 10 || i < 1 || i + 1 >= n || len[i] <= 0.0 || len[i - 1] <= 0.0) return false;
+  const auto in_line = [&](int i, int previous) {  // bone i continues bone `previous` in every frame
+    if (!merge_twists || g.frames < 10 || i + 1 >= n) return false;
     for (int f = 0; f < g.frames; ++f) {
-      const dvec3 a = glm::normalize(g.position(f, chain[i]) - g.position(f, chain[i - 1]));
+      const dvec3 a = glm::normalize(g.position(f, chain[previous + 1]) - g.position(f, chain[previous]));
       const dvec3 b = glm::normalize(g.position(f, chain[i + 1]) - g.position(f, chain[i]));
       if (glm::dot(a, b) < std::cos(0.25 * 3.14159265358979 / 180.0)) return false;
     }
     return true;
   };
-  // Segments: runs of bones joined through twist joints, each starting at its first joint.
-  std::vector<int> start;
-  std::vector<double> seg;
+  struct Segment {
+    int first, last;  // bone indices
+    double length;
+  };
+  std::vector<Segment> seg;
   for (int i = 0; i < n; ++i) {
     if (len[i] <= 0.0) continue;
-    if (!start.empty() && in_line(i) && start.back() < i) {
-      seg.back() += len[i];
+    if (!seg.empty() && in_line(i, seg.back().last)) {
+      seg.back().last = i, seg.back().length += len[i];
       continue;
     }
-    start.push_back(i);
-    seg.push_back(len[i]);
+    seg.push_back({i, i, len[i]});
   }
-  // The lower bone of the pair is the last long one (what follows, a foot or a hand and its
-  // toes or fingers, is short): then a long clavicle that starts at the sternum is no arm.
   double longest = 0.0;
-  for (double l : seg) longest = std::max(longest, l);
+  for (const Segment& sg : seg) longest = std::max(longest, sg.length);
   int best = -1;
   for (std::size_t k = 1; k < seg.size(); ++k)
-    if (seg[k] >= 0.5 * longest) best = static_cast<int>(k) - 1;
-  if (best < 0) return -1;
-  // The joint that starts the segment after the pair must exist (the foot, the hand).
-  const int lower = start[best + 1];
-  const int after = best + 2 < static_cast<int>(start.size()) ? start[best + 2] : n;
-  if (after >= n) {
-    // The lower segment ends at the leaf's End Site: its end is no joint.
-    if (lower + 1 >= n) return -1;
-  }
-  return start[best] | (lower << 16);
+    if (seg[k].length >= 0.5 * longest) best = static_cast<int>(k) - 1;
+  if (best < 0) return {};
+  const int end = seg[best + 1].last + 1;  // the joint at the lower bone's end
+  if (end >= n) return {};                 // it ends at the leaf's End Site: no joint there
+  return {seg[best].first, seg[best + 1].first, end};
+}
+
+// Twist joints merged where that leaves two long bones; a limb that never bends in the clip
+// (a still T-pose) looks like one long twisted bone, so it is read again unmerged.
+LongBones limb_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g) {
+  const LongBones merged = long_bones(chain, s, g, true);
+  return merged.end >= 0 ? merged : long_bones(chain, s, g, false);
 }
 
 std::string side_name(int s) { return s == 0 ? "left" : "right"; }
@@ -359,25 +367,22 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   const std::array<int, 2> feet = {foot1, foot2}, hands = {hand1, hand2};
   for (int k = 0; k < 2; ++k) {
     const std::vector<int> leg = tree.path(hips, feet[k]);
-    const int pair = longest_bone_pair(leg, s, g);
-    if (pair < 0) throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
-    const int thigh = pair & 0xffff, shin = pair >> 16;
-    limb[k].thigh = leg[thigh];
-    limb[k].shin = leg[shin];
-    // The foot starts after the shin's bone: the next joint past every twist joint of it.
-    int foot = shin + 1;
-    while (foot + 1 < static_cast<int>(leg.size()) && glm::length(s.joints[leg[foot + 1]].offset) <= 0.0) ++foot;
-    limb[k].foot = leg[foot];
-    if (foot + 1 < static_cast<int>(leg.size())) limb[k].toe = leg[foot + 1];
+    const LongBones lb = limb_bones(leg, s, g);
+    if (lb.end < 0) throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
+    limb[k].thigh = leg[lb.upper];
+    limb[k].shin = leg[lb.lower];
+    limb[k].foot = leg[lb.end];
+    // The toe: the next joint past the foot that stands apart from it.
+    for (int t = lb.end + 1; t < static_cast<int>(leg.size()) && limb[k].toe < 0; ++t)
+      if (glm::length(s.joints[leg[t]].offset) > 0.0) limb[k].toe = leg[t];
 
     const std::vector<int> arm = tree.path(chest, hands[k]);
-    const int apair = longest_bone_pair(arm, s, g);
-    if (apair < 0) throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
-    const int ua = apair & 0xffff, fa = apair >> 16;
-    limb[k].upper_arm = arm[ua];
-    limb[k].forearm = arm[fa];
-    limb[k].hand = arm[fa + 1];
-    if (ua >= 1) limb[k].clavicle = arm[ua - 1];
+    const LongBones ab = limb_bones(arm, s, g);
+    if (ab.end < 0) throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
+    limb[k].upper_arm = arm[ab.upper];
+    limb[k].forearm = arm[ab.lower];
+    limb[k].hand = arm[ab.end];
+    if (ab.upper >= 1) limb[k].clavicle = arm[ab.upper - 1];
   }
 
   // Sides: names, when every named limb joint of one chain agrees and the two chains differ.
@@ -484,8 +489,8 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
   };
   BodyMapping m;
   m.hips = joint(j, "hips", "hips", false);
-  if (!j.contains("spine") || !j.at("spine").is_array() || j.at("spine").empty() || j.at("spine").size() > 4)
-    throw Error(source + ": \"spine\" must be a list of 1 to 4 joint names, from the hips up");
+  if (!j.contains("spine") || !j.at("spine").is_array() || j.at("spine").empty())
+    throw Error(source + ": \"spine\" must be a list of joint names, from the hips up to the chest");
   for (std::size_t i = 0; i < j.at("spine").size(); ++i) {
     const auto& v = j.at("spine")[i];
     if (!v.is_string()) throw Error(source + ": \"spine\"[" + std::to_string(i) + "] must be a joint name");

@@ -144,11 +144,10 @@ TEST_CASE("a rig without usable names is mapped from its motion, and misleading 
   }
 }
 
-// Fails today: map_skeleton takes the joint right after the forearm's first bone for the hand,
-// here the twist joint halfway along the forearm ("left hand: expected Hand_L, found
-// ForeArmTwist_L"). The forearm's segment (the two halves in line) is found; the hand is not
-// taken at its end. On the model's side the hand then follows the twist joint's rotation.
-TEST_CASE("a twist joint halfway along each forearm is not taken for the hand", "[!mayfail]") {
+// The hand is the joint at the end of the forearm's segment (its two halves in line), not the
+// twist joint halfway along it (which was taken once: "left hand: expected Hand_L, found
+// ForeArmTwist_L").
+TEST_CASE("a twist joint halfway along each forearm is not taken for the hand") {
   const Clip bandai = bandai_walk();
   const BodyMapping original = map_skeleton(bandai);
   for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
@@ -158,13 +157,10 @@ TEST_CASE("a twist joint halfway along each forearm is not taken for the hand", 
   }
 }
 
-// Fails today: find_up takes the tallest axis (+Z here) but points it toward the chain ends'
-// mean height, +Z only when that lies above the middle of the body. A body's chain ends (two
-// feet at the bottom, two hands at the hips' height, one head at the top) lie below it, so
-// the Z-up walk reads as -Z up and is refused ("no spine: no chain with a head and two arms
-// rises from where the legs meet"); with fingers and the arms bent (the "everything" rig on
-// the run) it happens to come out +Z. +Y alone is safe, being taken +1 whatever the chain ends say.
-TEST_CASE("a Z-up rig is read with +Z up and the original's parts", "[!mayfail]") {
+// The tallest axis is up, pointing to the side the body stands on. A body's chain ends (two
+// feet at the bottom, two hands at the hips' height, one head at the top) lie below its
+// middle, so pointing up toward them read the Z-up walk as -Z up and refused it.
+TEST_CASE("a Z-up rig is read with +Z up and the original's parts") {
   const Clip bandai = bandai_walk();
   const BodyMapping original = map_skeleton(bandai);
   for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
@@ -174,12 +170,11 @@ TEST_CASE("a Z-up rig is read with +Z up and the original's parts", "[!mayfail]"
   }
 }
 
-// Fails today: map_skeleton gives the spine every joint from the hips to the chest, five on a
-// rig like the Unreal mannequin's spine_01 .. spine_05, but mapping.hpp allows 1 to 4 and
-// mapping_from_json refuses the JSON mapping_to_json writes of it ("\"spine\" must be a list
-// of 1 to 4 joint names"), so `silk inbetween --mapping` cannot take back what `silk info`
-// prints. Found by fuzz_mapping (tests/data/fuzz-regressions/fuzz_mapping/spine_of_five_joints.bin).
-TEST_CASE("a rig with five spine joints: its mapping reads back from its JSON", "[!mayfail]") {
+// map_skeleton gives the spine every joint from the hips to the chest, five on a rig like the
+// Unreal mannequin's spine_01 .. spine_05, and `silk inbetween --mapping` takes back what
+// `silk info` prints. Found by fuzz_mapping
+// (tests/data/fuzz-regressions/fuzz_mapping/spine_of_five_joints.bin), when the JSON allowed 4.
+TEST_CASE("a rig with five spine joints: its mapping reads back from its JSON") {
   const Clip bandai = bandai_walk();
   test::RigSpec spec;
   spec.kind = "five-spine-joints";
@@ -193,13 +188,11 @@ TEST_CASE("a rig with five spine joints: its mapping reads back from its JSON", 
   CHECK(joints_of(back) == joints_of(m));
 }
 
-// Fails today: a clip that stands still in its zero pose (here a T-pose, legs and arms
-// straight) for 10 frames or more is refused ("no foot: the leg ending at 'Toes_R' has no
-// joint below its shin"): with the knee straight in every frame, the thigh and the shin are
-// in line, so they are joined as a bone and its twist joint, and the leg is left one long
-// bone. Found by fuzz_mapping (its standing humanoid, still). A single frame maps, as the
-// in-line test needs 10.
-TEST_CASE("a rig standing still in a T-pose with straight knees and elbows maps", "[!mayfail]") {
+// A clip that stands still in its zero pose (here a T-pose, legs and arms straight) for 10
+// frames or more: with the knee straight in every frame, the thigh and the shin are in line
+// like a bone and its twist joint, which left the leg one long bone and refused the clip
+// ("no foot: ..."); such a limb is read again without joining. Found by fuzz_mapping.
+TEST_CASE("a rig standing still in a T-pose with straight knees and elbows maps") {
   const Clip bandai = bandai_walk();
   test::RigSpec spec;
   spec.kind = "still-t-pose";
@@ -312,7 +305,7 @@ TEST_CASE("a JSON mapping's errors name the file and the field") {
       {edited(m, s, [](nlohmann::json& j) { j["left"].erase("hand"); }), {"\"left.hand\" is missing"}},
       {edited(m, s, [](nlohmann::json& j) { j.erase("neck"); }), {"\"neck\" is missing"}},
       {edited(m, s, [](nlohmann::json& j) { j.erase("right"); }), {"\"right\" must be an object"}},
-      {edited(m, s, [](nlohmann::json& j) { j["spine"] = nlohmann::json::array(); }), {"\"spine\" must be a list of 1 to 4"}},
+      {edited(m, s, [](nlohmann::json& j) { j["spine"] = nlohmann::json::array(); }), {"\"spine\" must be a list of joint names"}},
       {edited(m, s, [](nlohmann::json& j) { j["head"] = 5; }), {"\"head\" must be a joint name"}},
       {edited(m, s, [](nlohmann::json& j) { j["up"] = "w"; }), {"\"up\" must be one of x, y, z, -x, -y, -z"}},
       {edited(m, s, [](nlohmann::json& j) { j["up"] = 1; }), {"\"up\" must be one of"}},

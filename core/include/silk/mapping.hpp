@@ -1,6 +1,6 @@
 // Skeleton mapping: which joints of any humanoid skeleton are the body parts the model knows.
 //
-// The parts: hips, a spine chain (1 to 4 joints, the last one the chest the neck and arms
+// The parts: hips, a spine chain (one or more joints, the last one the chest the neck and arms
 // hang from), neck and head; per side an optional clavicle, upper arm, forearm, hand, thigh,
 // shin, foot and an optional toe. docs/retargeting.md describes how they are found:
 //   structure  from the hierarchy and the clip's own motion, never from its zero pose: the
