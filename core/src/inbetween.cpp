@@ -212,6 +212,34 @@ bool fits_directly(const SilkModel& model, const Clip& clip) {
   } catch (const Error&) {
     return false;
   }
+  // The model's names are not enough: its bones must also lie as the model's do (the same
+  // zero pose and units; actors' proportions differ within a few tens of percent), and the
+  // body must stand up along +Y (a Z-up world turns only the root).
+  const Skeleton& s = clip.skeleton;
+  for (int j = 0; j < s.size(); ++j) {
+    if (s.joints[j].parent < 0 || j == model.hip) continue;  // placed by the motion
+    bool has_position = false;
+    for (const Channel& c : s.joints[j].channels) has_position = has_position || c.kind == Channel::Kind::Position;
+    const dvec3 own = has_position ? clip.local.position(0, j) : s.joints[j].offset;
+    const dvec3 theirs = model.offsets[static_cast<std::size_t>(j)];
+    const double lo = glm::length(own), lt = glm::length(theirs);
+    if (lo < 1e-6 && lt < 1e-6) continue;
+    if (!(lo > 0.7 * lt && lo < 1.4 * lt)) return false;
+    if (glm::dot(own, theirs) < std::cos(10.0 * 3.14159265358979 / 180.0) * lo * lt) return false;
+  }
+  // Up: from the hips to their child that carries the most joints (the spine).
+  int spine = -1, most = 0;
+  for (int c = 0; c < s.size(); ++c) {
+    if (s.joints[c].parent != model.hip) continue;
+    int n = 0;
+    for (int d = c; d < s.size(); ++d) n += s.is_ancestor(c, d) ? 1 : 0;
+    if (n > most) most = n, spine = c;
+  }
+  if (spine >= 0 && clip.frames() > 0) {  // the first frame: a key (the rest may be a blank gap)
+    const Poses g = forward_kinematics(s, clip.local.slice(0, 1));
+    const dvec3 up = g.position(0, spine) - g.position(0, model.hip);
+    if (!(up.y > std::cos(45.0 * 3.14159265358979 / 180.0) * glm::length(up))) return false;
+  }
   return true;
 }
 

@@ -228,11 +228,10 @@ TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's 
        << table);
 }
 
-// Fails today: fits_directly compares joint names and parents only, so a clip with the
-// model's names in a T-pose zero pose, along +X, arms up, in metres or inches, or Z up goes
-// to the network as it is, unretargeted, where its local rotations or positions mean
-// something else (walk: 12.8, 14.6 and 12.6 cm mean for the zero poses, 14 m in metres,
-// 36 cm in inches, 17.6 cm Z up; run: 19.0, 21.7 and 18.5 cm, 17 m, 56 cm, 24.7 cm).
+// A clip with the model's names in a T-pose zero pose, along +X, arms up, in metres or inches,
+// or Z up is retargeted (fits_directly also compares the bones and the up axis: comparing
+// names alone sent them to the network as they were, 12.6 cm to 17 m off). What still fails
+// is the floor of retargeting the model's own skeleton (the first test case's comment).
 TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted", "[!mayfail]") {
   for (const Take& take : takes()) {
     for (const char* kind : {"t-pose", "along-x", "arms-up", "metres", "inches", "z-up"}) {

@@ -83,7 +83,8 @@ struct InbetweenResult {
   std::string retargeting;
 };
 
-/// True when SILK runs on the clip without retargeting: the model's skeleton at 30 fps.
+/// True when SILK runs on the clip without retargeting: the model's skeleton (its joint names
+/// and parents, its bones within 10 degrees and 0.7-1.4 times the model's) at 30 fps.
 bool fits_directly(const SilkModel& model, const Clip& clip);
 
 /// The retargeting of the clip's skeleton onto the model's: `mapping` or, when null, the one
