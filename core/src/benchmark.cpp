@@ -400,6 +400,10 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     }
     result.methods.push_back(std::move(scores));
   }
+  // The row a user gets by default: SILK with the default IK where it was scored.
+  result.default_method = "interp";
+  for (const MethodScores& m : result.methods)
+    if (m.method == "silk+" + to_string(kDefaultIkMode)) result.default_method = m.method;
   return result;
 }
 

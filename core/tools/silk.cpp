@@ -399,8 +399,7 @@ int cmd_benchmark(const std::vector<std::string>& args) {
                                            data.clips.front().frame_time))
       methods.push_back(std::move(method));
   }
-  silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
-  result.default_method = b.model.empty() ? "interp" : "silk+" + silk::to_string(silk::kDefaultIkMode);
+  const silk::BenchmarkResult result = silk::evaluate(data, windows, stats, protocol, methods, progress);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
   print_benchmark(result, b.json);

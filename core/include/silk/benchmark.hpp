@@ -110,7 +110,7 @@ struct BenchmarkResult {
   std::map<int, double> truth_foot_skating;       // the ground truth's own, per L
   std::map<int, double> truth_key_acceleration;  // likewise
   std::map<int, double> truth_rotation_step;     // likewise
-  std::string default_method;  // the row a user gets by default ("silk+limbs+feet", or "interp")
+  std::string default_method;  // the row a user gets by default: "silk+limbs+feet" when scored, else "interp"
 };
 
 /// Scores every method at every length of the protocol.
