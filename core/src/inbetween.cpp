@@ -279,18 +279,29 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
     }
   }
   // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
-  // keys (on the model's skeleton, on the clip's samples, when it is retargeted there).
+  // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
   if (ik_ != IkMode::Off) {
     if (retarget_) rig_ = ik_rig(retarget_->model().skeleton, retarget_->model().mapping, retarget_->model_samples());
     else {
-      // Measured on the keys alone: they are what the user gave (the benchmark blanks the rest).
-      Clip known{clip.skeleton, clip.frame_time, Poses(static_cast<int>(keys.size()), clip.local.joints)};
-      for (std::size_t k = 0; k < keys.size(); ++k)
-        for (int j = 0; j < clip.local.joints; ++j) {
-          known.local.rotation(static_cast<int>(k), j) = clip.local.rotation(keys[k], j);
-          known.local.position(static_cast<int>(k), j) = clip.local.position(keys[k], j);
+      // Measured on every frame the clip gives (the benchmark blanks its gaps: those are
+      // skipped), whose feet stand on the ground somewhere.
+      std::vector<int> known_frames;
+      for (int f = 0; f < clip.frames(); ++f) {
+        bool finite = true;
+        for (int j = 0; j < clip.local.joints && finite; ++j) {
+          const dquat& q = clip.local.rotation(f, j);
+          const dvec3& p = clip.local.position(f, j);
+          finite = std::isfinite(q.w + q.x + q.y + q.z + p.x + p.y + p.z);
         }
-      const Poses global = forward_kinematics(known.skeleton, known.local);
+        if (finite) known_frames.push_back(f);
+      }
+      Clip known{clip.skeleton, clip.frame_time, Poses(static_cast<int>(known_frames.size()), clip.local.joints)};
+      for (std::size_t k = 0; k < known_frames.size(); ++k)
+        for (int j = 0; j < clip.local.joints; ++j) {
+          known.local.rotation(static_cast<int>(k), j) = clip.local.rotation(known_frames[k], j);
+          known.local.position(static_cast<int>(k), j) = clip.local.position(known_frames[k], j);
+        }
+      const Poses global = sampled_global(known, 512);
       rig_ = ik_rig(clip.skeleton, map_skeleton(known.skeleton, global), global);
     }
   }
