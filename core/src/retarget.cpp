@@ -142,6 +142,14 @@ double leg_length(const BodyMapping& m, const Poses& g, int f) {
 }
 
 
+// The legs' length from the skeleton's offsets (thigh to shin to foot, through any joints
+// between), for scale-free thresholds.
+double clip_leg_rest(const Skeleton& s, const BodyMapping& m) {
+  double sum = 0.0;
+  for (int j = m.left.foot; j >= 0 && j != m.left.thigh; j = s.joints[j].parent) sum += glm::length(s.joints[j].offset);
+  return sum;
+}
+
 bool moves(const Joint& j) {
   for (const Channel& c : j.channels)
     if (c.kind == Channel::Kind::Position) return true;
@@ -212,10 +220,23 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   // Pair the roles of both skeletons; the spine chains pair first with first, chest with chest.
   const Roles mr = roles_of(model.mapping), cr = roles_of(up_mapping);
   std::vector<std::pair<Role, Role>> pairs;
-  const std::size_t mn = mr.spine.size(), cn = cr.spine.size();
+  // A spine joint that sits on the one before it (CMU's zero-length lowerback on the hips)
+  // bends nothing the model's spine joints see: it is left to the interpolation.
+  std::vector<Role> clip_spine = {cr.spine.front()};
+  for (std::size_t k = 1; k < cr.spine.size(); ++k)
+    if (k + 1 == cr.spine.size() || glm::length(cs.joints[cr.spine[k].joint].offset) > 1e-3 * clip_leg_rest(cs, mapping))
+      clip_spine.push_back(cr.spine[k]);
+  // Hips with hips, chest with chest, the joints between spread evenly; a model joint left
+  // over (the clip's spine is shorter) keeps its mean local rotation.
+  const std::size_t mn = mr.spine.size(), cn = clip_spine.size();
   for (std::size_t i = 0; i < mn; ++i) {
-    const std::size_t k = i == 0 ? 0 : mn == 2 ? cn - 1 : 1 + ((i - 1) * (cn - 2) + (mn - 2) / 2) / (mn - 2);
-    pairs.push_back({mr.spine[i], cr.spine[std::min(k, cn - 1)]});
+    std::size_t k;
+    if (i == 0) k = 0;
+    else if (i + 1 == mn) k = cn - 1;
+    else if (cn >= mn) k = 1 + ((i - 1) * (cn - 2) + (mn - 2) / 2) / (mn - 2);
+    else if (i + 1 < cn) k = i;
+    else continue;
+    pairs.push_back({mr.spine[i], clip_spine[k]});
   }
   pairs.push_back({mr.neck, cr.neck});
   pairs.push_back({mr.head, cr.head});

@@ -259,10 +259,9 @@ TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through t
   }
 }
 
-// Fails today: the twist joint taken for the hand (test_mapping.cpp) turns the model's hand
-// with the twist joint: 0.14 cm mean but 2.9 cm at the right hand on the walk, 0.29 cm and
-// 6.7 cm on the run.
-TEST_CASE("SILK on a rig with forearm twist joints equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
+// The twist joint once taken for the hand (test_mapping.cpp) turned the model's hand with it:
+// 2.9 cm off at the right hand on the walk, 6.7 cm on the run.
+TEST_CASE("SILK on a rig with forearm twist joints equals SILK on the Bandai Namco clip through the retargeting") {
   for (const Take& take : takes()) {
     INFO(keys_line(take));
     const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind("twist"));

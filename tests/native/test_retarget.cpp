@@ -182,12 +182,10 @@ TEST_CASE("to_model puts every mapped joint where the Bandai Namco clip has it, 
   WARN("to_model against the Bandai Namco clips' own positions (walk, then run):\n" << table);
 }
 
-// Fails today, by 0.12 cm on the walk and 0.19 cm on the run: CMU's zero-length LowerBack (at
-// the hips) is the first spine joint, and the spine chains pair first with first, so the
-// model's Spine takes the rotation of a joint that sits at the hips and its bone is swung
-// toward the clip's chest from there; the chest and everything on it lands off (the right
-// arm and clavicle by 0.62 cm on the walk, 0.69 cm on the run).
-TEST_CASE("to_model on a CMU-like rig puts every mapped joint within 0.5 cm", "[!mayfail]") {
+// CMU's zero-length LowerBack sits at the hips: paired with the model's Spine (first with
+// first), it put the chest and everything on it 0.62 cm off on the walk, 0.69 cm on the run;
+// a spine joint on the one before it is now left to the interpolation.
+TEST_CASE("to_model on a CMU-like rig puts every mapped joint within 0.5 cm") {
   for (const Clip& bandai : bandai_clips()) {
     const test::SyntheticRig rig = test::make_synthetic_rig(bandai, rig_kind("cmu"));
     const Error3 e = to_model_error(rig, bandai, *known_retarget(rig, map_skeleton(bandai)));
