@@ -44,8 +44,8 @@ export class Clip {
 
   /**
    * The skeleton profile it matched: { name, known, hip, forward, message }. known is false
-   * for a skeleton no trained model fits (name "heuristic", or "none" when not even the hips
-   * were found); message says why.
+   * for a skeleton no model was trained on (name "heuristic", or "none" when not even the hips
+   * were found; SILK reaches it through `mapping`); message says how it was guessed.
    */
   get profile() {
     if (!this.#profile) this.#profile = Object.freeze(this.handle.profile());

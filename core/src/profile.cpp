@@ -238,8 +238,9 @@ SkeletonProfile heuristic_profile(const Skeleton& s) {
   out.hip = hip;
   out.forward = glm::normalize(glm::cross(lateral, up));
   out.message =
-      "No trained model fits this skeleton: its joints match none of the built-in profiles (" +
-      joined_names() + "), so only interpolation is available. The hip was guessed as '" +
+      "No model was trained on this skeleton: its joints match none of the built-in profiles (" +
+      joined_names() + "), so SILK reaches it through the skeleton mapping and the retargeting (silk info prints the "
+      "mapping). The hip was guessed as '" +
       s.joints[hip].name + "' (the highest joint " +
       (hip_moves ? "with position channels " : "") + "that has a left and a right leg: '" +
       s.joints[left].name + "', '" + s.joints[right].name + "') and its local forward axis as " +

@@ -157,7 +157,8 @@ TEST_CASE("a CMU skeleton gets the heuristic profile with a message") {
   // CMU stands facing +Z with its left leg at +X.
   INFO("forward (" << p.forward.x << ", " << p.forward.y << ", " << p.forward.z << ")");
   CHECK(p.forward.z > 0.99);
-  CHECK(contains(p.message, "No trained model fits this skeleton"));
+  CHECK(contains(p.message, "No model was trained on this skeleton"));
+  CHECK(contains(p.message, "retargeting"));
   CHECK(contains(p.message, "interpolation"));
   CHECK(contains(p.message, "'Hips'"));
   CHECK(contains(p.message, "'LHipJoint', 'RHipJoint'"));

@@ -2,7 +2,8 @@
 //
 // The built-in profiles are data (core/profiles/*.json, compiled in) and are matched by
 // joint names. A skeleton that matches none gets a profile from the across-hips heuristic,
-// with known = false: no trained model fits it, but interpolation still works.
+// with known = false: no model was trained on it, and SILK reaches it through the mapping and
+// the retargeting (mapping.hpp, retarget.hpp).
 #pragma once
 #include <string>
 #include <vector>
