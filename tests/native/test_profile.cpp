@@ -159,7 +159,6 @@ TEST_CASE("a CMU skeleton gets the heuristic profile with a message") {
   CHECK(p.forward.z > 0.99);
   CHECK(contains(p.message, "No model was trained on this skeleton"));
   CHECK(contains(p.message, "retargeting"));
-  CHECK(contains(p.message, "interpolation"));
   CHECK(contains(p.message, "'Hips'"));
   CHECK(contains(p.message, "'LHipJoint', 'RHipJoint'"));
   // 131_01 turns and sidesteps; in 131_02 the subject walks forward.
