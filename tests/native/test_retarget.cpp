@@ -244,7 +244,7 @@ TEST_CASE("a rig's rotation orders and 6-channel joints survive SILK's in-betwee
 
     const Clip again = parse_bvh(written, std::string(kind) + "-inbetween.bvh");
     REQUIRE(again.skeleton.size() == rig.clip.skeleton.size());
-    const Retarget& retarget = *retarget_for(shipped_model(), rig.clip, &mapping);
+    const std::shared_ptr<const Retarget> retarget = retarget_for(shipped_model(), rig.clip, &mapping);
     for (int j = 0; j < again.skeleton.size(); ++j) {
       const Joint& joint = again.skeleton.joints[j];
       INFO(joint.name);
@@ -255,7 +255,7 @@ TEST_CASE("a rig's rotation orders and 6-channel joints survive SILK's in-betwee
         const dquat &q = again.local.rotation(f, j), &p = result.clip.local.rotation(f, j);
         CHECK(std::min(glm::length(q - p), glm::length(q + p)) < 1e-6);
         // A 6-channel joint keeps its bone: only the one that carries the hips moves.
-        if (six && j != retarget.mapping().hips && joint.parent >= 0)
+        if (six && j != retarget->mapping().hips && joint.parent >= 0)
           CHECK(glm::length(again.local.position(f, j) - rig.clip.local.position(0, j)) < 1e-5);
       }
     }
