@@ -38,10 +38,18 @@ after(async () => {
 const state = () => page.evaluate(() => window.silkApp.state());
 const idle = () => page.evaluate(() => window.silkApp.idle());
 
-/** Loads a file through the file picker and waits until the page has dealt with it. */
+/**
+ * Loads a file through the file picker and waits until the page has dealt with it: the clip
+ * is the file's and in-betweened (or a message says why not) and the page is idle. A fixed
+ * pause alone let a busy machine read the state between the load and its first in-between.
+ */
 async function upload(file) {
   await page.setInputFiles('#file', file);
   await page.waitForTimeout(50);  // the change event starts the load
+  await page.waitForFunction((name) => {
+    const s = window.silkApp.state();
+    return (s.clip && s.clip.name === name && s.result) || s.messages.some((m) => m.level === 'error');
+  }, path.basename(file), { timeout: 30000 });
   await idle();
 }
 
