@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "silk/error.hpp"
+#include "silk/mapping.hpp"
 
 namespace silk {
 namespace detail {
@@ -86,35 +87,9 @@ std::string joined_names() {
 
 // --- The heuristic -------------------------------------------------------------------------
 
-// Which side a joint name marks: +1 left, -1 right, 0 neither. The name is cut into words at
-// separators and at case changes ("LHipJoint" -> L Hip Joint, "UpperLeg_L" -> Upper Leg L,
-// "mixamorig:LeftUpLeg" -> Left Up Leg), and a word "left"/"l" or "right"/"r" marks the side,
-// so "LowerBack" or "Lhand" are not taken for left.
-int side_of(const std::string& full_name) {
-  const std::size_t colon = full_name.find_last_of(":|");
-  const std::string name = colon == std::string::npos ? full_name : full_name.substr(colon + 1);
-  std::vector<std::string> words(1);
-  for (std::size_t i = 0; i < name.size(); ++i) {
-    const unsigned char c = static_cast<unsigned char>(name[i]);
-    if (!std::isalnum(c)) {
-      words.emplace_back();
-      continue;
-    }
-    const bool upper = std::isupper(c);
-    const bool after_lower = i > 0 && std::islower(static_cast<unsigned char>(name[i - 1]));
-    const bool before_lower = i + 1 < name.size() &&
-                              std::islower(static_cast<unsigned char>(name[i + 1])) && i > 0 &&
-                              std::isupper(static_cast<unsigned char>(name[i - 1]));
-    if (upper && (after_lower || before_lower)) words.emplace_back();
-    words.back() += static_cast<char>(std::tolower(c));
-  }
-  int side = 0;
-  for (const auto& w : words) {
-    if (w == "left" || w == "l") side = side == -1 ? 2 : 1;
-    if (w == "right" || w == "r") side = side == 1 ? 2 : -1;
-  }
-  return side == 2 ? 0 : side;
-}
+// Which side a joint name marks (mapping.hpp's name_side: words cut at separators and case
+// changes, so "LowerBack" or "Lhand" are not taken for left).
+int side_of(const std::string& full_name) { return name_side(full_name); }
 
 bool has_position_channels(const Joint& j) {
   for (const auto& c : j.channels)
