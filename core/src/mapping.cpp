@@ -256,6 +256,20 @@ LongBones limb_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
 
 std::string side_name(int s) { return s == 0 ? "left" : "right"; }
 
+// The hips' forward axis in their own frame: (left thigh − right thigh) × up per frame, made
+// horizontal, averaged. Throws, starting with `who`, when the thighs coincide in every frame.
+dvec3 hips_forward(const BodyMapping& m, const Poses& g, const std::string& who) {
+  dvec3 forward(0.0);
+  for (int f = 0; f < g.frames; ++f) {
+    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
+    lat -= glm::dot(lat, m.up) * m.up;
+    const double n = glm::length(lat);
+    if (n > 0.0) forward += glm::conjugate(g.rotation(f, m.hips)) * glm::cross(lat / n, m.up);
+  }
+  if (!(glm::length(forward) > 0.0)) throw Error(who + ": the two thighs coincide in every frame");
+  return glm::normalize(forward);
+}
+
 }  // namespace
 
 int name_side(const std::string& name) {
@@ -428,17 +442,7 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   m.left = limb[0];
   m.right = limb[1];
 
-  // The hips' forward axis: (left thigh − right thigh) × up per frame, in the hips' frame.
-  dvec3 forward_local(0.0);
-  for (int f = 0; f < g.frames; ++f) {
-    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
-    lat -= glm::dot(lat, m.up) * m.up;
-    const double n = glm::length(lat);
-    if (!(n > 0.0)) continue;
-    forward_local += glm::conjugate(g.rotation(f, hips)) * glm::cross(lat / n, m.up);
-  }
-  if (!(glm::length(forward_local) > 0.0)) throw Error("no sides: the two thighs coincide in every frame");
-  m.forward = glm::normalize(forward_local);
+  m.forward = hips_forward(m, g, "no sides");
 
   // Parts and reasons.
   const auto add = [&](const std::string& part, const std::string& kind, int joint, const std::string& how) {
@@ -538,19 +542,10 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
                                                {"-x", {-1, 0, 0}}, {"-y", {0, -1, 0}}, {"-z", {0, 0, -1}}};
     if (!axes.count(up)) throw Error(source + ": \"up\" must be one of x, y, z, -x, -y, -z");
     m.up = axes.at(up);
-  } else {
-    m.up = find_up(mean_pose(s, sampled_global(clip, 64)), s);
   }
-  // Forward, measured as map_skeleton does.
   const Poses g = sampled_global(clip, 64);
-  dvec3 forward_local(0.0);
-  for (int f = 0; f < g.frames; ++f) {
-    dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
-    lat -= glm::dot(lat, m.up) * m.up;
-    if (glm::length(lat) > 0.0) forward_local += glm::conjugate(g.rotation(f, m.hips)) * glm::cross(glm::normalize(lat), m.up);
-  }
-  if (!(glm::length(forward_local) > 0.0)) throw Error(source + ": the two thighs coincide in every frame");
-  m.forward = glm::normalize(forward_local);
+  if (!j.contains("up")) m.up = find_up(mean_pose(s, g), s);
+  m.forward = hips_forward(m, g, source);
   const auto add = [&](const std::string& part, int jt) {
     if (jt >= 0) m.parts.push_back({part, jt, "given by " + source});
   };

@@ -329,6 +329,8 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
     const dquat pg = parent < 0 ? dquat(1, 0, 0, 0) : mg[parent];
     const dvec3 pp = parent < 0 ? dvec3(0.0) : mp[parent];
     mp[m] = m == hips ? scale_ * cp[mapping_.hips] + dvec3(0.0, lift_, 0.0) : pp + pg * ms.joints[m].offset;
+    // Every joint keeps its bone; the hips' own local position carries the translation.
+    out_p[m] = m == hips ? glm::conjugate(pg) * (mp[m] - pp) : ms.joints[m].offset;
     const int li = link_of_model_[m];
     if (li < 0) {
       mg[m] = pg * model_rest_local_[m];
@@ -342,17 +344,6 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
       mg[m] = arc(mg[m] * v, cp[l.clip_next] - cp[l.clip]) * mg[m];
     }
     out_r[m] = glm::normalize(glm::conjugate(pg) * mg[m]);
-    out_p[m] = ms.joints[m].offset;
-  }
-  for (int m = 0; m < M; ++m) {
-    if (m == hips) {
-      const int parent = ms.joints[m].parent;
-      const dquat pg = parent < 0 ? dquat(1, 0, 0, 0) : mg[parent];
-      const dvec3 pp = parent < 0 ? dvec3(0.0) : mp[parent];
-      out_p[m] = glm::conjugate(pg) * (mp[m] - pp);
-    } else {
-      out_p[m] = ms.joints[m].offset;
-    }
   }
 }
 
