@@ -17,7 +17,8 @@ moves arrays, trains and writes files. Choices and their reasons: models/train/R
 Training, in short (paper §3.2, §4; facts §3.4, §4.6):
   data      Bandai Namco train split minus the validation files (dataset-2, ID ≡ 5 mod 10),
             windows of 42 frames at offset 5 (10 context + up to 30 missing + target + 1).
-  batch     64 windows; one transition length L uniform in 5..30 per batch; the first
+  batch     64 windows; one transition length L uniform in 5..30 per batch (--long-gaps: 31..45
+            for a share of them, windows of 57 frames); the first
             10 + L + 2 frames of each window; missing tokens zero in normalised space.
   loss      one L1 over every output feature of the missing tokens (normalised space).
   output    --output absolute (the paper's: the missing frames' features) or
@@ -56,7 +57,8 @@ import export
 from model import PRESETS, SCHEDULES, SilkConfig, SilkTransformer, parameter_count
 
 CONTEXT = 10
-WINDOW = 42           # 10 context + 30 missing (at most) + target + the frame after it
+TRANSITIONS = (5, 30)  # the paper's training lengths L, uniform, both ends inclusive (§4)
+LONG_TRANSITIONS = (31, 45)  # --long-gaps: the share of batches drawn here instead (45: the longest scored)
 VAL_LENGTHS = (5, 15, 30, 45)
 SELECT_LENGTH = 30
 
@@ -114,15 +116,26 @@ def split_files(core, files, dataset="bandai"):
     return [f for f in train if not is_validation(f)], [f for f in train if is_validation(f)]
 
 
-def batch_plan(seed, step, windows, batch, lengths=(5, 30)):
+def window_frames(long_gaps):
+    """Frames of a training window: 10 context + the longest L + the target + the frame after it."""
+    return CONTEXT + (LONG_TRANSITIONS if long_gaps > 0 else TRANSITIONS)[1] + 2
+
+
+def batch_plan(seed, step, windows, batch, long_gaps=0.0):
     """Window indices and transition length of global batch `step` (0-based): one shuffle
     per epoch from (seed, epoch), L from (seed, step); nothing else decides the data order.
-    `windows`: their number, or the epoch's pool of indices (a window may appear repeatedly)."""
+    `windows`: their number, or the epoch's pool of indices (a window may appear repeatedly).
+    L is uniform in TRANSITIONS, or in LONG_TRANSITIONS for a `long_gaps` share of batches:
+    the paper trains on 5..30 only, so its L = 45 is extrapolation."""
     pool = np.arange(windows) if np.isscalar(windows) else np.asarray(windows)
     per_epoch = len(pool) // batch
     epoch, k = divmod(step, per_epoch)
     order = pool[np.random.default_rng([seed, epoch]).permutation(len(pool))]
-    L = int(np.random.default_rng([seed, epoch, k, 7]).integers(lengths[0], lengths[1] + 1))
+    rng = np.random.default_rng([seed, epoch, k, 7])
+    lo, hi = TRANSITIONS
+    if long_gaps > 0 and np.random.default_rng([seed, epoch, k, 11]).random() < long_gaps:
+        lo, hi = LONG_TRANSITIONS
+    L = int(rng.integers(lo, hi + 1))
     return order[k * batch:(k + 1) * batch], L, epoch
 
 
@@ -138,10 +151,16 @@ def epoch_pool(names, window_file, dataset1_repeat):
                           + [np.flatnonzero(styled)] * (dataset1_repeat - 1))
 
 
-def noam(warmup):
+FRESH_WARMUP = 1000  # steps over which a stage started from a model file ramps its lr up
+
+
+def noam(warmup, fresh_from=None):
     """LambdaLR factor: the optimiser's (k+1)-th step runs at base · min(s·W^-1.5, s^-0.5), s = k+1.
-    (TST's LambdaLR starts at s = 0, i.e. lr 0 for its first step; here it starts at s = 1.)"""
-    return lambda k: min((k + 1) * warmup ** -1.5, (k + 1) ** -0.5)
+    (TST's LambdaLR starts at s = 0, i.e. lr 0 for its first step; here it starts at s = 1.)
+    `fresh_from`: the step at which an optimiser without moments took over (a stage started from
+    a model file): its first Adam steps move every weight by about lr, so the rate ramps up."""
+    ramp = (lambda s: 1.0) if fresh_from is None else (lambda s: min(1.0, (s - fresh_from) / FRESH_WARMUP))
+    return lambda k: min((k + 1) * warmup ** -1.5, (k + 1) ** -0.5) * ramp(k + 1)
 
 
 def run_model(model, x, device, batch=256):
@@ -241,19 +260,23 @@ def train(args):
             sys.exit(f"silk_train: no checkpoint {path} to {'start from' if args.init else 'resume from'}")
         if args.init and os.path.exists(os.path.join(args.out, "last.pt")):
             sys.exit(f"silk_train: {args.out} already holds a run; --init starts a new one (or --resume it)")
-        resume = torch.load(path, map_location="cpu", weights_only=False)
+        if args.resume and path.endswith(".safetensors"):
+            sys.exit(f"silk_train: {path} is a model file: start a stage from it (--init), a run resumes from a checkpoint")
+        resume = (model_file_checkpoint(path) if path.endswith(".safetensors")
+                  else torch.load(path, map_location="cpu", weights_only=False))
         saved = resume["args"]
         for k in ("preset", "mode", "seed", "batch", "offset", "warmup", "base_lr", "weight_decay"):
             setattr(args, k, saved[k])
-        args.dataset = saved.get("dataset", "bandai")
+        args.dataset = saved.get("dataset", args.dataset)
         if args.init:
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
                                                        "dataset1_repeat": args.dataset1_repeat,
-                                                       "output": args.output}]
+                                                       "output": args.output, "long_gaps": args.long_gaps}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
             args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
             args.output = saved.get("output", "absolute")  # checkpoints older than --output
+            args.long_gaps, args.fresh_from = saved.get("long_gaps", 0.0), saved.get("fresh_from")
             say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
@@ -265,7 +288,8 @@ def train(args):
     names = [os.path.basename(f) for f in train_files]
     say(f"reading {len(train_files)} training files ({len(val_files)} validation files held out)")
     t0 = time.time()
-    data = core.TrainingSet(train_files, window=WINDOW, offset=args.offset, context=CONTEXT)
+    window = window_frames(args.long_gaps)
+    data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT)
     statics = data.statics
     windows = len(data)
     pool = epoch_pool(names, data.window_file, args.dataset1_repeat)
@@ -277,7 +301,7 @@ def train(args):
         stats = core.FeatureStats.from_dict(resume["stats"])  # the network was trained with these
     else:
         stats = data.feature_stats(args.mode)
-    say(f"{windows} windows of {WINDOW} frames at offset {args.offset}, {data.joints} joints, "
+    say(f"{windows} windows of {window} frames at offset {args.offset}, {data.joints} joints, "
         f"features in {time.time() - t0:.1f} s" + (f"; an epoch draws {len(pool)} (dataset 1 ×{args.dataset1_repeat})"
                                                   if len(pool) != windows else ""))
 
@@ -288,14 +312,22 @@ def train(args):
     model = SilkTransformer(cfg).to(device)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.base_lr, betas=(0.9, 0.999), eps=1e-8,
                                   weight_decay=args.weight_decay)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, noam(args.warmup))
     step, best = 0, None
     if resume:
         model.load_state_dict(resume["model"])
-        optimiser.load_state_dict(resume["optimizer"])
-        scheduler.load_state_dict(resume["scheduler"])
-        set_rng_states(resume["rng"])
         step, best = resume["step"], (None if args.init else resume["best"])
+        if resume["optimizer"] is None:  # a model file: fresh moments, the schedule at its step
+            args.fresh_from = step
+            for group in optimiser.param_groups:
+                group["initial_lr"] = args.base_lr
+    fresh_from = getattr(args, "fresh_from", None)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, noam(args.warmup, fresh_from),
+                                                  last_epoch=step - 1 if fresh_from == step else -1)
+    if resume:
+        if resume["optimizer"] is not None:
+            optimiser.load_state_dict(resume["optimizer"])
+            scheduler.load_state_dict(resume["scheduler"])
+            set_rng_states(resume["rng"])
     net = model
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[local_rank] if cuda else None)
@@ -322,7 +354,7 @@ def train(args):
         save_checkpoint(path, step=step_done, args=vars(args), config=cfg.__dict__, model=model.state_dict(),
                         optimizer=optimiser.state_dict(), scheduler=scheduler.state_dict(), rng=rng_states(),
                         data={"seed": args.seed, "files": names, "windows": windows, "offset": args.offset,
-                              "window": WINDOW, "batch": args.batch, "next_step": step_done},
+                              "window": window, "batch": args.batch, "next_step": step_done},
                         stats=stats.to_dict(), best=best, skeleton=skeleton,
                         elapsed=time.time() - run_start)
 
@@ -332,7 +364,7 @@ def train(args):
     run_start = time.time() - (resume["elapsed"] if resume else 0.0)  # training time, resumes included
     net.train()
     while step < args.steps:
-        index, L, epoch = batch_plan(args.seed, step, pool, args.batch)
+        index, L, epoch = batch_plan(args.seed, step, pool, args.batch, args.long_gaps)
         mine = np.sort(index[rank * per_rank:(rank + 1) * per_rank])
         crops = statics[mine]
         x = torch.from_numpy(core.model_inputs(crops, L, args.mode, stats)).to(device)
@@ -394,6 +426,22 @@ def train(args):
         torch.distributed.destroy_process_group()
 
 
+def model_file_checkpoint(path):
+    """A shipped model file as a checkpoint to start a stage from (--init): its network,
+    statistics, settings and step; no optimiser state (the new stage's AdamW starts fresh,
+    its Noam schedule at the file's step)."""
+    model, config = export.load_model(path)
+    t = config["training"]
+    if "steps" not in t or "schedule" not in t:
+        sys.exit(f"silk_train: {path} does not say how it was trained; cannot start a stage from it")
+    args = {"preset": config["preset"], "mode": config["features"]["velocity_mode"], "seed": t["seed"],
+            "batch": t["batch"], "offset": t["offset"], "warmup": t["schedule"]["warmup"],
+            "base_lr": t["schedule"]["base_lr"], "weight_decay": t["optimizer"]["weight_decay"],
+            "stages": t.get("stages", []), "output": config["features"].get("output_mode", "absolute")}
+    return {"model": model.state_dict(), "optimizer": None, "step": t["steps"], "args": args, "elapsed": 0.0,
+            "stats": {k: np.asarray(v) for k, v in config["normalisation"].items()}}
+
+
 # ---- export ---------------------------------------------------------------------------------
 
 def export_checkpoint(path, out, onnx=None):
@@ -409,7 +457,7 @@ def export_checkpoint(path, out, onnx=None):
                  "lafan1": "LaFAN1 subjects 1-4 minus validation (every eighth file in name order)"}
     training = {"dataset": described[a.get("dataset", "bandai")],
                 "files": len(d["files"]), "windows": d["windows"], "window": d["window"], "offset": d["offset"],
-                "steps": ckpt["step"], "batch": d["batch"], "seed": d["seed"], "transition": [5, 30],
+                "steps": ckpt["step"], "batch": d["batch"], "seed": d["seed"], "transition": list(TRANSITIONS),
                 "loss": "L1 over the missing tokens' outputs, normalised space",
                 "optimizer": {"name": "AdamW", "betas": [0.9, 0.999], "eps": 1e-8,
                               "weight_decay": a["weight_decay"]},
@@ -421,6 +469,8 @@ def export_checkpoint(path, out, onnx=None):
         training["stages"] = a["stages"]
     if a.get("dataset1_repeat", 1) > 1:
         training["dataset1_repeat"] = a["dataset1_repeat"]
+    if a.get("long_gaps", 0) > 0:
+        training["long_transition"] = {"share": a["long_gaps"], "range": list(LONG_TRANSITIONS)}
     config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training,
                                  output=a.get("output", "absolute"))
     export.save_model(out, model, config)
@@ -527,6 +577,9 @@ def main(argv=None):
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
     t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
                    "(fine-tuning with another data plan); --out is a new run folder")
+    t.add_argument("--long-gaps", type=float, default=0.0, metavar="SHARE",
+                   help=f"draw L in {LONG_TRANSITIONS[0]}..{LONG_TRANSITIONS[1]} for this share of the batches "
+                        f"(default 0: the paper's {TRANSITIONS[0]}..{TRANSITIONS[1]} only)")
     t.add_argument("--dataset1-repeat", type=int, default=1,
                    help="draw Bandai Namco dataset-1 windows (the styles) this many times per epoch")
     t.set_defaults(stages=[])

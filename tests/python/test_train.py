@@ -166,6 +166,17 @@ def test_batch_plan_is_a_function_of_seed_and_step():
     assert not np.array_equal(a[0], silk_train.batch_plan(4, 123, n, batch)[0])
 
 
+def test_long_gaps_draw_a_share_of_the_batches_beyond_30():
+    n, batch, steps = 1000, 64, 2000
+    plain = [silk_train.batch_plan(3, s, n, batch)[1] for s in range(steps)]
+    assert [silk_train.batch_plan(3, s, n, batch, 0.0)[1] for s in range(steps)] == plain  # old runs unchanged
+    Ls = np.array([silk_train.batch_plan(3, s, n, batch, 0.25)[1] for s in range(steps)])
+    long = Ls > 30
+    assert 0.2 < long.mean() < 0.3 and Ls[long].min() == 31 and Ls.max() == 45 and Ls.min() == 5
+    assert np.array_equal(Ls[~long], np.array(plain)[~long])  # the other batches keep their L
+    assert silk_train.window_frames(0.0) == 42 and silk_train.window_frames(0.25) == 57
+
+
 def test_epoch_pool_repeats_the_dataset1_windows():
     names = ["dataset-1_bow_active_001.bvh", "dataset-2_walk_normal_002.bvh", "dataset-1_kick_sad_001.bvh"]
     window_file = [0, 0, 1, 1, 1, 2]
@@ -262,7 +273,8 @@ def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
     assert "(dataset 1 ×4)" in r.stderr
     ckpt = torch.load(styled / "last.pt", map_location="cpu", weights_only=False)
     assert ckpt["step"] == 16 and ckpt["args"]["dataset1_repeat"] == 4
-    assert ckpt["args"]["stages"] == [{"from": "last.pt", "step": 8, "dataset1_repeat": 4, "output": "absolute"}]
+    assert ckpt["args"]["stages"] == [{"from": "last.pt", "step": 8, "dataset1_repeat": 4, "output": "absolute",
+                                       "long_gaps": 0.0}]
     plain = torch.load(stage / "last.pt", map_location="cpu", weights_only=False)
     assert not torch.equal(ckpt["model"]["head.weight"], plain["model"]["head.weight"])  # other batches
     _, config = export.load_model(styled / "model.safetensors")
@@ -273,6 +285,33 @@ def test_init_starts_a_new_stage_that_continues_the_schedule(tmp_path):
     r = subprocess.run([PYTHON, TRAINER, "train", "--data", data, "--out", styled, *TINY, "--steps", "30",
                         "--init", first / "last.pt"], env=ENV, capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "already holds a run" in r.stderr
+
+
+def test_a_stage_starts_from_a_model_file(tmp_path):
+    first, stage = tmp_path / "first", tmp_path / "stage"
+    train(first, "--steps", "8", "--warmup", "4")
+    shipped = first / "model.safetensors"
+    r = train(stage, "--steps", "14", "--init", shipped, "--long-gaps", "0.5", "--log-every", "1")
+    assert "windows of 57 frames" in r.stderr
+    ckpt = torch.load(stage / "last.pt", map_location="cpu", weights_only=False)
+    _, config = export.load_model(shipped)
+    assert ckpt["step"] == 14 and ckpt["args"]["fresh_from"] == 8
+    assert ckpt["args"]["stages"] == [{"from": "model.safetensors", "step": 8, "dataset1_repeat": 1,
+                                       "output": "absolute", "long_gaps": 0.5}]
+    for k, v in config["normalisation"].items():  # the network keeps the file's normalisation
+        assert np.array_equal(np.asarray(ckpt["stats"][k]), np.asarray(v)), k
+    # The fresh optimiser ramps up: its first step runs at 1/FRESH_WARMUP of the schedule's rate.
+    with open(stage / "train_log.csv") as f:
+        lr = [float(row["lr"]) for row in csv.DictReader(f)]
+    noam = silk_train.noam(4)
+    assert lr[0] == pytest.approx(noam(9) * 2 / silk_train.FRESH_WARMUP * config["training"]["schedule"]["base_lr"],
+                                  rel=1e-4)
+    assert all(a < b for a, b in zip(lr, lr[1:]))
+    _, staged = export.load_model(stage / "model.safetensors")
+    assert staged["training"]["long_transition"] == {"share": 0.5, "range": [31, 45]}
+    r = subprocess.run([PYTHON, TRAINER, "train", "--data", SAMPLES, "--out", stage, *TINY, "--steps", "20",
+                        "--resume", shipped], env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "is a model file" in r.stderr
 
 
 def test_average_is_the_mean_of_the_networks(tmp_path):
