@@ -10,6 +10,7 @@
 import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
+import { pipeline } from 'node:stream';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
 export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
@@ -48,15 +49,29 @@ function handle(root, req, res) {
   const inside = path.relative(root, file).split(path.sep).join('/');
   if (inside.startsWith('..') || path.isAbsolute(inside) || !allowed.some((a) => inside.startsWith(a)) || inside.includes('\0'))
     return send(res, 404, 'not found\n');
-  fs.stat(file, (err, stat) => {
-    if (err || !stat.isFile()) return send(res, 404, 'not found\n');
-    res.writeHead(200, {
-      'content-type': types[path.extname(file).toLowerCase()] ?? 'application/octet-stream',
-      'content-length': stat.size,
-      'cache-control': 'no-cache',
+  sendFile(file, req, res);
+}
+
+/**
+ * Sends a file. It is opened before the headers go, so that a file that cannot be opened (gone,
+ * or no descriptor left) gets a status, and pipeline() closes it however the response ends:
+ * an aborted download would otherwise keep its descriptor open for good.
+ */
+function sendFile(file, req, res) {
+  fs.open(file, 'r', (err, fd) => {
+    if (err) return err.code === 'ENOENT' || err.code === 'EISDIR' ? send(res, 404, 'not found\n') : send(res, 503, `cannot read the file (${err.code})\n`);
+    fs.fstat(fd, (statErr, stat) => {
+      if (statErr || !stat.isFile() || req.method === 'HEAD' || res.destroyed) fs.close(fd, () => {});
+      if (statErr || !stat.isFile()) return send(res, 404, 'not found\n');
+      res.writeHead(200, {
+        'content-type': types[path.extname(file).toLowerCase()] ?? 'application/octet-stream',
+        'content-length': stat.size,
+        'cache-control': 'no-cache',
+      });
+      if (req.method === 'HEAD' || res.destroyed) return res.end();
+      // A read error after the headers can only cut the response short: pipeline destroys it.
+      pipeline(fs.createReadStream(null, { fd }), res, () => {});
     });
-    if (req.method === 'HEAD') return res.end();
-    fs.createReadStream(file).pipe(res);
   });
 }
 
