@@ -28,11 +28,10 @@ endif()
 
 if(EMSCRIPTEN)
   # The WebAssembly build (scripts/build wasm): the core and the wasm module, nothing else.
-  # GLM, Eigen and nlohmann/json are the same header-only Debian packages as natively.
+  # GLM and nlohmann/json are the same header-only Debian packages as natively.
   include(wasm/dependencies.cmake)
 else()
   find_package(glm REQUIRED)
-  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
   find_package(nlohmann_json 3 REQUIRED)
 endif()
 
@@ -50,10 +49,12 @@ add_custom_command(
 file(GLOB SILK_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.cpp)
 add_library(silk_core STATIC ${SILK_CORE_SOURCES} ${SILK_PROFILES_CPP})
 target_include_directories(silk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
-target_link_libraries(silk_core PUBLIC glm::glm Eigen3::Eigen nlohmann_json::nlohmann_json)
+# GLM is in the public headers; nlohmann/json only inside the core's sources (the model file,
+# the profiles, the mapping file, the benchmark's JSON), so it stays out of users' builds.
+target_link_libraries(silk_core PUBLIC glm::glm PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(silk_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
 # More than one thread for the network's matrix products (Transformer::set_threads) comes from
-# Eigen's OpenMP path; without OpenMP the engine runs on one thread.
+# the OpenMP loop over column panels in core/src/gemm.cpp; without OpenMP it runs on one thread.
 if(NOT EMSCRIPTEN)
   find_package(OpenMP)
   if(OpenMP_CXX_FOUND)
@@ -62,10 +63,6 @@ if(NOT EMSCRIPTEN)
 endif()
 target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# GCC 12 warns about its own AVX-512 intrinsics as Eigen inlines them (a known false positive).
-# clang (the fuzz and wasm builds) has no such warning, and -Werror refuses an unknown one.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/transformer.cpp PROPERTIES
-                            COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
 
 if(EMSCRIPTEN)
   add_subdirectory(wasm)
@@ -75,7 +72,7 @@ endif()
 if(SILK_BUILD_CLI)
   file(GLOB SILK_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/tools/*.cpp)
   add_executable(silk ${SILK_CLI_SOURCES})
-  target_link_libraries(silk PRIVATE silk_core)
+  target_link_libraries(silk PRIVATE silk_core nlohmann_json::nlohmann_json)
   target_compile_definitions(silk PRIVATE SILK_DEFAULT_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/models/silk-small-bandai.safetensors")
   target_compile_options(silk PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Werror)
 endif()
@@ -104,6 +101,7 @@ if(SILK_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(silk_core_py MODULE NO_EXTRAS python/silk_core.cpp)
   target_link_libraries(silk_core_py PRIVATE silk_core)
+  target_include_directories(silk_core_py PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core/src)  # common.hpp
   target_compile_options(silk_core_py PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
   set_target_properties(silk_core_py PROPERTIES OUTPUT_NAME silk_core
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
@@ -120,7 +118,7 @@ if(SILK_BUILD_BENCH)
   foreach(src IN LISTS SILK_BENCH_SOURCES)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE silk_core)
+    target_link_libraries(${name} PRIVATE silk_core nlohmann_json::nlohmann_json)
     target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
     target_compile_definitions(${name} PRIVATE SILK_DEFAULT_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/models/silk-small-bandai.safetensors")
   endforeach()

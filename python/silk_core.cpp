@@ -32,7 +32,7 @@
 // Training windows: statics are relative to each window's frame context-1; model_inputs and
 // model_targets crop frames [start, start + C+M+2) of each window (start: an int or one per
 // window) and re-reference the crop to its own frame start+C-1, so a random crop inside a
-// longer window (facts §4.6 #12) costs nothing extra. Missing tokens of the input are 0.
+// longer window (models/train/README.md, "Training choices") costs nothing extra. Missing tokens of the input are 0.
 // Benchmark scores go through apply_model_output and silk::evaluate, the CLI's code, so a
 // model's outputs score here exactly as the CLI will score the same outputs.
 //
@@ -52,8 +52,8 @@
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 
+#include "common.hpp"  // core/src: require()
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
@@ -64,6 +64,7 @@
 
 namespace py = pybind11;
 using namespace pybind11::literals;
+using silk::require;
 
 namespace {
 
@@ -71,10 +72,6 @@ namespace {
 
 using Doubles = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using Floats = py::array_t<float, py::array::c_style | py::array::forcecast>;
-
-void require(bool ok, const std::string& message) {
-  if (!ok) throw silk::Error(message);
-}
 
 // A NumPy array that owns `values` (no copy: a training set's statics are gigabytes).
 template <class T>
@@ -493,8 +490,8 @@ std::map<std::string, ModelOutputs> models_from(const py::dict& models) {
   return out;
 }
 
-py::object json_to_python(const nlohmann::json& j) {
-  return py::module_::import("json").attr("loads")(j.dump());
+py::object json_to_python(const std::string& text) {
+  return py::module_::import("json").attr("loads")(text);
 }
 
 }  // namespace
@@ -615,7 +612,7 @@ PYBIND11_MODULE(silk_core, m) {
   // ---- benchmark
   py::class_<silk::BenchmarkResult>(m, "Result", "Scores of methods at every length, as the CLI prints them.")
       .def("table", &silk::format_table, "The CLI's table (ratios to interp in brackets).")
-      .def("json", [](const silk::BenchmarkResult& r) { return silk::to_json(r).dump(2); }, "The CLI's --json text.")
+      .def("json", [](const silk::BenchmarkResult& r) { return silk::to_json(r); }, "The CLI's --json text.")
       .def("to_dict", [](const silk::BenchmarkResult& r) { return json_to_python(silk::to_json(r)); },
            "{'protocol', 'windows', 'methods': {name: {'L2P': {'5': x, ...}, 'L2Q': ..., 'NPSS': ...}}}");
 

@@ -1,5 +1,5 @@
-# Header-only dependencies of the WebAssembly build: GLM, Eigen and nlohmann/json, the same
-# Debian packages the native build uses.
+# Header-only dependencies of the WebAssembly build: GLM and nlohmann/json, the same Debian
+# packages the native build uses.
 #
 # Emscripten's toolchain confines find_package to its own sysroot, and the packages install
 # into the host's include folder, which must never be on a wasm include path as a whole: its
@@ -22,14 +22,11 @@ function(silk_host_headers target folder header)
 endfunction()
 
 silk_host_headers(glm::glm glm glm.hpp)
-silk_host_headers(Eigen3::Eigen Eigen Dense eigen3)
 silk_host_headers(nlohmann_json::nlohmann_json nlohmann json.hpp)
 
 # Every object of the wasm build:
-#  * wasm SIMD. Eigen 3.4.0 has no wasm SIMD kernels (they came after 3.4), and its SSE
-#    kernels, which Emscripten could translate, carry x86 inline assembly; so Eigen runs its
-#    portable code, and clang's auto-vectoriser turns its inner loops into wasm SIMD: the
-#    network runs 3x faster than without (bench/wasm_speed.mjs).
+#  * wasm SIMD: the network's kernels (core/src/gemm.cpp) have a WebAssembly SIMD128 path,
+#    and clang's auto-vectoriser uses it for the rest of the core's loops.
 #  * C++ exceptions that can be caught, so the bindings can turn a silk::Error into a
 #    JavaScript Error with its message. WebAssembly's own exception handling rather than
 #    Emscripten's JavaScript emulation (-fexceptions): no JavaScript trampoline around every

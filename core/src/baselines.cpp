@@ -1,4 +1,4 @@
-// The zero-velocity and interpolation baselines of the LaFAN1 benchmark (facts §2.3).
+// The zero-velocity and interpolation baselines of the LaFAN1 benchmark (RMIB's benchmark_interpolation).
 #include "silk/baselines.hpp"
 
 #include <cstddef>

@@ -1,3 +1,11 @@
+// The benchmarks (benchmark.hpp, docs/benchmarks.md).
+//
+// Protocol: every clip gets the sign chain once, then windows i = 0, off, 2·off, ... while
+// i + W < frames. Each window is mean-centred (hips xz averaged over all its frames) and
+// turned so that the hips face +X at the last context frame. Statistics (L2P's σ and the
+// bone offsets) come from the training clips at W = 50, off = 20; test windows are W = 65,
+// off = 40. For each L, a method fills frames [10, 10 + L) of the first 10 + L + 2 frames of
+// every test window, and L2P, L2Q and NPSS score those frames.
 #include "silk/benchmark.hpp"
 
 #include <algorithm>
@@ -7,6 +15,8 @@
 #include <filesystem>
 #include <limits>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "silk/baselines.hpp"
 #include "silk/bvh.hpp"
@@ -511,7 +521,7 @@ std::string format_table(const BenchmarkResult& result) {
   return out.str();
 }
 
-nlohmann::json to_json(const BenchmarkResult& result) {
+std::string to_json(const BenchmarkResult& result) {
   nlohmann::json methods = nlohmann::json::object();
   for (const auto& m : result.methods) {
     nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, rs_j, bone_j;
@@ -532,11 +542,12 @@ nlohmann::json to_json(const BenchmarkResult& result) {
   for (const auto& [L, fs] : result.truth_foot_skating) truth_fs[std::to_string(L)] = fs;
   for (const auto& [L, ka] : result.truth_key_acceleration) truth_ka[std::to_string(L)] = ka;
   for (const auto& [L, rs] : result.truth_rotation_step) truth_rs[std::to_string(L)] = rs;
-  return {{"protocol", result.protocol},
-          {"windows", result.windows},
-          {"default_method", result.default_method},
-          {"methods", methods},
-          {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}, {"RS", truth_rs}}}};
+  const nlohmann::json out = {{"protocol", result.protocol},
+                              {"windows", result.windows},
+                              {"default_method", result.default_method},
+                              {"methods", methods},
+                              {"ground_truth", {{"FS", truth_fs}, {"KA", truth_ka}, {"RS", truth_rs}}}};
+  return out.dump(2);
 }
 
 }  // namespace silk

@@ -1,4 +1,10 @@
-// The Bandai Namco protocol on clips of any rig and frame rate (benchmark.hpp).
+// The Bandai Namco protocol on clips of any rig and frame rate (benchmark.hpp): windows of 65
+// frames at a stride of 40, 10 context frames and L = 5, 15, 30, 45, all in 30 fps frames and
+// converted to each clip's own (round(n · fps / 30)); scored on the clips' own frames and their
+// mapped joints, L2P with statistics from the clips themselves (windows of 50 at 20). Clips of
+// one skeleton and rate are scored together and the groups merged, each weighed by its
+// windows; FS, KA and RS in model units (cm) per 30 fps frame. The SILK rows go through the
+// retargeting measured on each group's first clip.
 #include <algorithm>
 #include <cmath>
 #include <filesystem>

@@ -120,10 +120,6 @@ Number parse_number(const char* first, const char* last, double& out) {
 constexpr const char* kChannelNames[2][3] = {{"Xposition", "Yposition", "Zposition"},
                                              {"Xrotation", "Yrotation", "Zrotation"}};
 
-const char* channel_name(const Channel& c) {
-  return kChannelNames[c.kind == Channel::Kind::Rotation][static_cast<int>(c.axis)];
-}
-
 bool parse_channel(std::string_view token, Channel& out) {
   for (int kind = 0; kind < 2; ++kind)
     for (int axis = 0; axis < 3; ++axis) {
@@ -697,6 +693,19 @@ void put_frame(std::string& out, const Clip& clip, const std::vector<Layout>& la
 }
 
 }  // namespace
+
+const char* channel_name(const Channel& c) {
+  return kChannelNames[c.kind == Channel::Kind::Rotation][static_cast<int>(c.axis)];
+}
+
+std::string channel_names(const Joint& joint) {
+  std::string out;
+  for (const Channel& c : joint.channels) {
+    if (!out.empty()) out += ' ';
+    out += channel_name(c);
+  }
+  return out;
+}
 
 Clip parse_bvh(std::string_view text, const std::string& source_name, const BvhReadOptions& options) {
   if (text.size() > options.max_bytes)

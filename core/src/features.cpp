@@ -1,7 +1,23 @@
 // SILK's root-space features and the reconstruction of poses from them (features.hpp).
 //
-// Notation as in facts §4.3: P_j, G_j the global position and rotation of joint j; the
+// Notation as in docs/features.md: P_j, G_j the global position and rotation of joint j; the
 // trajectory joint r = (P_hip.x, 0, P_hip.z) with yaw θ; the root transform T = [R_y(θ) | r].
+//
+// Per frame t, in the window's reference frame (the last context frame at the origin, facing
+// +X), with θ_t the yaw of the hips' forward axis f (R_y(θ_t) e_x = f, so θ_t = atan2(−f_z, f_x)):
+//
+//   static block (9J + 4):  r_t.x, r_t.z, cos θ_t, sin θ_t,
+//                           p_j = R_y(θ_t)ᵀ (P_j − r_t)     for every joint (3J),
+//                           6D of R_y(θ_t)ᵀ G_j              for every joint (6J)
+//   input frame (18J + 8):  root (4), root velocity (4), joints (9J), joint velocity (9J)
+//   output frame (9J + 4):  the static block
+//
+// A velocity is the frame difference of the matching static numbers. Velocity modes:
+//   paper:  v_t = s_{t+1} − s_t at every known frame (the start key's uses the first missing
+//           frame: the paper's literal reading, which leaks ground truth).
+//   causal: v_t = s_t − s_{t−1} at context frames 1..C−1, v_0 = s_1 − s_0, and
+//           v_T = s_{T+1} − s_T at the target (leak-free).
+// Both modes use the frame after the target; it is never a token.
 #include "silk/features.hpp"
 
 #include <algorithm>
@@ -9,6 +25,7 @@
 #include <cmath>
 #include <string>
 
+#include "common.hpp"
 #include "silk/error.hpp"
 #include "silk/rotation.hpp"
 
@@ -18,12 +35,6 @@ namespace {
 constexpr int kRoot = 4;  // root numbers of a static row: x, z, cos θ, sin θ
 
 dvec3 ground(const Trajectory& t) { return {t.x, 0.0, t.z}; }
-
-std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
-
-void require(bool ok, const std::string& message) {
-  if (!ok) throw Error(message);
-}
 
 void check_shape(const WindowShape& shape) {
   require(shape.context >= 1 && shape.missing >= 0,
@@ -332,6 +343,9 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   return out;
 }
 
+// Root yaw from atan2 of (sin, cos); global rotations R_y(θ) · GS(6D); the hip's global
+// position R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local
+// position is solved (from its predicted global position): every other joint keeps its bone.
 Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
                   const SkeletonProfile& profile, const Trajectory& reference,
                   const std::vector<dvec3>& offsets) {

@@ -1,4 +1,4 @@
-// Forward kinematics and its inverse (facts §1.2), one forward loop over the joints: the
+// Forward kinematics and its inverse (RMIB's quat_fk and quat_ik), one forward loop over the joints: the
 // skeleton lists parents before their children, so a parent's global pose is always ready.
 #include "silk/kinematics.hpp"
 

@@ -1,4 +1,4 @@
-// The LaFAN1 benchmark metrics (facts §2.2) and the sign fix for predictions (facts §2.5-3).
+// The LaFAN1 benchmark metrics and the sign fix for predictions (docs/benchmarks.md, "Metrics").
 #include "silk/metrics.hpp"
 
 #include <algorithm>
@@ -55,7 +55,7 @@ std::vector<double> cos_table(int L) {
   return table;
 }
 
-// The cumulative normalised power spectrum C of x[0..L) (facts §2.2): F_k = Re DFT(x)_k =
+// The cumulative normalised power spectrum C of x[0..L) (RMIB's fast_npss): F_k = Re DFT(x)_k =
 // Σ_t x_t cos(2π k t / L), P_k = F_k², C_k = Σ_{i ≤ k} P_i / Σ_i P_i. Returns Σ_k P_k.
 // For real x, F_{L−k} = F_k, so only k ≤ L/2 is summed. A signal with no power has no
 // spectrum to normalise: C is then left 0 everywhere.
@@ -163,6 +163,17 @@ void align_signs(Poses& prediction, const std::vector<dquat>& reference) {
 
 double skating_weight(double h, double margin) { return h < margin ? 2.0 - std::exp2(h / margin) : 0.0; }
 
+// Per foot joint j and frame t, s_j(t) = v_j(t) (2 − 2^(h_j(t)/H)) if h_j(t) < H, else 0, with
+// v_j(t) = |P_j,xz(t) − P_j,xz(t − 1)| the horizontal speed, h_j(t) = P_j,y(t) − ground_j the
+// height above the joint's standing height and H its margin: a foot on the ground counts with
+// its full speed, one H above it not at all, one below its standing height up to 2×. FS is the
+// plain mean over every (foot joint, frame) pair, airborne frames included (they count 0):
+//   FS = Σ_{w,t,j} s_j(t) / (S (window_length − 1) #feet).
+// Two choices of ours: h is measured from each joint's standing height (the literature's clips
+// put the toe at about y = 0, ours the ankle several cm up), and the mean runs over all pairs,
+// not the touching ones only, so FS also falls when feet are on the ground less often. A
+// window's first frame only gives the speed of its second: the benchmark passes the last
+// context frame there, so a jump into the gap counts.
 double foot_skating(const Poses& global, int window_length, const std::vector<FootJoint>& feet) {
   if (window_length < 2) throw Error("foot skating: a window needs at least two frames for a speed.");
   if (global.frames % window_length != 0)
@@ -205,6 +216,9 @@ double key_acceleration(const Poses& global, int frame) {
   return largest;
 }
 
+// 2 acos |w| of the step: a quaternion and its negation are one rotation, so a sign flip is no
+// step. A joint that spins in one frame (a limb whose IK flips its bend plane) shows here
+// however briefly, while positions barely see a bone twisting about itself.
 double rotation_step(const Poses& local, int first, int last) {
   if (first < 0 || first > last || last >= local.frames)
     throw Error("rotation step: frames " + std::to_string(first) + " to " + std::to_string(last) +

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
 #include "silk/error.hpp"
 #include "silk/safetensors.hpp"
 
@@ -162,7 +164,7 @@ SilkModel parse_model_file(std::string_view bytes, const std::string& source_nam
   for (const auto* stds : {&m.stats.input_std, &m.stats.output_std})
     for (double v : *stds)
       if (!(v > 0)) r.fail("the normalisation holds a standard deviation that is not positive");
-  if (c.contains("training")) m.training = c["training"];
+  if (c.contains("training")) m.training = c["training"].dump();
 
   // The tensors are checked against the sizes by building the network once.
   try {

@@ -4,18 +4,13 @@
 #include <cmath>
 #include <string>
 
+#include "common.hpp"
 #include "silk/error.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/rotation.hpp"
 
 namespace silk {
 namespace {
-
-std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
-
-void require(bool ok, const std::string& message) {
-  if (!ok) throw Error(message);
-}
 
 void check_window(const Poses& local, const Skeleton& skeleton, const WindowShape& shape) {
   require(shape.context >= 1 && shape.missing >= 0,
@@ -91,6 +86,15 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
   return input;
 }
 
+// Only the missing tokens' rows are read; the residual mode adds the blend of frames C − 1 and
+// T. Each missing frame is reconstructed (features.hpp) relative to the window's reference; the
+// hip's local position is solved against the window's own positions of its ancestors in that
+// frame, so FK of the window puts the hip where the network said, and every other local
+// position is kept. The written rotations continue the sign chain of frame C − 1
+// (make_continuous), as the clips the windows come from do. Throws silk::Error when the window
+// is shorter than shape.frames() or an ancestor of the hip has a non-finite position in the gap.
+// The predicted positions are P̂_j = R_y(θ_ref + θ̂) p̂_j + R_y(θ_ref) r̂ + r_ref, the same
+// placement as the hip's.
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,

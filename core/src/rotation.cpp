@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 
 namespace silk {
 namespace {
@@ -172,6 +173,14 @@ dmat3 mat_from_6d(const double* six) {
   if (!(b_len > 1e-12)) return dmat3(1.0);
   const dvec3 c1 = b_perp / b_len;
   return dmat3(c0, c1, glm::cross(c0, c1));  // GLM's constructor takes columns
+}
+
+std::string axis_name(const dvec3& v) {
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(std::abs(v[k]) - 1.0) < 1e-9) return std::string(v[k] > 0 ? "+" : "-") + "XYZ"[k];
+  char text[96];
+  std::snprintf(text, sizeof text, "(%.3f, %.3f, %.3f)", v.x, v.y, v.z);
+  return text;
 }
 
 dmat3 yaw_mat(double radians) {

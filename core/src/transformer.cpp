@@ -1,3 +1,17 @@
+// The forward pass of models/train/model.py (transformer.hpp):
+//
+//   x = tokens W_inᵀ + b_in                                     (T, d_in) -> (T, d_model)
+//   r(δ) = fc2(PReLU(fc1(δ))) for δ = −(T−1) .. T−1              (2T−1, d_head), δ only
+//   per layer:  h = LN1(x);  q, k, v = h W_qᵀ + b_q, ...        (split into heads)
+//               logits_ij = (q_i·k_j + q_i·r(j−i)) / √d_head     every frame sees every frame
+//               x += softmax_j(logits) v W_oᵀ + b_o
+//               x += W_2 relu(W_1 LN2(x) + b_1) + b_2
+//   out = LN_f(x) W_outᵀ + b_out                                 (T, d_model) -> (T, d_out)
+//
+// The arithmetic runs on the core's own float kernels (core/src/gemm.*): the weights are packed
+// at load time into the panels the matrix product reads, Q, K and V are one product of
+// (d_model, 3·d_model), the 1/√d_head is folded into W_q, r(δ) is computed once for every δ the
+// model can meet, and the residual adds ride in the products' epilogues.
 #include "silk/transformer.hpp"
 
 #include <algorithm>
@@ -44,8 +58,8 @@ Transformer::Transformer(const TransformerConfig& config, const TensorMap& weigh
   if (max_tokens < 1) throw Error("a transformer needs room for at least one token");
   const int dm = c.d_model, dh = c.d_head();
 
-  // A Linear from PyTorch's (out, in) row-major W, i.e. Wᵀ (in, out) with strides (1, in);
-  // `scale` multiplies W and b (the attention's 1/√d_head, on W_q).
+  // A Linear from PyTorch's (out, in) row-major W, i.e. Wᵀ (in, out) with strides (1, in),
+  // packed into the product's panels; the bias zero-padded to whole panels.
   auto linear_from = [&](const std::vector<float>& w, const std::vector<float>& b, int in, int out) {
     Linear l;
     l.weight.resize(kernel::packed_size(in, out));
@@ -70,7 +84,8 @@ Transformer::Transformer(const TransformerConfig& config, const TensorMap& weigh
     layer.ln1 = norm_of(p + "ln1");
     layer.ln2 = norm_of(p + "ln2");
     // q, k, v as one (3·d_model, d_model) weight, rows q then k then v, so each token's row of
-    // the product holds q | k | v and head h's part of each at columns h·d_head.
+    // the product holds q | k | v and head h's part of each at columns h·d_head. W_q and b_q
+    // are multiplied by the attention's 1/√d_head here, so the logits need no scaling.
     const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
     std::vector<float> w, b;
     for (const char* part : {"attn.q", "attn.k", "attn.v"}) {
@@ -126,11 +141,11 @@ void Transformer::set_threads(int threads) {
 }
 
 void Transformer::linear(const Linear& l, const float* x, int ldx, int T, int in, int out, float* y, int ldy,
-                         bool relu, bool accumulate) const {
+                         Epilogue epilogue) const {
   kernel::Epilogue e;
   e.bias = l.bias.data();
-  e.relu = relu;
-  e.accumulate = accumulate;
+  e.relu = epilogue == Epilogue::Relu;
+  e.accumulate = epilogue == Epilogue::Accumulate;
   kernel::gemm(T, out, in, x, ldx, l.weight.data(), y, ldy, e, threads_);
 }
 
@@ -169,10 +184,10 @@ void Transformer::forward(const float* tokens, int T, float* out) {
     kernel::layer_norm(x, dm, T, dm, layer.ln1.gain.data(), layer.ln1.bias.data(), c.ln_eps, h, dm);
     linear(layer.qkv, h, dm, T, dm, 3 * dm, qkv_.data(), 3 * dm);
     attention(T);
-    linear(layer.out, y_.data(), dm, T, dm, dm, x, dm, false, /*accumulate=*/true);  // x += attn
+    linear(layer.out, y_.data(), dm, T, dm, dm, x, dm, Epilogue::Accumulate);  // x += attn
     kernel::layer_norm(x, dm, T, dm, layer.ln2.gain.data(), layer.ln2.bias.data(), c.ln_eps, h, dm);
-    linear(layer.ff1, h, dm, T, dm, c.d_ff, ff_.data(), c.d_ff, /*relu=*/true);
-    linear(layer.ff2, ff_.data(), c.d_ff, T, c.d_ff, dm, x, dm, false, /*accumulate=*/true);  // x += ff
+    linear(layer.ff1, h, dm, T, dm, c.d_ff, ff_.data(), c.d_ff, Epilogue::Relu);
+    linear(layer.ff2, ff_.data(), c.d_ff, T, c.d_ff, dm, x, dm, Epilogue::Accumulate);  // x += ff
   }
   kernel::layer_norm(x, dm, T, dm, ln_f_.gain.data(), ln_f_.bias.data(), c.ln_eps, h, dm);
   linear(head_, h, dm, T, dm, c.d_out, out, c.d_out);

@@ -2,7 +2,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdlib>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +11,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
@@ -89,15 +90,6 @@ std::vector<std::string> bvh_files_below(const std::string& dir) {
   return files;
 }
 
-std::string axis_name(const silk::dvec3& v) {
-  const char* names[] = {"X", "Y", "Z"};
-  for (int k = 0; k < 3; ++k)
-    if (std::abs(std::abs(v[k]) - 1.0) < 1e-9) return std::string(v[k] > 0 ? "+" : "-") + names[k];
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "(%.3f, %.3f, %.3f)", v.x, v.y, v.z);
-  return buf;
-}
-
 std::string read_text_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw silk::Error(path + ": cannot open the file");
@@ -128,7 +120,7 @@ int cmd_info(const std::vector<std::string>& all_args) {
   try {
     const silk::SkeletonProfile p = silk::match_profile(sk);
     std::printf("profile     %s (hip %s, forward %s)\n", p.name.c_str(), sk.joints[p.hip].name.c_str(),
-                axis_name(p.forward).c_str());
+                silk::axis_name(p.forward).c_str());
     if (!p.known) std::printf("            %s\n", p.message.c_str());
   } catch (const silk::Error& e) {
     std::printf("profile     none: %s\n", e.what());
@@ -137,7 +129,7 @@ int cmd_info(const std::vector<std::string>& all_args) {
     const silk::BodyMapping m = mapping_path.empty()
                                     ? silk::map_skeleton(clip)
                                     : silk::mapping_from_json(read_text_file(mapping_path), mapping_path, clip);
-    std::printf("mapping     up %s, hips forward %s%s\n", axis_name(m.up).c_str(), axis_name(m.forward).c_str(),
+    std::printf("mapping     up %s, hips forward %s%s\n", silk::axis_name(m.up).c_str(), silk::axis_name(m.forward).c_str(),
                 mapping_path.empty() ? "" : (", from " + mapping_path).c_str());
     for (const auto& part : m.parts)
       std::printf("  %-16s %-24s %s\n", part.name.c_str(), sk.joints[part.joint].name.c_str(), part.reason.c_str());
@@ -147,10 +139,8 @@ int cmd_info(const std::vector<std::string>& all_args) {
   std::printf("\n%4s  %-24s %-24s %s\n", "#", "joint", "parent", "channels");
   for (int j = 0; j < sk.size(); ++j) {
     const silk::Joint& joint = sk.joints[j];
-    std::string channels;
-    for (const silk::Channel& c : joint.channels)
-      channels += std::string(" ") + "XYZ"[static_cast<int>(c.axis)] +
-                  (c.kind == silk::Channel::Kind::Position ? "position" : "rotation");
+    const std::string names = silk::channel_names(joint);
+    const std::string channels = names.empty() ? "" : " " + names;
     std::printf("%4d  %-24s %-24s%s\n", j, joint.name.c_str(),
                 joint.parent < 0 ? "-" : sk.joints[joint.parent].name.c_str(), channels.c_str());
   }
@@ -336,7 +326,7 @@ BenchmarkArgs parse_benchmark_args(const std::vector<std::string>& args) {
 }
 
 int print_benchmark(const silk::BenchmarkResult& result, bool json) {
-  if (json) std::cout << silk::to_json(result).dump(2) << "\n";
+  if (json) std::cout << silk::to_json(result) << "\n";
   else std::cout << silk::format_table(result);
   return 0;
 }

@@ -12,7 +12,7 @@ target_link_libraries(silk_catch_main PUBLIC Catch2::Catch2)
 # Synthetic rigs with a known answer (synthetic_rig.hpp), for the tests of the mapping, the
 # retargeting and SILK on any rig.
 add_library(silk_synthetic_rig OBJECT synthetic_rig.cpp)
-target_link_libraries(silk_synthetic_rig PUBLIC silk_core)
+target_link_libraries(silk_synthetic_rig PUBLIC silk_core nlohmann_json::nlohmann_json)
 target_compile_options(silk_synthetic_rig PRIVATE -Wall -Wextra -Werror)
 set(SILK_SYNTHETIC_RIG_TESTS test_mapping test_retarget test_inbetween_any_rig)
 
@@ -24,7 +24,7 @@ foreach(src IN LISTS SILK_TEST_SOURCES)
   if(name IN_LIST SILK_SYNTHETIC_RIG_TESTS)
     target_sources(${name} PRIVATE $<TARGET_OBJECTS:silk_synthetic_rig>)
   endif()
-  target_link_libraries(${name} PRIVATE silk_core Catch2::Catch2)
+  target_link_libraries(${name} PRIVATE silk_core nlohmann_json::nlohmann_json Catch2::Catch2)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
   target_compile_definitions(${name} PRIVATE
     SILK_SHARED_DATA="${SILK_SHARED_DATA}"

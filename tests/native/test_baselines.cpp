@@ -1,4 +1,4 @@
-// The zero-velocity and interpolation baselines (facts §2.3).
+// The zero-velocity and interpolation baselines (docs/benchmarks.md, "Baselines").
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -126,8 +126,8 @@ TEST_CASE("the baselines refuse a gap or hip that does not fit") {
 }
 
 TEST_CASE("on LaFAN1 motion interpolation beats zero-velocity") {
-  // The benchmark layout (facts §2.1) on the test-subject excerpt: 10 context frames, L
-  // transition frames, the target at 10 + L; windows of 65 frames every 40 (facts §1.5).
+  // The benchmark layout (docs/benchmarks.md) on the test-subject excerpt: 10 context frames,
+  // L transition frames, the target at 10 + L; windows of 65 frames every 40.
   silk::Clip clip = silk::read_bvh_file(
       silk::test::shared_data("lafan1-excerpts/run1_subject5__frames0-1799.bvh"));
   silk::make_rotations_continuous(clip.local);  // once per file, before windowing (§1.4)

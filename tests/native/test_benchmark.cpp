@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
@@ -176,7 +178,7 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
     CHECK(r.truth_rotation_step.at(L) > 0);
   }
 
-  const nlohmann::json j = to_json(r);
+  const nlohmann::json j = nlohmann::json::parse(to_json(r));
   CHECK(j["protocol"] == "lafan1");
   CHECK(j["windows"] == static_cast<int>(windows.size()));
   CHECK(j["methods"]["interp"]["L2P"]["30"].get<double>() == interp.at(30).l2p);

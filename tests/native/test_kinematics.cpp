@@ -93,7 +93,7 @@ TEST_CASE("global_to_local inverts FK on real clips") {
 }
 
 TEST_CASE("LaFAN1 excerpts stand on the floor with their hips at the documented height") {
-  // Walking upright the hips sit at 82-95 cm (facts §1.2: "about 82 cm" over the whole set);
+  // Walking upright the hips sit at 82-95 cm (RMIB's get_train_stats: about 82 cm over the whole set);
   // running, subject 5 crouches to about 79 cm.
   struct Case {
     const char* file;

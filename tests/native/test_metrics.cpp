@@ -1,4 +1,4 @@
-// The benchmark metrics on inputs whose answers are known by hand (facts §2.2, §2.5).
+// The benchmark metrics on inputs whose answers are known by hand (docs/benchmarks.md).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -179,7 +179,7 @@ TEST_CASE("NPSS is one average over all windows weighted by the truth's power") 
 }
 
 TEST_CASE("NPSS equals the formula evaluated with a full complex DFT") {
-  // An independent evaluation of facts §2.2 on noisy signals: F = Re(Σ_t x_t e^{−2πikt/L})
+  // An independent evaluation of RMIB's fast_npss on noisy signals: F = Re(Σ_t x_t e^{−2πikt/L})
   // for every k (no mirroring, no cosine table), P = F², C = cumsum(P / ΣP).
   auto cumulative = [](const std::vector<double>& x, std::vector<double>& c) {
     const int L = static_cast<int>(x.size());

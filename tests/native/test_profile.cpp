@@ -122,7 +122,7 @@ TEST_CASE("Bandai Namco clips of both datasets get the bandai-namco profile: Hip
 }
 
 TEST_CASE("Bandai Namco's hips +Z points where the character walks and runs") {
-  // DESIGN.md: cosine 0.97-0.99 on walk and run clips. Measured here: 0.980-0.999.
+  // The cosine between the hips' +Z on the ground and the walking direction: 0.980-0.999 here.
   for (const auto& path :
        {bandai(1, "dataset-1_walk_normal_001.bvh"), bandai(1, "dataset-1_run_normal_001.bvh"),
         bandai(1, "dataset-1_dash_normal_001.bvh"), bandai(1, "dataset-1_walk_old_001.bvh"),

@@ -1,4 +1,4 @@
-// The two baselines of the LaFAN1 benchmark (facts §2.3), on local poses.
+// The two baselines of the LaFAN1 benchmark (RMIB's benchmark_interpolation), on local poses.
 #pragma once
 #include "silk/clip.hpp"
 

@@ -1,20 +1,11 @@
-// The in-betweening benchmarks: LaFAN1 exactly as RMIB defines it (facts §1-2), and the same
-// protocol on Bandai Namco with the split of data/README.md.
-//
-// Protocol: every clip gets the sign chain once, then windows i = 0, off, 2·off, ... while
-// i + W < frames. Each window is mean-centred (hips xz averaged over all its frames) and
-// turned so that the hips face +X at the last context frame. Statistics (L2P's σ and the
-// bone offsets) come from the training clips at W = 50, off = 20; test windows are W = 65,
-// off = 40. For each L, a method fills frames [10, 10 + L) of the first 10 + L + 2 frames of
-// every test window, and L2P, L2Q and NPSS score those frames.
+// The in-betweening benchmarks (docs/benchmarks.md): LaFAN1 exactly as RMIB's official code
+// defines it, the same protocol on Bandai Namco with its fixed split, and on clips of any rig.
 #pragma once
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "silk/clip.hpp"
 #include "silk/inbetween.hpp"
@@ -37,7 +28,7 @@ std::vector<int> window_starts(int frames, int window, int offset);
 std::string lafan1_subject(const std::string& file_name);
 
 enum class BandaiSplit { Train, TestTakes, TestStyles };
-/// The fixed split of data/README.md for a file named dataset-N_{content}_{style}_{ID}.bvh.
+/// The fixed split (docs/benchmarks.md) of a file named dataset-N_{content}_{style}_{ID}.bvh.
 BandaiSplit bandai_split(const std::string& file_name);
 std::string to_string(BandaiSplit split);          // "train", "test-takes", "test-styles"
 BandaiSplit parse_bandai_split(const std::string& text);
@@ -135,13 +126,9 @@ std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model,
                                                          int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
                                                          double frame_time = 1.0 / 30.0);
 
-/// The Bandai Namco protocol on clips of any humanoid rig and frame rate: windows of 65 frames
-/// at a stride of 40, 10 context frames and L = 5, 15, 30, 45, all in 30 fps frames and
-/// converted to each clip's own (round(n · fps / 30)); scored on the clips' own frames and
-/// their mapped joints, L2P with statistics from the clips themselves (windows of 50 at 20).
-/// Clips of one skeleton and rate are scored together and the groups merged, each weighed by
-/// its windows; FS, KA and RS in model units (cm) per 30 fps frame. Rows: zerov, interp and,
-/// with a model, every SILK row through the retargeting (measured on each group's first clip).
+/// The Bandai Namco protocol on clips of any humanoid rig and frame rate, counted in 30 fps
+/// frames and scored on the clips' own frames (docs/benchmarks.md): zerov, interp and, with a
+/// model, every SILK row through the retargeting.
 BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const SilkModel* model, int threads = 1,
                                 const Progress& progress = {});
 
@@ -149,9 +136,9 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
 /// skating (FS, cm/frame), key acceleration (KA, cm/frame²) and rotation step (RS, degrees),
 /// each with the ground truth's own as a last row.
 std::string format_table(const BenchmarkResult& result);
-/// {"protocol": ..., "windows": n, "methods": {"zerov": {"L2P": {"5": x, ...}, "L2Q", "NPSS",
-///  "FS", "KA", "RS", "bone_length_error"}, ...},
-///  "ground_truth": {"FS": {"5": x, ...}, "KA": {...}, "RS": {...}}}
-nlohmann::json to_json(const BenchmarkResult& result);
+/// The result as JSON text, indented by two spaces: {"protocol", "windows", "default_method",
+/// "methods": {name: {"L2P": {"5": x, ...}, "L2Q", "NPSS", "FS", "KA", "RS",
+/// "bone_length_error"}}, "ground_truth": {"FS", "KA", "RS"}}.
+std::string to_json(const BenchmarkResult& result);
 
 }  // namespace silk

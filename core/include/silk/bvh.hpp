@@ -21,6 +21,11 @@ struct BvhReadOptions {
   std::size_t max_poses = std::size_t(1) << 24;
 };
 
+/// A channel's name as BVH writes it: "Xposition" ... "Zrotation".
+const char* channel_name(const Channel& channel);
+/// A joint's channel names in file order, separated by spaces ("" for none).
+std::string channel_names(const Joint& joint);
+
 /// Parses BVH text. `source_name` names the input in error messages ("walk.bvh:12: ...").
 /// Accepts any rotation order, 3 or 6 channels on any joint, End Sites, tabs or spaces, CRLF,
 /// exponents and trailing blank lines. Throws silk::Error naming the line and what was

@@ -1,22 +1,9 @@
-// SILK's root-space features (paper §3.1; DESIGN.md "SILK features"; facts §4.3) and the
-// reconstruction of poses from predicted output features (facts §4.4).
+// SILK's root-space features (the paper's §3.1) and the reconstruction of poses from the
+// network's output rows; layout, velocity and output modes in docs/features.md.
 //
-// Per frame t, with the trajectory joint r_t = hips projected on the ground and θ_t the yaw
-// of the hips' forward axis (R_y(θ_t) e_x = forward, so θ_t = atan2(−f_z, f_x)), both
-// expressed in the window's reference frame (the last context frame at the origin, facing +X):
-//
-//   static block (9J + 4):  r_t.x, r_t.z, cos θ_t, sin θ_t,
-//                           p_j = R_y(θ_t)ᵀ (P_j − r_t)     for every joint (3J),
-//                           6D of R_y(θ_t)ᵀ G_j              for every joint (6J)
-//   input frame (18J + 8):  root (4), root velocity (4), joints (9J), joint velocity (9J)
-//   output frame (9J + 4):  the static block
-//
-// A velocity is the frame difference of the matching static numbers. Velocity modes:
-//   paper:  v_t = s_{t+1} − s_t at every known frame (the start key's uses the first missing
-//           frame: the paper's literal reading, which leaks ground truth).
-//   causal: v_t = s_t − s_{t−1} at context frames 1..C−1, v_0 = s_1 − s_0, and
-//           v_T = s_{T+1} − s_T at the target (leak-free).
-// Both modes use the frame after the target; it is never a token.
+// A static row (9J + 4) is one frame in root space: root x, z, cos θ, sin θ, then every joint's
+// position (3J) and 6D rotation (6J). An input token (18J + 8) is a static row and its velocity;
+// an output row is a static row.
 #pragma once
 #include <string>
 #include <vector>
@@ -30,14 +17,9 @@ enum class VelocityMode { Paper, Causal };
 std::string to_string(VelocityMode mode);
 VelocityMode parse_velocity_mode(const std::string& text);  // "paper" | "causal"
 
-/// What the network's output rows for the missing frames mean.
-///   absolute:               the frame's normalised static features (the paper's, §3.1).
-///   interpolation-residual: their normalised difference to the gap's linear blend
-///                           (interpolated_gap), so a zero output is that blend. Next to the
-///                           keys the blend is nearly right and the network only corrects it;
-///                           an absolute output has the same error there as mid-gap, which
-///                           loses to interpolation at short gaps of unseen styles.
-/// Both modes read the same input tokens; only the output's meaning differs.
+/// What the network's output rows for the missing frames mean: the frame's normalised static
+/// row (absolute, the paper's) or its normalised difference to the gap's linear blend
+/// (interpolation-residual, interpolated_gap). The input tokens are the same in both.
 enum class OutputMode { Absolute, InterpolationResidual };
 std::string to_string(OutputMode mode);
 OutputMode parse_output_mode(const std::string& text);  // "absolute" | "interpolation-residual"
@@ -127,11 +109,9 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
                                const FeatureLayout& layout, const WindowShape& shape,
                                const FeatureStats& stats, OutputMode mode);
 
-/// Reconstruction: static feature rows (denormalised, relative to `reference`) back to
-/// local poses. Root yaw from atan2 of (sin, cos); global rotations R_y(θ) · GS(6D); the hip's
-/// global position R_y(θ) p_hip + r; local rotations through the parent inverse. Every joint
-/// but the hip takes its local position from `offsets` (one per joint); the hip's is solved
-/// from its predicted global position.
+/// Static rows (denormalised, relative to `reference`) back to local poses: every joint's
+/// rotation and the hip's position from the rows, every other local position from `offsets`
+/// (one per joint).
 Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
                   const SkeletonProfile& profile, const Trajectory& reference,
                   const std::vector<dvec3>& offsets);

@@ -1,4 +1,4 @@
-// A trained SILK model: the .safetensors file written by models/train (DESIGN.md "Model file").
+// A trained SILK model: the .safetensors file written by models/train (its README, "The model file").
 //
 // Tensors: SilkTransformer's state_dict, float32. Metadata: one key, "config", a JSON object
 // with the format and version, the preset, the network sizes, the feature layout and velocity
@@ -9,7 +9,6 @@
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 
 #include "silk/clip.hpp"
 #include "silk/features.hpp"
@@ -33,7 +32,7 @@ struct SilkModel {
   std::vector<int> parents;
   std::vector<dvec3> offsets;
   FeatureStats stats;
-  nlohmann::json training;  // free-form record: data, steps, wall time
+  std::string training = "null";  // the config's free-form "training" record as JSON text
   TensorMap tensors;
 
   /// The profile the model's features were computed with, resolved for its own skeleton.

@@ -39,20 +39,10 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
                                const SkeletonProfile& profile, const WindowShape& shape,
                                VelocityMode mode, const FeatureStats& stats);
 
-/// Writes the network's prediction into the missing frames [C, C + M) of the window.
-/// `output_rows` holds shape.tokens() rows of 9J + 4 normalised floats (the network's whole
-/// output; only the missing tokens' rows are read), meant as `mode` says (features.hpp; the
-/// residual mode adds the blend of frames C − 1 and T). Each missing frame is reconstructed
-/// (features.hpp) relative to the window's reference, and every joint's local rotation and
-/// the hip's local position are written; every other local position is kept, and the hip's
-/// is solved against the window's own positions of its ancestors in that frame, so FK of the
-/// window puts the hip where the network said. The written rotations continue the sign chain
-/// of frame C − 1 (make_continuous), as the clips the windows come from do. Frames outside
-/// the gap are not touched. Throws silk::Error when the window is shorter than
-/// shape.frames() or an ancestor of the hip has a non-finite position in the gap.
-/// `predicted_positions`, when given, receives the network's own global positions of every
-/// joint in the missing frames (M × J, frame-major; what IK reaches for, ik.hpp):
-/// P̂_j = R_y(θ_ref + θ̂) p̂_j + R_y(θ_ref) r̂ + r_ref, the same placement as the hip's.
+/// Writes the network's output (shape.tokens() rows of 9J + 4, meant as `mode` says) into the
+/// missing frames [C, C + M): every local rotation and the hip's local position; frames outside
+/// the gap are untouched. `predicted_positions` (optional) gets the network's own global joint
+/// positions of those frames (M × J, frame-major: what the IK reaches for).
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,

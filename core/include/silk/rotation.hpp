@@ -1,11 +1,12 @@
 // Rotations: Euler angles of any axis order, quaternions, matrices and the 6D representation.
 //
-// Conventions (DESIGN.md): quaternions are (w, x, y, z) with the Hamilton product, matrices
+// Conventions (README.md, "Conventions"): quaternions are (w, x, y, z) with the Hamilton product, matrices
 // act on column vectors, and Euler angles are in degrees in the order a BVH file lists its
 // rotation channels: channels "Zrotation Xrotation Yrotation" with values (a, b, c) give
 // R = Rz(a) · Rx(b) · Ry(c).
 #pragma once
 #include <array>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -44,6 +45,10 @@ std::array<double, 6> mat_to_6d(const dmat3& m);
 /// Gram-Schmidt back to a rotation matrix: normalise column 1, orthogonalise column 2 against
 /// it and normalise, column 3 = column 1 × column 2. A degenerate input gives the identity.
 dmat3 mat_from_6d(const double* six);
+
+/// A direction for people: "+X" ... "-Z" for a unit coordinate axis, else "(x, y, z)" with
+/// three decimals.
+std::string axis_name(const dvec3& v);
 
 /// Rotation about +Y by `radians`: R_y(θ) e_x = (cos θ, 0, −sin θ).
 dmat3 yaw_mat(double radians);

@@ -1,17 +1,5 @@
-// SILK's network, run by the core: the forward pass of models/train/model.py in float32.
-//
-//   x = tokens W_inᵀ + b_in                                     (T, d_in) -> (T, d_model)
-//   r(δ) = fc2(PReLU(fc1(δ))) for δ = −(T−1) .. T−1              (2T−1, d_head), δ only
-//   per layer:  h = LN1(x);  q, k, v = h W_qᵀ + b_q, ...        (split into heads)
-//               logits_ij = (q_i·k_j + q_i·r(j−i)) / √d_head     every frame sees every frame
-//               x += softmax_j(logits) v W_oᵀ + b_o
-//               x += W_2 relu(W_1 LN2(x) + b_1) + b_2
-//   out = LN_f(x) W_outᵀ + b_out                                 (T, d_model) -> (T, d_out)
-//
-// The arithmetic runs on the core's own float kernels (core/src/gemm.*): the weights are packed
-// at load time into the panels the matrix product reads, Q, K and V are one product of
-// (d_model, 3·d_model), the 1/√d_head is folded into W_q, r(δ) is computed once for every δ the
-// model can meet, and the residual adds ride in the products' epilogues.
+// SILK's network, run by the core: the forward pass of models/train/model.py in float32, on
+// the core's own kernels (the operations are listed in models/train/README.md, "The network").
 #pragma once
 #include <cstdint>
 #include <map>
@@ -69,8 +57,11 @@ class Transformer {
     Linear out, ff1, ff2;
   };
 
+  /// What a product does after adding the bias: store y = xWᵀ + b, store ReLU of it, or add it
+  /// into y (the residual stream).
+  enum class Epilogue { Store, Relu, Accumulate };
   void linear(const Linear& l, const float* x, int ldx, int T, int in, int out, float* y, int ldy,
-              bool relu = false, bool accumulate = false) const;
+              Epilogue epilogue = Epilogue::Store) const;
   void attention(int T);
 
   TransformerConfig config_;
