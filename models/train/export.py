@@ -1,6 +1,6 @@
 """The SILK model file (.safetensors + JSON config), the ONNX export and the C++ parity fixture.
 
-Model file (DESIGN.md "Model file"; layout in models/train/README.md): the tensors of
+Model file (layout in models/train/README.md, "The model file"): the tensors of
 SilkTransformer's state_dict under their PyTorch names, float32, Linear weights (out, in)
 row-major; and in __metadata__ one key, "config", whose value is a JSON object:
 
@@ -55,7 +55,8 @@ def stats_config(stats_dict):
 
 def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10, output="absolute"):
     joints = len(skeleton["joints"])
-    if cfg.d_in != 18 * joints + 8 or cfg.d_out != 9 * joints + 4:
+    fitted = cfg.with_joints(joints)  # the core's feature sizes for this skeleton
+    if (cfg.d_in, cfg.d_out) != (fitted.d_in, fitted.d_out):
         raise ValueError(f"network sizes {cfg.d_in}/{cfg.d_out} do not fit {joints} joints")
     return {"format": FORMAT, "format_version": FORMAT_VERSION, "preset": preset,
             "network": network_config(cfg),

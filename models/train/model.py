@@ -1,6 +1,6 @@
 """SILK's network: one pre-LN Transformer encoder over the frames of a window.
 
-DESIGN.md "Network", facts §3.2 and §4.6 #7-8. Everything is written out by hand (no
+The SILK paper, §3.2 and §4.2; models/train/README.md, "The network". Everything is written out by hand (no
 nn.MultiheadAttention, no nn.TransformerEncoderLayer) so that the C++ engine can mirror it
 operation for operation:
 
@@ -14,7 +14,7 @@ operation for operation:
       x = x + W_2 relu(W_1 LN2(x) + b_1) + b_2
     out = LN_f(x) @ W_out + b_out                           (T, d_model) -> (T, d_out)
 
-Choices the paper leaves open (facts §4.6 #7-8): the relative-position MLP is TST's (a
+Choices the paper leaves open (it says only "similar to" TST): the relative-position MLP is TST's (a
 continuous function of the offset, unclipped, shared by every head and layer); the scale is
 1/sqrt(d_head) (standard, not TST's 1/sqrt(d_model)); the residual is x + Sublayer(LN x)
 (standard pre-LN, not TST's LN(x) + Attn(LN x)); every Linear has a bias (the paper's 76 M
@@ -35,8 +35,8 @@ class SilkConfig:
     n_head: int
     d_model: int
     d_ff: int
-    d_in: int = 18 * 22 + 8    # 18J + 8 for J = 22 joints (LaFAN1 and Bandai Namco)
-    d_out: int = 9 * 22 + 4    # 9J + 4
+    d_in: int = 0     # the token and output widths: set by with_joints from the core's
+    d_out: int = 0    # feature layout, or read back from a model file or checkpoint
     ln_eps: float = 1e-5
 
     @property
@@ -44,12 +44,16 @@ class SilkConfig:
         return self.d_model // self.n_head
 
     def with_joints(self, joints):
+        """This network for a skeleton of `joints` joints: d_in and d_out are the core's feature
+        sizes (silk_core.input_size, output_size), so the layout is written down once, in C++."""
+        import silk_core  # the trainer has put the extension on the path (silk_train.import_core)
         d = asdict(self)
-        d.update(d_in=18 * joints + 8, d_out=9 * joints + 4)
+        d.update(d_in=silk_core.input_size(joints), d_out=silk_core.output_size(joints))
         return SilkConfig(**d)
 
 
-# Presets. `paper` is the paper's model (§4.2): GPU only. `small` is the CPU-trainable
+# Presets: the network's sizes (with_joints adds the feature widths). `paper` is the paper's
+# model (§4.2): GPU only. `small` is the CPU-trainable
 # default (see models/train/README.md for how it was sized), `tiny` is for tests and the
 # C++ engine's parity fixture.
 PRESETS = {
@@ -60,7 +64,7 @@ PRESETS = {
 
 # Training defaults per preset. Noam schedule: lr = base · min(s · W^-1.5, s^-0.5), peak
 # base / sqrt(W) at s = W. TST uses W = 8000, base 0.0625 for d_model 512 (peak 7e-4); the
-# paper preset keeps TST's constants (facts §4.6 #9) and has no fixed step budget in the paper
+# paper preset keeps TST's constants (its configs/lafan1_context_model.json); the paper gives no step budget
 # (200k is our default). The smaller presets train for far fewer steps, so they warm up faster,
 # and being narrow they take a larger peak: 1e-3 (small), 2e-3 (tiny).
 SCHEDULES = {

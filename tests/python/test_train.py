@@ -6,6 +6,7 @@ silk_core extension: $SILK_PYTHON_BUILD, else build/release/python. Training run
 bundled Bandai Namco samples (samples/bandai: four train clips, 106 windows).
 """
 import csv
+import dataclasses
 import json
 import os
 import shutil
@@ -35,6 +36,11 @@ from model import PRESETS, SilkTransformer, parameter_count  # noqa: E402
 
 ENV = dict(os.environ, SILK_PYTHON_BUILD=str(BUILD), OMP_NUM_THREADS="1")
 TINY = ["--preset", "tiny", "--batch", "16", "--log-every", "5", "--threads", "1"]
+
+
+def network(preset, joints=22):
+    """A preset's network for a skeleton of `joints` joints (22: the bundled clips')."""
+    return PRESETS[preset].with_joints(joints)
 
 
 def core():
@@ -100,7 +106,7 @@ def data_with_validation(tmp_path_factory):
 
 @pytest.mark.parametrize("preset", ["tiny", "small"])
 def test_preset_shapes_and_parameter_count(preset):
-    cfg = PRESETS[preset]
+    cfg = network(preset)
     model = SilkTransformer(cfg)
     assert sum(p.numel() for p in model.parameters()) == parameter_count(cfg)
     for T in (16, 41, 56):  # 56 tokens (L = 45) is longer than any training sequence
@@ -108,18 +114,18 @@ def test_preset_shapes_and_parameter_count(preset):
 
 
 def test_paper_preset_size():
-    cfg = PRESETS["paper"]
+    cfg = network("paper")
     assert (cfg.n_layer, cfg.n_head, cfg.d_model, cfg.d_ff, cfg.d_head) == (6, 8, 1024, 4096, 128)
     assert (cfg.d_in, cfg.d_out) == (404, 202)
-    assert 75.5e6 < parameter_count(cfg) < 76.5e6  # the paper's "76 M" (facts §4.2)
+    assert 75.5e6 < parameter_count(cfg) < 76.5e6  # the paper's sizes (§4.2) with every bias: about 76 M
     # The analytic count is the module's (checked on a two-layer slice of the same widths).
-    two = type(cfg)(n_layer=2, n_head=8, d_model=1024, d_ff=4096)
+    two = dataclasses.replace(cfg, n_layer=2)
     assert sum(p.numel() for p in SilkTransformer(two).parameters()) == parameter_count(two)
 
 
 def test_relative_encoding_is_one_function_shared_by_every_layer():
     torch.manual_seed(0)
-    model = SilkTransformer(PRESETS["tiny"]).eval()
+    model = SilkTransformer(network("tiny")).eval()
     rels = [m for m in model.modules() if type(m).__name__ == "RelativePosition"]
     assert len(rels) == 1
     calls, seen = [], []
@@ -127,11 +133,11 @@ def test_relative_encoding_is_one_function_shared_by_every_layer():
     for block in model.blocks:
         block.attn.register_forward_hook(lambda m, i, o: seen.append(i[1]))
     with torch.no_grad():
-        model(torch.randn(1, 20, PRESETS["tiny"].d_in))
-    assert len(calls) == 1 and len(seen) == PRESETS["tiny"].n_layer
+        model(torch.randn(1, 20, network("tiny").d_in))
+    assert len(calls) == 1 and len(seen) == network("tiny").n_layer
     assert all(r is calls[0] for r in seen)  # one tensor, every layer (and every head inside it)
     R = calls[0]
-    assert R.shape == (20, 20, PRESETS["tiny"].d_head)
+    assert R.shape == (20, 20, network("tiny").d_head)
     for i, j in [(0, 0), (3, 7), (7, 3), (0, 18), (18, 0)]:  # R[i, j] depends on j - i alone
         assert torch.equal(R[i, j], R[i + 1, j + 1])
         with torch.no_grad():
@@ -141,7 +147,7 @@ def test_relative_encoding_is_one_function_shared_by_every_layer():
 
 def test_no_mask_every_token_sees_every_token():
     torch.manual_seed(0)
-    cfg = PRESETS["tiny"]
+    cfg = network("tiny")
     model = SilkTransformer(cfg).eval()
     x = torch.randn(1, 26, cfg.d_in)
     x[:, 10:25] = 0  # missing frames are zeros
@@ -363,7 +369,7 @@ def test_safetensors_round_trip(tmp_path):
 
 def tiny_model_file(path):
     torch.manual_seed(5)
-    cfg = PRESETS["tiny"]
+    cfg = network("tiny")
     model = SilkTransformer(cfg).eval()
     names = [f"j{i}" for i in range(22)]
     skeleton = {"profile": "bandai-namco", "hip": 1, "forward": [0.0, 0.0, 1.0], "joints": names,
@@ -381,7 +387,7 @@ def test_model_file_loads_back_to_identical_outputs(tmp_path):
     assert config["features"] == {"layout": "silk-root-space", "layout_version": 1, "velocity_mode": "causal",
                                   "output_mode": "absolute", "context": 10, "joints": 22, "input_size": 404, "output_size": 202,
                                   "min_std": 1e-3}
-    assert config["network"]["parameters"] == parameter_count(PRESETS["tiny"])
+    assert config["network"]["parameters"] == parameter_count(network("tiny"))
     tensors, meta = safetensors_io.load(tmp_path / "m.safetensors")
     assert list(meta) == ["config"] and all(v.dtype == np.float32 for v in tensors.values())
     x = torch.randn(3, 41, 404)
@@ -447,7 +453,7 @@ def run_onnx(proto, feeds):
 def test_onnx_export_is_valid_with_a_dynamic_length(tmp_path):
     onnx = pytest.importorskip("onnx")
     torch.manual_seed(2)
-    model = SilkTransformer(PRESETS["tiny"]).eval()
+    model = SilkTransformer(network("tiny")).eval()
     export.export_onnx(model, tmp_path / "m.onnx", sequence=41)
     assert export.check_onnx(tmp_path / "m.onnx") == (["batch", "seq", 404], ["batch", "seq", 202])
     proto = onnx.load(tmp_path / "m.onnx")
