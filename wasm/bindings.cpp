@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <utility>
@@ -97,10 +98,28 @@ silk::Poses poses_from(const val& rotations, const val& positions, int frames, i
 
 // ---- clips --------------------------------------------------------------------------------
 
+std::string channel_names(const silk::Joint& joint) {
+  std::string out;
+  for (const silk::Channel& c : joint.channels) {
+    if (!out.empty()) out += ' ';
+    out += "XYZ"[static_cast<int>(c.axis)];
+    out += c.kind == silk::Channel::Kind::Position ? "position" : "rotation";
+  }
+  return out;
+}
+
 bool has_channel(const silk::Joint& joint, silk::Channel::Kind kind) {
   for (const silk::Channel& c : joint.channels)
     if (c.kind == kind) return true;
   return false;
+}
+
+std::string axis_name(const silk::dvec3& v) {
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(std::abs(v[k]) - 1.0) < 1e-9) return std::string(v[k] > 0 ? "+" : "-") + "XYZ"[k];
+  char text[96];
+  std::snprintf(text, sizeof text, "(%.3f, %.3f, %.3f)", v.x, v.y, v.z);
+  return text;
 }
 
 val vector3(const silk::dvec3& v) { return typed_array(std::vector<double>{v.x, v.y, v.z}); }
@@ -165,7 +184,7 @@ class ClipHandle {
   }
   val channels() const {
     val out = val::array();
-    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", silk::channel_names(j));
+    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", channel_names(j));
     return out;
   }
   val profile() const {
@@ -212,11 +231,14 @@ class ClipHandle {
     });
   }
 
-  /// BVH text: the source text with the changed frames reprinted, or, when `fresh` (or for a
-  /// clip that came from no text), the whole clip printed anew.
+  /// BVH text as UTF-8 bytes (a Uint8Array): the source text with the changed frames
+  /// reprinted, or, when `fresh` (or for a clip that came from no text), the whole clip printed
+  /// anew. Bytes, not a string: Emscripten decodes strings with a TextDecoder that drops a
+  /// leading byte order mark, and the source's is kept (web/clip.js decodes them keeping it).
   val to_bvh(bool fresh) const {
     return guarded([&] {
-      return val(source_ && !fresh ? silk::write_bvh_over(*source_, clip_, rewrite_) : silk::write_bvh(clip_));
+      const std::string text = source_ && !fresh ? silk::write_bvh_over(*source_, clip_, rewrite_) : silk::write_bvh(clip_);
+      return val(emscripten::typed_memory_view(text.size(), reinterpret_cast<const std::uint8_t*>(text.data()))).call<val>("slice");
     });
   }
 
@@ -246,7 +268,7 @@ class ClipHandle {
       val out = val::object();
       out.set("parts", parts);
       out.set("joints", joints);
-      out.set("up", silk::axis_name(m->up));
+      out.set("up", axis_name(m->up));
       out.set("upVector", vector3(m->up));
       out.set("forward", vector3(m->forward));
       out.set("json", silk::mapping_to_json(*m, clip_.skeleton));
@@ -309,6 +331,9 @@ class ClipHandle {
     return body_->mapping.get();
   }
 
+  /// How far from unit length setLocal accepts a rotation (then normalised); web/README.md states it.
+  static constexpr double kUnitTolerance = 1e-3;
+
   void check_pose(silk::Poses& next, int f, int j) const {
     const silk::Joint& joint = clip_.skeleton.joints[static_cast<std::size_t>(j)];
     silk::dquat& q = next.rotation(f, j);
@@ -316,7 +341,15 @@ class ClipHandle {
     const std::string where = name_ + ": frame " + std::to_string(f) + ", joint '" + joint.name + "'";
     if (!std::isfinite(q.w + q.x + q.y + q.z) || !std::isfinite(p.x + p.y + p.z))
       throw silk::Error(where + ": the pose is not finite");
-    if (std::abs(glm::length(q) - 1.0) > 1e-3) throw silk::Error(where + ": the rotation is not a unit quaternion");
+    // A rotation within kUnitTolerance of unit length is normalised: forward kinematics would
+    // scale every bone below it by its squared length, which the file (Euler angles) cannot
+    // hold. One the clip already holds is kept bit for bit, so that poses read back from
+    // localRotations() change nothing.
+    const double length = glm::length(q);
+    if (!(std::abs(length - 1.0) <= kUnitTolerance))
+      throw silk::Error(where + ": the rotation (w, x, y, z) has length " + std::to_string(length) +
+                        ": expected a unit quaternion, length 1 within 0.001");
+    if (q != clip_.local.rotation(f, j)) q /= length;
     // What a file cannot hold must be what it implies; within a tolerance (a float32 round
     // trip is no change), and then exactly, so that FK and the file agree.
     if (!has_channel(joint, silk::Channel::Kind::Position)) {
@@ -368,7 +401,7 @@ struct ModelHandle {
     out.set("dFF", m.network.d_ff);
     out.set("dIn", m.network.d_in);
     out.set("dOut", m.network.d_out);
-    out.set("training", m.training);
+    out.set("training", m.training.dump());
     return out;
   }
 };

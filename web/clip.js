@@ -2,7 +2,10 @@
 // (element f · joints + j): rotations as quaternions (w, x, y, z), positions in the file's
 // units (Bandai Namco and LaFAN1: centimetres), Y up.
 
-import { check, own, release } from './core.js';
+import { check, describe, own, release } from './core.js';
+
+// Emscripten's own decoder drops a leading byte order mark; toBvh() keeps the source's.
+const utf8 = new TextDecoder('utf-8', { ignoreBOM: true });
 
 export class Clip {
   #core;
@@ -21,6 +24,18 @@ export class Clip {
   get handle() {
     if (this.#handle === null) throw new Error('this clip has been disposed');
     return this.#handle;
+  }
+
+  /**
+   * @internal The handle of `clip` for a call into `core`: refused, naming what was passed,
+   * when it is not a Clip, or is one of another wasm module (its handle means nothing here).
+   */
+  static handleOf(clip, core) {
+    if (!(clip instanceof Clip)) throw new TypeError(`expected a Clip (from silk.parseBvh or silk.inbetween), got ${describe(clip)}`);
+    if (clip.#core !== core)
+      throw new Error(`the clip '${clip.name}' belongs to another wasm module (a createSilk() with its own wasmBinary or wasmUrl): ` +
+        "parse its toBvh() with this Silk object's parseBvh");
+    return clip.handle;
   }
 
   /** The name it was parsed under (error messages use it). */
@@ -101,12 +116,17 @@ export class Clip {
 
   /**
    * Replaces the local poses of every frame (the layouts of localRotations() and
-   * localPositions(); positions may be left out). Throws when a value cannot be written to
-   * BVH: a non-finite number, a rotation that is not a unit quaternion, a joint without
-   * position channels moved away from its OFFSET, or a joint without rotation channels rotated.
+   * localPositions(); positions may be left out). Rotations are normalised: one more than
+   * 1e-3 off unit length is refused. Throws when a value cannot be written to BVH: a
+   * non-finite number, a joint without position channels moved away from its OFFSET, or a
+   * joint without rotation channels rotated.
    */
   setLocal(rotations, positions) {
-    check(this.#core, this.handle.setLocal(rotations, positions));
+    const h = this.handle, poses = h.frameCount() * h.jointCount();
+    // Checked here, before the bindings copy them: a wrong argument gets a message, not embind's.
+    checkNumbers(rotations, 4 * poses, `${h.name()}: local rotations`);
+    if (positions !== undefined && positions !== null) checkNumbers(positions, 3 * poses, `${h.name()}: local positions`);
+    check(this.#core, h.setLocal(rotations, positions));
   }
 
   /**
@@ -114,15 +134,25 @@ export class Clip {
    * (in-betweened, or set by setLocal) reprinted; every other byte is the original's. With
    * { fresh: true } every line is printed anew (same hierarchy and channels, 6 decimals).
    */
-  toBvh({ fresh = false } = {}) { return check(this.#core, this.handle.toBvh(fresh)); }
+  toBvh({ fresh = false } = {}) { return utf8.decode(check(this.#core, this.handle.toBvh(!!fresh))); }
 
   clone() { return new Clip(this.#core, this.handle.copy()); }
 
-  /** Frees its wasm memory now (it is freed anyway once the clip is garbage). */
+  /**
+   * Frees its wasm memory now. A clip left to the garbage collector is freed too, once
+   * collected, but the collector does not see wasm memory: loops should dispose().
+   */
   dispose() {
     release(this, this.#handle);
     this.#handle = null;
   }
+}
+
+/** Throws unless `values` is an array or typed array of `expected` numbers. */
+function checkNumbers(values, expected, what) {
+  const list = Array.isArray(values) || (ArrayBuffer.isView(values) && !(values instanceof DataView));
+  if (!list) throw new TypeError(`${what}: expected ${expected} numbers (an array or a typed array), found ${describe(values)}`);
+  if (values.length !== expected) throw new Error(`${what}: expected ${expected} numbers, found ${values.length}`);
 }
 
 /** A mapping as the core reads it: JSON text ('' for none). */

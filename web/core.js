@@ -56,7 +56,41 @@ export function check(core, value) {
   return value;
 }
 
-// A wasm handle whose JavaScript owner is collected without dispose() is deleted here.
+/** What a value is, for messages that name what the caller passed: "the string 'interp'", "an array of 3 items". */
+export function describe(value) {
+  if (value === null || value === undefined) return String(value);
+  switch (typeof value) {
+    case 'string': return `the string '${value.length > 40 ? `${value.slice(0, 40)}…` : value}'`;
+    case 'number': case 'bigint': case 'boolean': return `the ${typeof value} ${String(value)}`;
+    case 'function': return 'a function';
+    case 'symbol': return 'a symbol';
+  }
+  if (Array.isArray(value)) return `an array of ${value.length} item${value.length === 1 ? '' : 's'}`;
+  if (ArrayBuffer.isView(value)) return `a ${value.constructor.name} of ${value.length ?? value.byteLength}`;
+  const name = Object.getPrototypeOf(value)?.constructor?.name;
+  return name && name !== 'Object' ? `an object of class ${name}` : 'an object';
+}
+
+/**
+ * Resolves after the event loop's next turn. A FinalizationRegistry's callbacks run only
+ * between tasks, so a loop of promises that resolve at once (`await silk.inbetween()` on the
+ * wasm backend) would never let the clips it drops be freed.
+ */
+export function nextTask() {
+  if (typeof setImmediate === 'function') return new Promise((resolve) => setImmediate(resolve));  // Node
+  return new Promise((resolve) => {
+    const { port1, port2 } = new MessageChannel();  // a task at once, where setTimeout may wait 4 ms
+    port1.onmessage = () => {
+      port1.close();
+      resolve();
+    };
+    port2.postMessage(null);
+  });
+}
+
+// A wasm handle whose JavaScript owner is collected without dispose() is deleted here. The
+// collector does not see wasm memory, so it may wait long before it collects: dispose() is
+// the reliable way (web/README.md, "Lifetimes").
 const registry = new FinalizationRegistry((handle) => {
   if (!handle.isDeleted()) handle.delete();
 });

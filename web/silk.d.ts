@@ -22,7 +22,10 @@ export interface CreateSilkOptions {
   onnxUrl?: string | URL;
   /** For 'ort': where ONNX Runtime Web's own .wasm files are served (ort.env.wasm.wasmPaths). */
   ortWasmPaths?: string | Record<string, string>;
-  /** The longest gap SILK fills, in model frames at 30 fps (default 120, 4 s); silk.limitsFor(clip) gives it in a clip's frames. */
+  /**
+   * The longest gap SILK fills, in model frames at 30 fps: a whole number from 1 to
+   * MAX_GAP_LIMIT (900, 30 s); default 120 (4 s). silk.limitsFor(clip) gives it in a clip's frames.
+   */
   maxGap?: number;
   /** The core's .wasm, when it is not beside silk.js (a module of its own is made). */
   wasmBinary?: Bytes;
@@ -164,18 +167,23 @@ export class Clip {
   /** F·J·3: every joint's world position, for display. */
   globalPositions(): Float64Array;
   /**
-   * Replaces every frame's local poses (positions may be left out). Throws for a value BVH
-   * cannot hold: non-finite, not a unit quaternion, a joint without position channels moved
-   * off its OFFSET, a joint without rotation channels rotated.
+   * Replaces every frame's local poses (positions may be left out). Rotations are normalised;
+   * one more than 0.001 off unit length is refused, naming the frame, the joint and the
+   * length. Throws for a value BVH cannot hold: non-finite, a joint without position
+   * channels moved off its OFFSET, a joint without rotation channels rotated; and for arrays
+   * of the wrong kind or length.
    */
   setLocal(rotations: ArrayLike<number>, positions?: ArrayLike<number>): void;
   /**
-   * BVH text; a clip parsed from text keeps every byte of it but the frames that changed.
-   * fresh: every line printed anew (same hierarchy and channels, 6 decimals).
+   * BVH text; a clip parsed from text keeps every byte of it (a byte order mark included) but
+   * the frames that changed. fresh: every line printed anew (same hierarchy and channels, 6 decimals).
    */
   toBvh(options?: { fresh?: boolean }): string;
   clone(): Clip;
-  /** Frees its wasm memory now (it is freed anyway once the clip is garbage). */
+  /**
+   * Frees its wasm memory now. A clip left to the garbage collector is freed too, but the
+   * collector does not see wasm memory: dispose() of clips in any loop (web/README.md, Lifetimes).
+   */
   dispose(): void;
 }
 
@@ -273,13 +281,23 @@ export class Silk {
   parseBvh(text: string, name?: string): Clip;
   /** Keys such as "0-9,40,80" as frame numbers; throws naming the bad item. */
   parseKeys(text: string, frames: number): Int32Array;
-  /** Fills every gap between consecutive keys (increasing frame numbers, or text such as "0-9,40,80"). */
+  /**
+   * Fills every gap between consecutive keys (increasing frame numbers, or text such as
+   * "0-9,40,80"; an array is read exactly as the same keys as text). `clip` must come from
+   * this Silk object's wasm module; `options` is an object or left out.
+   */
   inbetween(clip: Clip, keys: ArrayLike<number> | string, options?: InbetweenOptions): Promise<InbetweenResult>;
   /** inbetween() without a promise: the wasm backend, or interp and zero on either. */
   inbetweenSync(clip: Clip, keys: ArrayLike<number> | string, options?: InbetweenOptions): InbetweenResult;
-  /** Frees the model and the networks. */
+  /**
+   * Frees the model and the networks; every later call is refused. An 'ort' in-between under
+   * way finishes first.
+   */
   dispose(): void;
 }
+
+/** The largest maxGap createSilk accepts, in model frames (900: 30 s). */
+export const MAX_GAP_LIMIT: number;
 
 /** Where the shipped model lies in the package. */
 export const defaultModelUrl: URL;

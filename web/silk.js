@@ -7,11 +7,12 @@
 //   const { clip: filled, gaps } = await silk.inbetween(clip, '0-9,40,80');
 //   download(filled.toBvh());
 //
-// Every clip and the Silk object hold wasm memory: dispose() frees it at once, and it is freed
-// anyway once they are garbage.
+// Every clip and the Silk object hold wasm memory: dispose() frees it at once. A clip left to
+// the garbage collector is freed too, but late: the collector does not see wasm memory
+// (web/README.md, "Lifetimes").
 
 import { Clip, mappingText } from './clip.js';
-import { check, loadBytes, loadCore, own, release, resolveUrl } from './core.js';
+import { check, describe, loadBytes, loadCore, nextTask, own, release, resolveUrl } from './core.js';
 
 export { Clip };
 
@@ -23,6 +24,12 @@ const METHODS = ['silk', 'interp', 'zero'];
 const MODEL_FPS = 30;
 /** What the core's messages call options.mapping. */
 const MAPPING_SOURCE = 'options.mapping';
+/**
+ * The longest maxGap createSilk accepts, in model frames: 30 s. The network's buffers grow
+ * with the square of its window (context + gap + 1 tokens): about 15 MB of wasm memory here,
+ * 1.4 GB at 10,000, where the heap runs out. The model was trained on gaps of up to 30 frames.
+ */
+export const MAX_GAP_LIMIT = 900;
 
 /**
  * Loads the core and the model.
@@ -32,13 +39,16 @@ const MAPPING_SOURCE = 'options.mapping';
  *  backend     'wasm' (the core's own engine) or 'ort' (ONNX Runtime Web runs the network)
  *  onnxBytes, onnxUrl  the same model as .onnx, for 'ort' (default: modelUrl with .onnx)
  *  ortWasmPaths  where ONNX Runtime Web's own .wasm files are served, when not beside it
- *  maxGap      the longest gap SILK fills (default 120 model frames, 4 s: silk.limitsFor(clip)
- *              gives it in a clip's frames)
+ *  maxGap      the longest gap SILK fills, 1 to MAX_GAP_LIMIT model frames (default 120, 4 s:
+ *              silk.limitsFor(clip) gives it in a clip's frames)
  *  wasmBinary, wasmUrl  where the core's .wasm comes from (default: beside this file)
  */
 export async function createSilk(options = {}) {
+  options = optionsObject(options, "createSilk's options", "{ backend: 'ort' }");
   const { backend = 'wasm', maxGap = 120 } = options;
   if (backend !== 'wasm' && backend !== 'ort') throw new Error(`unknown backend '${backend}': expected wasm or ort`);
+  if (!Number.isInteger(maxGap) || maxGap < 1 || maxGap > MAX_GAP_LIMIT)
+    throw new RangeError(`maxGap is ${describe(maxGap)}: expected a whole number of model frames (30 fps) from 1 to ${MAX_GAP_LIMIT} (${MAX_GAP_LIMIT / MODEL_FPS} s)`);
   const core = await loadCore(options);
 
   let modelBytes = options.modelBytes;
@@ -79,6 +89,30 @@ function modelName(options, url) {
   return options.modelBytes ? 'the model' : decodeURIComponent(url.pathname.split('/').pop());
 }
 
+/** `options` as an object ({} for undefined); anything else is refused, naming it. */
+function optionsObject(options, what, example) {
+  if (options === undefined) return {};
+  if (options === null || typeof options !== 'object' || Array.isArray(options))
+    throw new TypeError(`${what} are an object such as ${example}, not ${describe(options)}`);
+  return options;
+}
+
+/**
+ * Keys as the core's parser reads them. An array is checked exactly as text is: its numbers
+ * are written out as the text a user would type ("0,1.5,80") and parsed by the same rules,
+ * so 1.5, NaN, -1 or 2**32 + 40 are refused with the same message as in a string.
+ */
+function keysText(keys) {
+  if (typeof keys === 'string') return keys;
+  if (Array.isArray(keys) || (ArrayBuffer.isView(keys) && !(keys instanceof DataView))) {
+    return Array.from(keys, (key, i) => {
+      if (typeof key !== 'number') throw new TypeError(`keys[${i}] is ${describe(key)}: expected a frame number`);
+      return String(key);
+    }).join(',');
+  }
+  throw new TypeError(`keys are text such as '0-9,40,80' or an array of frame numbers, not ${describe(keys)}`);
+}
+
 function bytesOf(data) {
   return data instanceof Uint8Array ? data : new Uint8Array(data);
 }
@@ -89,6 +123,8 @@ export class Silk {
   #network;
   #engines = new Map();  // method (and IK) -> wasm engine, built once: re-in-betweening reuses its network
   #maxGap;
+  #disposed = false;
+  #running = 0;  // 'ort' in-betweens under way: dispose() releases the network after the last
 
   /** @internal Use createSilk(). */
   constructor(core, model, network, backend, maxGap) {
@@ -120,17 +156,20 @@ export class Silk {
     /** The LaFAN1 benchmark metrics on global poses of S windows × L frames (window-major). */
     this.metrics = Object.freeze({
       /** Mean per-frame L2 distance of the global quaternions (Float64Array F·J·4 each). */
-      l2q: (truth, prediction, joints) => check(core, core.l2q(truth, prediction, joints)),
+      l2q: (truth, prediction, joints) => check(this.#live(), core.l2q(truth, prediction, joints)),
       /** Mean per-frame L2 distance of the global positions (F·J·3 each), divided by std (J·3). */
-      l2p: (truth, prediction, joints, std) => check(core, core.l2p(truth, prediction, joints, std)),
+      l2p: (truth, prediction, joints, std) => check(this.#live(), core.l2p(truth, prediction, joints, std)),
       /** NPSS of the global quaternions (F·J·4 each) in windows of windowLength frames. */
-      npss: (truth, prediction, joints, windowLength) => check(core, core.npss(truth, prediction, joints, windowLength)),
+      npss: (truth, prediction, joints, windowLength) => check(this.#live(), core.npss(truth, prediction, joints, windowLength)),
     });
   }
 
   /** Parses BVH text; throws an Error with the reader's message ("name:line: expected ..."). */
   parseBvh(text, name = 'clip.bvh') {
-    return new Clip(this.#core, check(this.#core, this.#core.parseBvh(text, name)));
+    const core = this.#live();
+    if (typeof text !== 'string') throw new TypeError(`parseBvh reads BVH text (a string), not ${describe(text)}`);
+    if (typeof name !== 'string') throw new TypeError(`parseBvh's name is a string, not ${describe(name)}`);
+    return new Clip(core, check(core, core.parseBvh(text, name)));
   }
 
   /**
@@ -141,7 +180,8 @@ export class Silk {
    * keys a and b spans round((b − a) × 30 / fps) − 1).
    */
   limitsFor(clip) {
-    const frameTime = typeof clip === 'number' ? clip : clip.frameTime;
+    this.#live();
+    const frameTime = typeof clip === 'number' ? clip : Clip.handleOf(clip, this.#core).frameTime();
     if (!(frameTime > 0) || !Number.isFinite(frameTime)) throw new Error(`a frame time of ${frameTime} s has no frames per second`);
     const rate = frameTime * MODEL_FPS, limit = this.maxGap;  // model frames per clip frame
     const spans = (g) => Math.round((g + 1) * rate) - 1;
@@ -157,17 +197,22 @@ export class Silk {
    * humanoid is retargeted onto the model's skeleton and resampled (result.retargeting says how).
    */
   fitsDirectly(clip) {
-    return !!this.#model && this.#core.fitsDirectly(this.#model, clip.handle);
+    const core = this.#live(), handle = Clip.handleOf(clip, core);
+    return !!this.#model && core.fitsDirectly(this.#model, handle);
   }
 
   /** Keys such as "0-9,40,80" as an Int32Array of frames; throws naming the bad item. */
   parseKeys(text, frames) {
-    return check(this.#core, this.#core.parseKeys(text, frames));
+    const core = this.#live();
+    if (typeof text !== 'string') throw new TypeError(`parseKeys reads text such as '0-9,40,80', not ${describe(text)}`);
+    if (!Number.isInteger(frames) || frames < 0 || frames > 2 ** 31 - 1)
+      throw new RangeError(`parseKeys' frames is ${describe(frames)}: expected the clip's frame count, a whole number`);
+    return check(core, core.parseKeys(text, frames));
   }
 
   /**
-   * Fills every gap between consecutive keys (frame numbers, increasing: an array, an
-   * Int32Array or text such as "0-9,40,80"). Resolves to { clip, filled, gaps, ms }: the new
+   * Fills every gap between consecutive keys (frame numbers, increasing: text such as
+   * "0-9,40,80", or an array or typed array, read exactly as the same keys as text). Resolves to { clip, filled, gaps, ms }: the new
    * clip, a Uint8Array with 1 at each in-betweened frame, the gaps as { startKey, target,
    * length }, and the milliseconds it took, and retargeting: how the clip reached the model
    * ("retargeted onto the model's skeleton (scale 0.932), resampled from 120 fps to 30"; ''
@@ -178,42 +223,70 @@ export class Silk {
    * place of clip.mapping. SILK runs on any humanoid; the retargeting is measured once per
    * clip (and mapping) and reused by every run on it.
    */
-  async inbetween(clip, keys, options = {}) {
+  async inbetween(clip, keys, options) {
+    const result = await this.#inbetween(clip, keys, optionsObject(options, "inbetween's options", "{ method: 'interp' }"));
+    // The event loop's turn lets the clips a caller dropped be freed (see nextTask).
+    await nextTask();
+    return result;
+  }
+
+  async #inbetween(clip, keys, options) {
     const method = options.method ?? 'silk';
     if (method !== 'silk' || !this.#network) return this.inbetweenSync(clip, keys, options);
+    const core = this.#live(), handle = Clip.handleOf(clip, core);
     const ik = this.#ik(options);
     const started = performance.now();
-    const core = this.#core;
-    const steps = check(core, core.createSteps(this.#requireModel(), clip.handle, this.#keys(clip, keys), this.#maxGap, ik,
+    const network = this.#network;
+    const steps = check(core, core.createSteps(this.#requireModel(), handle, this.#keys(handle, keys), this.#maxGap, ik,
       mappingText(options.mapping), MAPPING_SOURCE));
+    this.#running += 1;
     try {
-      while (!steps.done()) check(core, steps.apply(await this.#network.run(steps.tokens(), steps.tokenCount())));
+      while (!steps.done()) check(core, steps.apply(await network.run(steps.tokens(), steps.tokenCount())));
       return this.#result(check(core, steps.result()), started);
     } finally {
       steps.delete();
+      if (--this.#running === 0 && this.#disposed) this.#releaseNetwork();
     }
   }
 
   /** inbetween() without a promise, for the wasm backend (and interp or zero on either). */
-  inbetweenSync(clip, keys, options = {}) {
+  inbetweenSync(clip, keys, options) {
+    options = optionsObject(options, "inbetweenSync's options", "{ method: 'interp' }");
+    const core = this.#live(), handle = Clip.handleOf(clip, core);
     const method = options.method ?? 'silk';
     if (!METHODS.includes(method)) throw new Error(`unknown method '${method}': expected silk, interp or zero`);
     if (method === 'silk' && this.#network) throw new Error("the 'ort' backend runs its network asynchronously: use inbetween()");
     const ik = this.#ik(options);
     const started = performance.now();
     const mapping = method === 'silk' ? mappingText(options.mapping) : '';
-    const result = check(this.#core, this.#engine(method, ik).run(clip.handle, this.#keys(clip, keys), mapping, MAPPING_SOURCE));
+    const result = check(core, this.#engine(method, ik).run(handle, this.#keys(handle, keys), mapping, MAPPING_SOURCE));
     return this.#result(result, started);
   }
 
-  /** Frees the model and the networks (clips are freed by their own dispose()). */
+  /**
+   * Frees the model and the networks (clips are freed by their own dispose()); every later
+   * call is refused. An 'ort' in-between under way finishes first: the network is released
+   * after it.
+   */
   dispose() {
+    if (this.#disposed) return;
+    this.#disposed = true;
     release(this, this.#model);  // and forgets the engines' registrations: they go here
     for (const engine of this.#engines.values()) engine.delete();
     this.#engines.clear();
-    this.#model = null;
+    this.#model = null;  // a run under way holds the model itself
+    if (this.#running === 0) this.#releaseNetwork();
+  }
+
+  #releaseNetwork() {
     this.#network?.dispose();
     this.#network = null;
+  }
+
+  /** The core, unless this object has been disposed. */
+  #live() {
+    if (this.#disposed) throw new Error('this Silk object has been disposed: createSilk() makes a new one');
+    return this.#core;
   }
 
   #ik(options) {
@@ -238,8 +311,8 @@ export class Silk {
     return this.#model;
   }
 
-  #keys(clip, keys) {
-    return typeof keys === 'string' ? this.parseKeys(keys, clip.frames) : Int32Array.from(keys);
+  #keys(handle, keys) {
+    return check(this.#core, this.#core.parseKeys(keysText(keys), handle.frameCount()));
   }
 
   #result({ clip, filled, gaps, ms, retargeting }, started) {

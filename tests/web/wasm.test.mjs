@@ -190,8 +190,9 @@ test('bad keys, methods and skeletons are refused with the core\'s messages', ()
   const clip = silk.parseBvh(walkText, 'walk.bvh');
   assert.throws(() => silk.parseKeys('0-9,5-3', clip.frames), { message: "keys '0-9,5-3': the range '5-3' runs backwards" });
   assert.throws(() => silk.inbetweenSync(clip, '0,300'), /past the clip's last frame \(272\)/);
-  assert.throws(() => silk.inbetweenSync(clip, [0, 300]), /keys lie outside the clip's 273 frames/);
-  assert.throws(() => silk.inbetweenSync(clip, [5, 3]), /keys must increase/);
+  // Keys as numbers are read as the same text would be.
+  assert.throws(() => silk.inbetweenSync(clip, [0, 300]), { message: "keys '0,300': frame 300 is past the clip's last frame (272)" });
+  assert.throws(() => silk.inbetweenSync(clip, [5, 3]), /keys '5,3': '3' does not come after frame 5 \(keys must increase\)/);
   assert.equal(silk.maxGap, 120);
   assert.throws(() => silk.inbetweenSync(clip, '0-9,200'), /190 frames; SILK fills at most 120/);
   assert.throws(() => silk.inbetweenSync(clip, '0-9,20', { method: 'cubic' }), /unknown method 'cubic'/);
