@@ -181,7 +181,8 @@ export class Silk {
    */
   limitsFor(clip) {
     this.#live();
-    const frameTime = typeof clip === 'number' ? clip : Clip.handleOf(clip, this.#core).frameTime();
+    if (typeof clip !== 'number' && !(clip instanceof Clip)) throw new TypeError(`limitsFor takes a Clip or a frame time in seconds, not ${describe(clip)}`);
+    const frameTime = typeof clip === 'number' ? clip : clip.frameTime;  // any module's clip: only its time is read
     if (!(frameTime > 0) || !Number.isFinite(frameTime)) throw new Error(`a frame time of ${frameTime} s has no frames per second`);
     const rate = frameTime * MODEL_FPS, limit = this.maxGap;  // model frames per clip frame
     const spans = (g) => Math.round((g + 1) * rate) - 1;

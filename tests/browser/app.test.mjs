@@ -2,7 +2,8 @@
 // renders; a Bandai Namco test take uploaded through the file picker gets keys set on the
 // timeline, SILK's in-between differs from interpolation, and the downloaded BVH parses in the
 // core (Node side); drag-and-drop loads a file; a malformed file and a skeleton that is not a
-// humanoid give messages and leave the page working; a CMU take at 120 fps gets SILK, with its
+// humanoid give messages and leave the page working; a clip of 0 or 1 frames and an empty file
+// are refused with the reason; the page loads with no failed request; a CMU take at 120 fps gets SILK, with its
 // mapping, its resampling and its keys and limits on its own time; a 200 MiB file, a binary file and a million tiny frames
 // each give a clear message while the page's thread is never blocked for more than 100 ms.
 // Screenshots go to build/browser-artifacts/.
@@ -207,6 +208,60 @@ test('a malformed file shows the reader\'s message and the page keeps working', 
   await idle();
   assert.deepEqual((await state()).result.gaps, [{ startKey: 9, target: 30, length: 20 }]);
   assert.ok((await page.evaluate(() => window.silkApp.pixelStats())).figure > 300);
+});
+
+test('the page loads without a failed request (its icon is inline: no favicon.ico 404)', async () => {
+  // Seen by the server: the browser's own request for an icon is not one of the page's.
+  const failed = [];
+  const watch = (req, res) => res.on('finish', () => { if (res.statusCode >= 400) failed.push(`${res.statusCode} ${req.url}`); });
+  env.server.on('request', watch);
+  const fresh = await env.browser.newPage();
+  try {
+    await openApp(fresh, env.url);
+    await fresh.waitForTimeout(1000);  // the browser asks for an icon once the page has loaded
+    assert.deepEqual(failed, []);
+    // A page that names no icon makes a browser with a tab strip ask for /favicon.ico (headless
+    // Chromium does not), which the server does not serve: the page names one inline.
+    const icon = await fresh.evaluate(() => document.querySelector('link[rel~="icon"]')?.href ?? null);
+    assert.match(icon ?? 'none', /^data:/, 'the page names an inline icon');
+    assert.equal((await fetch(`${env.origin}/favicon.ico`)).status, 404);
+  } finally {
+    env.server.off('request', watch);
+    await fresh.close();
+  }
+});
+
+test('a clip of 0 or 1 frames and an empty file are refused with the reason, in sentences', async () => {
+  const shown = (await state()).clip.name;
+  const sample = fs.readFileSync(path.join(root, 'samples/bandai/dataset-2_run_normal_001.bvh'), 'utf8');
+  const header = sample.slice(0, sample.indexOf('MOTION'));
+  const first = sample.split('\n')[sample.split('\n').findIndex((l) => l.startsWith('Frame Time:')) + 1];
+  for (const [frames, body] of [[0, ''], [1, `${first}\n`]]) {
+    const file = path.join(tmp, `frames-${frames}.bvh`);
+    fs.writeFileSync(file, `${header}MOTION\nFrames: ${frames}\nFrame Time: 0.033333\n${body}`);
+    await upload(file);
+    const errors = (await state()).messages.filter((m) => m.level === 'error').map((m) => m.text);
+    assert.deepEqual(errors, [`frames-${frames}.bvh has ${frames} frame${frames === 1 ? '' : 's'}: in-betweening needs at least 2. The page still shows ${shown}.`]);
+  }
+  const empty = path.join(tmp, 'empty.bvh');
+  fs.writeFileSync(empty, '');
+  await upload(empty);
+  const s = await state();
+  assert.deepEqual(s.messages.filter((m) => m.level === 'error').map((m) => m.text), [`empty.bvh: the file is empty. The page still shows ${shown}.`]);
+  assert.equal(s.clip.name, shown);
+});
+
+test('keys that cannot be read replace their last message instead of piling up', async () => {
+  const before = (await state()).keys;
+  for (const text of ['0-9,x', '0-9,y', '0-9,5-3']) {
+    await page.evaluate((t) => window.silkApp.setKeys(t), text);
+    await idle();
+  }
+  const s = await state();
+  assert.deepEqual(s.messages.filter((m) => /Keys not changed/.test(m.text)).map((m) => m.text), ["Keys not changed: the range '5-3' runs backwards."]);
+  await page.evaluate((t) => window.silkApp.setKeys(t), before);
+  await idle();
+  assert.ok(!(await state()).messages.some((m) => /Keys not changed/.test(m.text)), 'good keys clear it');
 });
 
 test('keys the model cannot use are explained', async () => {

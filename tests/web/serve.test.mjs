@@ -64,7 +64,7 @@ test('aborted downloads leave no file descriptor open, and the server keeps serv
         await Promise.all(Array.from({ length: 10 }, () => abortedGet(origin)));
       } catch (e) {
         await Promise.race([exited, new Promise((resolve) => setTimeout(resolve, 1000))]);
-        throw new Error(died ? `the server died after ${i} to ${i + 10} aborted downloads: ${died.stderr.trim().split('\n')[0]}` : e.message);
+        throw new Error(died ? `the server died after ${i} to ${i + 10} aborted downloads: ${died.stderr.match(/\w*Error.*$/m)?.[0] ?? died.stderr}` : e.message);
       }
     }
     assert.equal(await status(`${origin}/web/app/index.html`), 200);

@@ -78,12 +78,11 @@ async function load(source, label) {
   } catch (e) {
     state.loading = false;
     const still = state.clip ? ` The page still shows ${state.clip.name}.` : '';
-    messages.set('file', [{ level: 'error', text: `${e.message}${still}` }]);
+    messages.set('file', [{ level: 'error', text: `${sentence(e.message)}${still}` }]);
     messages.setStatus(`could not load ${label}`);
     settle();
     return false;
   }
-  state.loading = false;
   state.clip = clip;
   state.source = { source, label };
   state.result = null;
@@ -110,9 +109,13 @@ async function load(source, label) {
   // The new clip is drawn before the Worker starts on it: rendering (software WebGL on a small
   // machine) and a long in-between would otherwise compete for the same cores.
   await nextPaint();
+  state.loading = false;  // only now: idle() must not resolve between the load and its in-between
   keysChanged();
   return true;
 }
+
+/** A message as a sentence: the core's and the reader's end without a full stop. */
+const sentence = (text) => (/[.!?]$/.test(text) ? text : `${text}.`);
 
 const fpsText = (fps) => String(Number(fps.toFixed(fps < 10 ? 2 : 1)));
 
@@ -309,7 +312,8 @@ $('keys').addEventListener('change', () => {
   try {
     state.flags = parseKeyText($('keys').value, state.clip.frames);
   } catch (e) {
-    messages.add('keys', 'error', `Keys not changed: ${e.message}.`);
+    // In place of the last such message, not beside it: the plan's own notes stay.
+    messages.set('keys', [...state.plan.issues, { level: 'error', text: `Keys not changed: ${sentence(e.message)}` }]);
     return;
   }
   keysChanged();

@@ -31,9 +31,10 @@ const handlers = {
     const { name, text } = await readSource(source);
     progress(`parsing ${name} (${(text.length / 1024 / 1024).toFixed(1)} MB)…`);
     const next = silk.parseBvh(text, name);  // throws "name:line: expected ..."
-    if (next.frames < 2) {
+    const frames = next.frames;
+    if (frames < 2) {
       next.dispose();
-      throw new Error(`${name} has ${next.frames} frame: in-betweening needs at least 2`);
+      throw new Error(`${name} has ${frames} frame${frames === 1 ? '' : 's'}: in-betweening needs at least 2`);
     }
     clip?.dispose();
     result?.dispose();
