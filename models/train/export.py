@@ -55,9 +55,12 @@ def stats_config(stats_dict):
 
 def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10, output="absolute"):
     joints = len(skeleton["joints"])
-    fitted = cfg.with_joints(joints)  # the core's feature sizes for this skeleton
-    if (cfg.d_in, cfg.d_out) != (fitted.d_in, fitted.d_out):
-        raise ValueError(f"network sizes {cfg.d_in}/{cfg.d_out} do not fit {joints} joints")
+    # The statistics come from the core's features of this skeleton, so their sizes are the
+    # core's input and output sizes; the network must have the same.
+    sizes = (len(stats["input_mean"]), len(stats["output_mean"]))
+    if (cfg.d_in, cfg.d_out) != sizes:
+        raise ValueError(f"network sizes {cfg.d_in}/{cfg.d_out} do not fit the features of {joints} joints "
+                         f"({sizes[0]}/{sizes[1]})")
     return {"format": FORMAT, "format_version": FORMAT_VERSION, "preset": preset,
             "network": network_config(cfg),
             "features": {"layout": FEATURE_LAYOUT, "layout_version": FEATURE_LAYOUT_VERSION,
