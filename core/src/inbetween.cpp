@@ -387,11 +387,11 @@ void InbetweenSteps::take_retargeted_gap() {
       mr[j] = slerp_shorter_arc(window_.rotation(C - 1 + k, j), window_.rotation(C + k, j), w);
       mp[j] = window_.position(C - 1 + k, j) + w * (window_.position(C + k, j) - window_.position(C - 1 + k, j));
     }
-    // The interpolation baseline between the keys for what the mapping does not cover.
+    // The interpolation baseline between the keys, the pose from_model starts from: what the
+    // mapping does not cover keeps it, or its share of the model's turn beyond it.
     const double wf = double(f - gap.start_key) / double(gap.target - gap.start_key);
     for (int j = 0; j < J; ++j) {
-      if (!retarget_->covers(j))
-        out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
+      out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
       out.position(f, j) = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
     }
     retarget_->from_model(mr.data(), mp.data(), &out.rotation(f, 0), &out.position(f, 0));

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "silk/error.hpp"
+#include "silk/rotation.hpp"
 
 namespace silk {
 namespace {
@@ -216,9 +217,9 @@ double key_acceleration(const Poses& global, int frame) {
   return largest;
 }
 
-// 2 acos |w| of the step: a quaternion and its negation are one rotation, so a sign flip is no
-// step. A joint that spins in one frame (a limb whose IK flips its bend plane) shows here
-// however briefly, while positions barely see a bone twisting about itself.
+// A sign flip of a quaternion is no step (turn_angle). A joint that spins in one frame (a limb
+// whose IK flips its bend plane) shows here however briefly, while positions barely see a bone
+// twisting about itself.
 double rotation_step(const Poses& local, int first, int last) {
   if (first < 0 || first > last || last >= local.frames)
     throw Error("rotation step: frames " + std::to_string(first) + " to " + std::to_string(last) +
@@ -227,13 +228,7 @@ double rotation_step(const Poses& local, int first, int last) {
     throw Error("rotation step: the rotation count does not match frames times joints.");
   double largest = 0.0;
   for (int f = first; f < last; ++f)
-    for (int j = 0; j < local.joints; ++j) {
-      const dquat q = glm::conjugate(local.rotation(f, j)) * local.rotation(f + 1, j);
-      // 2 atan2(|v|, |w|) is 2 acos |w| for a unit quaternion, without acos's loss of
-      // precision near 1 (steps of a fraction of a degree), and tolerant of a small drift in norm.
-      const double v = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
-      largest = std::max(largest, 2.0 * std::atan2(v, std::abs(q.w)));
-    }
+    for (int j = 0; j < local.joints; ++j) largest = std::max(largest, turn_angle(local.rotation(f, j), local.rotation(f + 1, j)));
   return largest * 180.0 / 3.14159265358979323846;
 }
 

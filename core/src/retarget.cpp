@@ -285,6 +285,46 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
     const int p = ms.joints[j].parent;
     if (p >= 0) model_rest_local_[j] = glm::normalize(glm::conjugate(model.mean.rotation(0, p)) * model.mean.rotation(0, j));
   }
+  // The chains of unmapped joints between two linked ones. A joint that never turns in the
+  // clip (CMU's LHipJoint) is a fixed part of the rig, and one on several chains belongs to
+  // none: they keep their rotation.
+  std::vector<int> on_chains(cs.joints.size(), 0);
+  for (int b = 0; b < cs.size(); ++b) {
+    if (link_of_clip_[b] < 0) continue;
+    Share share;
+    share.below = b;
+    int u = cs.joints[b].parent;
+    for (; u >= 0 && link_of_clip_[u] < 0; u = cs.joints[u].parent) share.joints.insert(share.joints.begin(), u);
+    share.above = u;
+    if (u < 0 || share.joints.empty()) continue;
+    for (int j : share.joints) ++on_chains[j];
+    shares_.push_back(std::move(share));
+  }
+  const auto turns = [&](int j) {
+    for (int f = 1; f < clip.frames(); ++f)
+      if (std::abs(glm::dot(clip.local.rotation(f, j), clip.local.rotation(0, j))) < 1.0 - 1e-9) return true;
+    return false;
+  };
+  // A twist bone: its child's direction in its parent's axes stays within kInLine over the clip.
+  const auto twist_axis = [&](const Share& share, std::size_t k) {
+    const std::size_t next = k + 1 < share.joints.size() ? std::size_t(share.joints[k + 1]) : std::size_t(share.below);
+    const dvec3 c = cs.joints[next].offset;
+    const int j = share.joints[k];
+    if (!(glm::length(c) > kTiny)) return dvec3(0.0);
+    const dvec3 first = clip.local.rotation(0, j) * c;
+    constexpr double kInLine = 1.0 * 3.14159265358979 / 180.0;
+    for (int f = 1; f < clip.frames(); ++f)
+      if (glm::dot(clip.local.rotation(f, j) * c, first) < std::cos(kInLine) * glm::dot(c, c)) return dvec3(0.0);
+    return glm::normalize(c);
+  };
+  for (Share& share : shares_) {
+    for (std::size_t k = 0; k < share.joints.size(); ++k) share.twist_axis.push_back(twist_axis(share, k));
+    for (int j : share.joints) share.shares.push_back(on_chains[j] == 1 && turns(j));
+    share.sharing = static_cast<int>(std::count(share.shares.begin(), share.shares.end(), true));
+  }
+  shares_.erase(std::remove_if(shares_.begin(), shares_.end(), [](const Share& share) { return share.sharing == 0; }),
+                shares_.end());
+
   // The joint whose position channels carry the hips.
   for (int j = mapping.hips; j >= 0 && clip_mover_ < 0; j = cs.joints[j].parent)
     if (moves(cs.joints[j])) clip_mover_ = j;
@@ -347,6 +387,41 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
   }
 }
 
+// The chain above → u1 … un → below turns by T = Ga⁻¹ Gb; the starting pose's locals give
+// T0 = L1 … Ln Lb. The difference D = T T0⁻¹ (in above's axes) is split into m + 1 equal turns
+// δ = D^(1/(m+1)), one for each of the m joints that share and one for `below`:
+// Gk = Ga δ^c(k) L1 … Lk, c(k) the sharing joints among u1 … uk, i.e. Lk' = Qk⁻¹ δ Qk Lk with
+// Qk = L1 … L(k−1); below's local, set by its link, takes the last δ and whatever a twist bone
+// leaves. Where the model and the starting pose agree (at the keys) the joints keep their
+// rotations.
+void Retarget::share_turn(const Share& share, const dquat& above, const dquat& below, dquat* rotations) const {
+  dquat start = rotations[share.below];
+  for (auto j = share.joints.rbegin(); j != share.joints.rend(); ++j) start = rotations[*j] * start;
+  const dquat turn = glm::normalize(glm::conjugate(above) * below);
+  const dquat d = glm::normalize(turn * glm::conjugate(start));
+  const dquat step = slerp_shorter_arc(dquat(1, 0, 0, 0), d, 1.0 / double(share.sharing + 1));
+  dquat q(1, 0, 0, 0);
+  for (std::size_t k = 0; k < share.joints.size(); ++k) {
+    const int j = share.joints[k];
+    const dquat given = rotations[j];
+    const dvec3& axis = share.twist_axis[k];
+    if (share.shares[k]) {
+      // In the joint's own axes: Lk⁻¹ Qk⁻¹ δ Qk Lk; a twist bone instead turns about its bone by
+      // its share of how much more T twists about that bone than T0 does (a swing-twist split).
+      const dquat frame = q * given;
+      dquat own = glm::conjugate(frame) * step * frame;
+      if (glm::dot(axis, axis) > 0.0) {
+        const dvec3 bone = frame * axis;  // in above's axes
+        const auto twist = [&](const dquat& r) { return 2.0 * std::atan2(glm::dot(dvec3(r.x, r.y, r.z), bone), r.w); };
+        const double more = std::remainder(twist(turn) - twist(start), 2.0 * 3.14159265358979323846);
+        own = glm::angleAxis(more / double(share.sharing + 1), axis);
+      }
+      rotations[j] = glm::normalize(given * own);
+    }
+    q = q * given;
+  }
+}
+
 void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rotations, dvec3* positions) const {
   const Skeleton& cs = clip_skeleton_;
   const Skeleton& ms = model_->skeleton;
@@ -354,6 +429,17 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
   thread_local std::vector<dvec3> mp, p;
   frame_fk(ms, model_r, model_p, mg, mp);
 
+  // A linked clip joint's global rotation: its model part's, through the offset, swung so
+  // that its bone points where the model's does (through the locals below it as they are).
+  const auto turn = [&](int clip_joint) {
+    const Link& l = links_[link_of_clip_[clip_joint]];
+    const dquat r = mg[l.model] * glm::conjugate(l.offset);
+    if (l.clip_next < 0) return r;
+    const dvec3 v = chain_vector(cs, clip_joint, l.clip_next, rotations, positions);
+    return arc(r * v, mp[l.model_next] - mp[l.model]) * r;
+  };
+  thread_local std::vector<std::pair<const Share*, dquat>> below;
+  thread_local std::vector<dquat> given;
   const int J = cs.size();
   g.resize(static_cast<std::size_t>(J));
   p.resize(static_cast<std::size_t>(J));
@@ -366,11 +452,23 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
       g[j] = pg * rotations[j];
       continue;
     }
-    const Link& l = links_[li];
-    g[j] = mg[l.model] * glm::conjugate(l.offset);
-    if (l.clip_next >= 0) {
-      const dvec3 v = chain_vector(cs, j, l.clip_next, rotations, positions);
-      g[j] = arc(g[j] * v, mp[l.model_next] - mp[l.model]) * g[j];
+    g[j] = turn(j);
+    // The joints sharing a turn below this one depend on it, and its swing on them: a few
+    // rounds settle both (a pose the model reproduces exactly is a fixed point).
+    below.clear();
+    given.clear();
+    for (const Share& share : shares_)
+      if (share.above == j) {
+        below.emplace_back(&share, turn(share.below));
+        for (int u : share.joints) given.push_back(rotations[u]);
+      }
+    for (int round = 0; round < 3 && !below.empty(); ++round) {
+      std::size_t k = 0;
+      for (const auto& [share, to] : below) {
+        for (int u : share->joints) rotations[u] = given[k++];
+        share_turn(*share, g[j], to, rotations);
+      }
+      if (round < 2) g[j] = turn(j);
     }
     rotations[j] = glm::normalize(glm::conjugate(pg) * g[j]);
   }

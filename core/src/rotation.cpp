@@ -197,6 +197,11 @@ dquat yaw_quat(double radians) {
   return dquat(std::cos(0.5 * radians), 0.0, std::sin(0.5 * radians), 0.0);
 }
 
+double turn_angle(const dquat& a, const dquat& b) {
+  const dquat q = glm::conjugate(a) * b;
+  return 2.0 * std::atan2(std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z), std::abs(q.w));
+}
+
 // LaFAN1's utils.quat_slerp, preceded by the normalisation of benchmarks.py and followed by
 // its renormalisation.
 dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {

@@ -15,6 +15,7 @@
 #include "silk/kinematics.hpp"
 #include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
+#include "silk/rotation.hpp"
 #include "synthetic_rig.hpp"
 #include "test_support.hpp"
 
@@ -360,4 +361,83 @@ TEST_CASE("a LaFAN1 excerpt of 10 frames: a short gap is filled, no context befo
   nine.local = clip.local.slice(0, 9);
   CHECK_NOTHROW(map_skeleton(nine));
   CHECK_NOTHROW(inbetween(nine, {0, 8}, options));
+}
+
+// The rigs' added joints (a second spine joint, a twist bone halfway along each forearm) take
+// half the turn about their bone of the joint below them. Between the keys they share the turn
+// the model puts there as the rig would have: the rig built from SILK's in-between of the
+// Bandai Namco clip is the answer (met to 1e-4 degrees). Interpolating them instead is 2.5-6.3
+// degrees off.
+TEST_CASE("joints between two mapped ones share the model's turn between them") {
+  for (const Take& take : takes()) {
+    const BodyMapping own = map_skeleton(take.clip);
+    InbetweenOptions reference_options;
+    reference_options.model = &shipped_model();
+    reference_options.mapping = &own;
+    const InbetweenResult reference = inbetween(take.clip, keys_of(take), reference_options);
+    for (const char* kind : {"second-spine", "twist"}) {
+      INFO("rig " << kind << ", " << keys_line(take));
+      const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind(kind));
+      const test::SyntheticRig expected = test::make_synthetic_rig(reference.clip, rig_kind(kind));
+      const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, own), kind, rig.clip);
+      InbetweenOptions options;
+      options.model = &shipped_model();
+      options.mapping = &mapping;
+      const InbetweenResult silk = inbetween(rig.clip, rig_keys(rig, take), options);
+      options.method = InbetweenMethod::Interp;
+      const InbetweenResult interp = inbetween(rig.clip, rig_keys(rig, take), options);
+      double shared = 0.0, interpolated = 0.0;
+      int count = 0;
+      for (int j = 0; j < rig.clip.skeleton.size(); ++j) {
+        const std::string& name = rig.clip.skeleton.joints[j].name;
+        if (name.find("SpineMid") == std::string::npos && name.find("ForeArmTwist") == std::string::npos) continue;
+        for (int f = 0; f < rig.clip.frames(); ++f) {
+          if (!silk.filled[static_cast<std::size_t>(f)]) continue;
+          const dquat& want = expected.clip.local.rotation(f, j);
+          shared += turn_angle(silk.clip.local.rotation(f, j), want) * 180.0 / 3.14159265358979;
+          interpolated += turn_angle(interp.clip.local.rotation(f, j), want) * 180.0 / 3.14159265358979;
+          ++count;
+        }
+      }
+      REQUIRE(count > 20);
+      INFO("shared " << shared / count << " degrees, interpolated " << interpolated / count << " degrees off, mean");
+      CHECK(shared / count < 0.01);
+      CHECK(shared < 0.01 * interpolated);
+    }
+  }
+}
+
+// LaFAN1's Spine1 lies between the joints standing for the model's Spine and Chest and bends
+// with them: the model's turn from Spine to Spine2 beyond the interpolation's, D, is split into
+// two equal turns, one for Spine1 and one for Spine2, and the frames next to the keys move no
+// more than the capture does.
+TEST_CASE("an extra spine joint of a real rig takes an even share of the spine's bend") {
+  const Clip clip = read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
+  const std::vector<int> keys = parse_keys("0-40,70,110", clip.frames());
+  InbetweenOptions options;
+  options.model = &shipped_model();
+  const InbetweenResult silk = inbetween(clip, keys, options);
+  options.method = InbetweenMethod::Interp;
+  const InbetweenResult interp = inbetween(clip, keys, options);
+  const int spine = clip.skeleton.find("Spine"), mid = clip.skeleton.find("Spine1"), chest = clip.skeleton.find("Spine2");
+  REQUIRE(clip.skeleton.joints[mid].parent == spine);
+  REQUIRE(clip.skeleton.joints[chest].parent == mid);
+  const Poses& out = silk.clip.local;
+  const Poses& base = interp.clip.local;
+  double largest = 0.0, bend = 0.0;
+  int count = 0;
+  for (int f = keys[40] + 1; f < keys.back(); ++f) {
+    if (f == keys[41]) continue;
+    const dquat d = out.rotation(f, mid) * out.rotation(f, chest) * glm::conjugate(base.rotation(f, mid) * base.rotation(f, chest));
+    const double own = turn_angle(base.rotation(f, mid), out.rotation(f, mid));
+    CHECK(own == Approx(turn_angle(dquat(1, 0, 0, 0), d) / 2.0).margin(1e-9));
+    largest = std::max(largest, turn_angle(out.rotation(f - 1, mid), out.rotation(f, mid)));
+    bend += own;
+    ++count;
+  }
+  INFO("mean share " << bend / count * 180.0 / 3.14159265358979 << " degrees");
+  CHECK(bend / count > 0.1 * 3.14159265358979 / 180.0);  // the model bends the spine (0.4 degrees): Spine1 follows
+  double capture = 0.0;
+  for (int f = 1; f < clip.frames(); ++f) capture = std::max(capture, turn_angle(clip.local.rotation(f - 1, mid), clip.local.rotation(f, mid)));
+  CHECK(largest < 1.5 * capture);
 }

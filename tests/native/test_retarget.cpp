@@ -18,6 +18,7 @@
 #include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
 #include "silk/retarget.hpp"
+#include "silk/rotation.hpp"
 #include "synthetic_rig.hpp"
 #include "test_support.hpp"
 
@@ -48,12 +49,7 @@ std::shared_ptr<const Retarget> known_retarget(const test::SyntheticRig& rig, co
   return retarget_for(shipped_model(), rig.clip, &mapping);
 }
 
-// The angle of the turn between two rotations (atan2 keeps it exact near zero, where acos
-// of a dot product loses half the digits).
-double angle_degrees(const dquat& a, const dquat& b) {
-  const dquat d = glm::conjugate(glm::normalize(a)) * glm::normalize(b);
-  return 2.0 * std::atan2(glm::length(dvec3(d.x, d.y, d.z)), std::abs(d.w)) * 180.0 / 3.14159265358979;
-}
+double angle_degrees(const dquat& a, const dquat& b) { return turn_angle(a, b) * 180.0 / 3.14159265358979; }
 
 struct Error3 {
   double sum = 0.0, max = 0.0;

@@ -49,8 +49,10 @@ class Retarget {
   void to_model(const dquat* rotations, const dvec3* positions, dquat* model_rotations, dvec3* model_positions) const;
 
   /// One local pose of the model's skeleton back onto the clip's: `rotations`, `positions`
-  /// hold the clip's pose to start from (joints the mapping does not cover keep theirs) and
-  /// receive the result.
+  /// hold the clip's pose to start from and receive the result. Joints the mapping does not
+  /// cover keep their rotation, except those between two that it does (extra spine joints,
+  /// twist bones): they share evenly the turn the model puts between those two beyond the
+  /// starting pose's.
   void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
 
   /// True when the clip's joint follows the model (from_model ignores its input rotation).
@@ -65,6 +67,19 @@ class Retarget {
   const Poses& model_samples() const { return model_samples_; }
 
  private:
+  // Joints the mapping leaves between two linked joints, above → joints → below (extra spine
+  // joints, twist bones); those that turn in the clip and lie on no other chain share.
+  struct Share {
+    int above = -1, below = -1;
+    std::vector<int> joints;    // top to bottom
+    std::vector<bool> shares;   // per joint
+    // Per joint: for a twist bone (its child stays in line in the clip: it only turns about
+    // its bone), that bone's direction in its own axes: it takes the twist of its share only.
+    std::vector<dvec3> twist_axis;
+    int sharing = 0;
+  };
+  void share_turn(const Share& share, const dquat& above, const dquat& below, dquat* rotations) const;
+
   struct Link {
     int model = -1, clip = -1;  // the joint on either side
     int model_next = -1, clip_next = -1;  // the part its bone points to, for the swing (-1: none)
@@ -74,6 +89,7 @@ class Retarget {
   std::shared_ptr<const ModelRig> model_;
   BodyMapping mapping_;
   std::vector<Link> links_;           // in the model's joint order
+  std::vector<Share> shares_;
   std::vector<int> link_of_clip_;     // clip joint -> link index or -1
   std::vector<int> link_of_model_;    // model joint -> link index or -1
   std::vector<dquat> model_rest_local_;  // unmapped model joints: their mean local rotation

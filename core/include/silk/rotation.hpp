@@ -54,6 +54,11 @@ std::string axis_name(const dvec3& v);
 dmat3 yaw_mat(double radians);
 dquat yaw_quat(double radians);
 
+/// The angle of the turn from a to b, in radians within [0, π]: 2 atan2(|v|, |w|) of a⁻¹ b, a
+/// quaternion and its negation being one rotation (exact near zero, where 2 acos |w| loses
+/// half the digits; tolerant of a small drift in norm).
+double turn_angle(const dquat& a, const dquat& b);
+
 /// The official LaFAN1 SLERP: both ends normalised, shorter arc (the end is negated when
 /// the dot product is negative), LERP when 1 − dot < 0.01, result renormalised.
 dquat slerp_shorter_arc(const dquat& a, const dquat& b, double t);
