@@ -14,7 +14,7 @@ Every feature comes from the C++ core through its Python extension `silk_core` (
 <build>/python; --core-path or $SILK_PYTHON_BUILD, default build/release/python). Python only
 moves arrays, trains and writes files. Choices and their reasons: models/train/README.md.
 
-Training, in short (paper §3.2, §4; facts §3.4, §4.6):
+Training, in short (paper §3.2, §4; docs/features.md, docs/benchmarks.md):
   data      Bandai Namco train split minus the validation files (dataset-2, ID ≡ 5 mod 10),
             windows of 42 frames at offset 5 (10 context + up to 30 missing + target + 1).
   batch     64 windows; one transition length L uniform in 5..30 per batch (--long-gaps: 31..45
@@ -108,7 +108,7 @@ def benchmark_split(core, dataset, files, test_split="test-takes"):
 def split_files(core, files, dataset="bandai"):
     """-> (train files, validation files): the benchmark's train split, of which a held-out
     part validates. Bandai Namco: is_validation; LaFAN1: every eighth file of subjects 1-4 in
-    name order (never subject 5, the test actor; facts §4.6 #11)."""
+    name order (never subject 5, the test actor: docs/benchmarks.md, "LaFAN1")."""
     train, _ = benchmark_split(core, dataset, files)
     if dataset == "lafan1":
         train = sorted(train, key=os.path.basename)

@@ -1,5 +1,5 @@
 // Shared by the browser tests and bench/browser_speed.mjs: the static server (scripts/serve.mjs)
-// and Debian's Chromium driven by playwright-core, with the flags of DESIGN.md.
+// and Debian's Chromium driven by playwright-core, with the flags below.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';

@@ -266,7 +266,7 @@ test('setLocal: the same poses change nothing, a changed frame alone is reprinte
   assert.throws(() => clip.setLocal(r.subarray(4)), /two\.bvh: local rotations: expected 24 numbers, found 20/);
 });
 
-// The metrics' formulas evaluated directly (facts §2.2): one norm per frame, NPSS from the
+// The metrics' formulas evaluated directly (docs/benchmarks.md, "Metrics"): one norm per frame, NPSS from the
 // real part of a full complex DFT.
 function referenceL2q(a, b, J) {
   let sum = 0;
