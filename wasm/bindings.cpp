@@ -15,7 +15,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <string>
 #include <utility>
@@ -98,28 +97,10 @@ silk::Poses poses_from(const val& rotations, const val& positions, int frames, i
 
 // ---- clips --------------------------------------------------------------------------------
 
-std::string channel_names(const silk::Joint& joint) {
-  std::string out;
-  for (const silk::Channel& c : joint.channels) {
-    if (!out.empty()) out += ' ';
-    out += "XYZ"[static_cast<int>(c.axis)];
-    out += c.kind == silk::Channel::Kind::Position ? "position" : "rotation";
-  }
-  return out;
-}
-
 bool has_channel(const silk::Joint& joint, silk::Channel::Kind kind) {
   for (const silk::Channel& c : joint.channels)
     if (c.kind == kind) return true;
   return false;
-}
-
-std::string axis_name(const silk::dvec3& v) {
-  for (int k = 0; k < 3; ++k)
-    if (std::abs(std::abs(v[k]) - 1.0) < 1e-9) return std::string(v[k] > 0 ? "+" : "-") + "XYZ"[k];
-  char text[96];
-  std::snprintf(text, sizeof text, "(%.3f, %.3f, %.3f)", v.x, v.y, v.z);
-  return text;
 }
 
 val vector3(const silk::dvec3& v) { return typed_array(std::vector<double>{v.x, v.y, v.z}); }
@@ -184,7 +165,7 @@ class ClipHandle {
   }
   val channels() const {
     val out = val::array();
-    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", channel_names(j));
+    for (const silk::Joint& j : clip_.skeleton.joints) out.call<void>("push", silk::channel_names(j));
     return out;
   }
   val profile() const {
@@ -268,7 +249,7 @@ class ClipHandle {
       val out = val::object();
       out.set("parts", parts);
       out.set("joints", joints);
-      out.set("up", axis_name(m->up));
+      out.set("up", silk::axis_name(m->up));
       out.set("upVector", vector3(m->up));
       out.set("forward", vector3(m->forward));
       out.set("json", silk::mapping_to_json(*m, clip_.skeleton));
@@ -401,7 +382,7 @@ struct ModelHandle {
     out.set("dFF", m.network.d_ff);
     out.set("dIn", m.network.d_in);
     out.set("dOut", m.network.d_out);
-    out.set("training", m.training.dump());
+    out.set("training", m.training);
     return out;
   }
 };
