@@ -14,7 +14,7 @@ target_link_libraries(silk_catch_main PUBLIC Catch2::Catch2)
 add_library(silk_synthetic_rig OBJECT synthetic_rig.cpp)
 target_link_libraries(silk_synthetic_rig PUBLIC silk_core nlohmann_json::nlohmann_json)
 target_compile_options(silk_synthetic_rig PRIVATE -Wall -Wextra -Werror)
-set(SILK_SYNTHETIC_RIG_TESTS test_mapping test_retarget test_inbetween_any_rig)
+set(SILK_SYNTHETIC_RIG_TESTS test_mapping test_retarget test_inbetween_any_rig test_edit)
 
 # One executable per test file: a module's tests build and run on their own.
 file(GLOB SILK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
