@@ -1,5 +1,5 @@
-// Latency of one in-between with the C++ engine: features + network + reconstruction, and the
-// network alone, single thread, at L = 5, 15, 30, 45. Prints one JSON object; the driver
+// Latency of one in-between with the C++ engine: features + network + reconstruction + the
+// default IK (limbs+feet), and the network alone, single thread, at L = 5, 15, 30, 45. Prints one JSON object; the driver
 // bench/engine-speed runs it beside ONNX Runtime and PyTorch and prints the ratios.
 //
 //   engine_speed --model M.safetensors --clip C.bvh [--runs 200]
