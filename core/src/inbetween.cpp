@@ -61,13 +61,6 @@ void take_gap(const Poses& w, const Gap& gap, int context, InbetweenResult& resu
   }
 }
 
-void check_keys(const Clip& clip, const std::vector<int>& keys) {
-  if (!keys.empty() && (keys.front() < 0 || keys.back() >= clip.frames()))
-    throw Error("keys lie outside the clip's " + std::to_string(clip.frames()) + " frames");
-  for (std::size_t i = 1; i < keys.size(); ++i)
-    if (keys[i] <= keys[i - 1]) throw Error("keys must increase");
-}
-
 void check_model_inbetweens(const SilkModel& model, int max_gap) {
   if (model.velocity_mode == VelocityMode::Paper)
     throw Error(model.source + " uses the paper's velocities, which read the first missing frame: it can be "
@@ -76,7 +69,7 @@ void check_model_inbetweens(const SilkModel& model, int max_gap) {
 }
 
 InbetweenResult empty_result(const Clip& clip, const std::vector<int>& keys) {
-  return {clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false), {}};
+  return {clip, find_gaps(keys), std::vector<bool>(static_cast<std::size_t>(clip.frames()), false), {}, {}};
 }
 
 // The clip's local pose at a fractional frame (clamped to the clip): slerp of every joint's
@@ -98,7 +91,7 @@ void sample_pose(const Poses& local, double frame, dquat* r, dvec3* p) {
 }
 
 // Model frames per clip frame.
-double model_rate(const Clip& clip) { return clip.frame_time * 30.0; }
+double model_rate(const Clip& clip) { return clip.frame_time * kModelFps; }
 
 }  // namespace
 
@@ -141,6 +134,17 @@ std::vector<int> parse_keys(const std::string& text, int frames) {
   return keys;
 }
 
+void check_keys(const std::vector<int>& keys, int frames) {
+  if (!keys.empty() && (keys.front() < 0 || keys.back() >= frames))
+    throw Error("keys lie outside the clip's " + std::to_string(frames) + " frames");
+  for (std::size_t i = 1; i < keys.size(); ++i)
+    if (keys[i] <= keys[i - 1]) throw Error("keys must increase");
+}
+
+int model_gap_length(const Gap& gap, double frame_time) {
+  return static_cast<int>(std::max(0L, std::lround((gap.target - gap.start_key) * (frame_time * kModelFps)) - 1));
+}
+
 std::vector<Gap> find_gaps(const std::vector<int>& keys) {
   std::vector<Gap> gaps;
   for (std::size_t i = 1; i < keys.size(); ++i)
@@ -174,7 +178,8 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys)
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys, const BodyMapping* mapping,
                                  std::shared_ptr<const Retarget> retarget) {
   if (options_.method == InbetweenMethod::Silk) {
-    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, mapping, std::move(retarget));
+    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, mapping, std::move(retarget),
+                         options_.skip_long_gaps);
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -184,7 +189,7 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys,
     return steps.take_result();
   }
 
-  check_keys(clip, keys);
+  check_keys(keys, clip.frames());
   InbetweenResult result = empty_result(clip, keys);
   SkeletonProfile profile;
   try {
@@ -192,7 +197,7 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys,
   } catch (const Error&) {
     profile.hip = 0;  // no legs found: the baselines only need the joint that carries the motion
   }
-  const int context = 10;
+  const int context = WindowShape{}.context;  // the model's, without a model
   for (const Gap& gap : result.gaps) {
     const WindowShape shape{context, gap.length()};
     Poses w = gap_window(result.clip.local, clip.local, gap, context);
@@ -257,10 +262,11 @@ std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip&
 }
 
 InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
-                               IkMode ik, const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget)
+                               IkMode ik, const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget,
+                               bool skip_long_gaps)
     : model_(model), input_(clip), retarget_(std::move(retarget)), ik_(ik) {
   check_model_inbetweens(model, max_gap);
-  check_keys(clip, keys);
+  check_keys(keys, clip.frames());
   profile_ = model.profile();
   result_ = empty_result(clip, keys);
   const double rate = model_rate(clip);
@@ -305,9 +311,13 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
       rig_ = ik_rig(clip.skeleton, map_skeleton(known.skeleton, global), global);
     }
   }
+  std::vector<Gap> gaps;
   for (const Gap& g : result_.gaps) {
-    const long model_gap = std::max(0L, std::lround((g.target - g.start_key) * rate) - 1);
-    if (model_gap > max_gap) {
+    if (model_gap_length(g, clip.frame_time) <= max_gap) {
+      gaps.push_back(g);
+    } else if (skip_long_gaps) {
+      result_.skipped.push_back(g);  // its frames stay the clip's
+    } else {
       char limit[200];
       std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %ld frames of this clip; it was trained on up to 30)",
                     max_gap, max_gap / 30.0, std::lround(max_gap / rate));
@@ -315,6 +325,7 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
                   std::to_string(g.length()) + " frames; " + limit + ": add a key inside it");
     }
   }
+  result_.gaps = std::move(gaps);
   prepare();
 }
 
@@ -338,7 +349,7 @@ void InbetweenSteps::prepare() {
   // The window on the model's time: key a and key b on model frames C − 1 and C + M.
   const int C = model_.context;
   const double span = gap.target - gap.start_key;
-  missing_ = static_cast<int>(std::max(0L, std::lround(span * model_rate(input_)) - 1));
+  missing_ = model_gap_length(gap, input_.frame_time);
   step_ = span / (missing_ + 1);
   const WindowShape shape{C, missing_};
   const Skeleton& ms = retarget_->model().skeleton;

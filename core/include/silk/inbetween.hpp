@@ -51,6 +51,18 @@ struct Gap {
   int length() const { return target - start_key - 1; }
 };
 
+/// The frame rate the model works at: clips of other rates are resampled to it.
+constexpr double kModelFps = 30.0;
+/// The longest gap SILK fills unless told otherwise, in model frames (4 s).
+constexpr int kDefaultMaxGap = 120;
+
+/// The gap's length on the model's time, for a clip of `frame_time` seconds per frame: keys a
+/// and b are round((b − a) · 30 · frame_time) model frames apart. The limit on gaps is in these.
+int model_gap_length(const Gap& gap, double frame_time);
+
+/// Throws silk::Error unless the keys are increasing frames of a clip of `frames` frames.
+void check_keys(const std::vector<int>& keys, int frames);
+
 /// The gaps between consecutive keys (keys sorted, unique).
 std::vector<Gap> find_gaps(const std::vector<int>& keys);
 
@@ -60,7 +72,10 @@ struct InbetweenOptions {
   // The longest gap SILK fills. Its relative positional encoding is a function of the offset,
   // so it runs past the 30 frames it was trained on; the paper evaluates 45. Beyond this the
   // user is told to add a key.
-  int max_gap = 120;
+  int max_gap = kDefaultMaxGap;
+  // Leave a gap longer than max_gap as it is (InbetweenResult::skipped) instead of refusing
+  // the keys: the page fills what it can while it says which gaps it left.
+  bool skip_long_gaps = false;
   int threads = 1;  // for the network's matrix products
   // IK after the network (ik.hpp), for Silk only: off, limbs (each limb's end toward the
   // network's predicted position) or limbs+feet (and feet locked during contacts).
@@ -76,11 +91,12 @@ struct InbetweenOptions {
 
 struct InbetweenResult {
   Clip clip;
-  std::vector<Gap> gaps;
+  std::vector<Gap> gaps;  // the gaps filled
   std::vector<bool> filled;  // per frame: true where the clip was in-betweened
   // How the clip reached the model: empty when it is the model's skeleton at 30 fps, else one
   // line ("retargeted onto the model's skeleton (scale 0.93), 120 fps resampled to 30").
   std::string retargeting;
+  std::vector<Gap> skipped;  // gaps longer than max_gap, left as they are (skip_long_gaps)
 };
 
 /// True when SILK runs on the clip without retargeting: the model's skeleton (its joint names
@@ -105,7 +121,7 @@ class Inbetweener {
 
   /// Fills every gap between the keys. Throws silk::Error when the keys are not increasing
   /// frames of the clip, the clip's skeleton is not the model's, or a gap is longer than
-  /// options.max_gap.
+  /// options.max_gap (unless options.skip_long_gaps).
   InbetweenResult run(const Clip& clip, const std::vector<int>& keys);
   /// The same with this run's mapping and retargeting in place of the options' (each null:
   /// found from the clip, as there): one engine serves clips of many rigs, each with its
@@ -131,8 +147,9 @@ class InbetweenSteps {
  public:
   /// Throws silk::Error as Inbetweener's constructor and run() do for the Silk method.
   InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
-                 int max_gap = InbetweenOptions{}.max_gap, IkMode ik = kDefaultIkMode,
-                 const BodyMapping* mapping = nullptr, std::shared_ptr<const Retarget> retarget = nullptr);
+                 int max_gap = kDefaultMaxGap, IkMode ik = kDefaultIkMode,
+                 const BodyMapping* mapping = nullptr, std::shared_ptr<const Retarget> retarget = nullptr,
+                 bool skip_long_gaps = false);
   ~InbetweenSteps();
 
   bool done() const { return next_ >= result_.gaps.size(); }
