@@ -164,6 +164,12 @@ SilkModel parse_model_file(std::string_view bytes, const std::string& source_nam
   for (const auto* stds : {&m.stats.input_std, &m.stats.output_std})
     for (double v : *stds)
       if (!(v > 0)) r.fail("the normalisation holds a standard deviation that is not positive");
+  if (c.contains("retarget")) {
+    const nlohmann::json& poses = r.field(r.field(c, "", "retarget"), "retarget.", "reference_poses");
+    if (!poses.is_array()) r.fail("retarget.reference_poses must be a list of poses");
+    for (std::size_t k = 0; k < poses.size(); ++k)
+      m.reference_poses.push_back(r.numbers_of(poses[k], "retarget.reference_poses[" + std::to_string(k) + "]", out));
+  }
   if (c.contains("training")) m.training = c["training"].dump();
 
   // The tensors are checked against the sizes by building the network once.

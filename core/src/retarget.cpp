@@ -37,6 +37,9 @@ struct Role {
   int next = -1;  // the part the bone points to (the swing), -1 for none
   int from2 = -1, to2 = -1;  // when set: the secondary runs from2 → to2 instead
   int rigid_from = -1, rigid_to = -1;  // a rigid child's bone, the secondary when rigs agree
+  // When set: the secondary is the hinge of the chain hinge[0] → hinge[1] → hinge[2] (the
+  // normal of its bend, weighted by how far it bends), fixed in the bones of an elbow.
+  int hinge[3] = {-1, -1, -1};
 };
 
 struct Roles {
@@ -76,6 +79,7 @@ Roles roles_of(const BodyMapping& m) {
     L[1] = {l.upper_arm, l.upper_arm, l.forearm, false, l.forearm};
     L[2] = {l.forearm, l.forearm, l.hand, false, l.hand};
     L[3] = {l.hand, l.forearm, l.hand, false, -1};
+    for (int k = 1; k <= 3; ++k) L[k].hinge[0] = l.upper_arm, L[k].hinge[1] = l.forearm, L[k].hinge[2] = l.hand;
     L[4] = {l.thigh, l.thigh, l.shin, false, l.shin};
     L[5] = {l.shin, l.shin, l.foot, false, l.foot};
     L[6] = l.toe >= 0 ? Role{l.foot, l.foot, l.toe, true, l.toe} : Role{l.foot, l.shin, l.foot, true, -1};
@@ -96,8 +100,15 @@ dmat3 anatomical_frame(const Role& role, const BodyMapping& m, const Poses& g) {
     lat -= glm::dot(lat, m.up) * m.up;
     if (!(glm::length(lat) > kTiny)) continue;
     lat = glm::normalize(lat);
-    if (role.from2 >= 0) s += inv * (g.position(f, role.to2) - g.position(f, role.from2));
-    else s += inv * (role.lateral ? lat : glm::cross(lat, m.up));  // forward = left × up
+    if (role.hinge[0] >= 0) {
+      const dvec3 a = g.position(f, role.hinge[0]), b = g.position(f, role.hinge[1]), c = g.position(f, role.hinge[2]);
+      const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+      if (l1 > kTiny && l2 > kTiny) s += inv * (glm::cross(b - a, c - b) / (l1 * l2));
+    } else if (role.from2 >= 0) {
+      s += inv * (g.position(f, role.to2) - g.position(f, role.from2));
+    } else {
+      s += inv * (role.lateral ? lat : glm::cross(lat, m.up));  // forward = left × up
+    }
   }
   if (!(glm::length(p) > kTiny)) p = dvec3(1, 0, 0);
   p = glm::normalize(p);
@@ -171,18 +182,23 @@ ModelRig model_rig(const SilkModel& model) {
     for (Axis a : {Axis::Z, Axis::Y, Axis::X}) joint.channels.push_back({Channel::Kind::Rotation, a});
     rig.skeleton.joints.push_back(joint);
   }
-  // The mean pose: the static block's mean root-space positions and 6D rotations.
-  const std::vector<double>& mean = model.stats.output_mean;
-  if (mean.size() != static_cast<std::size_t>(9 * J + 4)) throw Error(model.source + ": its statistics do not fit its skeleton");
-  rig.mean = Poses(1, J);
-  for (int j = 0; j < J; ++j) {
-    const double* p = mean.data() + 4 + 3 * j;
-    rig.mean.position(0, j) = dvec3(p[0], p[1], p[2]);
-    rig.mean.rotation(0, j) = mat_to_quat(mat_from_6d(mean.data() + 4 + 3 * J + 6 * j));
+  // Its reference poses (or, in older files, the mean pose of its statistics): static
+  // feature rows, root-space positions and 6D rotations per joint.
+  const std::vector<std::vector<double>> mean_only = {model.stats.output_mean};
+  const std::vector<std::vector<double>>& rows = model.reference_poses.empty() ? mean_only : model.reference_poses;
+  rig.poses = Poses(static_cast<int>(rows.size()), J);
+  for (int f = 0; f < rig.poses.frames; ++f) {
+    const std::vector<double>& row = rows[static_cast<std::size_t>(f)];
+    if (row.size() != static_cast<std::size_t>(9 * J + 4)) throw Error(model.source + ": its statistics do not fit its skeleton");
+    for (int j = 0; j < J; ++j) {
+      const double* p = row.data() + 4 + 3 * j;
+      rig.poses.position(f, j) = dvec3(p[0], p[1], p[2]);
+      rig.poses.rotation(f, j) = mat_to_quat(mat_from_6d(row.data() + 4 + 3 * J + 6 * j));
+    }
   }
   rig.ankle_ground = builtin_ankle_height(model.profile_name);
   try {
-    rig.mapping = map_skeleton(rig.skeleton, rig.mean);
+    rig.mapping = map_skeleton(rig.skeleton, rig.poses);
   } catch (const Error& e) {
     throw Error(model.source + ": its skeleton is not one the retargeting can map (" + e.what() + ")");
   }
@@ -204,7 +220,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   double clip_leg = 0.0;
   for (int f = 0; f < g.frames; ++f) clip_leg += leg_length(mapping, g, f);
   clip_leg /= double(std::max(1, g.frames));
-  // The model's bones are its offsets (its mean pose averages positions, which shortens a
+  // The model's bones are its offsets (a mean pose averages positions, which shortens a
   // bending leg); the clip's are measured in its poses (position channels may carry them).
   const Poses model_rest = forward_kinematics(ms, [&] {
     Poses rest(1, ms.size());
@@ -251,7 +267,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
     Link link;
     link.model = m.joint;
     link.clip = c.joint;
-    const dmat3 am = anatomical_frame(m, model.mapping, model.mean), ac = anatomical_frame(c, up_mapping, g);
+    const dmat3 am = anatomical_frame(m, model.mapping, model.poses), ac = anatomical_frame(c, up_mapping, g);
     link.offset = glm::normalize(mat_to_quat(ac * glm::transpose(am)));
     // The torso's direction averages over the clip's motion; a rigid child's bone (the first
     // spine joint, the neck) is exact, but means the same only on rigs of one build. Take the
@@ -262,7 +278,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
       Role mr2 = m, cr2 = c;
       mr2.from2 = m.rigid_from, mr2.to2 = m.rigid_to, cr2.from2 = c.rigid_from, cr2.to2 = c.rigid_to;
       const dquat rigid = glm::normalize(
-          mat_to_quat(anatomical_frame(cr2, up_mapping, g) * glm::transpose(anatomical_frame(mr2, model.mapping, model.mean))));
+          mat_to_quat(anatomical_frame(cr2, up_mapping, g) * glm::transpose(anatomical_frame(mr2, model.mapping, model.poses))));
       constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
       if (2.0 * std::acos(std::min(1.0, std::abs(glm::dot(rigid, link.offset)))) < kSameRig) link.offset = rigid;
     }
@@ -283,7 +299,13 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   model_rest_local_.assign(ms.joints.size(), dquat(1, 0, 0, 0));
   for (int j = 0; j < ms.size(); ++j) {
     const int p = ms.joints[j].parent;
-    if (p >= 0) model_rest_local_[j] = glm::normalize(glm::conjugate(model.mean.rotation(0, p)) * model.mean.rotation(0, j));
+    if (p < 0) continue;
+    dquat sum(0, 0, 0, 0);  // the mean of the local rotations over the poses, signs aligned
+    for (int f = 0; f < model.poses.frames; ++f) {
+      const dquat q = glm::conjugate(model.poses.rotation(f, p)) * model.poses.rotation(f, j);
+      sum += glm::dot(q, sum) < 0.0 ? -q : q;
+    }
+    model_rest_local_[j] = glm::normalize(sum);
   }
   // The chains of unmapped joints between two linked ones. A joint that never turns in the
   // clip (CMU's LHipJoint) is a fixed part of the rig, and one on several chains belongs to

@@ -53,7 +53,8 @@ def stats_config(stats_dict):
             for k in ("input_mean", "input_std", "output_mean", "output_std")}
 
 
-def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10, output="absolute"):
+def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, context=10, output="absolute",
+                 reference_poses=None):
     joints = len(skeleton["joints"])
     # The statistics come from the core's features of this skeleton, so their sizes are the
     # core's input and output sizes; the network must have the same.
@@ -66,7 +67,16 @@ def model_config(cfg, preset, mode, skeleton, stats, training, min_std=1e-3, con
             "features": {"layout": FEATURE_LAYOUT, "layout_version": FEATURE_LAYOUT_VERSION,
                          "velocity_mode": mode, "output_mode": output, "context": context, "joints": joints,
                          "input_size": cfg.d_in, "output_size": cfg.d_out, "min_std": min_std},
-            "skeleton": skeleton, "normalisation": stats_config(stats), "training": training}
+            "skeleton": skeleton, "normalisation": stats_config(stats), "training": training,
+            **({} if reference_poses is None else {"retarget": retarget_config(reference_poses)})}
+
+
+def retarget_config(poses):
+    """Poses of the training motion (rows of static features) the core's retargeting measures
+    the model's skeleton on; float32 digits are all they hold."""
+    rows = np.asarray(poses, dtype=np.float64)
+    return {"reference_poses": [[float(f"{v:.7g}") for v in row] for row in rows],
+            "source": f"{len(rows)} frames of the training windows, evenly spaced"}
 
 
 def save_model(path, model, config):

@@ -139,6 +139,16 @@ def batch_plan(seed, step, windows, batch, long_gaps=0.0):
     return order[k * batch:(k + 1) * batch], L, epoch
 
 
+REFERENCE_POSES = 64
+
+
+def reference_poses(statics):
+    """The model file's reference poses (the retargeting measures its skeleton on them): the last
+    context frame of REFERENCE_POSES training windows evenly spread over all of them."""
+    picks = np.linspace(0, len(statics) - 1, min(REFERENCE_POSES, len(statics))).round().astype(int)
+    return np.asarray(statics[picks, CONTEXT - 1], dtype=np.float32)
+
+
 def epoch_pool(names, window_file, dataset1_repeat):
     """Every window once, Bandai Namco dataset-1 windows `dataset1_repeat` times. Dataset 1
     holds the styles and the varied contents (kicks, punches, dances) but only 7% of the
@@ -335,6 +345,7 @@ def train(args):
         f"{cfg.n_head} heads, d_model {cfg.d_model}, d_ff {cfg.d_ff}; {world} process(es) on {device}")
 
     skeleton = export.skeleton_config(data.profile, data.names, data.parents, data.offsets)
+    reference = reference_poses(statics)
     bench = None
     if lead and val_files and args.val_every:
         t0 = time.time()
@@ -355,7 +366,7 @@ def train(args):
                         optimizer=optimiser.state_dict(), scheduler=scheduler.state_dict(), rng=rng_states(),
                         data={"seed": args.seed, "files": names, "windows": windows, "offset": args.offset,
                               "window": window, "batch": args.batch, "next_step": step_done},
-                        stats=stats.to_dict(), best=best, skeleton=skeleton,
+                        stats=stats.to_dict(), best=best, skeleton=skeleton, reference_poses=reference,
                         elapsed=time.time() - run_start)
 
     per_rank = args.batch // world
@@ -472,7 +483,7 @@ def export_checkpoint(path, out, onnx=None):
     if a.get("long_gaps", 0) > 0:
         training["long_transition"] = {"share": a["long_gaps"], "range": list(LONG_TRANSITIONS)}
     config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training,
-                                 output=a.get("output", "absolute"))
+                                 output=a.get("output", "absolute"), reference_poses=ckpt.get("reference_poses"))
     export.save_model(out, model, config)
     if onnx:
         export.export_onnx(model, onnx)
@@ -503,9 +514,19 @@ def cmd_average(args):
 
 def cmd_export(args):
     if args.source.endswith(".safetensors"):
-        model, _ = export.load_model(args.source)
-        if args.out:
-            sys.exit("silk_train: the source is a model file already; give --onnx only")
+        model, config = export.load_model(args.source)
+        if args.out and not args.data:
+            sys.exit("silk_train: the source is a model file already; give --onnx, or --data to add reference poses")
+        if args.data:  # the same network, with reference poses from the training files
+            if not args.out or os.path.abspath(args.out) == os.path.abspath(args.source):
+                sys.exit("silk_train: --data writes a new model file: give --out, another path than the source")
+            core = import_core(args.core_path)
+            train_files, _ = split_files(core, bvh_files(args.data), args.dataset)
+            data = core.TrainingSet(train_files, window=window_frames(0.0), offset=config["training"].get("offset", 5),
+                                    context=CONTEXT)
+            config["retarget"] = export.retarget_config(reference_poses(data.statics))
+            export.save_model(args.out, model, config)
+            log(f"wrote {args.out}: {len(config['retarget']['reference_poses'])} reference poses from {len(train_files)} files")
     else:
         if not args.out:
             sys.exit("silk_train: export needs --out FILE.safetensors")
@@ -591,6 +612,9 @@ def main(argv=None):
     e.add_argument("source", help="a checkpoint (.pt) or a model file (.safetensors)")
     e.add_argument("--out", help="the .safetensors model file to write (from a checkpoint)")
     e.add_argument("--onnx", help="also write this ONNX file (opset 14, dynamic batch and sequence)")
+    e.add_argument("--data", help="with a model file as the source: write it to --out with reference poses "
+                                  "from this folder's training files")
+    e.add_argument("--dataset", choices=["bandai", "lafan1"], default="bandai", help="how --data splits")
 
     v = sub.add_parser("eval", help="the benchmark table of `silk benchmark bandai` with the model's row")
     v.add_argument("--model", required=True)

@@ -125,6 +125,17 @@ TEST_CASE("every kind of broken model file is refused with a sentence naming the
       {"hip out of range", with_config([](json& c) { c["skeleton"]["hip"] = 40; }), "skeleton.hip"},
       {"short statistics", with_config([](json& c) { c["normalisation"]["input_std"].erase(0); }), "normalisation.input_std"},
       {"zero std", with_config([](json& c) { c["normalisation"]["output_std"][5] = 0.0; }), "not positive"},
+      {"reference poses", with_config([](json& c) { c["retarget"]["reference_poses"] = {c["normalisation"]["output_mean"]}; }), nullptr},
+      {"short reference pose", with_config([](json& c) {
+         json row = c["normalisation"]["output_mean"];
+         row.erase(0);
+         c["retarget"]["reference_poses"] = {c["normalisation"]["output_mean"], row};
+       }), "'retarget.reference_poses[1]' in the model config must be a list of 202 numbers"},
+      {"reference poses not a list", with_config([](json& c) { c["retarget"]["reference_poses"] = 3; }), "retarget.reference_poses must be a list"},
+      {"NaN in a reference pose", with_config([](json& c) {
+         c["retarget"]["reference_poses"] = {c["normalisation"]["output_mean"]};
+         c["retarget"]["reference_poses"][0][7] = "x";
+       }), "element 7 in the model config is not a finite number"},
       {"missing tensor", with_tensors([](silk::TensorMap& t) { t.erase("blocks.0.ff1.bias"); }), "blocks.0.ff1.bias"},
       {"wrong shape", with_tensors([](silk::TensorMap& t) { t["head.bias"].shape = {101, 2}; }), "head.bias"},
       {"NaN weight", with_tensors([&](silk::TensorMap& t) { t["inp.weight"].values[17] = nan; }), "not finite at element 17"},

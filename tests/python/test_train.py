@@ -320,6 +320,24 @@ def test_a_stage_starts_from_a_model_file(tmp_path):
     assert r.returncode != 0 and "is a model file" in r.stderr
 
 
+def test_model_files_hold_reference_poses_of_the_training_motion(tmp_path):
+    train(tmp_path / "run", "--steps", "4")
+    model, config = export.load_model(tmp_path / "run" / "model.safetensors")
+    poses = np.asarray(config["retarget"]["reference_poses"])
+    joints = len(config["skeleton"]["joints"])
+    assert poses.shape == (silk_train.REFERENCE_POSES, core().static_size(joints))
+    assert np.all(np.isfinite(poses)) and np.unique(poses, axis=0).shape[0] > 1  # real, varied frames
+    # A file without them (written before them) gets the same poses from its training files.
+    del config["retarget"]
+    export.save_model(tmp_path / "old.safetensors", model, config)
+    run(TRAINER, "export", tmp_path / "old.safetensors", "--out", tmp_path / "new.safetensors", "--data", SAMPLES)
+    _, renewed = export.load_model(tmp_path / "new.safetensors")
+    assert np.allclose(np.asarray(renewed["retarget"]["reference_poses"]), poses, rtol=1e-6, atol=1e-6)
+    r = subprocess.run([PYTHON, TRAINER, "export", tmp_path / "old.safetensors", "--out", tmp_path / "old.safetensors",
+                        "--data", SAMPLES], env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "another path than the source" in r.stderr  # never over the given file
+
+
 def test_average_is_the_mean_of_the_networks(tmp_path):
     a, other = tmp_path / "a", tmp_path / "other"
     train(a, "--steps", "16", "--snapshot-every", "8")

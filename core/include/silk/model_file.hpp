@@ -32,6 +32,10 @@ struct SilkModel {
   std::vector<int> parents;
   std::vector<dvec3> offsets;
   FeatureStats stats;
+  // Poses of its training motion, each a row of static features (9J + 4: root-space positions
+  // and rotations), that the retargeting measures the model's skeleton on (retarget.hpp);
+  // empty in files written before them: the statistics' mean pose stands in.
+  std::vector<std::vector<double>> reference_poses;
   std::string training = "null";  // the config's free-form "training" record as JSON text
   TensorMap tensors;
 
@@ -43,8 +47,8 @@ struct SilkModel {
 /// (safetensors.hpp), the config's presence and JSON, the format and version, the feature
 /// layout and its version, the velocity and output modes, the sizes (d_in = 18J + 8,
 /// d_out = 9J + 4, d_model a multiple of the heads), the skeleton (parents before children,
-/// hip in range, a forward axis), the statistics (sizes, finite, std > 0), and every tensor's
-/// shape. Each failure is one sentence that starts with `source_name`.
+/// hip in range, a forward axis), the statistics (sizes, finite, std > 0), the reference poses
+/// (rows of 9J + 4 finite numbers), and every tensor's shape. Each failure is one sentence that starts with `source_name`.
 SilkModel parse_model_file(std::string_view bytes, const std::string& source_name);
 SilkModel read_model_file(const std::string& path);
 

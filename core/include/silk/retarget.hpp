@@ -7,8 +7,12 @@
 //   P  the direction of its bone (toward the next part: thigh → shin, chest → head, ...; an
 //      end joint, hand or toe, continues its parent's bone), averaged over the clip;
 //   S  the body's forward (for feet and toes, which point forward: its left), as the joint
-//      sees it on average over the clip, made perpendicular to P.
-// The model's frames come from its mean pose (the mean of its training features). A joint of
+//      sees it on average over the clip, made perpendicular to P; for the upper arm, forearm
+//      and hand the elbow's hinge instead (upper arm × forearm, weighted by the bend), which
+//      the bones of an elbow fix whatever the arm does, where the forward an arm sees turns
+//      with every swing (22-50 degrees apart between a walk and a run).
+// The model's frames come from poses of its training motion that its file holds (older files:
+// its mean pose, the mean of its training features). A joint of
 // the clip and its part in the model then differ by the constant O_j = A_clip A_modelᵀ, and
 //   model   G_m = W G_j O_j          clip   G_j = Wᵀ G_m O_jᵀ
 // with W the turn of the clip's up axis onto +Y. A limb joint is then swung (the shortest
@@ -28,11 +32,11 @@ namespace silk {
 
 struct SilkModel;
 
-/// The model's side: its skeleton (joints, parents, offsets), mapping and mean pose.
+/// The model's side: its skeleton (joints, parents, offsets), mapping and reference poses.
 struct ModelRig {
   Skeleton skeleton;
   BodyMapping mapping;
-  Poses mean;  // one global pose, in root space, from the model's feature means
+  Poses poses;  // global poses in root space: the model file's reference poses, else its mean pose
   double ankle_ground = 0.0;  // the standing height of its ankles (builtin_ankle_height), 0 if unknown
 };
 /// Throws silk::Error when the model's skeleton is not a humanoid the mapping finds.
