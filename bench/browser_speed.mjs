@@ -17,7 +17,8 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 
-import { createSilk } from '../web/silk.js';
+import { createSilk } from '../web/node.js';
+import { ortBackend } from '../web/ort.js';
 import { open, openApp } from '../tests/browser/browser.mjs';
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
@@ -54,7 +55,7 @@ async function measure({ createSilk, BVHLoader, modelBytes, onnxBytes, clipText,
     return [...header, ...lines.slice(at + 1, at + 1 + count), ''].join('\n');
   };
   const wasm = await createSilk(modelBytes ? { modelBytes } : {});
-  const ort = await createSilk({ ...(modelBytes ? { modelBytes, onnxBytes } : {}), backend: 'ort' });
+  const ort = await createSilk({ ...(modelBytes ? { modelBytes, onnxBytes } : {}), backend: ortBackend });
   const out = { wasm_ms: {}, ort_ms: {}, parse: {} };
   for (const L of lengths) {
     const clip = wasm.parseBvh(firstFrames(clipText, 10 + L + 2), 'window.bvh');

@@ -16,7 +16,8 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import * as ort from 'onnxruntime-web';
 
-import { createSilk } from '../web/silk.js';
+import { createSilk } from '../web/node.js';
+import { ortBackend } from '../web/ort.js';
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
 const shipped = path.join(root, 'models/silk-small-bandai');
@@ -49,7 +50,7 @@ function firstFrames(text, count) {
 
 const modelBytes = fs.readFileSync(`${model}.safetensors`), onnxBytes = fs.readFileSync(`${model}.onnx`);
 const wasm = await createSilk({ modelBytes });
-const withOrt = await createSilk({ modelBytes, onnxBytes, backend: 'ort' });
+const withOrt = await createSilk({ modelBytes, onnxBytes, backend: ortBackend });
 ort.env.wasm.numThreads = 1;
 const session = await ort.InferenceSession.create(onnxBytes, { executionProviders: ['wasm'] });
 const text = fs.readFileSync(clipFile, 'utf8');

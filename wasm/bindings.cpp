@@ -27,6 +27,7 @@
 #include "silk/mapping.hpp"
 #include "silk/metrics.hpp"
 #include "silk/model_file.hpp"
+#include "silk/plan.hpp"
 #include "silk/profile.hpp"
 #include "silk/retarget.hpp"
 
@@ -395,15 +396,21 @@ val parse_model(const std::string& bytes, const std::string& name) {
 
 std::vector<int> keys_from(const val& keys) { return emscripten::convertJSArrayToNumberVector<int>(keys); }
 
-/// {clip, filled: Uint8Array (per frame, 1 where in-betweened), gaps: Int32Array (start key,
-/// target) pairs, ms: the core's time}.
+/// Gaps as an Int32Array of (start key, target) pairs.
+val gap_pairs(const std::vector<silk::Gap>& gaps) {
+  std::vector<int> pairs;
+  for (const silk::Gap& g : gaps) pairs.insert(pairs.end(), {g.start_key, g.target});
+  return typed_array(pairs);
+}
+
+/// {clip, filled: Uint8Array (per frame, 1 where in-betweened), gaps and skipped (gaps left as
+/// they are): Int32Array (start key, target) pairs, ms: the core's time}.
 val result_object(const ClipHandle& input, silk::InbetweenResult&& r, double ms) {
   std::vector<std::uint8_t> filled(r.filled.begin(), r.filled.end());
-  std::vector<int> gaps;
-  for (const silk::Gap& g : r.gaps) gaps.insert(gaps.end(), {g.start_key, g.target});
   val out = val::object();
   out.set("filled", typed_array(filled));
-  out.set("gaps", typed_array(gaps));
+  out.set("gaps", gap_pairs(r.gaps));
+  out.set("skipped", gap_pairs(r.skipped));
   out.set("ms", ms);
   out.set("retargeting", r.retargeting);
   out.set("clip", val(input.derived(std::move(r.clip), r.filled)));
@@ -443,11 +450,12 @@ class EngineHandle {
 };
 
 /// `model` may be null for interp and zero. `ik`: "off", "limbs" or "limbs+feet" (silk only).
-val create_engine(const val& model, const std::string& method, int max_gap, const std::string& ik) {
+val create_engine(const val& model, const std::string& method, int max_gap, const std::string& ik, bool skip_long_gaps) {
   return guarded([&] {
     silk::InbetweenOptions options;
     options.method = silk::parse_inbetween_method(method);
     options.max_gap = max_gap;
+    options.skip_long_gaps = skip_long_gaps;
     options.ik = silk::parse_ik_mode(ik);
     std::shared_ptr<const silk::SilkModel> m;
     if (!model.isNull() && !model.isUndefined()) m = model.as<const ModelHandle&>().model;
@@ -459,9 +467,9 @@ val create_engine(const val& model, const std::string& method, int max_gap, cons
 class StepsHandle {
  public:
   StepsHandle(std::shared_ptr<const silk::SilkModel> model, const ClipHandle& clip, const std::vector<int>& keys,
-              int max_gap, silk::IkMode ik, std::shared_ptr<const silk::Retarget> retarget)
+              int max_gap, silk::IkMode ik, std::shared_ptr<const silk::Retarget> retarget, bool skip_long_gaps)
       : model_(std::move(model)), input_(std::make_shared<const ClipHandle>(clip)),
-        steps_(*model_, input_->clip(), keys, max_gap, ik, nullptr, std::move(retarget)),
+        steps_(*model_, input_->clip(), keys, max_gap, ik, nullptr, std::move(retarget), skip_long_gaps),
         started_(std::chrono::steady_clock::now()) {}
 
   bool done() const { return steps_.done(); }
@@ -492,17 +500,92 @@ class StepsHandle {
 };
 
 /// `mapping_json`: the run's own mapping (empty: the clip's); its errors name `mapping_source`.
-val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, const std::string& ik,
-                 const std::string& mapping_json, const std::string& mapping_source) {
+val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, bool skip_long_gaps,
+                 const std::string& ik, const std::string& mapping_json, const std::string& mapping_source) {
   return guarded([&] {
     const silk::IkMode mode = silk::parse_ik_mode(ik);
     const std::vector<int> list = keys_from(keys);
-    return val(StepsHandle(model.model, clip, list, max_gap, mode, clip.retarget(model.model, mapping_json, mapping_source)));
+    return val(StepsHandle(model.model, clip, list, max_gap, mode, clip.retarget(model.model, mapping_json, mapping_source),
+                           skip_long_gaps));
+  });
+}
+
+/// The core's own defaults, which the package reads instead of restating them: the model's
+/// frame rate, the context of a model-less run and the longest gap SILK fills.
+val defaults() {
+  val out = val::object();
+  out.set("modelFps", silk::kModelFps);
+  out.set("context", silk::WindowShape{}.context);
+  out.set("maxGap", silk::kDefaultMaxGap);
+  return out;
+}
+
+val limits_object(const silk::ClipLimits& limits) {
+  val out = val::object();
+  out.set("fps", limits.fps);
+  out.set("context", limits.context);
+  out.set("maxGap", limits.max_gap);
+  return out;
+}
+
+/// SILK's limits ({fps, context, maxGap}) in the frames of a clip of `frame_time` seconds.
+val clip_limits(double frame_time, int context, int max_gap) {
+  return guarded([&] { return limits_object(silk::clip_limits(frame_time, context, max_gap)); });
+}
+
+/// plan_inbetween for a clip of `frames` frames: {limits, gaps: [{startKey, target, length,
+/// modelFrames, usable, reason, contextBeforeClip, contextNotKeys: Int32Array}], filled,
+/// unusable}. `model` may be null (interp and zero, or no model loaded).
+val plan(const val& model, int frames, double frame_time, const val& keys, const std::string& method, int max_gap) {
+  return guarded([&] {
+    silk::InbetweenOptions options;
+    options.method = silk::parse_inbetween_method(method);
+    options.max_gap = max_gap;
+    if (!model.isNull() && !model.isUndefined()) options.model = model.as<const ModelHandle&>().model.get();
+    const silk::InbetweenPlan p = silk::plan_inbetween(frames, frame_time, keys_from(keys), options);
+    val gaps = val::array();
+    for (const silk::PlannedGap& g : p.gaps) {
+      val gap = val::object();
+      gap.set("startKey", g.gap.start_key);
+      gap.set("target", g.gap.target);
+      gap.set("length", g.gap.length());
+      gap.set("modelFrames", g.model_frames);
+      gap.set("usable", g.usable);
+      gap.set("reason", g.reason);
+      gap.set("contextBeforeClip", g.context_before_clip);
+      gap.set("contextNotKeys", typed_array(g.context_not_keys));
+      gaps.call<void>("push", gap);
+    }
+    val out = val::object();
+    out.set("limits", limits_object(p.limits));
+    out.set("gaps", gaps);
+    out.set("filled", p.filled);
+    out.set("unusable", p.unusable);
+    return out;
   });
 }
 
 /// Whether SILK runs on the clip as it is (the model's skeleton at 30 fps): no retargeting.
 bool fits_directly(const ModelHandle& model, const ClipHandle& clip) { return silk::fits_directly(*model.model, clip.clip()); }
+
+/// Whether SILK runs on the clip and how, decided as a run decides it (the retargeting it
+/// would use, measured now and kept for the run): {runs, direct (no retargeting), reason (why
+/// it does not run)}.
+val silk_fit(const ModelHandle& model, const ClipHandle& clip) {
+  return guarded([&] {
+    val out = val::object();
+    out.set("runs", true);
+    out.set("reason", std::string());
+    try {
+      out.set("direct", !clip.retarget(model.model, "", "clip.mapping"));
+    } catch (const silk::Error& e) {
+      out.set("runs", false);
+      out.set("direct", false);
+      out.set("reason", std::string(e.what()));
+    }
+    return out;
+  });
+}
 
 /// The IK settings' names (off, limbs, limbs+feet) and the default one.
 val ik_modes() {
@@ -570,7 +653,11 @@ EMSCRIPTEN_BINDINGS(silk_core) {
   function("parseKeys", &parse_keys);
   function("createEngine", &create_engine);
   function("createSteps", &create_steps);
+  function("defaults", &defaults);
+  function("clipLimits", &clip_limits);
+  function("plan", &plan);
   function("fitsDirectly", &fits_directly);
+  function("silkFit", &silk_fit);
   function("ikModes", &ik_modes);
   function("defaultIkMode", &default_ik_mode);
   function("l2q", &l2q);

@@ -5,11 +5,18 @@
 
 import createSilkCore from './dist/silk-core.mjs';
 
-const isNode = typeof process !== 'undefined' && !!process.versions?.node;
+// What only Node has, given by the package's Node entry (node.js) so that nothing here names
+// a Node module a bundler would then try to put in a browser bundle.
+let files = null;  // { base: the working folder as a file: URL, read(url) -> bytes }
+
+/** Called once by node.js: file: URLs are then read from disk, relative ones from `base`. */
+export function useFiles(host) {
+  files = host;
+}
 
 /** A URL from a URL or a string, relative to the page (browser) or the working folder (Node). */
 export function resolveUrl(url) {
-  return new URL(url, isNode ? `file://${process.cwd()}/` : globalThis.location?.href);
+  return new URL(url, files ? files.base : globalThis.location?.href);
 }
 
 /**
@@ -19,8 +26,8 @@ export function resolveUrl(url) {
 export async function loadBytes(url) {
   url = resolveUrl(url);
   if (url.protocol === 'file:') {
-    const { readFile } = await import(/* webpackIgnore: true */ /* @vite-ignore */ 'node:fs/promises');
-    return new Uint8Array(await readFile(url));
+    if (!files) throw new Error(`${url}: file: URLs are read by the package's Node entry (import 'silk-web' under Node)`);
+    return files.read(url);
   }
   const response = await fetch(url);
   if (!response.ok) throw new Error(`${url}: ${response.status} ${response.statusText}`);
@@ -46,7 +53,7 @@ export function loadCore({ wasmBinary, wasmUrl } = {}) {
 async function instantiate(wasmBinary, wasmUrl) {
   // Written out in full so that bundlers see the asset and ship it.
   const url = wasmUrl ? resolveUrl(wasmUrl) : new URL('./dist/silk-core.wasm', import.meta.url);
-  if (!wasmBinary && (isNode || url.protocol === 'file:')) wasmBinary = await loadBytes(url);
+  if (!wasmBinary && (files || url.protocol === 'file:')) wasmBinary = await loadBytes(url);
   return createSilkCore(wasmBinary ? { wasmBinary } : { locateFile: () => url.href });
 }
 

@@ -1,6 +1,15 @@
-// The network on ONNX Runtime Web (backend: 'ort'): the same model exported to .onnx, run by
-// onnxruntime-web's wasm backend on one thread. Only the network runs here; the features and
-// the reconstruction stay in the wasm core, so both backends read and write the same tokens.
+// The network on ONNX Runtime Web, an opt-in import ('silk-web/ort'): the same model exported
+// to .onnx, run by onnxruntime-web's wasm backend on one thread. Only the network runs here;
+// the features and the reconstruction stay in the wasm core, so both backends read and write
+// the same tokens. silk.js never imports this file, so a bundle that does not either leaves
+// ONNX Runtime (and its 29 MB .wasm) out.
+//
+//   import { createSilk } from 'silk-web';
+//   import { ortBackend } from 'silk-web/ort';
+//   const silk = await createSilk({ backend: ortBackend });   // silk.backend === 'ort'
+
+/** createSilk's backend option for ONNX Runtime Web. */
+export const ortBackend = Object.freeze({ name: 'ort', createNetwork: createOrtNetwork });
 
 /**
  * A network whose run(tokens, count) resolves to the output rows (Float32Array). `wasmPaths`,

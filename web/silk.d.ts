@@ -1,12 +1,22 @@
-// TypeScript declarations of web/silk.js, the npm package's API.
+// TypeScript declarations of web/silk.js (and web/node.js, its Node entry), the npm package's
+// API. The ONNX Runtime backend is declared in ort.d.ts ('silk-web/ort').
 //
 // Poses are typed arrays, frame-major (element f · joints + j): rotations as quaternions
 // (w, x, y, z), 4 numbers each; positions in the file's units (centimetres for Bandai Namco and
 // LaFAN1), 3 numbers each; Y up.
 
 export type Method = 'silk' | 'interp' | 'zero';
-export type Backend = 'wasm' | 'ort';
 export type Bytes = Uint8Array | ArrayBuffer;
+
+/** A backend that runs the network outside the core, such as ortBackend of 'silk-web/ort'. */
+export interface NetworkBackend {
+  /** What silk.backend reads: 'ort' for ortBackend. */
+  readonly name: string;
+  createNetwork(onnxBytes: Uint8Array, options: { wasmPaths?: string | Record<string, string> }): Promise<{
+    run(tokens: Float32Array, count: number): Promise<Float32Array>;
+    dispose(): unknown;
+  }>;
+}
 
 export interface CreateSilkOptions {
   /** The model's .safetensors; null: no model (only the interp and zero methods). */
@@ -15,8 +25,11 @@ export interface CreateSilkOptions {
   modelUrl?: string | URL;
   /** The model's name in error messages (default: its file name). */
   modelName?: string;
-  /** 'wasm' (default): the core's own engine. 'ort': ONNX Runtime Web runs the network. */
-  backend?: Backend;
+  /**
+   * 'wasm' (default): the core's own engine. ortBackend (import { ortBackend } from
+   * 'silk-web/ort'): ONNX Runtime Web runs the network.
+   */
+  backend?: 'wasm' | NetworkBackend;
   /** For 'ort': the same model as .onnx (default: modelUrl with .onnx for .safetensors). */
   onnxBytes?: Bytes;
   onnxUrl?: string | URL;
@@ -24,7 +37,7 @@ export interface CreateSilkOptions {
   ortWasmPaths?: string | Record<string, string>;
   /**
    * The longest gap SILK fills, in model frames at 30 fps: a whole number from 1 to
-   * MAX_GAP_LIMIT (900, 30 s); default 120 (4 s). silk.limitsFor(clip) gives it in a clip's frames.
+   * MAX_GAP_LIMIT (900, 30 s); default the core's, 120 (4 s). silk.limitsFor(clip) gives it in a clip's frames.
    */
   maxGap?: number;
   /** The core's .wasm, when it is not beside silk.js (a module of its own is made). */
@@ -211,13 +224,54 @@ export interface InbetweenOptions {
    * clip.mapping; errors name "options.mapping" and the field.
    */
   mapping?: string | MappingSpec;
+  /**
+   * SILK only: leave a gap longer than SILK fills as it is (listed in result.skipped) instead
+   * of refusing the keys. silk.plan says which gaps in advance.
+   */
+  skipLongGaps?: boolean;
+}
+
+/** A gap as silk.plan sees it. */
+export interface PlannedGap extends Gap {
+  /** Its length on the model's time (30 fps), the length the limit applies to. */
+  readonly modelFrames: number;
+  /** False: SILK cannot fill it (longer than limits.maxGap); inbetween refuses it, or skips it with skipLongGaps. */
+  readonly usable: boolean;
+  /** Why it is not usable ("159 frames (5.3 s) is longer than 120 frames (4 s), the most SILK fills"); '' when it is. */
+  readonly reason: string;
+  /** SILK only: context frames that fall before frame 0 (frame 0 stands in for them). */
+  readonly contextBeforeClip: number;
+  /** SILK only: context frames that lie in gaps left as they are, read as the clip's own. */
+  readonly contextNotKeys: Int32Array;
+}
+
+export interface Plan {
+  /** SILK's limits in the clip's frames. */
+  readonly limits: ClipLimits;
+  readonly gaps: PlannedGap[];
+  /** The frames the usable gaps hold. */
+  readonly filled: number;
+  /** How many gaps are not usable. */
+  readonly unusable: number;
+}
+
+/** Whether SILK runs on a clip, and how (silk.fit). */
+export interface Fit {
+  readonly runs: boolean;
+  /** The model's own skeleton at 30 fps, read without retargeting. */
+  readonly direct: boolean;
+  /** Why SILK does not run (not a humanoid, no model); '' when it does. */
+  readonly reason: string;
 }
 
 export interface InbetweenResult {
   clip: Clip;
   /** 1 at every in-betweened frame. */
   filled: Uint8Array;
+  /** The gaps filled. */
   gaps: Gap[];
+  /** Gaps longer than SILK fills, left as they are (options.skipLongGaps). */
+  skipped: Gap[];
   /** Milliseconds, as seen from JavaScript. */
   ms: number;
   /** Milliseconds inside the core (with the 'ort' backend: the network included). */
@@ -261,17 +315,22 @@ export interface Metrics {
 
 export class Silk {
   private constructor();
-  readonly backend: Backend;
+  /** 'wasm', or the name of the backend given ('ort'). */
+  readonly backend: string;
   /** The longest gap SILK fills, in model frames at 30 fps (createSilk's maxGap); longer gaps are refused. */
   readonly maxGap: number;
   /** The loaded model, or null. */
   readonly model: ModelInfo | null;
   /** SILK's context and longest gap in model frames (30 fps) and seconds (frozen). */
   readonly limits: Limits;
-  /** The same in the frames of a clip (or of a frame time in seconds): context round(10 × fps / 30), the longest gap the core accepts. */
+  /** The same in the frames of a clip (or of a frame time in seconds), from the core: context (1/3 s) and the longest gap it accepts. */
   limitsFor(clip: Clip | number): ClipLimits;
   /** True when SILK runs on the clip without retargeting: the model's own skeleton at 30 fps. */
   fitsDirectly(clip: Clip): boolean;
+  /** Whether SILK runs on the clip, decided as a run decides it (the retargeting is measured now and kept). */
+  fit(clip: Clip): Fit;
+  /** What inbetween(clip, keys, options) will do: its gaps, which are usable and why not, and what their context reads. */
+  plan(clip: Clip, keys: ArrayLike<number> | string, options?: InbetweenOptions): Plan;
   readonly metrics: Metrics;
   /** Every IK setting options.ik takes, in order: ['off', 'limbs', 'limbs+feet'] (frozen). */
   readonly ikModes: readonly IkMode[];

@@ -1,11 +1,14 @@
 // SILK motion in-betweening in JavaScript: the C++ core compiled to WebAssembly, for browsers
-// (main thread or worker) and Node.
+// (main thread or worker) and Node (whose entry, node.js, adds reading file: URLs from disk).
 //
 //   import { createSilk } from 'silk-web';
 //   const silk = await createSilk();                       // the shipped model
 //   const clip = silk.parseBvh(text, 'walk.bvh');          // throws "walk.bvh:12: expected ..."
 //   const { clip: filled, gaps } = await silk.inbetween(clip, '0-9,40,80');
 //   download(filled.toBvh());
+//
+// ONNX Runtime Web is not imported here: `import { ortBackend } from 'silk-web/ort'` and
+// createSilk({ backend: ortBackend }) opt in, so a bundle without it leaves its 29 MB out.
 //
 // Every clip and the Silk object hold wasm memory: dispose() frees it at once. A clip left to
 // the garbage collector is freed too, but late: the collector does not see wasm memory
@@ -20,8 +23,6 @@ export { Clip };
 export const defaultModelUrl = new URL('../models/silk-small-bandai.safetensors', import.meta.url);
 
 const METHODS = ['silk', 'interp', 'zero'];
-/** The rate the model works at: clips of other rates are resampled to it on their own time. */
-const MODEL_FPS = 30;
 /** What the core's messages call options.mapping. */
 const MAPPING_SOURCE = 'options.mapping';
 /**
@@ -36,20 +37,23 @@ export const MAX_GAP_LIMIT = 900;
  *  modelBytes  the model's .safetensors (Uint8Array or ArrayBuffer); null: no model, only
  *              the interp and zero methods
  *  modelUrl    where to load the model from instead (default: the shipped model)
- *  backend     'wasm' (the core's own engine) or 'ort' (ONNX Runtime Web runs the network)
- *  onnxBytes, onnxUrl  the same model as .onnx, for 'ort' (default: modelUrl with .onnx)
+ *  backend     'wasm' (the core's own engine), or ortBackend from 'silk-web/ort' (ONNX
+ *              Runtime Web runs the network; an import of its own, so that bundles without it
+ *              leave ONNX Runtime out)
+ *  onnxBytes, onnxUrl  the same model as .onnx, for ortBackend (default: modelUrl with .onnx)
  *  ortWasmPaths  where ONNX Runtime Web's own .wasm files are served, when not beside it
- *  maxGap      the longest gap SILK fills, 1 to MAX_GAP_LIMIT model frames (default 120, 4 s:
- *              silk.limitsFor(clip) gives it in a clip's frames)
+ *  maxGap      the longest gap SILK fills, 1 to MAX_GAP_LIMIT model frames (default the
+ *              core's, 120: 4 s; silk.limitsFor(clip) gives it in a clip's frames)
  *  wasmBinary, wasmUrl  where the core's .wasm comes from (default: beside this file)
  */
 export async function createSilk(options = {}) {
-  options = optionsObject(options, "createSilk's options", "{ backend: 'ort' }");
-  const { backend = 'wasm', maxGap = 120 } = options;
-  if (backend !== 'wasm' && backend !== 'ort') throw new Error(`unknown backend '${backend}': expected wasm or ort`);
-  if (!Number.isInteger(maxGap) || maxGap < 1 || maxGap > MAX_GAP_LIMIT)
-    throw new RangeError(`maxGap is ${describe(maxGap)}: expected a whole number of model frames (30 fps) from 1 to ${MAX_GAP_LIMIT} (${MAX_GAP_LIMIT / MODEL_FPS} s)`);
+  options = optionsObject(options, "createSilk's options", "{ maxGap: 60 }");
+  const backend = backendOf(options.backend);
   const core = await loadCore(options);
+  const defaults = core.defaults();
+  const { maxGap = defaults.maxGap } = options;
+  if (!Number.isInteger(maxGap) || maxGap < 1 || maxGap > MAX_GAP_LIMIT)
+    throw new RangeError(`maxGap is ${describe(maxGap)}: expected a whole number of model frames (${defaults.modelFps} fps) from 1 to ${MAX_GAP_LIMIT} (${MAX_GAP_LIMIT / defaults.modelFps} s)`);
 
   let modelBytes = options.modelBytes;
   const modelUrl = resolveUrl(options.modelUrl ?? defaultModelUrl);
@@ -57,23 +61,36 @@ export async function createSilk(options = {}) {
   const model = modelBytes === null ? null : check(core, core.parseModel(bytesOf(modelBytes), modelName(options, modelUrl)));
 
   let network = null;
-  if (backend === 'ort') {
+  if (backend !== 'wasm') {
     try {
-      network = await ortNetwork(options, model, modelUrl);
+      network = await outsideNetwork(backend, options, model, modelUrl);
     } catch (e) {
       model?.delete();
       throw e;
     }
   }
-  return new Silk(core, model, network, backend, maxGap);
+  return new Silk(core, model, network, backend === 'wasm' ? 'wasm' : backend.name, maxGap);
 }
 
-async function ortNetwork(options, model, modelUrl) {
-  if (!model) throw new Error("the 'ort' backend needs a model: give modelBytes or modelUrl");
+/**
+ * 'wasm', or a backend that runs the network outside the core ({ name, createNetwork }, such
+ * as ortBackend of ./ort.js). The string 'ort' is refused with the import that gives it:
+ * importing ONNX Runtime from here would put it in every bundle.
+ */
+function backendOf(backend = 'wasm') {
+  if (backend === 'wasm') return backend;
+  if (backend === 'ort')
+    throw new Error("the 'ort' backend is an import of its own: import { ortBackend } from 'silk-web/ort' and pass { backend: ortBackend }");
+  if (backend && typeof backend === 'object' && typeof backend.name === 'string' && typeof backend.createNetwork === 'function')
+    return backend;
+  throw new Error(`unknown backend ${describe(backend)}: expected 'wasm' or ortBackend from 'silk-web/ort'`);
+}
+
+async function outsideNetwork(backend, options, model, modelUrl) {
+  if (!model) throw new Error(`the '${backend.name}' backend needs a model: give modelBytes or modelUrl`);
   const onnxUrl = resolveUrl(options.onnxUrl ?? modelUrl.href.replace(/\.safetensors$/, '.onnx'));
   const onnxBytes = options.onnxBytes ?? await loadModelBytes(onnxUrl);
-  const { createOrtNetwork } = await import('./ort.js');
-  return createOrtNetwork(bytesOf(onnxBytes), { wasmPaths: options.ortWasmPaths });
+  return backend.createNetwork(bytesOf(onnxBytes), { wasmPaths: options.ortWasmPaths });
 }
 
 async function loadModelBytes(url) {
@@ -138,13 +155,14 @@ export class Silk {
     /** The model's description ({ preset, profile, joints, context, velocityMode, ... }), or null. */
     const info = model?.info();
     this.model = info ? Object.freeze({ ...info, training: JSON.parse(info.training) }) : null;
-    const context = this.model?.context ?? 10;
+    const { modelFps, context: defaultContext } = core.defaults();
+    const context = this.model?.context ?? defaultContext;
     /**
      * SILK's limits on the model's time: { fps: 30, context, contextSeconds, maxGap,
      * maxGapSeconds } (context and maxGap in model frames). limitsFor(clip) gives them in a
      * clip's frames.
      */
-    this.limits = Object.freeze({ fps: MODEL_FPS, context, contextSeconds: context / MODEL_FPS, maxGap, maxGapSeconds: maxGap / MODEL_FPS });
+    this.limits = Object.freeze({ fps: modelFps, context, contextSeconds: context / modelFps, maxGap, maxGapSeconds: maxGap / modelFps });
     /**
      * The IK settings of options.ik, in order: 'off' (the network alone), 'limbs' (each arm
      * and leg reaches toward the network's predicted positions), 'limbs+feet' (and feet held
@@ -173,23 +191,16 @@ export class Silk {
   }
 
   /**
-   * SILK's limits in the frames of a clip (or of a frame time in seconds): { fps, frameTime,
-   * context, contextSeconds, maxGap, maxGapSeconds }. context is the model's context on the
-   * clip's time, round(10 × fps / 30) frames (1/3 s); maxGap the longest gap, in the clip's
-   * frames, that spans at most silk.maxGap model frames (the core's own test: a gap between
-   * keys a and b spans round((b − a) × 30 / fps) − 1).
+   * SILK's limits in the frames of a clip (or of a frame time in seconds), from the core:
+   * { fps, frameTime, context, contextSeconds, maxGap, maxGapSeconds }. context is the
+   * model's context on the clip's time (1/3 s); maxGap the longest gap, in the clip's frames,
+   * that spans at most silk.maxGap model frames.
    */
   limitsFor(clip) {
-    this.#live();
+    const core = this.#live();
     if (typeof clip !== 'number' && !(clip instanceof Clip)) throw new TypeError(`limitsFor takes a Clip or a frame time in seconds, not ${describe(clip)}`);
     const frameTime = typeof clip === 'number' ? clip : clip.frameTime;  // any module's clip: only its time is read
-    if (!(frameTime > 0) || !Number.isFinite(frameTime)) throw new Error(`a frame time of ${frameTime} s has no frames per second`);
-    const rate = frameTime * MODEL_FPS, limit = this.maxGap;  // model frames per clip frame
-    const spans = (g) => Math.round((g + 1) * rate) - 1;
-    let maxGap = Math.max(0, Math.floor((limit + 1.5) / rate) - 1);
-    while (maxGap > 0 && spans(maxGap) > limit) --maxGap;
-    while (spans(maxGap + 1) <= limit) ++maxGap;
-    const context = Math.max(1, Math.round(this.limits.context / rate));
+    const { context, maxGap } = check(core, core.clipLimits(frameTime, this.limits.context, this.maxGap));
     return Object.freeze({ fps: 1 / frameTime, frameTime, context, contextSeconds: context * frameTime, maxGap, maxGapSeconds: maxGap * frameTime });
   }
 
@@ -200,6 +211,39 @@ export class Silk {
   fitsDirectly(clip) {
     const core = this.#live(), handle = Clip.handleOf(clip, core);
     return !!this.#model && core.fitsDirectly(this.#model, handle);
+  }
+
+  /**
+   * Whether SILK runs on the clip, decided as a run decides it: { runs, direct, reason }.
+   * direct: the model's own skeleton at 30 fps, read as it is; reason: why SILK does not run
+   * (not a humanoid, or no model). The retargeting is measured here and kept for the runs.
+   */
+  fit(clip) {
+    const core = this.#live(), handle = Clip.handleOf(clip, core);
+    if (!this.#model) return Object.freeze({ runs: false, direct: false, reason: 'no model is loaded: interpolation and zero velocity only' });
+    return Object.freeze(check(core, core.silkFit(this.#model, handle)));
+  }
+
+  /**
+   * What inbetween(clip, keys, options) will do, from the core's planner: { limits, gaps,
+   * filled, unusable }. Keys and options are read as inbetween reads them. gaps: { startKey,
+   * target, length, modelFrames, usable, reason, contextBeforeClip, contextNotKeys }; a gap
+   * that is not usable (longer than limits.maxGap, SILK only) is refused by inbetween, or left
+   * as it is with options.skipLongGaps. contextBeforeClip: context frames before frame 0 (frame
+   * 0 stands in); contextNotKeys: context frames in gaps left as they are.
+   */
+  plan(clip, keys, options) {
+    options = optionsObject(options, "plan's options", "{ method: 'interp' }");
+    const core = this.#live(), handle = Clip.handleOf(clip, core);
+    const method = this.#method(options);
+    const { limits, gaps, filled, unusable } = check(core, core.plan(method === 'silk' ? this.#model : null, handle.frameCount(),
+      handle.frameTime(), this.#keys(handle, keys), method, this.#maxGap));
+    const frameTime = handle.frameTime();
+    return {
+      limits: Object.freeze({ fps: limits.fps, frameTime, context: limits.context, contextSeconds: limits.context * frameTime,
+        maxGap: limits.maxGap, maxGapSeconds: limits.maxGap * frameTime }),
+      gaps, filled, unusable,
+    };
   }
 
   /** Keys such as "0-9,40,80" as an Int32Array of frames; throws naming the bad item. */
@@ -221,8 +265,10 @@ export class Silk {
    * 'zero'. options.ik (silk only): one of silk.ikModes, 'off', 'limbs' or 'limbs+feet'
    * (default silk.defaultIk, 'limbs+feet', as silk inbetween). options.mapping (silk only):
    * this run's mapping of the skeleton (JSON text or an object, as clip.setMapping takes) in
-   * place of clip.mapping. SILK runs on any humanoid; the retargeting is measured once per
-   * clip (and mapping) and reused by every run on it.
+   * place of clip.mapping. options.skipLongGaps (silk only): leave a gap longer than SILK
+   * fills as it is, listed in skipped ({ startKey, target, length }), instead of refusing the
+   * keys (silk.plan says which in advance). SILK runs on any humanoid; the retargeting is
+   * measured once per clip (and mapping) and reused by every run on it.
    */
   async inbetween(clip, keys, options) {
     const result = await this.#inbetween(clip, keys, optionsObject(options, "inbetween's options", "{ method: 'interp' }"));
@@ -238,8 +284,8 @@ export class Silk {
     const ik = this.#ik(options);
     const started = performance.now();
     const network = this.#network;
-    const steps = check(core, core.createSteps(this.#requireModel(), handle, this.#keys(handle, keys), this.#maxGap, ik,
-      mappingText(options.mapping), MAPPING_SOURCE));
+    const steps = check(core, core.createSteps(this.#requireModel(), handle, this.#keys(handle, keys), this.#maxGap,
+      skipLongGaps(options), ik, mappingText(options.mapping), MAPPING_SOURCE));
     this.#running += 1;
     try {
       while (!steps.done()) check(core, steps.apply(await network.run(steps.tokens(), steps.tokenCount())));
@@ -254,13 +300,13 @@ export class Silk {
   inbetweenSync(clip, keys, options) {
     options = optionsObject(options, "inbetweenSync's options", "{ method: 'interp' }");
     const core = this.#live(), handle = Clip.handleOf(clip, core);
-    const method = options.method ?? 'silk';
-    if (!METHODS.includes(method)) throw new Error(`unknown method '${method}': expected silk, interp or zero`);
-    if (method === 'silk' && this.#network) throw new Error("the 'ort' backend runs its network asynchronously: use inbetween()");
+    const method = this.#method(options);
+    if (method === 'silk' && this.#network) throw new Error(`the '${this.backend}' backend runs its network asynchronously: use inbetween()`);
     const ik = this.#ik(options);
     const started = performance.now();
     const mapping = method === 'silk' ? mappingText(options.mapping) : '';
-    const result = check(core, this.#engine(method, ik).run(handle, this.#keys(handle, keys), mapping, MAPPING_SOURCE));
+    const engine = this.#engine(method, ik, skipLongGaps(options));
+    const result = check(core, engine.run(handle, this.#keys(handle, keys), mapping, MAPPING_SOURCE));
     return this.#result(result, started);
   }
 
@@ -290,18 +336,24 @@ export class Silk {
     return this.#core;
   }
 
+  #method(options) {
+    const method = options.method ?? 'silk';
+    if (!METHODS.includes(method)) throw new Error(`unknown method '${method}': expected silk, interp or zero`);
+    return method;
+  }
+
   #ik(options) {
     const ik = options.ik ?? this.defaultIk;
     if (!this.ikModes.includes(ik)) throw new Error(`unknown IK setting '${ik}': expected ${this.ikModes.join(', ')}`);
     return ik;
   }
 
-  #engine(method, ik) {
-    const key = method === 'silk' ? `silk ${ik}` : method;  // IK applies to SILK only
+  #engine(method, ik, skip) {
+    const key = method === 'silk' ? `silk ${ik}${skip ? ' skip' : ''}` : method;  // IK and skipping are SILK's only
     let engine = this.#engines.get(key);
     if (!engine) {
       if (method === 'silk') this.#requireModel();
-      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap, ik)));
+      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap, ik, skip)));
       this.#engines.set(key, engine);
     }
     return engine;
@@ -316,9 +368,21 @@ export class Silk {
     return check(this.#core, this.#core.parseKeys(keysText(keys), handle.frameCount()));
   }
 
-  #result({ clip, filled, gaps, ms, retargeting }, started) {
-    const list = [];
-    for (let i = 0; i < gaps.length; i += 2) list.push({ startKey: gaps[i], target: gaps[i + 1], length: gaps[i + 1] - gaps[i] - 1 });
-    return { clip: new Clip(this.#core, clip), filled, gaps: list, ms: performance.now() - started, coreMs: ms, retargeting };
+  #result({ clip, filled, gaps, skipped, ms, retargeting }, started) {
+    return { clip: new Clip(this.#core, clip), filled, gaps: gapList(gaps), skipped: gapList(skipped), ms: performance.now() - started, coreMs: ms, retargeting };
   }
+}
+
+/** Gaps from the core's (start key, target) pairs. */
+function gapList(pairs) {
+  const list = [];
+  for (let i = 0; i < pairs.length; i += 2) list.push({ startKey: pairs[i], target: pairs[i + 1], length: pairs[i + 1] - pairs[i] - 1 });
+  return list;
+}
+
+/** options.skipLongGaps, a boolean (default false). */
+function skipLongGaps(options) {
+  const skip = options.skipLongGaps ?? false;
+  if (typeof skip !== 'boolean') throw new TypeError(`options.skipLongGaps is true or false, not ${describe(skip)}`);
+  return skip;
 }

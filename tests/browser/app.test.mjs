@@ -15,7 +15,7 @@ import os from 'node:os';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
-import { createSilk } from '../../web/silk.js';
+import { createSilk } from '../../web/node.js';
 import { open, openApp, root, screenshot } from './browser.mjs';
 
 const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
@@ -258,7 +258,15 @@ test('keys that cannot be read replace their last message instead of piling up',
     await idle();
   }
   const s = await state();
-  assert.deepEqual(s.messages.filter((m) => /Keys not changed/.test(m.text)).map((m) => m.text), ["Keys not changed: the range '5-3' runs backwards."]);
+  assert.deepEqual(s.messages.filter((m) => /Keys not changed/.test(m.text)).map((m) => m.text), ["Keys not changed: keys '0-9,5-3': the range '5-3' runs backwards."]);
+  // The core reads the text: keys out of order are refused as the CLI refuses them.
+  const gaps = s.gaps;
+  await page.evaluate(() => window.silkApp.setKeys('40,0-9'));
+  await idle();
+  const refused = await state();
+  assert.deepEqual(refused.messages.filter((m) => /Keys not changed/.test(m.text)).map((m) => m.text),
+    ["Keys not changed: keys '40,0-9': '0-9' does not come after frame 40 (keys must increase)."]);
+  assert.deepEqual(refused.gaps, gaps, 'the keys stay as they were');
   await page.evaluate((t) => window.silkApp.setKeys(t), before);
   await idle();
   assert.ok(!(await state()).messages.some((m) => /Keys not changed/.test(m.text)), 'good keys clear it');
@@ -271,7 +279,11 @@ test('keys the model cannot use are explained', async () => {
   const texts = s.messages.map((m) => `${m.level}: ${m.text}`).join('\n');
   assert.match(texts, /warn: The gap 3→40 \(36 frames, 1\.2 s\) has only 4 frames up to its first key; SILK reads 10 context frames \(0\.33 s\)/);
   assert.match(texts, /error: The gap 40→200 \(159 frames, 5\.3 s\) is longer than 120 frames \(4 s\), the most SILK fills: it stays as in the take/);
+  // The core's plan is what the page shows, and its in-between skipped the long gap.
+  assert.deepEqual(s.gaps.map((g) => [g.startKey, g.target, g.usable, g.reason]),
+    [[3, 40, true, ''], [40, 200, false, '159 frames (5.3 s) is longer than 120 frames (4 s), the most SILK fills']]);
   assert.deepEqual(s.result.gaps, [{ startKey: 3, target: 40, length: 36 }]);
+  assert.deepEqual(s.result.skipped, [{ startKey: 40, target: 200, length: 159 }]);
   await screenshot(page, 'unusable-keys');
   await page.evaluate(() => window.silkApp.setKeys('0-9,40'));
   await idle();
@@ -292,7 +304,8 @@ test('an unknown skeleton: interpolation only, with a message; drag-and-drop loa
   assert.equal(s.clip.name, 'stick.bvh');
   assert.equal(s.clip.fits, false);
   assert.equal(s.method, 'interp');
-  assert.ok(s.messages.some((m) => m.level === 'warn' && /SILK is off for this clip/.test(m.text)), JSON.stringify(s.messages));
+  // The core's own reason (silk.fit), as a run would refuse it.
+  assert.ok(s.messages.some((m) => m.level === 'warn' && /^SILK cannot run on this clip's skeleton: .+ \(interpolation and zero velocity still work\)\.$/.test(m.text)), JSON.stringify(s.messages));
   assert.equal(s.result.method, 'interp');
   assert.ok(await page.isDisabled('input[name=method][value=silk]'));
   await screenshot(page, 'unknown-skeleton');

@@ -12,7 +12,8 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
-import { createSilk } from '../../web/silk.js';
+import { createSilk } from '../../web/node.js';
+import { ortBackend } from '../../web/ort.js';
 import { sharedData, silk as cli, tempDir } from './support.mjs';
 
 const cmuFile = path.join(sharedData, 'cmu/131_01.bvh');
@@ -23,7 +24,7 @@ let wasm, ort;
 before(async () => {
   for (const f of [cmuFile, lafanFile]) assert.ok(fs.existsSync(f), `${f} is missing (SILK_SHARED_DATA)`);
   wasm = await createSilk();
-  ort = await createSilk({ backend: 'ort' });
+  ort = await createSilk({ backend: ortBackend });
 });
 after(() => {
   wasm?.dispose();

@@ -10,7 +10,8 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { test } from 'node:test';
 
-import { MAX_GAP_LIMIT, createSilk } from '../../web/silk.js';
+import { MAX_GAP_LIMIT, createSilk } from '../../web/node.js';
+import { ortBackend } from '../../web/ort.js';
 import { root } from './support.mjs';
 
 const tinyModel = path.join(root, 'models/fixtures/tiny.safetensors');
@@ -78,7 +79,11 @@ test('options and clips of the wrong kind are refused, naming what was passed', 
     assert.equal(await messageOf(() => silk.fitsDirectly(value)), expected);
   }
   assert.equal(await messageOf(() => silk.parseBvh(42)), 'parseBvh reads BVH text (a string), not the number 42');
-  await assert.rejects(createSilk('ort'), { message: "createSilk's options are an object such as { backend: 'ort' }, not the string 'ort'" });
+  await assert.rejects(createSilk('ort'), { message: "createSilk's options are an object such as { maxGap: 60 }, not the string 'ort'" });
+  // ONNX Runtime is an import of its own: the name alone is refused with the import to use.
+  await assert.rejects(createSilk({ backend: 'ort' }),
+    { message: "the 'ort' backend is an import of its own: import { ortBackend } from 'silk-web/ort' and pass { backend: ortBackend }" });
+  await assert.rejects(createSilk({ backend: 'onnx' }), { message: "unknown backend the string 'onnx': expected 'wasm' or ortBackend from 'silk-web/ort'" });
 });
 
 test('a clip of another wasm module is refused as such', async () => {
@@ -147,7 +152,7 @@ test('a disposed Silk says so', async () => {
 test('an ort Silk disposed during a run lets the run finish, then refuses', async () => {
   const clip = silk.parseBvh(runText, 'run.bvh');
   const disposed = 'this Silk object has been disposed: createSilk() makes a new one';
-  const ort = await createSilk({ backend: 'ort', modelUrl: tinyModel });
+  const ort = await createSilk({ backend: ortBackend, modelUrl: tinyModel });
   const running = ort.inbetween(clip, '0-9,30,60');  // two gaps: two network runs
   ort.dispose();
   const result = await running;

@@ -12,7 +12,7 @@ import v8 from 'node:v8';
 import vm from 'node:vm';
 
 import { loadCore } from '../../web/core.js';
-import { createSilk } from '../../web/silk.js';
+import { createSilk } from '../../web/node.js';
 import { root } from './support.mjs';
 
 v8.setFlagsFromString('--expose-gc');

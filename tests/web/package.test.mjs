@@ -27,11 +27,12 @@ function npm(args, cwd) {
 const program = `
 import fs from 'node:fs';
 import { createSilk } from 'silk-web';
+import { ortBackend } from 'silk-web/ort';
 
 const [clipFile, otherRig, model] = process.argv.slice(2);
 const options = model ? { modelBytes: fs.readFileSync(model + '.safetensors') } : {};
 const silk = await createSilk(options);
-const ort = await createSilk({ ...options, backend: 'ort', ...(model && { onnxBytes: fs.readFileSync(model + '.onnx') }) });
+const ort = await createSilk({ ...options, backend: ortBackend, ...(model && { onnxBytes: fs.readFileSync(model + '.onnx') }) });
 const clip = silk.parseBvh(fs.readFileSync(clipFile, 'utf8'), 'walk.bvh');
 const interp = await silk.inbetween(clip, '0-9,40,70', { method: 'interp' });
 const viaWasm = await silk.inbetween(clip, '0-9,40,70');
@@ -61,7 +62,9 @@ test('npm pack gives a tarball that installs offline into an empty folder and ru
   for (const f of ['package.json', 'web/silk.js', 'web/silk.d.ts', 'web/dist/silk-core.mjs', 'web/dist/silk-core.wasm'])
     assert.ok(files.includes(f), `the package has ${f}`);
   if (shipped) assert.ok(files.includes('models/silk-small-bandai.safetensors') && files.includes('models/silk-small-bandai.onnx'));
-  for (const f of files) assert.match(f, /^(web\/|models\/silk-small-bandai\.|package\.json$|README\.md$)/, `${f} belongs in the package`);
+  for (const f of files) assert.match(f, /^(web\/|models\/silk-small-bandai\.|package\.json$|README\.md$|LICENSE$)/, `${f} belongs in the package`);
+  assert.ok(files.includes('LICENSE'), 'the package carries its licence (the code MIT, the model CC BY-NC 4.0)');
+  assert.equal(JSON.parse(fs.readFileSync(path.join(root, 'package.json'), 'utf8')).license, '(MIT AND CC-BY-NC-4.0)');
 
   const app = path.join(dir, 'app');
   fs.mkdirSync(app);

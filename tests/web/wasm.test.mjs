@@ -10,7 +10,8 @@ import { test } from 'node:test';
 import * as THREE from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 
-import { createSilk } from '../../web/silk.js';
+import { createSilk } from '../../web/node.js';
+import { ortBackend } from '../../web/ort.js';
 import { root, silk as cli, silkCli, tempDir } from './support.mjs';
 
 const TOLERANCE = 1e-4;
@@ -112,7 +113,7 @@ test('options.ik: every IK setting equals the CLI\'s --ik, silk.ikModes is froze
   assert.notDeepEqual(rotations['limbs+feet'], rotations.off);
   assert.deepEqual(silk.inbetweenSync(clip, keys).clip.localRotations(), rotations['limbs+feet']);
   // The ort backend applies the same IK in the core after its network.
-  const ort = await createSilk({ backend: 'ort', modelUrl: tinyModel });
+  const ort = await createSilk({ backend: ortBackend, modelUrl: tinyModel });
   for (const ik of ['off', 'limbs+feet']) {
     const b = await ort.inbetween(clip, keys, { ik });
     assert.ok(maxRelativeDifference(b.clip.globalPositions(), silk.inbetweenSync(clip, keys, { ik }).clip.globalPositions()) <= TOLERANCE, `ort ${ik}`);
@@ -143,7 +144,7 @@ test('re-in-betweening gives the same clip, leaves the input as it was, and work
 });
 
 test('the ort backend (ONNX Runtime Web) gives the wasm engine\'s in-betweens', async () => {
-  const ort = await createSilk({ backend: 'ort', modelUrl: tinyModel });
+  const ort = await createSilk({ backend: ortBackend, modelUrl: tinyModel });
   assert.equal(ort.backend, 'ort');
   const clip = silk.parseBvh(walkText, 'walk.bvh');
   for (const keys of ['0-9,15', '0-9,40,70,115', '100-109,155']) {

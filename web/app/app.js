@@ -7,7 +7,7 @@ import { Player } from './player.js';
 import { Timeline } from './timeline.js';
 import { Viewer } from './viewer.js';
 import { CoreWorker } from './worker-client.js';
-import { defaultKeys, formatKeys, keyList, parseKeyText, planGaps, seconds } from './plan.js';
+import { defaultKeys, formatKeys, keyList, planMessages, seconds } from './plan.js';
 
 const $ = (id) => document.getElementById(id);
 const SAMPLES = ['dataset-2_walk_normal_001.bvh', 'dataset-2_walk_normal_002.bvh', 'dataset-2_walk_normal_003.bvh',
@@ -21,7 +21,9 @@ const state = {
   source: null,        // where it came from, to reload it after a Worker restart
   flags: null,         // Uint8Array(frames): 1 at each key
   keys: new Int32Array(0),
-  plan: { gaps: [], issues: [], filled: 0 },
+  plan: { gaps: [], issues: [], filled: 0 },  // the core's plan of the keys, in the page's words
+  plans: 0,            // plan requests sent: a reply to an older one is dropped
+  planning: 0,         // plan requests not answered yet (idle() waits for them)
   method: 'silk',
   ik: 'off',           // one of the package's silk.ikModes (the toggle shows only where it has them)
   ikChosen: false,
@@ -86,7 +88,6 @@ async function load(source, label) {
   state.clip = clip;
   state.source = { source, label };
   state.result = null;
-  clip.limits ??= { fps: clip.frameTime > 0 ? 1 / clip.frameTime : 30, context: state.core.context, maxGap: state.core.maxGap };
   state.flags = defaultKeys(clip.frames, clip.limits.context, clip.limits.fps);
   const notes = [];
   const silkRadio = document.querySelector('input[name=method][value=silk]');
@@ -190,16 +191,36 @@ function editKeys(change) {
 function keysChanged() {
   state.keys = keyList(state.flags);
   $('keys').value = formatKeys(state.keys);
-  replan();
-  schedule();
+  replanAndRun();
 }
 
-function replan() {
-  if (!state.clip) return;
-  const { context, maxGap, fps } = state.clip.limits;
-  state.plan = planGaps(state.keys, state.clip.frames, { method: state.method, context, maxGap, fps });
+/** The core's plan of the keys (from the Worker), shown; then the in-between. */
+async function replanAndRun() {
+  if (await replan()) schedule();
+}
+
+/** Asks the Worker for the plan of the current keys and shows it; false if newer keys came meanwhile. */
+async function replan() {
+  if (!state.clip) return false;
+  const id = ++state.plans, keys = state.keys, method = state.method, clip = state.clip;
+  state.planning += 1;
+  let plan = null, failed = '';
+  try {
+    plan = await worker.request('plan', { keys, method });
+  } catch (e) {
+    failed = e.message;
+  } finally {
+    state.planning -= 1;
+  }
+  if (id !== state.plans || clip !== state.clip) {
+    settle();
+    return false;
+  }
+  state.plan = planMessages(keys, plan, { method, fps: clip.limits.fps });
+  if (failed) state.plan.issues.push({ level: 'error', text: `The keys could not be planned: ${sentence(failed)}` });
   messages.set('keys', state.plan.issues);
-  timeline.set({ frames: state.clip.frames, keys: state.keys, gaps: state.plan.gaps, filled: state.result?.filled ?? null, frame: player.frame });
+  timeline.set({ frames: clip.frames, keys, gaps: state.plan.gaps, filled: state.result?.filled ?? null, frame: player.frame });
+  return true;
 }
 
 function setMethod(method, { auto = true } = {}) {
@@ -266,7 +287,7 @@ function nextPaint() {
 }
 
 function settle() {
-  if (state.loading || state.running || state.pending) return;
+  if (state.loading || state.running || state.pending || state.planning) return;
   while (idleWaiters.length) idleWaiters.shift()();
 }
 
@@ -297,8 +318,7 @@ watchFiles({ input: $('file'), dropHint: $('drop'), onFile: (file) => load({ fil
 for (const radio of document.querySelectorAll('input[name=method]'))
   radio.addEventListener('change', () => {
     setMethod(radio.value, { auto: false });
-    replan();
-    schedule();
+    replanAndRun();
   });
 $('ik').addEventListener('change', () => {
   state.ik = $('ik').value;
@@ -307,16 +327,22 @@ $('ik').addEventListener('change', () => {
 });
 $('mode').addEventListener('change', () => viewer.setMode($('mode').value));
 $('follow').addEventListener('change', () => viewer.setFollow($('follow').checked));
-$('keys').addEventListener('change', () => {
+$('keys').addEventListener('change', async () => {
   if (!state.clip) return;
+  const clip = state.clip;
+  state.planning += 1;  // idle() waits for the core's reading of the text
+  let keys;
   try {
-    state.flags = parseKeyText($('keys').value, state.clip.frames);
+    keys = await worker.request('keys', { text: $('keys').value });
   } catch (e) {
     // In place of the last such message, not beside it: the plan's own notes stay.
-    messages.set('keys', [...state.plan.issues, { level: 'error', text: `Keys not changed: ${sentence(e.message)}` }]);
-    return;
+    if (clip === state.clip) messages.set('keys', [...state.plan.issues, { level: 'error', text: `Keys not changed: ${sentence(e.message)}` }]);
   }
-  keysChanged();
+  state.planning -= 1;
+  if (!keys || clip !== state.clip) return settle();
+  state.flags = new Uint8Array(clip.frames);
+  for (const k of keys) state.flags[k] = 1;
+  keysChanged();  // plans again before idle() can resolve
 });
 $('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.clip.limits.context, state.clip.limits.fps))));
 $('keys-clear').addEventListener('click', () => editKeys((flags) => flags.fill(0)));
@@ -367,7 +393,7 @@ window.silkApp = {
       mapping: state.clip.mapping && Object.fromEntries(state.clip.mapping.parts.map((p) => [p.part, p.joint])) },
     retargeting: $('retargeting').textContent, limits: $('limits').textContent,
     keys: $('keys').value, method: state.method, ikModes: state.core?.ikModes ?? null, runs: state.runs,
-    result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps, retargeting: state.result.retargeting },
+    result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps, skipped: state.result.skipped, retargeting: state.result.retargeting },
     gaps: state.plan.gaps, messages: [...document.querySelectorAll('#messages li')].map((li) => ({ level: li.dataset.level, text: li.textContent })),
   }),
   pixelStats: () => viewer.pixelStats(),

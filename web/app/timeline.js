@@ -33,7 +33,7 @@ export class Timeline {
 
   get dpr() { return Math.min(2, window.devicePixelRatio || 1); }
 
-  /** frames; keys (increasing Int32Array); gaps from planGaps(); filled flags of the last result (or null). */
+  /** frames; keys (increasing Int32Array); gaps from planMessages(); filled flags of the last result (or null). */
   set({ frames = this.frames, keys = this.keys, gaps = this.gaps, filled = this.filled, frame = this.frame }) {
     Object.assign(this, { frames, keys, gaps, filled, frame });
     this.draw();
@@ -119,7 +119,7 @@ export class Timeline {
       const a = x0(g.startKey + 1), b = x0(g.target);
       ctx.fillStyle = g.usable ? C.gap : C.bad;
       ctx.fillRect(a, top + 4, b - a, LANE - 8);
-      if (g.reason && g.usable) {
+      if (g.warning && g.usable) {
         ctx.strokeStyle = C.warn;
         ctx.lineWidth = 1.5;
         ctx.strokeRect(a + 0.75, top + 4.75, b - a - 1.5, LANE - 9.5);

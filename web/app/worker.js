@@ -5,7 +5,9 @@
 // Requests { id, type, ...args }; replies { id, ok: true, result } or { id, ok: false, error }.
 //   init    { modelUrl? }                   -> { model, maxGap, context, limits, ikModes, defaultIk }
 //   load    { file } | { url, name } | { text, name } -> the clip for display (see describe())
-//   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, ms, coreMs, retargeting }
+//   keys    { text }                        -> Int32Array: the core's reading of the keys' text
+//   plan    { keys: Int32Array, method }    -> the core's plan (silk.plan), null for < 2 keys
+//   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, skipped, ms, coreMs, retargeting }
 //   bvh     {}                              -> { name, blob }: the result (or the take) as BVH
 import { createSilk } from '../silk.js';
 import { checkSize, checkText } from './limits.js';
@@ -18,7 +20,7 @@ const handlers = {
     return {
       model: silk.model && { source: silk.model.source, preset: silk.model.preset, profile: silk.model.profile, joints: silk.model.joints, context: silk.model.context },
       maxGap: silk.maxGap,
-      context: silk.model?.context ?? 10,
+      context: silk.limits.context,
       // In model frames (30 fps) and seconds; a clip's own are in its description.
       limits: silk.limits ? { ...silk.limits } : null,
       ikModes: Array.isArray(silk.ikModes) ? [...silk.ikModes] : null,
@@ -45,20 +47,31 @@ const handlers = {
     return transfer(shown, [shown.positions.buffer]);
   },
 
+  async keys({ text }) {
+    if (!clip) throw new Error('no clip is loaded');
+    return silk.parseKeys(text, clip.frames);  // throws naming the bad item
+  },
+
+  async plan({ keys, method }) {
+    if (!clip) throw new Error('no clip is loaded');
+    return keys.length < 2 ? null : silk.plan(clip, keys, { method });
+  },
+
   async inbetween({ keys, method, ik }) {
     if (!clip) throw new Error('no clip is loaded');
     const t0 = performance.now();
-    const options = { method };
+    // A gap longer than SILK fills keeps the take's frames (the plan has said why).
+    const options = method === 'silk' ? { method, skipLongGaps: true } : { method };
     // IK is a SILK setting, and only where this version of the package has it (silk.ikModes).
     if (method === 'silk' && ik && Array.isArray(silk.ikModes) && silk.ikModes.includes(ik)) options.ik = ik;
-    const { clip: filledClip, filled, gaps, coreMs, retargeting = '' } = await fill(Int32Array.from(keys), options);
+    const { clip: filledClip, filled, gaps, skipped, coreMs, retargeting = '' } = await silk.inbetween(clip, Int32Array.from(keys), options);
     const coreDone = performance.now();
     result?.dispose();
     result = filledClip;
     resultMethod = method;
     const positions = Float32Array.from(result.globalPositions());
     const flags = Uint8Array.from(filled);  // a copy of our own: transferring must never touch the core's memory
-    const reply = { positions, filled: flags, gaps, coreMs, ms: coreDone - t0, totalMs: performance.now() - t0, method, retargeting };
+    const reply = { positions, filled: flags, gaps, skipped, coreMs, ms: coreDone - t0, totalMs: performance.now() - t0, method, retargeting };
     return transfer(reply, [positions.buffer, flags.buffer]);
   },
 
@@ -89,51 +102,6 @@ async function readSource({ file, url, name, text }) {
 }
 
 /**
- * The in-between of every gap the method can fill. SILK refuses a gap longer than its limit
- * (silk.maxGap model frames, in the clip's frames from limitsFor): the keys are cut there into
- * runs that are in-betweened one by one, and the long gap keeps the take's frames (the page
- * has said why).
- */
-async function fill(keys, options) {
-  const runs = [];
-  const maxGap = clipLimits(clip).maxGap;
-  let start = 0;
-  for (let i = 1; i <= keys.length; ++i) {
-    if (i === keys.length || (options.method === 'silk' && keys[i] - keys[i - 1] - 1 > maxGap)) {
-      if (i - start >= 2) runs.push(keys.subarray(start, i));
-      start = i;
-    }
-  }
-  if (runs.length === 1 && runs[0].length === keys.length) return silk.inbetween(clip, keys, options);
-  // Several runs (or none): merge their frames into a copy of the take.
-  const merged = clip.clone();
-  const rotations = merged.localRotations(), positions = merged.localPositions();
-  const filled = new Uint8Array(clip.frames), gaps = [];
-  const J = clip.skeleton.names.length;
-  let coreMs = 0, retargeting = '';
-  for (const run of runs) {
-    const part = await silk.inbetween(clip, run, options);
-    const r = part.clip.localRotations(), p = part.clip.localPositions();
-    const a = run[0], b = run[run.length - 1] + 1;
-    rotations.set(r.subarray(a * J * 4, b * J * 4), a * J * 4);
-    positions.set(p.subarray(a * J * 3, b * J * 3), a * J * 3);
-    for (let f = a; f < b; ++f) filled[f] |= part.filled[f];
-    gaps.push(...part.gaps);
-    coreMs += part.coreMs;
-    retargeting ||= part.retargeting ?? '';
-    part.clip.dispose();
-  }
-  merged.setLocal(rotations, positions);
-  return { clip: merged, filled, gaps, coreMs, retargeting };
-}
-
-/** SILK's limits in the clip's frames; a package without limitsFor has them in model frames only. */
-function clipLimits(c) {
-  if (typeof silk.limitsFor === 'function') return silk.limitsFor(c);
-  return { fps: 1 / c.frameTime, frameTime: c.frameTime, context: silk.model?.context ?? 10, maxGap: silk.maxGap };
-}
-
-/**
  * What the page draws and says: joints, parents, world positions (Float32Array F·J·3),
  * bounds; whether SILK runs on it (any humanoid: fits), else why not (fitMessage); the
  * mapping's parts; SILK's limits in its frames; and whether it is retargeted or resampled.
@@ -158,15 +126,12 @@ function describe(c) {
   }
   const hip = profile.hip >= 0 ? profile.hip : 0;
   const travel = [0, 2].map((k) => positions[((F - 1) * J + hip) * 3 + k] - positions[hip * 3 + k]);
-  const model = silk.model;
-  // SILK runs on any humanoid: the mapping onto the model's body parts decides, not the profile.
+  // Whether SILK runs on it is the core's call (silk.fit): any humanoid, through the mapping.
   const mapping = c.mapping;
-  let fits = false, fitMessage = '';
-  if (!model) fitMessage = 'no model is loaded: interpolation and zero velocity only';
-  else if (!mapping) fitMessage = `${capitalise(c.mappingError)}. SILK is off for this clip: interpolation and zero velocity still work.`;
-  else fits = true;
-  const limits = clipLimits(c);
-  const direct = !!model && silk.fitsDirectly(c);
+  const fit = silk.fit(c);
+  const fits = fit.runs, fitMessage = fits ? '' : sentence(capitalise(fit.reason));
+  const limits = silk.limitsFor(c);
+  const direct = fit.direct;
   return {
     name: c.name, frames: F, frameTime: c.frameTime, names, parents: Int32Array.from(parents),
     profile: { name: profile.name, known: profile.known, hip: profile.hip, message: profile.message },
@@ -180,6 +145,10 @@ function describe(c) {
 
 function capitalise(text) {
   return text ? text[0].toUpperCase() + text.slice(1) : text;
+}
+
+function sentence(text) {
+  return /[.!?]$/.test(text) ? text : `${text}.`;
 }
 
 function progress(text) {
