@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "silk/bvh.hpp"
+#include "silk/edit.hpp"
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
@@ -105,6 +106,12 @@ bool has_channel(const silk::Joint& joint, silk::Channel::Kind kind) {
 }
 
 val vector3(const silk::dvec3& v) { return typed_array(std::vector<double>{v.x, v.y, v.z}); }
+
+/// Three numbers (x, y, z) from a JavaScript array or typed array.
+silk::dvec3 vec3_from(const val& array, const std::string& what) {
+  const std::vector<double> v = numbers<double>(array, 3, what);
+  return silk::dvec3(v[0], v[1], v[2]);
+}
 
 /// The clip's skeleton as a body: its mapping and the retargetings measured from its motion.
 /// Copies of a clip and the clips in-betweened from it share one: their skeleton is the same,
@@ -226,6 +233,91 @@ class ClipHandle {
 
   ClipHandle copy() const { return *this; }
 
+  // ---- edits (edit.hpp): in place, as setLocal; the frames they change are reprinted -----
+
+  /// Replaces frame `frame`'s local pose (J rotations, J positions; positions undefined: they
+  /// stay). The core's set_pose checks it, naming the joint.
+  val set_pose(int frame, const val& rotations, const val& positions) {
+    return guarded([&] {
+      edit([&] {
+        const int J = joint_count();
+        const std::vector<double> r = numbers<double>(rotations, 4 * static_cast<std::size_t>(J), "set pose: rotations");
+        std::vector<silk::dquat> q(static_cast<std::size_t>(J));
+        std::vector<silk::dvec3> p(static_cast<std::size_t>(J));
+        for (int j = 0; j < J; ++j) q[j] = silk::dquat(r[4 * j], r[4 * j + 1], r[4 * j + 2], r[4 * j + 3]);
+        if (positions.isUndefined() || positions.isNull()) {
+          if (frame >= 0 && frame < frame_count())  // otherwise set_pose refuses the frame
+            for (int j = 0; j < J; ++j) p[j] = clip_.local.position(frame, j);
+        } else {
+          const std::vector<double> t = numbers<double>(positions, 3 * static_cast<std::size_t>(J), "set pose: positions");
+          for (int j = 0; j < J; ++j) p[j] = silk::dvec3(t[3 * j], t[3 * j + 1], t[3 * j + 2]);
+        }
+        // set_pose lets a joint without rotation channels turn, which a BVH file cannot hold
+        // (its line would lose the turn forward kinematics shows): refused, as setLocal does.
+        for (int j = 0; j < J; ++j) {
+          const silk::Joint& joint = clip_.skeleton.joints[static_cast<std::size_t>(j)];
+          const double length = glm::length(q[j]);
+          if (!has_channel(joint, silk::Channel::Kind::Rotation) && std::isfinite(length) && length > 0 &&
+              std::abs(q[j].w) / length < 1.0 - 1e-6)
+            throw silk::Error("set pose: '" + joint.name + "' has no rotation channels, so it cannot rotate");
+        }
+        silk::set_pose(clip_, frame, q, p);
+      });
+      return val(true);
+    });
+  }
+
+  /// move_frames about the clip's up axis: its mapping's, +Y for a clip without one.
+  val move_frames(int first, int last, const val& pivot, double yaw, const val& shift) {
+    return guarded([&] {
+      edit([&] {
+        const silk::BodyMapping* m = body_mapping();
+        const silk::dvec3 up = m ? m->up : silk::dvec3(0, 1, 0);
+        silk::move_frames(clip_, first, last, up, vec3_from(pivot, "move frames: the pivot"), yaw,
+                          vec3_from(shift, "move frames: the shift"));
+      });
+      return val(true);
+    });
+  }
+
+  /// reach with the clip's mapping; `end`: "left hand", "right hand", "left foot" or "right foot".
+  val reach(int frame, const std::string& end, const val& target) {
+    return guarded([&] {
+      edit([&] {
+        silk::LimbEnd limb;
+        try {
+          limb = silk::parse_limb_end(end);
+        } catch (const silk::Error& e) {
+          throw silk::Error(std::string("reach: ") + e.what());
+        }
+        const silk::dvec3 to = vec3_from(target, "reach: the target");
+        const silk::BodyMapping* m = body_mapping();
+        if (!m) throw silk::Error("reach: the skeleton has no body parts to find the " + end + " by: " + body_->error);
+        silk::reach(clip_, *m, frame, limb, to);
+      });
+      return val(true);
+    });
+  }
+
+  /// The mapping of the body parts (found, or given by setMapping); throws with the reason
+  /// when the skeleton is not a humanoid. `which` names the clip in the message.
+  const silk::BodyMapping& required_mapping(const std::string& which) const {
+    const silk::BodyMapping* m = body_mapping();
+    if (!m) throw silk::Error(which + " '" + name_ + "' has no body parts to align: " + body_->error);
+    return *m;
+  }
+
+  /// A clip made from this one's skeleton (a join): no source text, so toBvh() prints it
+  /// whole; its body is this clip's, so its mapping and measured retargetings carry over.
+  ClipHandle made(silk::Clip clip, std::string name) const {
+    ClipHandle out(*this);
+    out.clip_ = std::move(clip);
+    out.name_ = std::move(name);
+    out.source_ = nullptr;
+    out.rewrite_.assign(static_cast<std::size_t>(out.clip_.frames()), false);
+    return out;
+  }
+
   /// {mapping, error}: mapping is {parts: [{part, joint, index, reason}], joints: {part:
   /// joint}, up, upVector, forward, json, givenBy}, or null for a skeleton that is not a
   /// humanoid, and error then says why.
@@ -313,6 +405,26 @@ class ClipHandle {
     return body_->mapping.get();
   }
 
+  /// Runs an edit of the clip's poses; the frames it changed are reprinted by toBvh(). An
+  /// edit that throws leaves the clip as it was (move_frames may have moved one root of
+  /// several already), and its message is prefixed with the clip's name.
+  template <class Edit>
+  void edit(Edit&& change) {
+    const silk::Poses before = clip_.local;
+    try {
+      change();
+    } catch (const silk::Error& e) {
+      clip_.local = before;
+      throw silk::Error(name_ + ": " + e.what());
+    } catch (...) {
+      clip_.local = before;
+      throw;
+    }
+    for (int f = 0; f < before.frames; ++f)
+      for (int j = 0; j < before.joints && !rewrite_[f]; ++j)
+        rewrite_[f] = before.rotation(f, j) != clip_.local.rotation(f, j) || before.position(f, j) != clip_.local.position(f, j);
+  }
+
   /// How far from unit length setLocal accepts a rotation (then normalised); web/README.md states it.
   static constexpr double kUnitTolerance = 1e-3;
 
@@ -366,6 +478,14 @@ val parse_bvh(std::string text, const std::string& name) {
 /// A parsed .safetensors model, shared by the engines made from it.
 struct ModelHandle {
   std::shared_ptr<const silk::SilkModel> model;
+  // The model's rig, which joins of other rigs retarget through: made on first use (model_rig
+  // throws for a model whose skeleton is not a humanoid) and kept, as joins repeat.
+  std::shared_ptr<std::shared_ptr<const silk::ModelRig>> rig = std::make_shared<std::shared_ptr<const silk::ModelRig>>();
+
+  std::shared_ptr<const silk::ModelRig> model_rig() const {
+    if (!*rig) *rig = std::make_shared<const silk::ModelRig>(silk::model_rig(*model));
+    return *rig;
+  }
 
   val info() const {
     const silk::SilkModel& m = *model;
@@ -507,6 +627,33 @@ val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& ke
     const std::vector<int> list = keys_from(keys);
     return val(StepsHandle(model.model, clip, list, max_gap, mode, clip.retarget(model.model, mapping_json, mapping_source),
                            skip_long_gaps));
+  });
+}
+
+/// join_clips: {clip (named `name`, a's skeleton and body), keys: Int32Array, transitionStart,
+/// transitionFrames}. `model` (may be null) gives the rig that a second clip of another
+/// skeleton is retargeted through; for one of a's skeleton it is not needed, nor made.
+val join_clips(const ClipHandle& a, const ClipHandle& b, int transition, const val& model, const std::string& name) {
+  return guarded([&] {
+    const silk::BodyMapping& am = a.required_mapping("join: the first clip");
+    const silk::BodyMapping& bm = b.required_mapping("join: the second clip");
+    // The skeleton test join_clips makes (joint names and parents), so that a model whose rig
+    // cannot be made does not stop a join that never needs it.
+    const silk::Skeleton &sa = a.clip().skeleton, &sb = b.clip().skeleton;
+    std::shared_ptr<const silk::ModelRig> rig;
+    if (sa.names() != sb.names() || sa.parents() != sb.parents()) {
+      if (model.isNull() || model.isUndefined())
+        throw silk::Error("join: '" + b.name() + "' is of another skeleton than '" + a.name() +
+                          "', and joining other rigs retargets through the model's skeleton: no model is loaded");
+      rig = model.as<const ModelHandle&>().model_rig();
+    }
+    silk::JoinedClips j = silk::join_clips(a.clip(), am, b.clip(), bm, transition, std::move(rig));
+    val out = val::object();
+    out.set("keys", typed_array(j.keys));
+    out.set("transitionStart", j.transition_start);
+    out.set("transitionFrames", j.transition_frames);
+    out.set("clip", val(a.made(std::move(j.clip), name)));
+    return out;
   });
 }
 
@@ -660,6 +807,7 @@ EMSCRIPTEN_BINDINGS(silk_core) {
   function("silkFit", &silk_fit);
   function("ikModes", &ik_modes);
   function("defaultIkMode", &default_ik_mode);
+  function("joinClips", &join_clips);
   function("l2q", &l2q);
   function("l2p", &l2p);
   function("npss", &npss);
@@ -678,6 +826,9 @@ EMSCRIPTEN_BINDINGS(silk_core) {
       .function("localPositions", &ClipHandle::local_positions)
       .function("globalPoses", &ClipHandle::global_poses)
       .function("setLocal", &ClipHandle::set_local)
+      .function("setPose", &ClipHandle::set_pose)
+      .function("moveFrames", &ClipHandle::move_frames)
+      .function("reach", &ClipHandle::reach)
       .function("toBvh", &ClipHandle::to_bvh)
       .function("body", &ClipHandle::body)
       .function("setMapping", &ClipHandle::set_mapping)

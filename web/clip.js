@@ -130,8 +130,57 @@ export class Clip {
   }
 
   /**
+   * Replaces one frame's local pose: J rotations (w, x, y, z) and J positions, the layouts of
+   * localRotations() and localPositions() for one frame (positions left out: they stay). The
+   * core's checks, naming the joint: a rotation more than 1e-3 off unit length, a non-finite
+   * value, a joint without position channels moved from its OFFSET, or one without rotation
+   * channels rotated. Rotations are normalised. toBvh() reprints the frame.
+   */
+  setPose(frame, rotations, positions) {
+    const h = this.handle, joints = h.jointCount();
+    checkFrame(frame, `${h.name()}: setPose's frame`);
+    checkNumbers(rotations, 4 * joints, `${h.name()}: setPose's rotations`);
+    if (positions !== undefined && positions !== null) checkNumbers(positions, 3 * joints, `${h.name()}: setPose's positions`);
+    check(this.#core, h.setPose(frame, rotations, positions));
+  }
+
+  /**
+   * Moves frames first..last (both included) as one rigid motion on the ground: turned by
+   * `yaw` radians (counter-clockwise seen from above) about the vertical line through `pivot`,
+   * then shifted by `shift`, whose vertical part is ignored. Vertical is the mapping's up
+   * axis (+Y for a clip without a mapping). Only the root joints' channels change. Defaults:
+   * pivot [0, 0, 0], yaw 0, shift [0, 0, 0].
+   */
+  moveFrames(first, last, options = {}) {
+    const name = this.handle.name();
+    checkFrame(first, `${name}: moveFrames' first frame`);
+    checkFrame(last, `${name}: moveFrames' last frame`);
+    if (options === null || typeof options !== 'object' || Array.isArray(options))
+      throw new TypeError(`${name}: moveFrames' options are an object such as { pivot: [0, 0, 0], yaw: 0.5, shift: [10, 0, 0] }, not ${describe(options)}`);
+    const { pivot = [0, 0, 0], yaw = 0, shift = [0, 0, 0] } = options;
+    checkVector(pivot, `${name}: moveFrames' pivot`);
+    checkVector(shift, `${name}: moveFrames' shift`);
+    if (typeof yaw !== 'number' || !Number.isFinite(yaw)) throw new TypeError(`${name}: moveFrames' yaw is ${describe(yaw)}: expected a finite angle in radians`);
+    check(this.#core, this.handle.moveFrames(first, last, pivot, yaw, shift));
+  }
+
+  /**
+   * Puts a hand or a foot ('left hand', 'right hand', 'left foot', 'right foot') of `frame` at
+   * `target` (world, [x, y, z]) by the core's two-bone IK of its limb: the upper and middle
+   * joints turn in the limb's usual bend plane, the hand or foot keeps its world rotation; a
+   * target out of reach straightens the limb toward it. Needs the clip's mapping.
+   */
+  reach(frame, end, target) {
+    const name = this.handle.name();
+    checkFrame(frame, `${name}: reach's frame`);
+    if (typeof end !== 'string') throw new TypeError(`${name}: reach's limb is ${describe(end)}: expected 'left hand', 'right hand', 'left foot' or 'right foot'`);
+    checkVector(target, `${name}: reach's target`);
+    check(this.#core, this.handle.reach(frame, end, target));
+  }
+
+  /**
    * BVH text. A clip parsed from text gives that text back with only the frames that changed
-   * (in-betweened, or set by setLocal) reprinted; every other byte is the original's. With
+   * (in-betweened, or set by setLocal, setPose, moveFrames or reach) reprinted; every other byte is the original's. With
    * { fresh: true } every line is printed anew (same hierarchy and channels, 6 decimals).
    */
   toBvh({ fresh = false } = {}) { return utf8.decode(check(this.#core, this.handle.toBvh(!!fresh))); }
@@ -153,6 +202,18 @@ function checkNumbers(values, expected, what) {
   const list = Array.isArray(values) || (ArrayBuffer.isView(values) && !(values instanceof DataView));
   if (!list) throw new TypeError(`${what}: expected ${expected} numbers (an array or a typed array), found ${describe(values)}`);
   if (values.length !== expected) throw new Error(`${what}: expected ${expected} numbers, found ${values.length}`);
+}
+
+/** Throws unless `frame` is a whole number (the core says whether the clip has it). */
+function checkFrame(frame, what) {
+  if (!Number.isInteger(frame) || Math.abs(frame) > 2 ** 31 - 1) throw new TypeError(`${what} is ${describe(frame)}: expected a frame number`);
+}
+
+/** Throws unless `v` is [x, y, z]: 3 finite numbers in an array or a typed array. */
+function checkVector(v, what) {
+  const list = Array.isArray(v) || (ArrayBuffer.isView(v) && !(v instanceof DataView));
+  if (!list || v.length !== 3 || !Array.from(v).every((x) => typeof x === 'number' && Number.isFinite(x)))
+    throw new TypeError(`${what} is ${describe(v)}: expected [x, y, z], 3 finite numbers`);
 }
 
 /** A mapping as the core reads it: JSON text ('' for none). */

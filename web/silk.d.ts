@@ -146,6 +146,35 @@ export interface Poses {
   positions: Float64Array;
 }
 
+/** [x, y, z]: an array or a typed array of 3 numbers. */
+export type Vector3 = ArrayLike<number>;
+
+export type LimbEnd = 'left hand' | 'right hand' | 'left foot' | 'right foot';
+
+export interface MoveOptions {
+  /** A point of the vertical line the frames turn about (default [0, 0, 0]). */
+  pivot?: Vector3;
+  /** Radians, counter-clockwise seen from above (default 0). */
+  yaw?: number;
+  /** Added after the turn; its vertical part is ignored (default [0, 0, 0]). */
+  shift?: Vector3;
+}
+
+export interface JoinOptions {
+  /** Frames to in-between between the clips, in the first clip's frames (default 30). */
+  transition?: number;
+}
+
+export interface JoinedClips {
+  /** a, the transition (interpolated until in-betweened), then b aligned; the caller owns it (dispose()). */
+  clip: Clip;
+  /** Every frame of a and of b: inbetween(clip, keys) fills the transition. */
+  keys: Int32Array;
+  /** The transition's first frame: a.frames. */
+  transitionStart: number;
+  transitionFrames: number;
+}
+
 export class Clip {
   private constructor();
   readonly name: string;
@@ -187,6 +216,19 @@ export class Clip {
    * of the wrong kind or length.
    */
   setLocal(rotations: ArrayLike<number>, positions?: ArrayLike<number>): void;
+  /**
+   * Replaces one frame's local pose: J rotations (w, x, y, z) and J positions (left out: they
+   * stay), checked by the core, naming the joint. toBvh() reprints the frame.
+   */
+  setPose(frame: number, rotations: ArrayLike<number>, positions?: ArrayLike<number>): void;
+  /**
+   * Moves frames first..last (both included) rigidly on the ground: turned by yaw radians
+   * about the vertical through pivot, then shifted (its vertical part ignored). Vertical: the
+   * mapping's up axis, +Y without a mapping. Only the roots change.
+   */
+  moveFrames(first: number, last: number, options?: MoveOptions): void;
+  /** Two-bone IK: puts the hand or foot of `frame` at `target` (world); out of reach, the limb straightens toward it. */
+  reach(frame: number, end: LimbEnd, target: Vector3): void;
   /**
    * BVH text; a clip parsed from text keeps every byte of it (a byte order mark included) but
    * the frames that changed. fresh: every line printed anew (same hierarchy and channels, 6 decimals).
@@ -348,6 +390,12 @@ export class Silk {
   inbetween(clip: Clip, keys: ArrayLike<number> | string, options?: InbetweenOptions): Promise<InbetweenResult>;
   /** inbetween() without a promise: the wasm backend, or interp and zero on either. */
   inbetweenSync(clip: Clip, keys: ArrayLike<number> | string, options?: InbetweenOptions): InbetweenResult;
+  /**
+   * Two takes as one clip: a, a transition gap, then b resampled to a's rate, turned and
+   * moved on the ground to start where and facing as a ends; b of another skeleton is
+   * retargeted onto a's through the model's (refused without a model).
+   */
+  joinClips(a: Clip, b: Clip, options?: JoinOptions): JoinedClips;
   /**
    * Frees the model and the networks; every later call is refused. An 'ort' in-between under
    * way finishes first.

@@ -311,6 +311,30 @@ export class Silk {
   }
 
   /**
+   * Two takes as one clip, for SILK to fill a transition between them: `a`, then
+   * options.transition frames (default 30, in a's frames), then `b` turned and moved on the
+   * ground so that it starts facing where `a` ends facing, where a's hips would be after the
+   * transition at their speed over a's last frames (the core's join_clips). `b` is resampled
+   * to a's frame rate; a `b` of another skeleton is retargeted onto a's through the model's
+   * skeleton (no model, or a model that is not a humanoid: refused, saying why). Returns
+   * { clip, keys, transitionStart, transitionFrames }: a new Clip of a's skeleton and
+   * mapping (the caller owns it: dispose() it), every frame of a and b as keys (Int32Array;
+   * inbetween(clip, keys) fills the transition, which holds an interpolation until then),
+   * and the transition's first frame (a.frames) and length. The clip comes from no text:
+   * toBvh() prints it whole.
+   */
+  joinClips(a, b, options) {
+    options = optionsObject(options, "joinClips' options", '{ transition: 30 }');
+    const core = this.#live(), first = Clip.handleOf(a, core), second = Clip.handleOf(b, core);
+    const { transition = 30 } = options;
+    if (!Number.isInteger(transition) || transition < 1 || transition > 2 ** 31 - 1)
+      throw new RangeError(`joinClips' transition is ${describe(transition)}: expected a whole number of frames, at least 1`);
+    const name = `${first.name()} + ${second.name()}`;
+    const { clip, keys, transitionStart, transitionFrames } = check(core, core.joinClips(first, second, transition, this.#model, name));
+    return { clip: new Clip(core, clip), keys, transitionStart, transitionFrames };
+  }
+
+  /**
    * Frees the model and the networks (clips are freed by their own dispose()); every later
    * call is refused. An 'ort' in-between under way finishes first: the network is released
    * after it.

@@ -4,9 +4,9 @@
 import {
   Clip, MAX_GAP_LIMIT, createSilk, defaultModelUrl,
   type BodyMapping, type Bytes, type ClipLimits, type CreateSilkOptions, type Fit, type Gap, type IkMode,
-  type InbetweenOptions, type InbetweenResult, type LimbSpec, type Limits, type MappedPart, type MappingSpec,
-  type Method, type Metrics, type ModelInfo, type NetworkBackend, type Plan, type PlannedGap, type Poses, type Silk,
-  type Skeleton, type SkeletonProfile,
+  type InbetweenOptions, type InbetweenResult, type JoinOptions, type JoinedClips, type LimbEnd, type LimbSpec, type Limits, type MappedPart, type MappingSpec,
+  type Method, type Metrics, type ModelInfo, type MoveOptions, type NetworkBackend, type Plan, type PlannedGap, type Poses, type Silk,
+  type Skeleton, type SkeletonProfile, type Vector3,
 } from 'silk-web';
 import { createOrtNetwork, ortBackend } from 'silk-web/ort';
 
@@ -81,6 +81,22 @@ export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uin
   const local: Float64Array = filled.localRotations();
   filled.setLocal(local, filled.localPositions());
   filled.setLocal(Array.from(local));
+  const J = names.length;
+  filled.setPose(3, local.subarray(0, 4 * J), filled.localPositions().subarray(0, 3 * J));
+  filled.setPose(3, Array.from(local.subarray(0, 4 * J)));
+  const move: MoveOptions = { pivot: [0, 0, 0], yaw: 0.5, shift: new Float64Array(3) };
+  filled.moveFrames(10, filled.frames - 1, move);
+  filled.moveFrames(0, 0);
+  const end: LimbEnd = 'left hand';
+  const target: Vector3 = [10, 100, 20];
+  filled.reach(5, end, target);
+  // @ts-expect-error: a limb end is a hand or a foot
+  filled.reach(5, 'left paw', target);
+  const join: JoinOptions = { transition: 30 };
+  const joined: JoinedClips = silk.joinClips(clip, filled, join);
+  const joinKeys: Int32Array = joined.keys;
+  console.log(joined.transitionStart + joined.transitionFrames + joinKeys.length);
+  joined.clip.dispose();
   const world: Poses = filled.globalPoses();
   const positions: Float64Array = filled.globalPositions();
   const bvh: string = filled.toBvh() + filled.clone().toBvh({ fresh: true });
