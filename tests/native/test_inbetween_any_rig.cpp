@@ -156,15 +156,13 @@ std::string keys_line(const Take& take) {
 
 }  // namespace
 
-// Fails today on the run for every rig SILK retargets, by 0.16 cm or more: retargeting the
-// model's own skeleton onto itself is not the identity. Its anatomical frames, measured on the
-// clip's motion and on the model's mean pose, disagree about the turn about the bone (on the
-// walk) by 22-24 degrees at the upper arms, 24-32 at the hands, 14 at the right forearm,
-// 5-6.5 at the head and toes (positions agree within 0.05 cm), and the network answers a little
-// differently: 0.82 cm mean on the walk (5.3 cm at most, a hand), 1.16 cm on the run (5.3 cm,
-// a toe). Beyond that (see "known_to_differ"): the CMU-like rig 1.02 and 1.26 cm, the model's
-// names with another zero pose, unit or up axis 12.6 cm to 17 m, the twist rig 1.25 cm on the
-// run, and the "everything" rig is refused on the walk (Z up read as -Z).
+// Fails today on one rig of 24: at 24 fps on the run, 1.10 cm (the resampling alone costs
+// 0.46 cm there). Retargeting the model's own skeleton onto itself is not the identity: the
+// anatomical frames measured on this clip's motion and on the model's reference poses (64
+// frames of all its training motion) disagree about the turn about the bone where motion
+// decides it (the hands' and clavicles' secondary, 4-10 degrees), and the network answers a
+// little differently: 0.52 cm mean on the walk, 0.86 cm on the run (they were 0.82 and 1.16
+// with the frames measured on the model's mean pose, whose elbows bend in a plane of their own).
 TEST_CASE("SILK on every synthetic rig equals SILK on the Bandai Namco clip within 1 cm", "[!mayfail]") {
   std::string table;
   for (const Take& take : takes()) {
@@ -231,9 +229,8 @@ TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's 
 
 // A clip with the model's names in a T-pose zero pose, along +X, arms up, in metres or inches,
 // or Z up is retargeted (fits_directly also compares the bones and the up axis: comparing
-// names alone sent them to the network as they were, 12.6 cm to 17 m off). What still fails
-// is the floor of retargeting the model's own skeleton (the first test case's comment).
-TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted", "[!mayfail]") {
+// names alone sent them to the network as they were, 12.6 cm to 17 m off).
+TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted") {
   for (const Take& take : takes()) {
     for (const char* kind : {"t-pose", "along-x", "arms-up", "metres", "inches", "z-up"}) {
       INFO("rig " << kind << ", " << keys_line(take));
@@ -246,10 +243,9 @@ TEST_CASE("a clip with the model's joint names but another zero pose, unit or up
   }
 }
 
-// Fails today: 0.50 cm mean (2.2 cm at most) on the walk, 0.83 cm (3.2 cm) on the run, where
-// the other rigs at 30 fps give the same in-between to the printed digits. The CMU-like rig's spine starts at the zero-length
-// LowerBack, which the model's Spine is paired with (test_retarget.cpp: to_model puts the
-// right clavicle 0.62 cm off).
+// Fails today on the walk: 0.109 cm mean (4.7 cm at most, the left knee at frame 67), where the other rigs at 30 fps give the same in-between to
+// the printed digits; the run gives 0.007 cm. The CMU-like rig's spine starts at the
+// zero-length LowerBack (test_retarget.cpp: to_model puts the right clavicle 0.62 cm off).
 TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
   for (const Take& take : takes()) {
     INFO(keys_line(take));

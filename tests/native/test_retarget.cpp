@@ -190,6 +190,18 @@ TEST_CASE("to_model on a CMU-like rig puts every mapped joint within 0.5 cm") {
   }
 }
 
+TEST_CASE("the model's skeleton is measured on the reference poses its file holds") {
+  const SilkModel& model = shipped_model();
+  REQUIRE(model.reference_poses.size() > 1);
+  const ModelRig rig = model_rig(model);
+  CHECK(rig.poses.frames == static_cast<int>(model.reference_poses.size()));
+  // Real frames of motion: the hands move between them.
+  const int hand = rig.mapping.left.hand;
+  double spread = 0.0;
+  for (int f = 1; f < rig.poses.frames; ++f) spread = std::max(spread, glm::length(rig.poses.position(f, hand) - rig.poses.position(0, hand)));
+  CHECK(spread > 10.0);
+}
+
 TEST_CASE("to_model then from_model gives back the rig's own pose") {
   const Clip bandai = bandai_clips()[0];
   const BodyMapping original = map_skeleton(bandai);
