@@ -52,6 +52,8 @@ void set_pose(Clip& clip, int frame, const std::vector<dquat>& rotations, const 
             "set pose: the rotation of '" + joint.name + "' has length " + std::to_string(length) +
                 ", more than " + std::to_string(kUnitTolerance) + " from a unit quaternion");
     require(finite(positions[j]), "set pose: the position of '" + joint.name + "' is not finite");
+    require(has(joint, Channel::Kind::Rotation) || turn_angle(q, clip.local.rotation(frame, j)) <= 1e-9,
+            "set pose: '" + joint.name + "' has no rotation channels, so it cannot turn");
     require(has(joint, Channel::Kind::Position) || glm::length(positions[j] - joint.offset) <= 1e-9 * (1.0 + glm::length(joint.offset)),
             "set pose: '" + joint.name + "' has no position channels, so its position is its offset");
   }
@@ -144,7 +146,9 @@ JoinedClips join_clips(const Clip& a, const BodyMapping& a_mapping, const Clip& 
                        int transition, std::shared_ptr<const ModelRig> rig) {
   require(transition >= 1, "join: the transition must be at least one frame, got " + std::to_string(transition));
   require(a.frames() >= 1 && b_clip.frames() >= 1, "join: both clips need frames");
-  Clip b = std::abs(b_clip.frame_time - a.frame_time) < 1e-9 * a.frame_time ? b_clip : resample(b_clip, a.frame_time);
+  // Frame times printed to different digits (1/30 as 0.0333333 and 0.033333) are one rate.
+  const bool same_rate = std::abs(b_clip.frame_time - a.frame_time) <= 1e-4 * a.frame_time;
+  Clip b = same_rate ? b_clip : resample(b_clip, a.frame_time);
   if (!same_skeleton(a.skeleton, b.skeleton)) {
     require(rig != nullptr, "join: the second clip's skeleton is not the first's, and joining other rigs needs the model's to retarget through");
     // Through the model's skeleton: b onto it, then onto a's, starting from a's last pose for

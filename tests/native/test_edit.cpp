@@ -75,6 +75,11 @@ TEST_CASE("set_pose refuses a position a joint without position channels cannot 
   p[knee].x += 1.0;
   CHECK_THAT(refusal([&] { set_pose(clip, 0, r, p); }), Catch::Contains("'LeftLeg' has no position channels"));
   p[knee].x -= 1.0;
+  Clip fixed = clip;
+  fixed.skeleton.joints[knee].channels.clear();  // a joint without rotation channels cannot turn
+  r[knee] = glm::normalize(r[knee] * glm::angleAxis(0.3, dvec3(1, 0, 0)));
+  CHECK_THAT(refusal([&] { set_pose(fixed, 0, r, p); }), Catch::Contains("'LeftLeg' has no rotation channels"));
+  r[knee] = clip.local.rotation(0, knee);
   p[0].x += 100.0;  // the root has them
   set_pose(clip, 0, r, p);
   CHECK(clip.local.position(0, 0).x == p[0].x);
@@ -217,6 +222,9 @@ TEST_CASE("join_clips retargets a take of another rig and rate onto the first, a
   const JoinedClips joined = join_clips(first, m, second, ml, 30, rig);
   CHECK(joined.clip.skeleton.names() == first.skeleton.names());
   CHECK(joined.clip.frames() == 60 + 30 + 120);
+  // LaFAN1 prints its frame time as 0.033333, Bandai Namco as 0.0333333: one rate, not resampled.
+  const JoinedClips same_rate = join_clips(first, m, lafan, map_skeleton(lafan), 30, rig);
+  CHECK(same_rate.clip.frames() == 60 + 30 + lafan.frames());
   // The run stands on the walk's ground at the walk's hip height, give or take the stride.
   const Poses g = forward_kinematics(joined.clip.skeleton, joined.clip.local);
   double hips = 0.0, walk_hips = 0.0;

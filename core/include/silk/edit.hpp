@@ -16,8 +16,8 @@ constexpr double kUnitTolerance = 1e-3;
 
 /// Replaces the local pose of `frame` (one rotation and one position per joint). Throws
 /// silk::Error for a frame outside the clip, a non-finite value, a rotation further than
-/// kUnitTolerance from unit length, or a position that a joint without position channels
-/// cannot hold (its position is its offset).
+/// kUnitTolerance from unit length, or a position or a turn that a joint without position or
+/// rotation channels cannot hold.
 void set_pose(Clip& clip, int frame, const std::vector<dquat>& rotations, const std::vector<dvec3>& positions);
 
 /// Moves frames [first, last] as one rigid motion on the ground: turned by `yaw` radians about
@@ -43,7 +43,8 @@ Clip resample(const Clip& clip, double frame_time);
 /// Two takes as one clip: `a`, `transition` frames to in-between, then `b` turned and moved on
 /// the ground so that it starts facing where `a` ends facing, where `a`'s hips would be after
 /// the transition at their speed over `a`'s last frames (standing still: where they stand).
-/// `b` is resampled to `a`'s frame rate, and when its skeleton is another (joint names and
+/// `b` is resampled to `a`'s frame rate (unless they agree within 0.01 %: BVH files print 1/30
+/// to different digits), and when its skeleton is another (joint names and
 /// parents) it is retargeted onto `a`'s through `rig`, the model's (null: refused).
 struct JoinedClips {
   Clip clip;
