@@ -252,15 +252,6 @@ class ClipHandle {
           const std::vector<double> t = numbers<double>(positions, 3 * static_cast<std::size_t>(J), "set pose: positions");
           for (int j = 0; j < J; ++j) p[j] = silk::dvec3(t[3 * j], t[3 * j + 1], t[3 * j + 2]);
         }
-        // set_pose lets a joint without rotation channels turn, which a BVH file cannot hold
-        // (its line would lose the turn forward kinematics shows): refused, as setLocal does.
-        for (int j = 0; j < J; ++j) {
-          const silk::Joint& joint = clip_.skeleton.joints[static_cast<std::size_t>(j)];
-          const double length = glm::length(q[j]);
-          if (!has_channel(joint, silk::Channel::Kind::Rotation) && std::isfinite(length) && length > 0 &&
-              std::abs(q[j].w) / length < 1.0 - 1e-6)
-            throw silk::Error("set pose: '" + joint.name + "' has no rotation channels, so it cannot rotate");
-        }
         silk::set_pose(clip_, frame, q, p);
       });
       return val(true);

@@ -52,6 +52,7 @@ void set_pose(Clip& clip, int frame, const std::vector<dquat>& rotations, const 
             "set pose: the rotation of '" + joint.name + "' has length " + std::to_string(length) +
                 ", more than " + std::to_string(kUnitTolerance) + " from a unit quaternion");
     require(finite(positions[j]), "set pose: the position of '" + joint.name + "' is not finite");
+    // Its BVH line could not hold the turn that forward kinematics would show.
     require(has(joint, Channel::Kind::Rotation) || turn_angle(q, clip.local.rotation(frame, j)) <= 1e-9,
             "set pose: '" + joint.name + "' has no rotation channels, so it cannot turn");
     require(has(joint, Channel::Kind::Position) || glm::length(positions[j] - joint.offset) <= 1e-9 * (1.0 + glm::length(joint.offset)),

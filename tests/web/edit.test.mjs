@@ -153,7 +153,7 @@ test('setPose refuses what it cannot hold, naming the joint and what was passed,
     '  JOINT B', '  {', '    OFFSET 10 0 0', '    CHANNELS 3 Xposition Yposition Zposition', '    End Site', '    {', '      OFFSET 0 5 0', '    }', '  }', '}',
     'MOTION', 'Frames: 2', 'Frame Time: 0.0333333', '1 2 3 0 0 0 10 0 0', '1 2 3 0 0 0 10 0 0', ''].join('\n'), 'slide.bvh');
   assert.throws(() => slide.setPose(1, [1, 0, 0, 0, Math.cos(0.2), Math.sin(0.2), 0, 0]),
-    { message: "slide.bvh: set pose: 'B' has no rotation channels, so it cannot rotate" });
+    { message: "slide.bvh: set pose: 'B' has no rotation channels, so it cannot turn" });
   slide.setPose(1, [1, 0, 0, 0, 1, 0, 0, 0], [0, 0, 0, 12, 0, 0]);
   assert.equal(motionLines(slide.toBvh())[1], '0.000000 0.000000 0.000000 0.000000 0.000000 0.000000 12.000000 0.000000 0.000000');
   slide.dispose();
@@ -278,7 +278,7 @@ test('reach refuses an unknown limb, a bad target, a frame outside the clip and 
  * where a ends facing; returns b's frame count in the join.
  */
 function checkJoin(a, b, joined, transition) {
-  const bFrames = Math.abs(b.frameTime - a.frameTime) < 1e-9 * a.frameTime ? b.frames
+  const bFrames = Math.abs(b.frameTime - a.frameTime) <= 1e-4 * a.frameTime ? b.frames  // one rate within 0.01 %
     : 1 + Math.floor((b.frames - 1) * b.frameTime / a.frameTime + 1e-9);  // resampled to a's rate
   const { clip } = joined, J = a.skeleton.names.length;
   assert.equal(clip.frames, a.frames + transition + bFrames);
