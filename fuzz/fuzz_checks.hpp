@@ -226,12 +226,14 @@ inline std::string check_info(std::string_view text) {
 
 // parse_keys on arbitrary text, for a clip of 300 frames: what it returns are increasing
 // frames of the clip, at least two of them; anything else is refused naming the keys.
-inline std::string check_keys(std::string_view data) {
+// `parse` stands in for parse_keys in the test of the check itself.
+using KeysParser = std::vector<int> (*)(const std::string& text, int frames);
+inline std::string check_keys(std::string_view data, KeysParser parse) {
   const std::string text(data);
   constexpr int kFrames = 300;
   std::vector<int> keys;
   std::string problem;
-  if (!returns_or_refuses("parse_keys", "keys '", problem, [&] { keys = parse_keys(text, kFrames); }))
+  if (!returns_or_refuses("parse_keys", "keys '", problem, [&] { keys = parse(text, kFrames); }))
     return problem;
   if (keys.size() < 2) return "parse_keys returned fewer than two keys";
   for (std::size_t i = 0; i < keys.size(); ++i) {
@@ -240,14 +242,17 @@ inline std::string check_keys(std::string_view data) {
   }
   return "";
 }
+inline std::string check_keys(std::string_view data) { return check_keys(data, &parse_keys); }
 
 // parse_model_file on arbitrary bytes: it returns a model whose sizes fit its skeleton and
-// whose network can be built, or refuses naming the file.
-inline std::string check_model_file(std::string_view data) {
+// whose network can be built, or refuses naming the file. `parse` stands in for
+// parse_model_file in the test of the check itself.
+using ModelParser = SilkModel (*)(std::string_view bytes, const std::string& source);
+inline std::string check_model_file(std::string_view data, ModelParser parse) {
   const std::string source = "fuzz.safetensors";
   SilkModel model;
   std::string problem;
-  if (!returns_or_refuses("parse_model_file", source + ": ", problem, [&] { model = parse_model_file(data, source); }))
+  if (!returns_or_refuses("parse_model_file", source + ": ", problem, [&] { model = parse(data, source); }))
     return problem;
   const FeatureLayout layout{static_cast<int>(model.joints.size())};
   if (model.network.d_in != layout.input_size() || model.network.d_out != layout.output_size())
@@ -255,6 +260,9 @@ inline std::string check_model_file(std::string_view data) {
   if (!returns_or_refuses("Transformer", "", problem, [&] { Transformer(model.network, model.tensors, 4); }))
     return problem.empty() ? "the network of an accepted model file cannot be built" : problem;
   return "";
+}
+inline std::string check_model_file(std::string_view data) {
+  return check_model_file(data, &parse_model_file);
 }
 
 // fuzz_inbetween: the whole in-betweening path, as `silk inbetween` runs it. The input is
@@ -264,10 +272,72 @@ inline std::string check_model_file(std::string_view data) {
 // valid clip of the input's skeleton and frame count whose gaps are the keys' gaps, whose
 // frames outside them are exactly the input's, which is finite (for inputs a method's
 // arithmetic can hold: see below), and which write_bvh and write_bvh_over write and
-// parse_bvh reads back with the same frames.
+// parse_bvh reads back with the same frames. A refusal must have a reason the input has
+// (inbetween_refusal_problem): a method that refused every clip breaks the property.
 inline constexpr int kInbetweenMaxGap = 60;  // longer gaps are refused: each run stays fast
+// Below this magnitude (cm) a clip SILK reads without the retargeting gives features and
+// network activations float32 holds (positions times 30 fps over the statistics' spread,
+// squared in the layer norms), so refusing its numbers is a bug.
+inline constexpr double kSilkHoldsBelow = 1e9;
 
-inline std::string check_inbetween(std::string_view data, const SilkModel& model) {
+// Why a method may refuse a clip and keys that parse_bvh and parse_keys accepted:
+// interpolation and zero velocity never do; SILK only for the reasons inbetween.hpp and
+// model_io.hpp give, each when the input has it: a gap longer than kInbetweenMaxGap model
+// frames; a skeleton it reaches only through the retargeting (not fits_directly) that the
+// mapping or the retargeting cannot take, or whose poses the IK's mapping cannot; numbers its features or network cannot hold, on
+// such a skeleton (the retargeting scales them) or at kSilkHoldsBelow and beyond (then any
+// refusal). "" for such a refusal, else what is wrong with it. `largest` is the clip's
+// largest offset or position magnitude.
+inline std::string inbetween_refusal_problem(InbetweenMethod method, const std::string& message, const Clip& clip,
+                                             const std::vector<Gap>& gaps, const SilkModel& model, double largest) {
+  const std::string refused = "refused a clip and keys that parse_bvh and parse_keys accepted";
+  const std::string said = " (" + message.substr(0, 300) + ")";
+  if (method != InbetweenMethod::Silk) return refused + said;
+  // Past the numbers SILK holds, any step may be the one that finds them (the mapping of the
+  // IK's rig, the features, the network): every refusal is for them.
+  if (largest >= kSilkHoldsBelow) return "";
+  const auto starts = [&](const char* text) { return message.rfind(text, 0) == 0; };
+  const auto holds = [&](const char* text) { return message.find(text) != std::string::npos; };
+  if (starts("the gap between keys ")) {
+    for (const Gap& g : gaps)
+      if (model_gap_length(g, clip.frame_time) > kInbetweenMaxGap) return "";
+    return refused + " for a gap over the limit, and no gap is over it" + said;
+  }
+  bool direct = false;
+  try {
+    direct = fits_directly(model, clip);
+  } catch (...) {
+    return refused + ", and fits_directly threw on it" + said;
+  }
+  // The IK's rig maps the clip's skeleton on its own poses, the model's skeleton or not
+  // (inbetween.cpp: every frame, sampled to at most 512): a refusal with the message of that
+  // mapping is for a skeleton whose poses the mapping cannot take.
+  std::string unmapped;
+  try {
+    map_skeleton(clip.skeleton, sampled_global(clip, 512));
+  } catch (const silk::Error& e) {
+    unmapped = e.what();
+  }
+  if (!unmapped.empty() && holds(unmapped.c_str())) return "";
+  if (starts("SILK cannot run on this clip's skeleton") || starts("cannot retarget")) {
+    if (!direct) return "";
+    return refused + " for its skeleton, which SILK reads without the retargeting" + said;
+  }
+  if (holds("not finite") || holds("float32")) {
+    if (!direct) return "";
+    return refused + " for its numbers, which are all below " + std::to_string(kSilkHoldsBelow) + said;
+  }
+  return refused + " for no reason inbetween.hpp gives" + said;
+}
+
+// How check_inbetween runs a method: Inbetweener(options).run(clip, keys); the test of the
+// check itself passes broken ones.
+using InbetweenRun = InbetweenResult (*)(const InbetweenOptions& options, const Clip& clip, const std::vector<int>& keys);
+inline InbetweenResult run_inbetweener(const InbetweenOptions& options, const Clip& clip, const std::vector<int>& keys) {
+  return Inbetweener(options).run(clip, keys);
+}
+
+inline std::string check_inbetween(std::string_view data, const SilkModel& model, InbetweenRun run = &run_inbetweener) {
   const std::size_t newline = data.find('\n');
   if (newline == std::string_view::npos) return "";  // no clip: nothing to in-between
   std::string keys_text(data.substr(0, newline));
@@ -297,8 +367,18 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
     options.model = &model;
     options.max_gap = kInbetweenMaxGap;
     InbetweenResult result;
-    if (!returns_or_refuses(name.c_str(), "", problem, [&] { result = Inbetweener(options).run(clip, keys); })) {
+    std::string refusal;
+    if (!returns_or_refuses(name.c_str(), "", problem, [&] {
+          try {
+            result = run(options, clip, keys);
+          } catch (const silk::Error& e) {
+            refusal = e.what();
+            throw;
+          }
+        })) {
       if (!problem.empty()) return problem;
+      const std::string why = inbetween_refusal_problem(method, refusal, clip, gaps, model, largest);
+      if (!why.empty()) return name + " " + why;
       continue;
     }
     const Clip& out = result.clip;
