@@ -1,7 +1,9 @@
 // The in-betweening pipeline on real clips: keys, gaps, methods, and what is left untouched.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "silk/baselines.hpp"
 #include "silk/bvh.hpp"
@@ -27,6 +29,45 @@ bool frame_equal(const Poses& a, const Poses& b, int f) {
 double frame_difference(const Poses& a, const Poses& b, int f) {
   double d = 0;
   for (int j = 0; j < a.joints; ++j) d += std::abs(std::abs(glm::dot(a.rotation(f, j), b.rotation(f, j))) - 1.0);
+  return d;
+}
+
+// The clip with frame 0 recorded `before` more times ahead of it and its last frame `after`
+// more times past its end.
+Clip held_at_both_ends(const Clip& clip, int before, int after) {
+  Clip out = clip;
+  out.local = Poses(clip.frames() + before + after, clip.local.joints);
+  for (int f = 0; f < out.frames(); ++f)
+    for (int j = 0; j < clip.local.joints; ++j) {
+      const int from = std::clamp(f - before, 0, clip.frames() - 1);
+      out.local.rotation(f, j) = clip.local.rotation(from, j);
+      out.local.position(f, j) = clip.local.position(from, j);
+    }
+  return out;
+}
+
+void copy_frame(const Poses& from, int source, Poses& to, int target) {
+  for (int j = 0; j < from.joints; ++j) {
+    to.rotation(target, j) = from.rotation(source, j);
+    to.position(target, j) = from.position(source, j);
+  }
+}
+
+// The network's input for the first gap (InbetweenSteps' window, IK off).
+std::vector<float> first_window_tokens(const SilkModel& model, const Clip& clip, const std::vector<int>& keys) {
+  return InbetweenSteps(model, clip, keys, kDefaultMaxGap, IkMode::Off).tokens();
+}
+
+// The largest difference of two clips' frames a_first.. and b_first.. over `frames` frames:
+// rotation components (sign-agnostic) and position coordinates in cm.
+double largest_difference(const Poses& a, int a_first, const Poses& b, int b_first, int frames) {
+  double d = 0.0;
+  for (int f = 0; f < frames; ++f)
+    for (int j = 0; j < a.joints; ++j) {
+      const dquat &p = a.rotation(a_first + f, j), &q = b.rotation(b_first + f, j);
+      d = std::max({d, std::min(glm::length(p - q), glm::length(p + q)),
+                    glm::length(a.position(a_first + f, j) - b.position(b_first + f, j))});
+    }
   return d;
 }
 
@@ -105,7 +146,7 @@ TEST_CASE("SILK fills the gaps with the network, finite, different from interpol
   CHECK(differs > 1e-3);
 }
 
-TEST_CASE("context before the clip's first frame, and a target on its last frame, work") {
+TEST_CASE("context before the clip's first frame repeats frame 0, and a target on its last frame stands for the frame after it") {
   const Clip clip = bandai_test_clip();
   const SilkModel model = tiny_model();
   InbetweenOptions options;
@@ -115,6 +156,34 @@ TEST_CASE("context before the clip's first frame, and a target on its last frame
   REQUIRE(r.gaps.size() == 4);
   for (int f : {0, 1, 2, 30, 120, last - 50, last}) CHECK(frame_equal(r.clip.local, clip.local, f));
   for (int f = 3; f < 30; ++f) CHECK(r.filled[static_cast<std::size_t>(f)]);
+
+  // The padding inbetween.hpp documents: context frames before frame 0 repeat frame 0, and
+  // past the clip's end the frame after the target is the target again. So the clip with
+  // those frames recorded (frame 0 held `before` frames longer, the last frame one longer)
+  // gives the same windows and the same fill; padding with anything else (zeros) would not.
+  const std::vector<int> keys = {2, 30, 120, last - 50, last};
+  const int before = model.context - 1 - keys.front();  // the first window's frames before frame 0
+  REQUIRE(before > 0);
+  const Clip held = held_at_both_ends(clip, before, 1);
+  std::vector<int> held_keys;
+  for (int k : keys) held_keys.push_back(k + before);
+  const std::vector<float> tokens = first_window_tokens(model, clip, keys);
+  CHECK(tokens == first_window_tokens(model, held, held_keys));
+  Clip other_start = held;  // frames before the clip that are not frame 0: another window
+  copy_frame(clip.local, 20, other_start.local, 0);
+  CHECK(tokens != first_window_tokens(model, other_start, held_keys));
+
+  // The whole fill, IK off (the IK measures the feet's standing heights on every frame of the
+  // clip, which the held frames change): every gap, the last one included, as on the held clip.
+  options.ik = IkMode::Off;
+  const InbetweenResult own = inbetween(clip, keys, options);
+  const InbetweenResult recorded = inbetween(held, held_keys, options);
+  CHECK(largest_difference(own.clip.local, 0, recorded.clip.local, before, clip.frames()) < 1e-9);
+  Clip other_end = held;  // a frame after the last target that is not the target: another fill
+  copy_frame(clip.local, last - 10, other_end.local, held.frames() - 1);
+  const InbetweenResult moved = inbetween(other_end, held_keys, options);
+  CHECK(largest_difference(own.clip.local, last - 49, moved.clip.local, last - 49 + before, 49) > 1e-6);
+  CHECK(largest_difference(own.clip.local, 0, moved.clip.local, before, last - 50) < 1e-9);  // only the last gap
 }
 
 TEST_CASE("the pipeline refuses what it cannot do, saying why") {
