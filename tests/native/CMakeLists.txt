@@ -1,9 +1,14 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-# Tests find the project's data through these paths: the shared motion capture (read-only)
-# and the folder where scripts/unpack-data unpacks the Bandai Namco archives.
-get_filename_component(SILK_SHARED_DATA ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
+# Tests find the project's data through these paths: the shared motion capture (read-only;
+# $SILK_SHARED_DATA at configure time, as for scripts/unpack-data, else ../shared/data beside
+# the checkout) and the folder where scripts/unpack-data unpacks the Bandai Namco archives.
+if(DEFINED ENV{SILK_SHARED_DATA} AND NOT "$ENV{SILK_SHARED_DATA}" STREQUAL "")
+  get_filename_component(SILK_SHARED_DATA "$ENV{SILK_SHARED_DATA}" ABSOLUTE BASE_DIR ${CMAKE_SOURCE_DIR})
+else()
+  get_filename_component(SILK_SHARED_DATA ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
+endif()
 set(SILK_UNPACKED_DATA ${CMAKE_SOURCE_DIR}/.data CACHE PATH "Unpacked data folder")
 
 add_library(silk_catch_main OBJECT catch_main.cpp)

@@ -6,7 +6,8 @@
 
 namespace silk::test {
 
-/// ../shared/data: the read-only motion capture (LaFAN1 excerpts, CMU, Bandai archives).
+/// $SILK_SHARED_DATA when CMake was configured, else ../shared/data: the read-only motion
+/// capture (LaFAN1 excerpts, CMU, Bandai archives).
 std::string shared_data(const std::string& relative);
 /// .data/: the unpacked Bandai Namco folder prepared by scripts/unpack-data.
 std::string unpacked_data(const std::string& relative);

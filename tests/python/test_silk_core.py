@@ -25,7 +25,9 @@ import silk_core as sc  # noqa: E402
 
 SAMPLES = ROOT / "samples" / "bandai"
 MALFORMED = ROOT / "tests" / "data" / "malformed"
-LAFAN = ROOT.parent / "shared" / "data" / "lafan1-excerpts" / "run1_subject5__frames0-1799.bvh"
+# The shared motion capture: $SILK_SHARED_DATA, else ../shared/data beside the checkout.
+SHARED = Path(os.environ.get("SILK_SHARED_DATA") or ROOT.parent / "shared" / "data").resolve()
+LAFAN = SHARED / "lafan1-excerpts" / "run1_subject5__frames0-1799.bvh"
 WALK = SAMPLES / "dataset-2_walk_normal_001.bvh"
 J = 22
 

@@ -24,6 +24,8 @@ TRAIN_DIR = ROOT / "models" / "train"
 BUILD = Path(os.environ.get("SILK_PYTHON_BUILD", ROOT / "build" / "release" / "python")).resolve()
 SAMPLES = ROOT / "samples" / "bandai"
 FIXTURES = ROOT / "models" / "fixtures"
+# The shared motion capture: $SILK_SHARED_DATA, else ../shared/data beside the checkout.
+SHARED = Path(os.environ.get("SILK_SHARED_DATA") or ROOT.parent / "shared" / "data").resolve()
 TRAINER = TRAIN_DIR / "silk_train.py"
 PYTHON = "/usr/bin/python3"
 sys.path.insert(0, str(TRAIN_DIR))
@@ -565,14 +567,15 @@ def test_lafan1_split_trains_on_subjects_1_to_4_and_scores_subject_5(tmp_path):
     # The real excerpts: a few tiny steps, then eval through silk benchmark lafan1's code.
     lafan = tmp_path / "lafan1"
     lafan.mkdir()
-    for f in (ROOT.parent / "shared" / "data" / "lafan1-excerpts").glob("*.bvh"):
+    for f in (SHARED / "lafan1-excerpts").glob("*.bvh"):
         shutil.copy(f, lafan / (f.name.split("__")[0] + ".bvh"))
+    assert any(lafan.glob("*.bvh")), f"no LaFAN1 excerpts under {SHARED} (SILK_SHARED_DATA)"
     out = tmp_path / "run"
     train(out, "--dataset", "lafan1", "--steps", "6", "--val-every", "0", data=lafan)
     r = run(TRAINER, "eval", "--model", out / "model.safetensors", "--data", lafan, "--dataset", "lafan1", "--json")
     result = json.loads(r.stdout)
     assert result["protocol"] == "lafan1" and set(result["methods"]) == {"zerov", "interp", "silk"}
-    cli = subprocess.run([str(ROOT / "build" / "release" / "silk"), "benchmark", "lafan1", "--data", str(lafan), "--json"],
+    cli = subprocess.run([str(BUILD.parent / "silk"), "benchmark", "lafan1", "--data", str(lafan), "--json"],
                          capture_output=True, text=True, check=True)
     assert json.loads(cli.stdout)["methods"]["interp"] == result["methods"]["interp"]
 
