@@ -24,16 +24,33 @@ test('an in-betweened Bandai Namco test clip opens in three.js BVHLoader', () =>
   assert.equal(after.clip.tracks.length, before.clip.tracks.length);
   assert.ok(Math.abs(after.clip.duration - before.clip.duration) < 1e-9);
 
-  const hipsPosition = (result) => result.clip.tracks.find((t) => t.name === 'Hips.position').values;
-  const a = hipsPosition(before), b = hipsPosition(after);
-  assert.equal(a.length, b.length);
-  let changed = 0;
-  for (let f = 0; f < a.length / 3; ++f) {
-    const same = [0, 1, 2].every((k) => a[3 * f + k] === b[3 * f + k]);
-    const inGap = (f > 9 && f < 40) || (f > 40 && f < 70);
-    if (!inGap) assert.ok(same, `frame ${f} outside the gaps is the input's`);
-    changed += !same;
-    for (let k = 0; k < 3; ++k) assert.ok(Number.isFinite(b[3 * f + k]));
+  // Every joint's tracks (positions and rotations), not only the hips': the frames outside
+  // the gaps are the input's exactly, every value is finite, and the gaps moved the body.
+  const inGap = (f) => (f > 9 && f < 40) || (f > 40 && f < 70);
+  const frames = before.clip.tracks[0].times.length;
+  let hipsChanged = 0, rotationTracks = 0;
+  for (const [t, track] of before.clip.tracks.entries()) {
+    const other = after.clip.tracks[t];
+    assert.equal(other.name, track.name);
+    const size = track.getValueSize(), a = track.values, b = other.values;
+    assert.equal(b.length, a.length, track.name);
+    assert.equal(a.length, frames * size, track.name);
+    let changed = 0, moves = false;
+    for (let f = 0; f < frames; ++f) {
+      let same = true;
+      for (let k = 0; k < size; ++k) {
+        assert.ok(Number.isFinite(b[size * f + k]), `${track.name} at frame ${f} is finite`);
+        same &&= a[size * f + k] === b[size * f + k];
+        moves ||= inGap(f) && a[size * f + k] !== a[size * 10 + k];
+      }
+      if (!inGap(f)) assert.ok(same, `${track.name} at frame ${f}, outside the gaps, is the input's`);
+      changed += !same;
+    }
+    if (track.name === 'Hips.position') hipsChanged = changed;
+    // A joint the take moves in the gaps is in-betweened there, not copied from the take.
+    if (moves) assert.ok(changed > 0, `${track.name} moves in the take's gaps, and the in-between differs from it`);
+    rotationTracks += track.name.endsWith('.quaternion') && moves;
   }
-  assert.ok(changed > 30, `the gaps were filled (${changed} frames changed)`);
+  assert.ok(hipsChanged > 30, `the gaps moved the hips (${hipsChanged} frames changed)`);
+  assert.ok(rotationTracks > 0, 'the take turns joints in the gaps');
 });
