@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -230,4 +231,53 @@ TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot sk
     CHECK(j["methods"]["silk+limbs+feet"]["bone_length_error"][L].get<double>() < 1e-6);
     CHECK(j["methods"]["silk+limbs+feet"]["FS"][L].get<double>() < j["methods"]["silk"]["FS"][L].get<double>());
   }
+}
+
+TEST_CASE("silk benchmark lafan1 on the six LaFAN1 excerpts gives the README's baseline table") {
+  // The digits README.md prints in "Benchmarks > LaFAN1 (RMIB)" for `silk benchmark lafan1
+  // --data ../shared/data/lafan1-excerpts` (L2Q and L2P to 4 decimals, NPSS to 5), which the
+  // official benchmark code (Harvey et al. 2020, benchmarks.py) also gives on these six files.
+  const Run json = run("benchmark lafan1 --data " + quoted(silk::test::shared_data("lafan1-excerpts")) + " --json", false);
+  REQUIRE(json.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  CHECK(j["protocol"] == "lafan1");
+  CHECK(j["windows"] == 44);
+  const struct {
+    const char* method;
+    const char* metric;
+    double at[4];  // L = 5, 15, 30, 45
+  } readme[] = {
+      {"zerov", "L2Q", {0.9203, 1.6099, 1.9958, 2.4280}},     {"interp", "L2Q", {0.3870, 1.0814, 1.2802, 1.5423}},
+      {"zerov", "L2P", {4.3029, 10.0649, 18.5564, 27.4787}},  {"interp", "L2P", {1.8331, 4.2815, 6.5061, 10.0260}},
+      {"zerov", "NPSS", {0.01284, 0.12686, 0.44244, 0.91028}}, {"interp", "NPSS", {0.00613, 0.10777, 0.36013, 0.76729}},
+  };
+  const char* lengths[] = {"5", "15", "30", "45"};
+  for (const auto& row : readme)
+    for (int k = 0; k < 4; ++k) {
+      INFO(row.method << " " << row.metric << " at L = " << lengths[k]);
+      const double value = j["methods"][row.method][row.metric][lengths[k]].get<double>();
+      CHECK(std::abs(value - row.at[k]) <= 1e-4);
+    }
+}
+
+TEST_CASE("the shipped model beats interpolation on Bandai Namco test-takes at every L on L2P, L2Q and NPSS") {
+  // The unpacked Bandai Namco data (scripts/unpack-data); one run of the whole split, about a minute.
+  const std::string data = silk::test::unpacked_data("bandai");
+  REQUIRE(std::filesystem::is_directory(data));
+  const Run json = run("benchmark bandai --data " + quoted(data) + " --split test-takes --model " +
+                           quoted(silk::test::source_path("models/silk-small-bandai.safetensors")) + " --json",
+                       false);
+  REQUIRE(json.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  CHECK(j["protocol"] == "bandai");
+  CHECK(j["windows"].get<int>() > 0);
+  const nlohmann::json& methods = j["methods"];
+  // The network's own row, and the row `silk inbetween` gives by default (with its IK).
+  const std::string default_row = j["default_method"].get<std::string>();
+  for (const std::string& row : {std::string("silk"), default_row})
+    for (const char* metric : {"L2P", "L2Q", "NPSS"})
+      for (const char* L : {"5", "15", "30", "45"}) {
+        INFO(row << " " << metric << " at L = " << L);
+        CHECK(methods.at(row).at(metric).at(L).get<double>() < methods.at("interp").at(metric).at(L).get<double>());
+      }
 }
