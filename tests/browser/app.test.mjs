@@ -173,16 +173,18 @@ test('a test take: keys on the timeline, SILK differs from interpolation, the BV
   await idle();
 });
 
-test('the IK toggle shows only where the package has silk.ikModes, and passes the mode', async () => {
+test('the IK toggle lists silk.ikModes, and each mode in-betweens again with its own pose', async () => {
   const s = await state();
-  const box = page.locator('#ik-box');
-  if (!s.ikModes) {
-    assert.equal(await box.isVisible(), false);
-    return;
-  }
-  assert.equal(await box.isVisible(), true);
+  // The package has the modes (web/silk.js): a page without the toggle is a broken page.
+  assert.deepEqual(s.ikModes, [...silk.ikModes], 'the page has the package\'s IK modes');
+  assert.ok(s.ikModes.length > 1);
+  assert.equal(await page.locator('#ik-box').isVisible(), true);
   const options = await page.$$eval('#ik option', (list) => list.map((o) => o.value));
   assert.deepEqual(options, s.ikModes);
+  const chosen = await page.$eval('#ik', (e) => e.value);
+  assert.equal(s.result.method, 'silk');
+  assert.ok(s.result.gaps.length >= 1, 'the clip has a gap to fill');
+  const poses = {};
   for (const mode of s.ikModes) {
     const runs = (await state()).runs;
     await page.selectOption('#ik', mode);
@@ -191,8 +193,29 @@ test('the IK toggle shows only where the package has silk.ikModes, and passes th
     const after = await state();
     assert.ok(after.runs > runs, `choosing IK '${mode}' in-betweens again`);
     assert.equal(after.result.method, 'silk');
+    assert.deepEqual(after.result.gaps, s.result.gaps);
     assert.ok(!after.messages.some((m) => m.level === 'error'), JSON.stringify(after.messages));
+    const file = await download();
+    poses[mode] = silk.parseBvh(file.text, file.name).globalPositions();
   }
+  await page.selectOption('#ik', chosen);
+  await idle();
+  // Every mode's gap differs from every other's (the IK moved the limbs, then the feet), and the
+  // keys stay as they are.
+  const J = s.clip.joints;
+  const maxDiff = (X, Y, f0, f1) => {
+    let m = 0;
+    for (let i = f0 * J * 3; i < f1 * J * 3; ++i) m = Math.max(m, Math.abs(X[i] - Y[i]));
+    return m;
+  };
+  for (const [k, a] of s.ikModes.entries())
+    for (const b of s.ikModes.slice(k + 1))
+      for (const { startKey, target } of s.result.gaps) {
+        const inGap = maxDiff(poses[a], poses[b], startKey + 1, target);
+        assert.ok(inGap > 0.01, `IK '${a}' and '${b}' give other poses in the gap ${startKey}-${target} (${inGap} cm)`);
+        assert.ok(maxDiff(poses[a], poses[b], startKey, startKey + 1) < 1e-3 && maxDiff(poses[a], poses[b], target, target + 1) < 1e-3,
+          `IK '${a}' and '${b}' keep the keys`);
+      }
 });
 
 test('a malformed file shows the reader\'s message and the page keeps working', async () => {
