@@ -308,7 +308,14 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
           known.local.position(static_cast<int>(k), j) = clip.local.position(known_frames[k], j);
         }
       const Poses global = sampled_global(known, 512);
-      rig_ = ik_rig(clip.skeleton, map_skeleton(known.skeleton, global), global);
+      BodyMapping own;
+      try {
+        own = map_skeleton(known.skeleton, global);
+      } catch (const Error& e) {  // the model's skeleton, in poses no body takes
+        throw Error(std::string("SILK cannot run on this clip's skeleton: ") + e.what() +
+                    " (interpolation and zero velocity still work)");
+      }
+      rig_ = ik_rig(clip.skeleton, own, global);
     }
   }
   std::vector<Gap> gaps;
