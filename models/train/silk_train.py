@@ -503,6 +503,7 @@ def average_checkpoints(paths, out):
     last["model"] = {k: sum(c["model"][k].double() for c in ckpts).div(len(ckpts)).to(v.dtype)
                      for k, v in last["model"].items()}
     last["args"] = dict(last["args"], averaged=[c["step"] for c in ckpts])
+    last["best"] = None  # the run's best validation was another network's
     save_checkpoint(out, **last)
     return last
 
