@@ -409,7 +409,8 @@ void InbetweenSteps::take_retargeted_gap() {
     // mapping does not cover keeps it, or its share of the model's turn beyond it.
     const double wf = double(f - gap.start_key) / double(gap.target - gap.start_key);
     for (int j = 0; j < J; ++j) {
-      out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
+      if (retarget_->reads_start(j))
+        out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
       out.position(f, j) = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
     }
     retarget_->from_model(mr.data(), mp.data(), &out.rotation(f, 0), &out.position(f, 0));

@@ -346,6 +346,9 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   }
   shares_.erase(std::remove_if(shares_.begin(), shares_.end(), [](const Share& share) { return share.sharing == 0; }),
                 shares_.end());
+  reads_start_.assign(cs.joints.size(), false);
+  for (int j = 0; j < cs.size(); ++j) reads_start_[static_cast<std::size_t>(j)] = link_of_clip_[j] < 0;
+  for (const Share& share : shares_) reads_start_[static_cast<std::size_t>(share.below)] = true;
 
   // The joint whose position channels carry the hips.
   for (int j = mapping.hips; j >= 0 && clip_mover_ < 0; j = cs.joints[j].parent)

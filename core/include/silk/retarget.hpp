@@ -61,6 +61,9 @@ class Retarget {
 
   /// True when the clip's joint follows the model (from_model ignores its input rotation).
   bool covers(int clip_joint) const { return link_of_clip_[static_cast<std::size_t>(clip_joint)] >= 0; }
+  /// True when from_model reads the joint's input rotation: it does not cover the joint, or the
+  /// joint ends a chain of joints that share its turn.
+  bool reads_start(int clip_joint) const { return reads_start_[static_cast<std::size_t>(clip_joint)]; }
 
   /// Model units per clip unit (the legs' length ratio).
   double scale() const { return scale_; }
@@ -94,6 +97,7 @@ class Retarget {
   BodyMapping mapping_;
   std::vector<Link> links_;           // in the model's joint order
   std::vector<Share> shares_;
+  std::vector<bool> reads_start_;     // per clip joint
   std::vector<int> link_of_clip_;     // clip joint -> link index or -1
   std::vector<int> link_of_model_;    // model joint -> link index or -1
   std::vector<dquat> model_rest_local_;  // unmapped model joints: their mean local rotation
