@@ -10,26 +10,16 @@
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
-import { createSilk } from '../../web/node.js';
-import { ortBackend } from '../../web/ort.js';
-import { sharedData, silk as cli, tempDir } from './support.mjs';
+import { bothBackends, sharedData, silk as cli, tempDir } from './support.mjs';
 
 const cmuFile = path.join(sharedData, 'cmu/131_01.bvh');
 const lafanFile = path.join(sharedData, 'lafan1-excerpts/walk1_subject1__frames0-1799.bvh');
 const RETARGETED = /^retargeted onto the model's skeleton \(scale \d+(\.\d+)?\)/;
 
 let wasm, ort;
-before(async () => {
-  for (const f of [cmuFile, lafanFile]) assert.ok(fs.existsSync(f), `${f} is missing (SILK_SHARED_DATA)`);
-  wasm = await createSilk();
-  ort = await createSilk({ backend: ortBackend });
-});
-after(() => {
-  wasm?.dispose();
-  ort?.dispose();
-});
+bothBackends([cmuFile, lafanFile], (made) => ({ wasm, ort } = made));
 
 const backends = () => [['wasm', wasm], ['ort', ort]];
 

@@ -10,11 +10,10 @@
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
 import { createSilk } from '../../web/node.js';
-import { ortBackend } from '../../web/ort.js';
-import { root, sharedData } from './support.mjs';
+import { bothBackends, root, sharedData } from './support.mjs';
 
 const sample = (name) => path.join(root, 'samples/bandai', name);
 const walkFile = sample('dataset-2_walk_normal_001.bvh');  // 273 frames, 22 joints
@@ -25,15 +24,7 @@ const text = (file) => fs.readFileSync(file, 'utf8');
 const ENDS = ['left hand', 'right hand', 'left foot', 'right foot'];
 
 let wasm, ort;
-before(async () => {
-  for (const f of [lafanFile, lafanShortFile]) assert.ok(fs.existsSync(f), `${f} is missing (SILK_SHARED_DATA)`);
-  wasm = await createSilk();
-  ort = await createSilk({ backend: ortBackend });
-});
-after(() => {
-  wasm?.dispose();
-  ort?.dispose();
-});
+bothBackends([lafanFile, lafanShortFile], (made) => ({ wasm, ort } = made));
 
 /** The takes the edits run on: a Bandai Namco sample and a LaFAN1 excerpt (another rig). */
 const takes = () => [[walkFile, 'walk.bvh'], [lafanFile, 'lafan.bvh']];
