@@ -215,6 +215,26 @@ export class Viewer {
     this.show(this.frame);
   }
 
+  /** The take's positions (F·J·3) after an edit of its poses: the camera and the ground stay. */
+  setTake(positions) {
+    if (!this.take) return;
+    this.take.positions = positions;
+    this.show(this.frame);
+  }
+
+  /**
+   * The figure an edit works on (the in-between, or the take when only it is shown) in the
+   * shown frame: its joints' world positions (Vector3s) and its offset from the clip's own
+   * coordinates (side by side moves it aside), and the joints drawn (a joint above the hips is
+   * not). For the gizmo and picking.
+   */
+  shownJoints() {
+    const figure = this.mode === 'take' ? this.take : this.result;
+    if (!figure?.positions) return null;
+    const joints = figure.parents.map((_, j) => figure.joint(this.frame, j));
+    return { joints, offset: figure.offset.clone(), drawn: [...figure.shown] };
+  }
+
   /** 'side' (side by side), 'ghost' (the take as a ghost over the in-between), 'result' or 'take'. */
   setMode(mode) {
     this.mode = mode;
