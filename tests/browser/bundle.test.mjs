@@ -1,6 +1,6 @@
 // The npm package in an app of someone else's, as it would be published: `npm pack`, installed
 // (offline, from npm's cache after `npm ci`) into a fresh Vite app; `tsc --noEmit` on a file
-// that uses the whole API of silk.d.ts and ort.d.ts; `vite build` without a warning, without
+// that uses the whole API of silk.d.ts, ort.d.ts and gltf.d.ts; `vite build` without a warning, without
 // Node's modules and without ONNX Runtime (the app does not import 'silk-web/ort'); and the
 // built page, opened in Debian's Chromium, in-betweens a clip with the shipped model.
 //

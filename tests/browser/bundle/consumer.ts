@@ -1,4 +1,4 @@
-// Every export and member that silk.d.ts and ort.d.ts declare, used as a TypeScript app would
+// Every export and member that silk.d.ts, ort.d.ts and gltf.d.ts declare, used as a TypeScript app would
 // (type-checked by tests/browser/bundle.test.mjs with `tsc --noEmit`, never run). Lines
 // marked as expected errors are misuses the declarations must refuse.
 import {
@@ -9,6 +9,7 @@ import {
   type Skeleton, type SkeletonProfile, type Vector3,
 } from 'silk-web';
 import { createOrtNetwork, ortBackend } from 'silk-web/ort';
+import { motionOf, toGlb, type GlbOptions, type Motion } from 'silk-web/gltf';
 
 export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uint8Array): Promise<string[]> {
   const options: CreateSilkOptions = {
@@ -100,6 +101,14 @@ export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uin
   const world: Poses = filled.globalPoses();
   const positions: Float64Array = filled.globalPositions();
   const bvh: string = filled.toBvh() + filled.clone().toBvh({ fresh: true });
+  const motion: Motion = motionOf(filled);
+  const glbOptions: GlbOptions = { scale: 0.01 };
+  const glb: ArrayBuffer = await toGlb(filled, glbOptions);
+  const glbOfMotion: ArrayBuffer = await toGlb(motion);
+  console.log(motion.name, motion.frameTime, motion.names, motion.parents, motion.offsets, motion.hip, motion.up,
+    motion.rotations, motion.positions, glb.byteLength + glbOfMotion.byteLength);
+  // @ts-expect-error: the scale is a number of metres per clip unit
+  await toGlb(filled, { scale: '0.01' });
 
   const metrics: Metrics = silk.metrics;
   const score = metrics.l2q(world.rotations, world.rotations, names.length) +
