@@ -1,86 +1,25 @@
-// The 3D view (three.js): a ground grid, an orbit camera, and two figures drawn from the core's
-// forward kinematics (joint positions per frame from the Worker; three's BVHLoader is not used,
-// it folds position channels into the OFFSETs): the take and the in-between, side by side or
-// overlaid (the take as a ghost).
+// The 3D view (three.js): a ground grid with the figures' shadows, an orbit camera, and two
+// figures (body.js) drawn from the core's forward kinematics (joint positions per frame from the
+// Worker; three's BVHLoader is not used, it folds position channels into the OFFSETs): the take
+// and the in-between, side by side or overlaid (the take as a ghost). A badge marks the frames
+// the in-between generated.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
+import { Body } from './body.js';
+
 const BACKGROUND = 0x15181d;
-export const COLORS = { key: 0x4aa3ff, filled: 0xff9f43, take: 0xd8dde6, ghost: 0x9aa4b2 };
 
-/** One skeleton: a sphere per joint and a cylinder per bone (instanced). */
-class Figure {
-  constructor(scene, parents, radius, material, { hip = -1 } = {}) {
-    this.parents = parents;
-    // Joints above the hips (Bandai Namco's joint_Root: a static node at the world's origin) are
-    // not part of the body: only the hips and what hangs below them are drawn.
-    const body = parents.map((p, j) => hip < 0 || j === hip);
-    for (let j = 0; j < parents.length; ++j) if (parents[j] >= 0 && body[parents[j]]) body[j] = true;
-    this.shown = [];
-    this.bones = [];
-    for (let j = 0; j < parents.length; ++j) {
-      if (!body[j]) continue;
-      this.shown.push(j);
-      if (parents[j] >= 0 && body[parents[j]]) this.bones.push(j);
-    }
-    this.joints = new THREE.InstancedMesh(new THREE.SphereGeometry(radius, 12, 8), material, Math.max(1, this.shown.length));
-    this.joints.count = this.shown.length;
-    this.limbs = new THREE.InstancedMesh(new THREE.CylinderGeometry(radius * 0.55, radius * 0.55, 1, 8, 1), material, Math.max(1, this.bones.length));
-    this.limbs.count = this.bones.length;
-    for (const mesh of [this.joints, this.limbs]) {
-      mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
-      mesh.frustumCulled = false;
-      scene.add(mesh);
-    }
-    this.material = material;
-    this.offset = new THREE.Vector3();
-    this.positions = null;
-  }
-
-  setColor(hex) {
-    this.material.color.setHex(hex);
-  }
-
-  set visible(v) {
-    this.joints.visible = this.limbs.visible = v;
-  }
-
-  /** Poses the figure at frame f of its positions (Float32Array F·J·3). */
-  show(f) {
-    const P = this.positions;
-    if (!P) return;
-    const J = this.parents.length, base = f * J * 3;
-    const m = new THREE.Matrix4(), a = new THREE.Vector3(), b = new THREE.Vector3(), d = new THREE.Vector3();
-    const q = new THREE.Quaternion(), s = new THREE.Vector3(), up = new THREE.Vector3(0, 1, 0);
-    const at = (j, v) => v.set(P[base + j * 3], P[base + j * 3 + 1], P[base + j * 3 + 2]).add(this.offset);
-    this.shown.forEach((j, i) => this.joints.setMatrixAt(i, m.makeTranslation(at(j, a))));
-    this.bones.forEach((j, i) => {
-      at(j, a);
-      at(this.parents[j], b);
-      d.subVectors(a, b);
-      const length = d.length();
-      q.setFromUnitVectors(up, length > 1e-9 ? d.divideScalar(length) : up);
-      m.compose(a.add(b).multiplyScalar(0.5), q, s.set(1, Math.max(length, 1e-6), 1));
-      this.limbs.setMatrixAt(i, m);
-    });
-    this.joints.instanceMatrix.needsUpdate = this.limbs.instanceMatrix.needsUpdate = true;
-  }
-
-  /** The world position of joint j at frame f, offset included. */
-  joint(f, j, v = new THREE.Vector3()) {
-    const P = this.positions, i = (f * this.parents.length + j) * 3;
-    return v.set(P[i], P[i + 1], P[i + 2]).add(this.offset);
-  }
-
-  /** Frees the geometry; the material is the viewer's (kept: freeing it would free its compiled shaders too). */
-  dispose(scene) {
-    for (const mesh of [this.joints, this.limbs]) {
-      scene.remove(mesh);
-      mesh.geometry.dispose();
-      mesh.dispose();
-    }
-  }
-}
+/**
+ * Each figure's colours (sRGB), its left side light and its right side dark: the in-between at
+ * a key (blue) and at a generated frame (orange), the take (grey), the take as a ghost.
+ */
+export const PALETTES = {
+  key: { left: 0x9fd4ff, middle: 0x4aa3ff, right: 0x1c5dab },
+  filled: { left: 0xffd3a1, middle: 0xff9f43, right: 0xb85a10 },
+  take: { left: 0xf4f6f9, middle: 0xc4cad3, right: 0x7a828e },
+  ghost: { left: 0xc0c8d2, middle: 0x9aa4b2, right: 0x6b7480 },
+};
 
 /**
  * The ground's material: a grid texture on a plane (software WebGL drops some of GridHelper's
@@ -121,6 +60,17 @@ function softwareWebGl() {
   }
 }
 
+/** The badge over the view that marks a generated frame (the in-between's, not the take's). */
+function generatedBadge(canvas) {
+  const badge = document.createElement('div');
+  badge.className = 'generated-badge';
+  badge.dataset.testid = 'generated-badge';
+  badge.textContent = 'generated frame';
+  badge.hidden = true;
+  canvas.parentElement?.append(badge);
+  return badge;
+}
+
 export class Viewer {
   constructor(canvas) {
     this.canvas = canvas;
@@ -135,16 +85,25 @@ export class Viewer {
     this.controls.enableDamping = false;
     this.controls.addEventListener('change', () => this.requestRender());
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x303040, 2.2));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
-    sun.position.set(1, 2, 1.5);
-    this.scene.add(sun);
+    // The sun casts the figures' shadows; it moves with them (show()), so its shadow map only
+    // covers the ground around them. One sample per pixel on software WebGL, soft ones elsewhere.
+    this.renderer.shadowMap.enabled = true;
+    this.renderer.shadowMap.type = this.software ? THREE.BasicShadowMap : THREE.PCFSoftShadowMap;
+    this.sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    this.sun.castShadow = true;
+    this.sun.shadow.mapSize.setScalar(this.software ? 1024 : 2048);
+    this.scene.add(this.sun, this.sun.target);
+    this.badge = generatedBadge(canvas);
     // Materials live as long as the viewer: a new clip reuses them, so its shaders are not
     // compiled again (that takes hundreds of milliseconds on software WebGL).
     this.materials = {
       take: new THREE.MeshStandardMaterial({ roughness: 0.6, metalness: 0 }),
       result: new THREE.MeshStandardMaterial({ roughness: 0.6, metalness: 0 }),
       grid: gridMaterial(this.software),
+      // Only the shadows, over the grid (which is unlit: it cannot receive them itself).
+      shadow: new THREE.ShadowMaterial({ opacity: 0.45, depthWrite: false, polygonOffset: true, polygonOffsetFactor: -1, polygonOffsetUnits: -4 }),
     };
+    this.shadowGround = null;
     this.grid = null;
     this.take = null;
     this.result = null;
@@ -167,18 +126,20 @@ export class Viewer {
     this.requestRender();
   }
 
-  /** A new clip: { parents, bounds, profile, positions } from the Worker (the take's positions). */
+  /**
+   * A new clip: { parents, bounds, profile, positions, mapping } from the Worker (the take's
+   * positions; the mapping's parts tell the body's left from its right).
+   */
   setClip(clip) {
     this.take?.dispose(this.scene);
     this.result?.dispose(this.scene);
-    if (this.grid) this.scene.remove(this.grid), this.grid.geometry.dispose();
+    for (const mesh of [this.grid, this.shadowGround]) if (mesh) this.scene.remove(mesh), mesh.geometry.dispose();
     const { min, max, height, travel } = clip.bounds;
     this.height = height;
     this.hip = Math.max(0, clip.profile.hip);
-    const radius = height * 0.018;
-    const hip = clip.profile.hip;
-    this.take = new Figure(this.scene, Array.from(clip.parents), radius, this.materials.take, { hip });
-    this.result = new Figure(this.scene, Array.from(clip.parents), radius, this.materials.result, { hip });
+    const body = { parents: Array.from(clip.parents), positions: clip.positions, height, parts: clip.mapping?.parts ?? null, hip: clip.profile.hip };
+    this.take = new Body(this.scene, { ...body, material: this.materials.take });
+    this.result = new Body(this.scene, { ...body, material: this.materials.result });
     this.take.positions = clip.positions;
     this.result.positions = clip.positions;
     this.filled = null;
@@ -194,6 +155,7 @@ export class Viewer {
     this.grid.rotation.x = -Math.PI / 2;
     this.grid.position.set((min[0] + max[0]) / 2, min[1], (min[2] + max[2]) / 2);
     this.scene.add(this.grid);
+    this.#placeSun(height, min[1]);
     this.camera.near = height / 50;
     this.camera.far = size * 20 + height * 100;
     this.camera.updateProjectionMatrix();
@@ -245,13 +207,14 @@ export class Viewer {
     this.take.visible = mode !== 'result';
     this.result.visible = mode !== 'take';
     const ghost = mode === 'ghost', material = this.materials.take;
+    this.take.castShadow = !ghost;
     if (material.transparent !== ghost) {
       material.transparent = ghost;
       material.depthWrite = !ghost;
       material.needsUpdate = true;
     }
     material.opacity = ghost ? 0.3 : 1;
-    this.take.setColor(mode === 'ghost' ? COLORS.ghost : COLORS.take);
+    this.take.setPalette(ghost ? PALETTES.ghost : PALETTES.take);
     this.show(this.frame);
   }
 
@@ -273,7 +236,9 @@ export class Viewer {
     this.frame = f;
     this.take.show(f);
     this.result.show(f);
-    this.result.setColor(this.filled && this.filled[f] ? COLORS.filled : COLORS.key);
+    const generated = !!(this.filled && this.filled[f]);
+    this.result.setPalette(generated ? PALETTES.filled : PALETTES.key);
+    this.badge.hidden = !generated || this.mode === 'take';
     if (this.follow) {
       const p = this.#followPoint();
       if (this.followAt) {
@@ -284,7 +249,33 @@ export class Viewer {
       }
       this.followAt = p;
     }
+    this.#sunOver(this.#followPoint());
     this.requestRender();
+  }
+
+  /**
+   * Sizes the sun's shadow box and the shadow-catching ground (both as wide as the two figures
+   * side by side and their shadows, a few heights) for a figure of this height on this ground.
+   */
+  #placeSun(height, ground) {
+    const camera = this.sun.shadow.camera, reach = height * 1.8;
+    Object.assign(camera, { left: -reach, right: reach, top: reach, bottom: -reach, near: height * 0.05, far: height * 8 });
+    camera.updateProjectionMatrix();
+    this.sun.shadow.bias = -height * 1e-5;
+    this.shadowGround = new THREE.Mesh(new THREE.PlaneGeometry(reach * 2.5, reach * 2.5), this.materials.shadow);
+    this.shadowGround.rotation.x = -Math.PI / 2;
+    this.shadowGround.receiveShadow = true;
+    this.ground = ground;
+    this.scene.add(this.shadowGround);
+  }
+
+  /** Puts the sun (high, from the front right) and the shadow-catching ground over point p. */
+  #sunOver(p) {
+    const h = this.height;
+    this.sun.target.position.set(p.x, this.ground, p.z);
+    this.sun.position.set(p.x + h * 1.5, this.ground + h * 3, p.z + h * 2.25);
+    this.sun.target.updateMatrixWorld();
+    this.shadowGround.position.set(p.x, this.ground, p.z);
   }
 
   requestRender() {
