@@ -2,7 +2,9 @@
 // timeline, playback and the controls. This thread only draws and handles input; files are
 // read, parsed and in-betweened in the Worker, so the page stays responsive whatever is loaded.
 import { Messages } from './messages.js';
+import { KeyEditor } from './editor.js';
 import { watchFiles } from './files.js';
+import { History } from './history.js';
 import { Player } from './player.js';
 import { Timeline } from './timeline.js';
 import { Viewer } from './viewer.js';
@@ -33,6 +35,11 @@ const state = {
   pending: false,
   changedAt: 0,
   runs: 0,
+  version: 0,          // the Worker's snapshot of the clip shown (edits start from it; undo goes back to one)
+  draft: null,         // the newest edit of a gizmo drag, not sent yet
+  unshown: [],         // when each drag event not yet on screen came (performance.now())
+  timings: [],         // per drag event: milliseconds until a frame showing it was drawn (the last 1000)
+  requests: 0,         // edits, undos and joins not answered yet (idle() waits for them)
 };
 const idleWaiters = [];
 
@@ -43,7 +50,11 @@ const player = new Player((f) => {
   timeline.set({ frame: f });
   $('scrub').value = String(f);
   $('frame').textContent = `${f} / ${state.clip ? state.clip.frames - 1 : 0}`;
+  syncEditor();
 });
+const editor = new KeyEditor(viewer, { tools: document.querySelectorAll('input[name=tool]'), carry: $('carry'), hint: $('edit-hint') },
+  { onPreview: preview, onCommit: commitEdit });
+const history = new History({ onDrop: forgetSnapshots });
 const timeline = new Timeline($('timeline'), {
   onKey: (f) => editKeys((flags) => { flags[f] ^= 1; }),
   onRange: (a, b, remove) => editKeys((flags) => flags.fill(remove ? 0 : 1, a, b + 1)),
@@ -85,10 +96,23 @@ async function load(source, label) {
     settle();
     return false;
   }
-  state.clip = clip;
   state.source = { source, label };
-  state.result = null;
+  present(clip);
   state.flags = defaultKeys(clip.frames, clip.limits.context, clip.limits.fps);
+  history.reset({ flags: state.flags.slice(), version: clip.version });
+  // The new clip is drawn before the Worker starts on it: rendering (software WebGL on a small
+  // machine) and a long in-between would otherwise compete for the same cores.
+  await nextPaint();
+  state.loading = false;  // only now: idle() must not resolve between the load and its in-between
+  keysChanged();
+  return true;
+}
+
+/** Shows a clip from the Worker (loaded, joined, or another snapshot's): its notes, skeleton and figure. */
+function present(clip) {
+  state.clip = clip;
+  state.version = clip.version ?? state.version;
+  state.result = null;
   const notes = [];
   const silkRadio = document.querySelector('input[name=method][value=silk]');
   silkRadio.disabled = !clip.fits;
@@ -105,14 +129,9 @@ async function load(source, label) {
   showSkeleton(clip);
   viewer.setClip(clip);
   $('scrub').max = String(clip.frames - 1);
+  editor.setClip(clip);
   player.setClip(clip.frames, clip.frameTime);
   $('download').disabled = false;
-  // The new clip is drawn before the Worker starts on it: rendering (software WebGL on a small
-  // machine) and a long in-between would otherwise compete for the same cores.
-  await nextPaint();
-  state.loading = false;  // only now: idle() must not resolve between the load and its in-between
-  keysChanged();
-  return true;
 }
 
 /** A message as a sentence: the core's and the reader's end without a full stop. */
@@ -185,12 +204,14 @@ async function recover(message) {
 function editKeys(change) {
   if (!state.clip) return;
   change(state.flags);
+  record();
   keysChanged();
 }
 
 function keysChanged() {
   state.keys = keyList(state.flags);
   $('keys').value = formatKeys(state.keys);
+  syncEditor();
   replanAndRun();
 }
 
@@ -245,7 +266,13 @@ async function run() {
     state.pending = false;
     const started = state.changedAt, method = state.method;
     const keys = state.keys;
+    // A drag's newest step first: the Worker edits its clip, then in-betweens it (both asked at
+    // once: it serves them in order).
+    const draft = state.draft, events = state.unshown.splice(0);
+    state.draft = null;
+    const edited = draft && previewEdit(draft);
     if (keys.length < 2 || !state.clip) {
+      await edited;
       state.result = null;
       viewer.setResult(state.clip?.positions ?? null, null);
       messages.setStatus(state.clip ? 'Nothing to fill: the in-between is the take.' : '');
@@ -254,7 +281,9 @@ async function run() {
     messages.setStatus(`${METHOD_NAMES[method]}: in-betweening ${state.plan.filled} frames…`, true);
     let r;
     try {
-      r = await worker.request('inbetween', { keys, method, ik: state.ik });
+      const asked = worker.request('inbetween', { keys, method, ik: state.ik });
+      await edited;
+      r = await asked;
     } catch (e) {
       if (!state.pending) {
         messages.add('keys', 'error', `${METHOD_NAMES[method]} failed: ${e.message}`);
@@ -262,23 +291,39 @@ async function run() {
       }
       continue;
     }
-    if (state.pending) continue;  // the keys changed meanwhile: only the newest is shown
+    // The keys changed meanwhile: only the newest is shown. A drag shows every step it gets,
+    // the newest at hand, while the next one runs: dropping the ones overtaken would show
+    // nothing until the drag stops.
+    if (state.pending && !draft) continue;
     viewer.setResult(r.positions, r.filled);
     timeline.set({ filled: r.filled });
-    r.endToEndMs = (await viewer.rendered()) - started;  // the new pose is drawn
     state.result = r;
-    state.runs += 1;
-    showRetargeting();
-    const frames = r.gaps.reduce((n, g) => n + g.length, 0);
-    const status = $('status');
-    status.dataset.ms = r.ms.toFixed(2);
-    status.dataset.endToEnd = r.endToEndMs.toFixed(2);
-    status.dataset.method = method;
-    messages.setStatus(`${METHOD_NAMES[method]}: ${frames} frame${frames === 1 ? '' : 's'} in ${r.gaps.length} gap${r.gaps.length === 1 ? '' : 's'}, ` +
-      `${r.ms.toFixed(1)} ms in the worker, ${r.endToEndMs.toFixed(1)} ms from the key change to the screen.`);
+    syncEditor();
+    const drawn = viewer.rendered().then((at) => {
+      for (const t of events) state.timings.push(at - t);
+      state.timings.splice(0, state.timings.length - 1000);
+      shown(r, method, at - started, draft ? 'drag' : 'key change');
+    });
+    // A drag's next step need not wait for this one's frame: the Worker starts on it while
+    // this thread draws.
+    if (!draft) await drawn;
   } while (state.pending);
   state.running = false;
   settle();
+}
+
+/** The status line once an in-between is on screen, `endToEndMs` after the change it shows. */
+function shown(r, method, endToEndMs, change) {
+  r.endToEndMs = endToEndMs;
+  state.runs += 1;
+  showRetargeting();
+  const frames = r.gaps.reduce((n, g) => n + g.length, 0);
+  const status = $('status');
+  status.dataset.ms = r.ms.toFixed(2);
+  status.dataset.endToEnd = r.endToEndMs.toFixed(2);
+  status.dataset.method = method;
+  messages.setStatus(`${METHOD_NAMES[method]}: ${frames} frame${frames === 1 ? '' : 's'} in ${r.gaps.length} gap${r.gaps.length === 1 ? '' : 's'}, ` +
+    `${r.ms.toFixed(1)} ms in the worker, ${r.endToEndMs.toFixed(1)} ms from the ${change} to the screen.`);
 }
 
 /** Resolves once what was drawn so far is on screen. */
@@ -287,7 +332,7 @@ function nextPaint() {
 }
 
 function settle() {
-  if (state.loading || state.running || state.pending || state.planning) return;
+  if (state.loading || state.running || state.pending || state.planning || state.requests) return;
   while (idleWaiters.length) idleWaiters.shift()();
 }
 
@@ -306,6 +351,150 @@ async function download() {
   }
 }
 
+// ---- editing keys, undo and redo, joining ------------------------------------------------------
+// The Worker edits its clip (the core's edits) and keeps a snapshot of it after each; the page
+// keeps, for undo, its keys and which snapshot they go with.
+
+/** A step of a gizmo drag: in-betweened as soon as the Worker is free, the newest step only. */
+function preview(change) {
+  state.draft = change;
+  state.unshown.push(performance.now());
+  schedule();
+}
+
+/** Sends a drag's step to the Worker and shows the edited take (or says why the core refused it). */
+async function previewEdit(change) {
+  try {
+    const { positions } = await worker.request('edit', { base: state.version, change });
+    showTake(positions);
+    messages.set('edit', []);
+  } catch (e) {
+    messages.set('edit', [{ level: 'error', text: `The edit was not made: ${sentence(e.message)}` }]);
+  }
+}
+
+function showTake(positions) {
+  state.clip.positions = positions;
+  viewer.setTake(positions);
+}
+
+/** The end of a drag: the edit is kept as a new snapshot, and undo can take it back. */
+async function commitEdit(change) {
+  state.draft = null;
+  state.unshown.length = 0;
+  state.requests += 1;
+  try {
+    const { positions, version } = await worker.request('edit', { base: state.version, change, commit: true });
+    state.version = version;
+    showTake(positions);
+    messages.set('edit', []);
+    record();
+  } catch (e) {
+    messages.set('edit', [{ level: 'error', text: `The edit was not made: ${sentence(e.message)}` }]);
+    await travel(history.present, { again: true });  // the Worker's clip may hold a step of the drag
+  } finally {
+    state.requests -= 1;
+  }
+  schedule();
+}
+
+/** The keys and the clip as they are now become a step of the history. */
+function record() {
+  history.push({ flags: state.flags.slice(), version: state.version });
+  showHistory();
+}
+
+function undo() {
+  if (!editor.dragging) travel(history.undo());
+}
+
+function redo() {
+  if (!editor.dragging) travel(history.redo());
+}
+
+/** Goes to a state of the history: its keys, and its snapshot of the clip when that is another. */
+async function travel(to, { again = false } = {}) {
+  showHistory();
+  if (!to || !state.clip) return;
+  state.requests += 1;
+  try {
+    if (again || to.version !== state.version) {
+      const clip = await worker.request('restore', { version: to.version });
+      state.version = to.version;
+      const same = clip.frames === state.clip.frames && clip.names.join('\n') === state.clip.names.join('\n');
+      if (same) {
+        state.clip = { ...clip, version: to.version };  // the same figure, other poses: the view stays
+        editor.setClip(state.clip);
+        viewer.setTake(clip.positions);
+      } else {
+        present({ ...clip, version: to.version });  // before or after a join
+      }
+    }
+    state.flags = to.flags.slice();
+    messages.set('edit', []);
+    keysChanged();
+  } catch (e) {
+    messages.set('edit', [{ level: 'error', text: `Could not go back: ${sentence(e.message)}` }]);
+  } finally {
+    state.requests -= 1;
+    settle();
+  }
+}
+
+/** States the history let go: the Worker frees the snapshots no state kept refers to. */
+function forgetSnapshots(dropped) {
+  const kept = new Set(history.states().map((s) => s.version));
+  const versions = [...new Set(dropped.map((s) => s.version))].filter((v) => !kept.has(v) && v !== state.version);
+  if (versions.length) worker.request('forget', { versions }).catch(() => {});
+}
+
+function showHistory() {
+  $('undo').disabled = !history.canUndo;
+  $('redo').disabled = !history.canRedo;
+}
+
+/**
+ * Joins a second clip after the one shown (its in-between): the transition's frames are the
+ * only gap, for the method chosen to fill. The join is a clip like any other: edit, undo,
+ * download.
+ */
+async function join(source, label) {
+  if (!state.clip || state.loading) return;
+  const transition = Number($('join-frames').value);
+  player.pause();
+  state.requests += 1;
+  messages.setStatus(`joining ${label}…`, true);
+  try {
+    const clip = await worker.request('join', { source, transition });
+    present(clip);
+    state.flags = new Uint8Array(clip.frames);
+    for (const k of clip.keys) state.flags[k] = 1;
+    record();
+    player.seek(clip.transitionStart);
+    messages.set('edit', [{ level: 'info', text: `Joined ${label} after a transition of ${clip.transitionFrames} frames (${clip.transitionStart}–${clip.transitionStart + clip.transitionFrames - 1}), its start turned and moved to where the first clip ends.` }]);
+    await nextPaint();
+    keysChanged();
+  } catch (e) {
+    messages.set('edit', [{ level: 'error', text: `Could not join ${label}: ${sentence(e.message)} The page still shows ${state.clip.name}.` }]);
+    messages.setStatus(`could not join ${label}`);
+  } finally {
+    state.requests -= 1;
+    settle();
+  }
+}
+
+/** The gizmo on the key shown, or a line saying why there is none. */
+function syncEditor() {
+  editor.update({ frame: player.frame, flags: state.flags, enabled: !!state.clip && !player.playing && !state.loading });
+}
+
+/** The previous (-1) or next (+1) key from the frame shown. */
+function stepKey(direction) {
+  const keys = state.keys, f = player.frame;
+  const next = direction < 0 ? [...keys].reverse().find((k) => k < f) : keys.find((k) => k > f);
+  if (next !== undefined) player.step(next - f);
+}
+
 // ---- controls -------------------------------------------------------------------------------
 
 $('sample').replaceChildren(new Option('samples…', ''), ...SAMPLES.map((s) => new Option(s.replace('.bvh', ''), s)));
@@ -315,6 +504,19 @@ $('sample').addEventListener('change', (e) => {
   if (name) load({ url: sampleUrl(name), name }, name);
 });
 watchFiles({ input: $('file'), dropHint: $('drop'), onFile: (file) => load({ file }, file.name) });
+$('join-sample').replaceChildren(new Option('a sample…', ''), ...SAMPLES.map((s) => new Option(s.replace('.bvh', ''), s)));
+$('join-sample').addEventListener('change', (e) => {
+  const name = e.target.value;
+  e.target.value = '';
+  if (name) join({ url: sampleUrl(name), name }, name);
+});
+$('join-file').addEventListener('change', (e) => {
+  const file = e.target.files?.[0];
+  e.target.value = '';  // the same file again must join again
+  if (file) join({ file }, file.name);
+});
+$('undo').addEventListener('click', undo);
+$('redo').addEventListener('click', redo);
 for (const radio of document.querySelectorAll('input[name=method]'))
   radio.addEventListener('change', () => {
     setMethod(radio.value, { auto: false });
@@ -342,24 +544,35 @@ $('keys').addEventListener('change', async () => {
   if (!keys || clip !== state.clip) return settle();
   state.flags = new Uint8Array(clip.frames);
   for (const k of keys) state.flags[k] = 1;
+  record();
   keysChanged();  // plans again before idle() can resolve
 });
 $('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.clip.limits.context, state.clip.limits.fps))));
 $('keys-clear').addEventListener('click', () => editKeys((flags) => flags.fill(0)));
 $('download').addEventListener('click', download);
-$('play').addEventListener('click', () => player.toggle());
+$('play').addEventListener('click', togglePlay);
 $('back').addEventListener('click', () => player.step(-1));
 $('fwd').addEventListener('click', () => player.step(1));
 $('scrub').addEventListener('input', () => { player.pause(); player.seek(Number($('scrub').value)); });
 $('speed').addEventListener('change', () => { player.speed = Number($('speed').value); });
 setInterval(() => { $('play').textContent = player.playing ? 'Pause' : 'Play'; }, 200);
+
+function togglePlay() {
+  player.toggle();
+  syncEditor();  // no gizmo while playing
+}
 document.addEventListener('keydown', (e) => {
   if (e.target instanceof HTMLInputElement && e.target.type !== 'range' && e.target.type !== 'radio' && e.target.type !== 'checkbox') return;
   if (e.target instanceof HTMLSelectElement) return;
-  if (e.key === ' ') player.toggle();
+  const command = e.ctrlKey || e.metaKey;
+  if (command && (e.key === 'z' || e.key === 'Z')) (e.shiftKey ? redo : undo)();
+  else if (command && (e.key === 'y' || e.key === 'Y')) redo();
+  else if (command) return;
+  else if (e.key === ' ') togglePlay();
   else if (e.key === 'ArrowLeft') player.step(-1);
   else if (e.key === 'ArrowRight') player.step(1);
   else if (e.key === 'k' || e.key === 'K') editKeys((flags) => { flags[player.frame] ^= 1; });
+  else if (e.key === '[' || e.key === ']') stepKey(e.key === '[' ? -1 : 1);
   else return;
   e.preventDefault();
 });
@@ -395,10 +608,18 @@ window.silkApp = {
     keys: $('keys').value, method: state.method, ikModes: state.core?.ikModes ?? null, runs: state.runs,
     result: state.result && { method: state.result.method, ms: state.result.ms, coreMs: state.result.coreMs, endToEndMs: state.result.endToEndMs, gaps: state.result.gaps, skipped: state.result.skipped, retargeting: state.result.retargeting },
     gaps: state.plan.gaps, messages: [...document.querySelectorAll('#messages li')].map((li) => ({ level: li.dataset.level, text: li.textContent })),
+    frame: player.frame, version: state.version, canUndo: history.canUndo, canRedo: history.canRedo,
+    edit: { tool: editor.tool, gizmo: editor.gizmo.tool, end: editor.end, joint: editor.joint, hint: $('edit-hint').textContent },
   }),
   pixelStats: () => viewer.pixelStats(),
   viewer,
   timeline,
+  /** Where the gizmo's handle `axis` ('X', 'XZ', 'Y', ...) is grabbed (client pixels), or null. */
+  gizmoHandle: (axis) => editor.gizmo.handlePoint(axis),
+  /** Where joint j of the figure edited is drawn (client pixels). */
+  jointPoint: (j) => editor.gizmo.screenPoint(viewer.shownJoints().joints[j]),
+  /** Per drag event, the milliseconds until a frame showing it was drawn; emptied by each call. */
+  takeTimings: () => state.timings.splice(0),
   setKeys(text) {
     $('keys').value = text;
     $('keys').dispatchEvent(new Event('change'));

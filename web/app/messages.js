@@ -4,10 +4,10 @@ export class Messages {
   constructor(list, status) {
     this.list = list;
     this.status = status;
-    this.notes = { file: [], keys: [] };  // messages by source: a new file clears only its own
+    this.notes = { file: [], keys: [], edit: [] };  // messages by source: a new file clears only its own
   }
 
-  /** Replaces the messages of one source ('file' or 'keys'): [{ level, text }]. */
+  /** Replaces the messages of one source ('file', 'keys' or 'edit'): [{ level, text }]. */
   set(source, items) {
     this.notes[source] = items;
     this.#render();
@@ -19,7 +19,7 @@ export class Messages {
   }
 
   #render() {
-    const items = [...this.notes.file, ...this.notes.keys];
+    const items = [...this.notes.file, ...this.notes.edit, ...this.notes.keys];
     this.list.replaceChildren(...items.map(({ level, text }) => {
       const li = document.createElement('li');
       li.className = level;

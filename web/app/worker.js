@@ -9,10 +9,25 @@
 //   plan    { keys: Int32Array, method }    -> the core's plan (silk.plan), null for < 2 keys
 //   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, skipped, ms, coreMs, retargeting }
 //   bvh     {}                              -> { name, blob }: the result (or the take) as BVH
+//   edit    { base, change, commit? }       -> { positions, version? }: snapshot `base` with one
+//                                              edit (see applyChange) becomes the clip; commit
+//                                              keeps it as a new snapshot, `version`
+//   restore { version }                     -> the clip for display: snapshot `version` again (undo, redo)
+//   forget  { versions }                    -> frees snapshots the page's history no longer holds
+//   join    { source, transition }          -> the clip for display with keys, transitionStart and
+//                                              version: the in-between shown (or the take), a
+//                                              transition, then the second clip aligned (silk.joinClips)
+//
+// The clip is edited as snapshots: every committed edit, load and join keeps a copy of the clip
+// under a version number, and an edit (each step of a drag) starts again from its base's copy.
+// So a drag never adds up its steps, and undo gives back that copy itself: the same poses and
+// the same frames marked as changed, hence the same BVH, byte for byte.
 import { createSilk } from '../silk.js';
 import { checkSize, checkText } from './limits.js';
 
 let silk = null, clip = null, result = null, resultMethod = null;
+const snapshots = new Map();  // version -> Clip, never edited
+let lastVersion = 0;
 
 const handlers = {
   async init({ modelUrl }) {
@@ -38,12 +53,54 @@ const handlers = {
       next.dispose();
       throw new Error(`${name} has ${frames} frame${frames === 1 ? '' : 's'}: in-betweening needs at least 2`);
     }
-    clip?.dispose();
-    result?.dispose();
-    clip = next;
-    result = null;
-    const shown = describe(clip);
+    forgetAll();
+    replaceClip(next);
+    const shown = { ...describe(clip), version: keep() };
     shown.ms = performance.now() - t0;
+    return transfer(shown, [shown.positions.buffer]);
+  },
+
+  async edit({ base, change, commit = false }) {
+    const next = snapshot(base).clone();
+    try {
+      applyChange(next, change);
+    } catch (e) {
+      next.dispose();
+      throw e;
+    }
+    replaceClip(next);
+    const positions = Float32Array.from(clip.globalPositions());
+    return transfer({ positions, version: commit ? keep() : undefined }, [positions.buffer]);
+  },
+
+  async restore({ version }) {
+    replaceClip(snapshot(version).clone());
+    const shown = describe(clip);
+    return transfer(shown, [shown.positions.buffer]);
+  },
+
+  async forget({ versions }) {
+    for (const v of versions) {
+      snapshots.get(v)?.dispose();
+      snapshots.delete(v);
+    }
+  },
+
+  async join({ source, transition }) {
+    if (!clip) throw new Error('no clip is loaded');
+    const { name, text } = await readSource(source);
+    progress(`parsing ${name}…`);
+    const second = silk.parseBvh(text, name);
+    let joined;
+    try {
+      // What the page shows is joined: the in-between with the edited keys, not the take's
+      // frames between them.
+      joined = silk.joinClips(result ?? clip, second, { transition });
+    } finally {
+      second.dispose();
+    }
+    replaceClip(joined.clip);
+    const shown = { ...describe(clip), version: keep(), keys: joined.keys, transitionStart: joined.transitionStart, transitionFrames: joined.transitionFrames };
     return transfer(shown, [shown.positions.buffer]);
   },
 
@@ -77,11 +134,77 @@ const handlers = {
 
   async bvh() {
     if (!clip) throw new Error('no clip is loaded');
-    const base = clip.name.replace(/\.bvh$/i, '');
+    // A join is named 'a.bvh + b.bvh' by the core: 'a+b' in a file name.
+    const base = clip.name.replace(/\.bvh(?= \+ |$)/gi, '').replaceAll(' + ', '+');
     const text = (result ?? clip).toBvh();
     return { name: result ? `${base}-${resultMethod}.bvh` : `${base}.bvh`, blob: new Blob([text], { type: 'text/plain' }) };
   },
 };
+
+/** The clip the page edits and in-betweens becomes `next`; the last in-between was of the old one. */
+function replaceClip(next) {
+  clip?.dispose();
+  result?.dispose();
+  clip = next;
+  result = null;
+}
+
+/** Keeps a copy of the clip as it is now; returns its version. */
+function keep() {
+  snapshots.set(++lastVersion, clip.clone());
+  return lastVersion;
+}
+
+function snapshot(version) {
+  const kept = snapshots.get(version);
+  if (!kept) throw new Error(`no snapshot ${version} of the clip is kept`);
+  return kept;
+}
+
+function forgetAll() {
+  for (const kept of snapshots.values()) kept.dispose();
+  snapshots.clear();
+}
+
+/**
+ * One edit of `c`, by the package (the core does each):
+ *   { kind: 'move', first, last, pivot, yaw, shift }  frames first..last moved rigidly on the ground
+ *   { kind: 'reach', frame, end, target }             a hand or foot put on target by two-bone IK
+ *   { kind: 'turn', frame, joint, turn }              a joint turned by `turn` (w, x, y, z) in the world
+ */
+function applyChange(c, change) {
+  if (change.kind === 'move') return c.moveFrames(change.first, change.last, { pivot: change.pivot, yaw: change.yaw, shift: change.shift });
+  if (change.kind === 'reach') return c.reach(change.frame, change.end, change.target);
+  if (change.kind === 'turn') return c.setPose(change.frame, turnedRotations(c, change.frame, change.joint, change.turn));
+  throw new Error(`unknown edit '${change.kind}'`);
+}
+
+/**
+ * The local rotations of `frame` with joint j turned by world rotation d: its world rotation
+ * P·L becomes d·P·L (P its parent's), so its local one becomes P⁻¹·d·P·L. setPose takes local
+ * rotations; the gizmo turns in the world.
+ */
+function turnedRotations(c, frame, j, d) {
+  const J = c.skeleton.names.length, parent = c.skeleton.parents[j];
+  if (!Number.isInteger(j) || j < 0 || j >= J) throw new Error(`${c.name} has no joint ${j}`);
+  if (!Number.isInteger(frame) || frame < 0 || frame >= c.frames) throw new Error(`${c.name} has no frame ${frame}`);
+  const local = c.localRotations().subarray(frame * J * 4, (frame + 1) * J * 4);
+  const p = parent < 0 ? [1, 0, 0, 0] : Array.from(c.globalPoses().rotations.subarray((frame * J + parent) * 4, (frame * J + parent) * 4 + 4));
+  const turned = mul(mul(mul(conjugate(p), d), p), Array.from(local.subarray(j * 4, j * 4 + 4)));
+  const rotations = Float64Array.from(local);
+  rotations.set(turned, j * 4);
+  return rotations;
+}
+
+/** Quaternions (w, x, y, z). */
+function mul([aw, ax, ay, az], [bw, bx, by, bz]) {
+  return [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+    aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw];
+}
+
+function conjugate([w, x, y, z]) {
+  return [w, -x, -y, -z];
+}
 
 /** The text of a file, a URL or a string, refused (with a message) before decoding if it is too big or binary. */
 async function readSource({ file, url, name, text }) {
