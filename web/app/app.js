@@ -1,6 +1,7 @@
 // The SILK in-betweening page: wires the Worker (which owns the core), the 3D view, the
 // timeline, playback and the controls. This thread only draws and handles input; files are
 // read, parsed and in-betweened in the Worker, so the page stays responsive whatever is loaded.
+import { toGlb } from '../gltf.js';
 import { Messages } from './messages.js';
 import { KeyEditor } from './editor.js';
 import { watchFiles } from './files.js';
@@ -131,7 +132,7 @@ function present(clip) {
   $('scrub').max = String(clip.frames - 1);
   editor.setClip(clip);
   player.setClip(clip.frames, clip.frameTime);
-  $('download').disabled = false;
+  $('download').disabled = $('download-glb').disabled = false;
 }
 
 /** A message as a sentence: the core's and the reader's end without a full stop. */
@@ -336,19 +337,29 @@ function settle() {
   while (idleWaiters.length) idleWaiters.shift()();
 }
 
-async function download() {
+/** Downloads the result (or the take): 'bvh' as the Worker writes it, 'glb' made here from its motion. */
+async function download(kind) {
   try {
-    const { name, blob } = await worker.request('bvh');
-    const a = document.createElement('a');
-    a.href = URL.createObjectURL(blob);
-    a.download = name;
-    document.body.append(a);
-    a.click();
-    a.remove();
-    setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
+    if (kind === 'glb') {
+      const { name, motion } = await worker.request('motion');
+      save(name, new Blob([await toGlb(motion)], { type: 'model/gltf-binary' }));
+    } else {
+      const { name, blob } = await worker.request('bvh');
+      save(name, blob);
+    }
   } catch (e) {
     messages.add('keys', 'error', `download failed: ${e.message}`);
   }
+}
+
+function save(name, blob) {
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
 }
 
 // ---- editing keys, undo and redo, joining ------------------------------------------------------
@@ -549,7 +560,8 @@ $('keys').addEventListener('change', async () => {
 });
 $('keys-default').addEventListener('click', () => editKeys((flags) => flags.set(defaultKeys(flags.length, state.clip.limits.context, state.clip.limits.fps))));
 $('keys-clear').addEventListener('click', () => editKeys((flags) => flags.fill(0)));
-$('download').addEventListener('click', download);
+$('download').addEventListener('click', () => download('bvh'));
+$('download-glb').addEventListener('click', () => download('glb'));
 $('play').addEventListener('click', togglePlay);
 $('back').addEventListener('click', () => player.step(-1));
 $('fwd').addEventListener('click', () => player.step(1));

@@ -9,6 +9,8 @@
 //   plan    { keys: Int32Array, method }    -> the core's plan (silk.plan), null for < 2 keys
 //   inbetween { keys: Int32Array, method, ik? } -> { positions, filled, gaps, skipped, ms, coreMs, retargeting }
 //   bvh     {}                              -> { name, blob }: the result (or the take) as BVH
+//   motion  {}                              -> { name, motion }: the same as the package's
+//                                              motionOf (silk-web/gltf), for the page's .glb
 //   edit    { base, change, commit? }       -> { positions, version? }: snapshot `base` with one
 //                                              edit (see applyChange) becomes the clip; commit
 //                                              keeps it as a new snapshot, `version`
@@ -22,6 +24,7 @@
 // under a version number, and an edit (each step of a drag) starts again from its base's copy.
 // So a drag never adds up its steps, and undo gives back that copy itself: the same poses and
 // the same frames marked as changed, hence the same BVH, byte for byte.
+import { motionOf } from '../gltf.js';
 import { createSilk } from '../silk.js';
 import { checkSize, checkText } from './limits.js';
 
@@ -134,12 +137,25 @@ const handlers = {
 
   async bvh() {
     if (!clip) throw new Error('no clip is loaded');
-    // A join is named 'a.bvh + b.bvh' by the core: 'a+b' in a file name.
-    const base = clip.name.replace(/\.bvh(?= \+ |$)/gi, '').replaceAll(' + ', '+');
     const text = (result ?? clip).toBvh();
-    return { name: result ? `${base}-${resultMethod}.bvh` : `${base}.bvh`, blob: new Blob([text], { type: 'text/plain' }) };
+    return { name: downloadName('bvh'), blob: new Blob([text], { type: 'text/plain' }) };
+  },
+
+  // The .glb is written on the page's thread: three.js's exporter is loaded there (a module
+  // Worker does not see the page's import map).
+  async motion() {
+    if (!clip) throw new Error('no clip is loaded');
+    const motion = motionOf(result ?? clip);
+    return transfer({ name: downloadName('glb'), motion }, [motion.rotations.buffer, motion.positions.buffer]);
   },
 };
+
+/** The download's file name: the clip's, and the method of the in-between when there is one. */
+function downloadName(extension) {
+  // A join is named 'a.bvh + b.bvh' by the core: 'a+b' in a file name.
+  const base = clip.name.replace(/\.bvh(?= \+ |$)/gi, '').replaceAll(' + ', '+');
+  return result ? `${base}-${resultMethod}.${extension}` : `${base}.${extension}`;
+}
 
 /** The clip the page edits and in-betweens becomes `next`; the last in-between was of the old one. */
 function replaceClip(next) {
