@@ -88,15 +88,20 @@ export class Gizmo {
     return { grab: this.grabs, at: this.start.clone(), shift: this.target.position.clone().sub(this.start), turn: this.target.quaternion.clone() };
   }
 
-  /** A click (press and release in place, not on a handle) picks the nearest drawn joint. */
+  /**
+   * A click (press and release in place) picks the nearest drawn joint, on a handle too: the
+   * handles lie over the figure, and a handle that did not move edited nothing.
+   */
   #watchClicks() {
     let down = null;
     this.canvas.addEventListener('pointerdown', (e) => {
-      down = e.button === 0 && !this.dragging && this.controls.axis === null ? { x: e.clientX, y: e.clientY } : null;
+      down = e.button === 0 ? { x: e.clientX, y: e.clientY, moved: false } : null;
     });
+    this.controls.addEventListener('objectChange', () => { if (down) down.moved = true; });
     this.canvas.addEventListener('pointerup', (e) => {
-      if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > CLICK_SLOP) return;
+      const click = down && !down.moved && Math.hypot(e.clientX - down.x, e.clientY - down.y) <= CLICK_SLOP;
       down = null;
+      if (!click) return;
       const joint = this.jointAt(e.clientX, e.clientY);
       if (joint >= 0) this.onPick(joint);
     });
