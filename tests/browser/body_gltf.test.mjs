@@ -149,7 +149,8 @@ test('left and right differ in colour by the core\'s mapping; a generated frame 
     });
   };
   const s = await state();
-  const { names } = silk.parseBvh(fs.readFileSync(sample, 'utf8'), 'sample.bvh').skeleton;
+  const parsed = silk.parseBvh(fs.readFileSync(sample, 'utf8'), 'sample.bvh'), { names } = parsed.skeleton;
+  parsed.dispose();
   const joint = (part) => names.indexOf(s.clip.mapping[part]);
   const [leftHand, rightHand, leftFoot, rightFoot, hips] = ['left hand', 'right hand', 'left foot', 'right foot', 'hips'].map(joint);
   assert.ok([leftHand, rightHand, leftFoot, rightFoot, hips].every((j) => j >= 0), 'the mapping names joints of the clip');

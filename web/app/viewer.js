@@ -91,7 +91,7 @@ export class Viewer {
     this.renderer.shadowMap.type = this.software ? THREE.BasicShadowMap : THREE.PCFSoftShadowMap;
     this.sun = new THREE.DirectionalLight(0xffffff, 1.5);
     this.sun.castShadow = true;
-    this.sun.shadow.mapSize.setScalar(this.software ? 1024 : 2048);
+    this.sun.shadow.mapSize.setScalar(this.software ? 512 : 2048);
     this.scene.add(this.sun, this.sun.target);
     this.badge = generatedBadge(canvas);
     // Materials live as long as the viewer: a new clip reuses them, so its shaders are not
@@ -254,15 +254,16 @@ export class Viewer {
   }
 
   /**
-   * Sizes the sun's shadow box and the shadow-catching ground (both as wide as the two figures
-   * side by side and their shadows, a few heights) for a figure of this height on this ground.
+   * Sizes the sun's shadow box and the shadow-catching ground for a figure of this height on
+   * this ground: as wide as the two figures side by side and their shadows (about a height long
+   * from this sun), no wider, since every pixel of it costs a shadow lookup.
    */
   #placeSun(height, ground) {
-    const camera = this.sun.shadow.camera, reach = height * 1.8;
+    const camera = this.sun.shadow.camera, reach = height * 1.6;
     Object.assign(camera, { left: -reach, right: reach, top: reach, bottom: -reach, near: height * 0.05, far: height * 8 });
     camera.updateProjectionMatrix();
     this.sun.shadow.bias = -height * 1e-5;
-    this.shadowGround = new THREE.Mesh(new THREE.PlaneGeometry(reach * 2.5, reach * 2.5), this.materials.shadow);
+    this.shadowGround = new THREE.Mesh(new THREE.PlaneGeometry(reach * 2, reach * 2), this.materials.shadow);
     this.shadowGround.rotation.x = -Math.PI / 2;
     this.shadowGround.receiveShadow = true;
     this.ground = ground;
