@@ -5,7 +5,11 @@
 //  - BVH parsing: the wasm core's parseBvh against three.js's BVHLoader on the same files (the
 //    bundled samples and the Bandai Namco test takes when .data/ is unpacked), median time;
 //  - in the app (web/app/) in Chromium: re-in-betweening a 30-frame gap after a key change,
-//    from the change to the new pose on screen (target: 33 ms, one frame at 30 fps).
+//    from the change to the new pose on screen (target: 33 ms, one frame at 30 fps);
+//  - in the app, a gizmo drag of the key after a 30-frame gap with the mouse, a pointer event
+//    every 16 ms: for each event, the time until a frame showing it (or a later one) is drawn
+//    (target: median 33 ms), and the longest the page's thread was blocked (the Long Tasks API
+//    and a 10 ms timer; target: never over 100 ms).
 // Prints one JSON object (stdout) and tables with the ratios (stderr).
 //
 //   node bench/browser_speed.mjs [runs]        (build first: scripts/build wasm)
@@ -36,7 +40,7 @@ if (fs.existsSync(testTakes))
  * The measurements, the same code in Node and in the page (it is sent there as text: it must
  * not use anything from outside but its arguments).
  */
-async function measure({ createSilk, BVHLoader, modelBytes, onnxBytes, clipText, texts, runs, lengths }) {
+async function measure({ createSilk, ortBackend, BVHLoader, modelBytes, onnxBytes, clipText, texts, runs, lengths }) {
   const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
   async function medianMs(f, n = runs) {
     for (let i = 0; i < Math.max(5, n / 5); ++i) await f();
@@ -82,7 +86,7 @@ const clipText = fs.readFileSync(clipFile, 'utf8');
 
 // Node.
 const node = await measure({
-  createSilk, BVHLoader, modelBytes: fs.readFileSync(`${model}.safetensors`), onnxBytes: fs.readFileSync(`${model}.onnx`),
+  createSilk, ortBackend, BVHLoader, modelBytes: fs.readFileSync(`${model}.safetensors`), onnxBytes: fs.readFileSync(`${model}.onnx`),
   clipText, texts, runs, lengths,
 });
 
@@ -100,9 +104,10 @@ await page.route(benchUrl, (route) => route.fulfill({
 await page.goto(benchUrl);
 const browser = await page.evaluate(async ({ source, args }) => {
   const { createSilk } = await import('/web/silk.js');
+  const { ortBackend } = await import('/web/ort.js');
   const { BVHLoader } = await import('/node_modules/three/examples/jsm/loaders/BVHLoader.js');
   const f = new Function(`return (${source})`)();
-  return f({ createSilk, BVHLoader, ...args });
+  return f({ createSilk, ortBackend, BVHLoader, ...args });
 }, { source: measure.toString(), args: { clipText, texts, runs, lengths } });
 
 // The app: re-in-betweening one 30-frame gap after a key change (two key sets taking turns).
@@ -115,13 +120,72 @@ for (let i = 0; i < Math.max(20, Math.round(runs / 2)) + 3; ++i) {
   if (r.gaps.length !== 1 || r.gaps[0].length !== 30) throw new Error(`the app did not in-between one 30-frame gap: ${JSON.stringify(r.gaps)}`);
   if (i >= 3) app.push(r.endToEndMs), worker.push(r.ms);
 }
+
+// The app: a drag of key 40 (after frames 0-9, the gap 10-39) with the gizmo's ground square,
+// back and forth, by the mouse.
+const drag = await measureDrag(page, Math.max(120, runs * 2));
 await env.close();
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
+const quantile = (xs, q) => [...xs].sort((a, b) => a - b)[Math.min(xs.length - 1, Math.floor(xs.length * q))];
+
+async function measureDrag(page, events) {
+  await page.evaluate(() => window.silkApp.setKeys('0-9,40'));
+  await page.evaluate(() => window.silkApp.idle());
+  const ruler = await page.evaluate((f) => {  // the ruler above frame 40
+    const r = document.getElementById('timeline').getBoundingClientRect(), frames = window.silkApp.state().clip.frames;
+    return { x: r.left + 8 + ((f + 0.5) / frames) * (r.width - 16), y: r.top + 10 };
+  }, 40);
+  await page.mouse.click(ruler.x, ruler.y);
+  await page.evaluate(() => window.silkApp.idle());
+  const s = await page.evaluate(() => window.silkApp.state());
+  if (s.frame !== 40 || s.edit.gizmo !== 'move') throw new Error(`the gizmo is not on key 40: ${JSON.stringify(s.edit)}`);
+  const from = await page.evaluate(() => window.silkApp.gizmoHandle('XZ'));
+  if (!from) throw new Error('the gizmo shows no ground square');
+  await page.evaluate(() => {
+    const p = (window.__probe = { longest: 0, gap: 0, last: performance.now() });
+    p.observer = new PerformanceObserver((list) => {
+      for (const e of list.getEntries()) p.longest = Math.max(p.longest, e.duration);
+    });
+    p.observer.observe({ type: 'longtask' });
+    p.timer = setInterval(() => {
+      const now = performance.now();
+      p.gap = Math.max(p.gap, now - p.last);
+      p.last = now;
+    }, 10);
+    window.silkApp.takeTimings();
+  });
+  await page.mouse.move(from.x, from.y);
+  await page.mouse.down();
+  const started = Date.now();
+  for (let i = 1; i <= events; ++i) {
+    const t = i / events * 4 * Math.PI;  // two times out and back
+    await page.mouse.move(from.x + 120 * Math.sin(t), from.y + 30 * Math.sin(t / 2));
+    await page.waitForTimeout(16);
+  }
+  const seconds = (Date.now() - started) / 1000;
+  await page.mouse.up();
+  await page.evaluate(() => window.silkApp.idle());
+  await page.waitForTimeout(300);  // a last long task is reported late
+  const seen = await page.evaluate(() => {
+    const p = window.__probe;
+    p.observer.disconnect();
+    clearInterval(p.timer);
+    return { longest: p.longest, gap: p.gap, timings: window.silkApp.takeTimings(), result: window.silkApp.state().result };
+  });
+  if (seen.result.gaps.length !== 1 || seen.result.gaps[0].length !== 30) throw new Error(`the drag did not in-between one 30-frame gap: ${JSON.stringify(seen.result.gaps)}`);
+  if (seen.timings.length < events / 2) throw new Error(`only ${seen.timings.length} of ${events} drag events reached the screen`);
+  return { events, shown: seen.timings.length, events_per_s: events / seconds, timings: seen.timings, longest_task_ms: seen.longest, longest_timer_gap_ms: seen.gap };
+}
 
 const out = {
   model: 'silk-small-bandai', runs, node: process.version, chromium: chromiumVersion,
   node_results: node, chromium_results: browser,
   app_30_gap: { end_to_end_ms: median(app), worker_ms: median(worker), runs: app.length, target_ms: 33 },
+  app_drag_30_gap: {
+    event_to_screen_ms: median(drag.timings), p90_ms: quantile(drag.timings, 0.9), max_ms: Math.max(...drag.timings),
+    events: drag.events, shown: drag.shown, events_per_s: drag.events_per_s, target_ms: 33,
+    longest_task_ms: drag.longest_task_ms, longest_timer_gap_ms: drag.longest_timer_gap_ms, blocking_target_ms: 100,
+  },
 };
 console.log(JSON.stringify(out));
 const f = (x) => x.toFixed(2).padStart(9);
@@ -133,3 +197,7 @@ console.error(`BVH parsing, ${node.parse.files} files, ${node.parse.mb.toFixed(2
 for (const [name, r] of [['node', node.parse], ['chromium', browser.parse]])
   console.error(`  ${name.padEnd(9)} wasm core ${r.wasm_ms.toFixed(1)} ms (${(r.mb / r.wasm_ms * 1000).toFixed(1)} MB/s), three BVHLoader ${r.three_ms.toFixed(1)} ms (${(r.mb / r.three_ms * 1000).toFixed(1)} MB/s): BVHLoader/core = ${(r.three_ms / r.wasm_ms).toFixed(2)}`);
 console.error(`app in Chromium: re-in-betweening a 30-frame gap, key change to screen: ${out.app_30_gap.end_to_end_ms.toFixed(1)} ms median (worker ${out.app_30_gap.worker_ms.toFixed(1)} ms; target 33 ms)`);
+const d = out.app_drag_30_gap;
+console.error(`app in Chromium: a gizmo drag re-in-betweening a 30-frame gap, ${d.events} pointer events (${d.events_per_s.toFixed(0)}/s): ` +
+  `event to screen ${d.event_to_screen_ms.toFixed(1)} ms median, ${d.p90_ms.toFixed(1)} ms p90, ${d.max_ms.toFixed(1)} ms max (target: median 33 ms); ` +
+  `the page's thread blocked at most ${d.longest_task_ms.toFixed(0)} ms (long tasks), ${d.longest_timer_gap_ms.toFixed(0)} ms between 10 ms timer ticks (target 100 ms)`);

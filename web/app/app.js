@@ -252,8 +252,8 @@ function setMethod(method, { auto = true } = {}) {
 }
 
 /** Asks for a new in-between; while one runs, the newest request waits (older ones are dropped). */
-function schedule() {
-  state.changedAt = performance.now();
+function schedule(at = performance.now()) {
+  state.changedAt = at;
   if (state.running) {
     state.pending = true;
     return;
@@ -366,11 +366,11 @@ function save(name, blob) {
 // The Worker edits its clip (the core's edits) and keeps a snapshot of it after each; the page
 // keeps, for undo, its keys and which snapshot they go with.
 
-/** A step of a gizmo drag: in-betweened as soon as the Worker is free, the newest step only. */
-function preview(change) {
+/** A step of a gizmo drag (its pointer event came at `time`): in-betweened as soon as the Worker is free, the newest step only. */
+function preview(change, time) {
   state.draft = change;
-  state.unshown.push(performance.now());
-  schedule();
+  state.unshown.push(time);
+  schedule(time);
 }
 
 /** Sends a drag's step to the Worker and shows the edited take (or says why the core refused it). */

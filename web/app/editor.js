@@ -18,8 +18,8 @@ const HOW = {
 export class KeyEditor {
   /**
    * viewer (its scene, camera, canvas, orbit controls and shownJoints()); the page's radio
-   * buttons of the tools, the carry checkbox and an element for hints; onPreview(change) while
-   * a drag goes on, onCommit(change) when it ends.
+   * buttons of the tools, the carry checkbox and an element for hints; onPreview(change, time)
+   * while a drag goes on (time: when the pointer moved), onCommit(change) when it ends.
    */
   constructor(viewer, { tools, carry, hint }, { onPreview, onCommit }) {
     Object.assign(this, { viewer, tools: [...tools], carry, hint, onPreview, onCommit });
@@ -103,7 +103,7 @@ export class KeyEditor {
     return { first, last: end, carried: end > last };
   }
 
-  #drag({ grab, at, shift, turn }, done) {
+  #drag({ grab, at, shift, turn, time }, done) {
     const shown = this.viewer.shownJoints();
     if (!shown) return;
     if (this.grab?.id !== grab)
@@ -117,7 +117,7 @@ export class KeyEditor {
     else if (g.tool === 'reach') change = { kind: 'reach', frame: g.frame, end: g.end, target: inClip(at.clone().add(shift)) };
     else change = { kind: 'turn', frame: g.frame, joint: g.joint, turn: [turn.w, turn.x, turn.y, turn.z] };
     if (done) this.onCommit(change);
-    else this.onPreview(change);
+    else this.onPreview(change, time);
   }
 
   #pick(joint) {

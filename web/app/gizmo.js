@@ -23,14 +23,17 @@ export class Gizmo {
    * scene, camera, canvas (the renderer's DOM element), orbit (the camera's OrbitControls,
    * held still while the handle is dragged), render() to ask for a frame, joints() the figure's
    * { joints: Vector3[] (world), drawn: indices } now. onDrag and onDrop get { grab, at, shift,
-   * turn }: which grab of the handle it is (a number), where the handle was grabbed (Vector3),
-   * how far it moved and how it turned since (Vector3, Quaternion), in the world; onPick(joint)
-   * a click.
+   * turn, time }: which grab of the handle it is (a number), where the handle was grabbed
+   * (Vector3), how far it moved and how it turned since (Vector3, Quaternion), in the world, and
+   * when the pointer event that moved it came (performance.now()'s clock); onPick(joint) a click.
    */
   constructor({ scene, camera, canvas, orbit, render, joints }, { onDrag, onDrop, onPick }) {
     Object.assign(this, { camera, canvas, orbit, render, joints, onDrag, onDrop, onPick });
     this.target = new THREE.Object3D();  // what the controls move; the edit reads its motion
     scene.add(this.target);
+    // When the pointer moved, not when it was handled: listened to before the controls' own.
+    this.eventTime = 0;
+    canvas.addEventListener('pointermove', (e) => { this.eventTime = e.timeStamp; }, { capture: true });
     this.controls = new TransformControls(camera, canvas);
     this.controls.setSpace('world');
     this.controls.size = 0.9;
@@ -85,7 +88,7 @@ export class Gizmo {
   }
 
   #motion() {
-    return { grab: this.grabs, at: this.start.clone(), shift: this.target.position.clone().sub(this.start), turn: this.target.quaternion.clone() };
+    return { grab: this.grabs, at: this.start.clone(), shift: this.target.position.clone().sub(this.start), turn: this.target.quaternion.clone(), time: this.eventTime };
   }
 
   /**
