@@ -538,7 +538,10 @@ $('ik').addEventListener('change', () => {
   state.ikChosen = true;
   if (state.method === 'silk') schedule();
 });
-$('mode').addEventListener('change', () => viewer.setMode($('mode').value));
+$('mode').addEventListener('change', () => {
+  viewer.setMode($('mode').value);
+  syncEditor();  // the figure edited moved, or is another
+});
 $('follow').addEventListener('change', () => viewer.setFollow($('follow').checked));
 $('keys').addEventListener('change', async () => {
   if (!state.clip) return;
