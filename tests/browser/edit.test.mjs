@@ -252,7 +252,7 @@ test('a hand put elsewhere: picked by a click, dragged, its arm follows by IK an
   let s = await state();
   assert.equal(s.edit.end, 'left hand', 'a click on the left hand picks it');
   assert.match(s.edit.hint, /^Key 40: drag the left hand/);
-  await dragHandle('XY', 0, -70);
+  await dragHandle('XY', -20, -100);
   await screenshot(page, 'edit-hand');
   const reached = await download();
   const P0 = c.globalPositions(), P1 = reached.clip.globalPositions();
