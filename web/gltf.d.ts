@@ -36,7 +36,7 @@ export interface GlbOptions {
  * Binary glTF (.glb): one node per joint, named as in the clip, as the skin of a stand-in mesh
  * (a thin double pyramid per bone of the body), and one animation with a keyframe per frame
  * (every joint's rotation, the translation of each joint whose position moves). A clip whose up
- * is not +Y is turned so that it is. Needs the 'three' package. Rejects a scale that is not a
- * positive number (RangeError).
+ * is not +Y is turned so that it is. Needs the 'three' package: rejects, naming it, when it is
+ * not installed; rejects a scale that is not a positive number (RangeError).
  */
 export function toGlb(source: Clip | Motion, options?: GlbOptions): Promise<ArrayBuffer>;

@@ -42,10 +42,19 @@ export async function toGlb(source, { scale = 0.01 } = {}) {
   if (typeof scale !== 'number' || !(scale > 0) || !Number.isFinite(scale))
     throw new RangeError(`toGlb's scale is ${String(scale)}: expected metres per clip unit, a positive number such as 0.01`);
   const motion = isMotion(source) ? source : motionOf(source);
-  const [THREE, { GLTFExporter }] = await Promise.all([import('three'), import('three/addons/exporters/GLTFExporter.js')]);
+  const [THREE, { GLTFExporter }] = await loadThree();
   const { scene, animation } = buildScene(THREE, motion, scale);
   provideFileReader();
   return new GLTFExporter().parseAsync(scene, { binary: true, animations: [animation], onlyVisible: false });
+}
+
+/** three.js and its exporter; a missing three.js is named with the way to install it. */
+async function loadThree() {
+  try {
+    return await Promise.all([import('three'), import('three/addons/exporters/GLTFExporter.js')]);
+  } catch (e) {
+    throw new Error(`toGlb needs three.js, an optional peer dependency of silk-web (npm install three): ${e.message}`, { cause: e });
+  }
 }
 
 function isMotion(source) {

@@ -2,7 +2,9 @@
 // and the model, which installs into an empty folder without the network (npm's cache holds
 // its one dependency, onnxruntime-web, after `npm ci`) and works from plain Node: a Bandai
 // Namco sample in-betweened with interp and with SILK, on both backends, and a CMU take at
-// 120 fps (the shared data, SILK_SHARED_DATA) mapped and in-betweened by SILK on both.
+// 120 fps (the shared data, SILK_SHARED_DATA) mapped and in-betweened by SILK on both;
+// 'silk-web/gltf' refuses to write a .glb without three.js (an optional peer dependency, not
+// installed with the package) and writes one once three.js is installed beside it.
 // Needs `scripts/build wasm` (web/dist/).
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -10,6 +12,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { test } from 'node:test';
 
+import { readGlb } from './glb.mjs';
 import { root, sharedData, shippedModel, tempDir } from './support.mjs';
 
 // The shipped model when it is in the package; else the tiny fixture, handed over as bytes.
@@ -54,7 +57,7 @@ console.log(JSON.stringify({
 }));
 `;
 
-test('npm pack gives a tarball that installs offline into an empty folder and runs from plain Node', (t) => {
+test('npm pack gives a tarball that installs offline into an empty folder and runs from plain Node', async (t) => {
   const dir = tempDir();
   t.after(() => fs.rmSync(dir, { recursive: true, force: true }));  // onnxruntime-web is 145 MB
   const [packed] = JSON.parse(npm(['pack', '--json', '--pack-destination', dir], root));
@@ -91,4 +94,35 @@ test('npm pack gives a tarball that installs offline into an empty folder and ru
   assert.equal(out.otherThigh, 'LeftHip');
   for (const line of out.otherRetargeting) assert.match(line, /^retargeted onto the model's skeleton \(scale [\d.]+\), resampled from 120 fps to 30$/);
   assert.ok(out.otherFinite);
+
+  // glTF: three.js is not installed with the package; toGlb says so, and works once it is.
+  fs.writeFileSync(path.join(app, 'glb.mjs'), glbProgram);
+  const glbFile = path.join(dir, 'out.glb');
+  const writeGlb = () => execFileSync(process.execPath, ['glb.mjs', args[0], glbFile], { cwd: app, encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+  assert.ok(!fs.existsSync(path.join(app, 'node_modules/three')), 'three.js is an optional peer dependency: not installed with the package');
+  assert.match(writeGlb(), /^refused: toGlb needs three\.js, an optional peer dependency of silk-web \(npm install three\): /);
+  // This project's own copy of three.js, from a folder: npm's cache need not hold it.
+  npm(['install', '--offline', path.join(root, 'node_modules/three')], app);
+  assert.equal(writeGlb().trim(), 'written');
+  const bytes = fs.readFileSync(glbFile);
+  const file = await readGlb(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength), 1 / 30);
+  assert.equal(file.frames, 273);
+  assert.equal(file.nodes.length, 22);
 });
+
+// Writes a sample as .glb through the installed package's 'silk-web/gltf'.
+const glbProgram = `
+import fs from 'node:fs';
+import { createSilk } from 'silk-web';
+import { toGlb } from 'silk-web/gltf';
+
+const [clipFile, out] = process.argv.slice(2);
+const silk = await createSilk({ modelBytes: null });
+const clip = silk.parseBvh(fs.readFileSync(clipFile, 'utf8'), 'walk.bvh');
+try {
+  fs.writeFileSync(out, new Uint8Array(await toGlb(clip)));
+  console.log('written');
+} catch (e) {
+  console.log('refused: ' + e.message);
+}
+`;
