@@ -58,9 +58,10 @@ function sidesOf(parents, parts) {
 
 /**
  * The sizes, in the clip's units, from the first frame's bone lengths: { radius: of each
- * joint's bone (from its parent), tube: 1 where that bone is inside the torso (hips and spine
- * joints at both ends), ball: of each joint, head: the head joint or -1 }. drawn: the joints of
- * the body; parts: the core's mapping's, or null (every bone a limb).
+ * joint's bone (from its parent), torso: 1 where that bone is the torso's (as wide as the torso
+ * whatever its length), tube: 1 where it is inside the torso (hips and spine joints at both
+ * ends), ball: of each joint, head: the head joint or -1 }. drawn: the joints of the body;
+ * parts: the core's mapping's, or null (every bone a limb).
  */
 function sizes(parents, positions, height, parts, drawn) {
   const J = parents.length;
@@ -68,17 +69,16 @@ function sizes(parents, positions, height, parts, drawn) {
   for (const p of parts ?? []) part[p.index] = p.part.replace(/^(left|right) /, '');
   const core = (j) => part[j] === 'hips' || part[j].startsWith('spine');
   const length = (j) => Math.hypot(...[0, 1, 2].map((k) => positions[j * 3 + k] - positions[parents[j] * 3 + k]));
-  const radius = new Float64Array(J), ball = new Float64Array(J), tube = new Uint8Array(J);
+  const radius = new Float64Array(J), ball = new Float64Array(J), tube = new Uint8Array(J), torso = new Uint8Array(J);
   const children = Array.from({ length: J }, () => []);
   for (let j = 0; j < J; ++j) {
     const p = parents[j];
     if (p < 0 || !drawn[p]) continue;
     children[p].push(j);
-    if (core(p) && core(j)) {
-      tube[j] = 1;
+    if (core(p) && (core(j) || part[j] === 'neck')) {
+      torso[j] = 1;
+      tube[j] = core(j) ? 1 : 0;  // the chest's bone to the neck rounds the torso off: a limb's shape
       radius[j] = TORSO_RADIUS * height;
-    } else if (core(p) && part[j] === 'neck') {
-      radius[j] = TORSO_RADIUS * height;  // the chest, rounding off toward the neck
     } else {
       radius[j] = Math.min((THICKNESS[part[p]] ?? GENERIC_THICKNESS) * length(j), MAX_RADIUS * height);
     }
@@ -93,7 +93,7 @@ function sizes(parents, positions, height, parts, drawn) {
     else ball[j] = 0.8 * Math.max(radius[j] * TAPER, ...children[j].map((c) => radius[c]));
   }
   if (head >= 0) ball[head] = HEAD_RADIUS * height;
-  return { radius, tube, ball, head };
+  return { radius, torso, tube, ball, head };
 }
 
 function instanced(scene, geometry, material, count) {
