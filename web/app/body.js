@@ -22,7 +22,7 @@ const TAPER = 0.7;
  */
 function limbGeometry() {
   const points = [];
-  const steps = 14;
+  const steps = 9;
   let widest = 0;
   for (let i = 0; i <= steps; ++i) {
     const t = i / steps;
@@ -31,12 +31,12 @@ function limbGeometry() {
     points.push(new THREE.Vector2(r, t));
   }
   for (const p of points) p.x /= widest;
-  return new THREE.LatheGeometry(points, 14);
+  return new THREE.LatheGeometry(points, 10);
 }
 
 /** A segment of the torso: an open tube of unit radius along +Y from 0 to 1; the balls of its joints close it. */
 function tubeGeometry() {
-  return new THREE.CylinderGeometry(1, 1, 1, 18, 1, true).translate(0, 0.5, 0);
+  return new THREE.CylinderGeometry(1, 1, 1, 12, 1, true).translate(0, 0.5, 0);
 }
 
 /**
@@ -132,7 +132,7 @@ export class Body {
     this.tubeBones = this.bones.filter((j) => this.tube[j]);
     this.limbs = instanced(scene, limbGeometry(), material, this.limbBones.length);
     this.tubes = instanced(scene, tubeGeometry(), material, this.tubeBones.length);
-    this.joints = instanced(scene, new THREE.SphereGeometry(1, 16, 10), material, this.shown.length);
+    this.joints = instanced(scene, new THREE.SphereGeometry(1, 12, 8), material, this.shown.length);
     this.meshes = [this.limbs, this.tubes, this.joints];
     this.sides = sidesOf(parents, parts);
     this.palette = null;

@@ -89,6 +89,8 @@ export class Viewer {
     // covers the ground around them. One sample per pixel on software WebGL, soft ones elsewhere.
     this.renderer.shadowMap.enabled = true;
     this.renderer.shadowMap.type = this.software ? THREE.BasicShadowMap : THREE.PCFSoftShadowMap;
+    // Drawn again only when the figures move (show()): orbiting the camera leaves them as they are.
+    this.renderer.shadowMap.autoUpdate = false;
     this.sun = new THREE.DirectionalLight(0xffffff, 1.5);
     this.sun.castShadow = true;
     this.sun.shadow.mapSize.setScalar(this.software ? 512 : 2048);
@@ -250,6 +252,7 @@ export class Viewer {
       this.followAt = p;
     }
     this.#sunOver(this.#followPoint());
+    this.renderer.shadowMap.needsUpdate = true;
     this.requestRender();
   }
 
