@@ -337,6 +337,27 @@ std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
   return d;
 }
 
+// How far a limb's end may lie from its upper joint when its IK target lies at distance d and
+// its end (FK) at e: d up to e, beyond it e' = e + (L − e)(1 − exp(−(d − e)/(L − e))), L the
+// limb's length: slope 1 at d = e, toward L but never to it. The network's positions do not
+// keep bone lengths, so a predicted hand or ankle often lies beyond the limb's reach, and a
+// held foot falls behind the hip: clamped at the reach, the limb went straight for frames and
+// bent again within one (an elbow 13° in a frame on a Bandai Namco walk where the capture's
+// turns 2.3°, a knee 35° where its turns 15°), because a straight limb's bend moves fastest
+// with its length. Eased this way, the bend follows the target smoothly.
+double soft_reach(double e, double d, double length) {
+  const double room = length - e;
+  if (!(d > e) || !(room > kTiny * std::max(length, 1.0))) return std::min(d, std::max(e, length));
+  return e + room * (1.0 - std::exp(-(d - e) / room));
+}
+
+// The target moved along its line from the upper joint a to soft_reach's distance.
+dvec3 soft_target(const dvec3& a, const dvec3& fk, const dvec3& target, double length) {
+  const double d = glm::length(target - a);
+  const double reach = soft_reach(glm::length(fk - a), d, length);
+  return reach < d ? a + (target - a) * (reach / d) : target;
+}
+
 // Rounds of releasing the frames a leg cannot hold (apply_ik); each round releases at least
 // one frame or ends, and a few suffice in practice.
 constexpr int kReleaseRounds = 8;
@@ -346,15 +367,16 @@ double leg_length(const Poses& global, int f, const Limb& leg) {
          glm::length(global.position(f, leg.end) - global.position(f, leg.middle));
 }
 
-// The ankle's target moved horizontally toward the hip until the leg reaches it bent by at
-// least kStraightLeg of its length (or as bent as it was): a foot held further than the
-// leg reaches would otherwise straighten the leg, lift the ankle and swing the knee.
+// A held foot is released where the leg would have to be straighter than kStraightLeg of its
+// length (or than the prediction's) to reach it.
 constexpr double kStraightLeg = 0.999;
 double leg_reach(const dvec3& hip, const dvec3& ankle, double length) {
   return std::max(kStraightLeg * length, glm::length(ankle - hip));
 }
+// The ankle's target moved horizontally toward the hip (it keeps its height) to soft_reach's
+// distance.
 dvec3 within_reach(const dvec3& hip, const dvec3& ankle, dvec3 target, double length) {
-  const double reach = leg_reach(hip, ankle, length);
+  const double reach = soft_reach(glm::length(ankle - hip), glm::length(target - hip), length);
   const double dy = target.y - hip.y, room = reach * reach - dy * dy;
   const dvec2 out(target.x - hip.x, target.z - hip.z);
   const double away = glm::length(out);
@@ -385,14 +407,17 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(window, limb));
   }
 
-  // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk).
+  // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
+  // no further from the upper joint than soft_reach allows.
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
       const Limb& limb = rig.limbs[l];
-      const dvec3 fk = g.position(0, limb.end);
-      const dvec3& target = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
-      solve_limb(local, skeleton, f, limb, fk + settings.limb_blend * (target - fk), hinges[l]);
+      const dvec3 a = g.position(0, limb.upper), fk = g.position(0, limb.end);
+      const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
+      const double length = glm::length(g.position(0, limb.middle) - a) + glm::length(fk - g.position(0, limb.middle));
+      const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), length);
+      solve_limb(local, skeleton, f, limb, target, hinges[l]);
     }
   }
 

@@ -16,6 +16,14 @@ namespace {
 constexpr double kTiny = 1e-12;
 
 // The shortest-arc rotation taking direction v to direction w; identity when either is zero:
+// Two frames of one part that agree within this come from rigs of one build: the finer of
+// the two fits is kept (on Bandai Namco's own clips, walks and runs alike, they agree within
+// 2 degrees).
+constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
+// How far a clavicle's median elevation moves with the motion on one rig: a Bandai Namco run
+// carries the left one 11-14 degrees above a walk, and above the model's training mean.
+constexpr double kClavicleMotion = 15.0 * 3.14159265358979 / 180.0;
+
 // q = (|v||w| + v·w, v × w) normalised, half the angle between them about v × w.
 dquat arc(const dvec3& v, const dvec3& w) {
   const double lvw = std::sqrt(glm::dot(v, v) * glm::dot(w, w));
@@ -37,6 +45,9 @@ struct Role {
   int next = -1;  // the part the bone points to (the swing), -1 for none
   int from2 = -1, to2 = -1;  // when set: the secondary runs from2 → to2 instead
   int rigid_from = -1, rigid_to = -1;  // a rigid child's bone, the secondary when rigs agree
+  // A bone whose elevation the rig's build decides (where a clavicle ends, how high the ankle
+  // sits above the toe): how it is calibrated (Build below).
+  enum class Build { None, Clavicle, Foot } build = Build::None;
   // When set: the secondary is the hinge of the chain hinge[0] → hinge[1] → hinge[2] (the
   // normal of its bend, weighted by how far it bends), fixed in the bones of an elbow.
   int hinge[3] = {-1, -1, -1};
@@ -76,6 +87,7 @@ Roles roles_of(const BodyMapping& m) {
     const LimbJoints& l = m.side(s);
     Role* L = r.limb[s];
     L[0] = {l.clavicle, l.clavicle, l.upper_arm, false, l.upper_arm};
+    L[0].build = Role::Build::Clavicle;
     L[1] = {l.upper_arm, l.upper_arm, l.forearm, false, l.forearm};
     L[2] = {l.forearm, l.forearm, l.hand, false, l.hand};
     L[3] = {l.hand, l.forearm, l.hand, false, -1};
@@ -83,6 +95,7 @@ Roles roles_of(const BodyMapping& m) {
     L[4] = {l.thigh, l.thigh, l.shin, false, l.shin};
     L[5] = {l.shin, l.shin, l.foot, false, l.foot};
     L[6] = l.toe >= 0 ? Role{l.foot, l.foot, l.toe, true, l.toe} : Role{l.foot, l.shin, l.foot, true, -1};
+    if (l.toe >= 0) L[6].build = Role::Build::Foot;
     L[7] = {l.toe, l.foot, l.toe, true, -1};
     if (l.clavicle < 0) L[0] = Role{};
     if (l.toe < 0) L[7] = Role{};
@@ -116,6 +129,36 @@ dmat3 anatomical_frame(const Role& role, const BodyMapping& m, const Poses& g) {
   if (!(glm::length(s) > kTiny)) s = glm::cross(p, std::abs(p.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
   s = glm::normalize(s);
   return dmat3(p, s, glm::cross(p, s));
+}
+
+// A bone's elevation above the horizontal, asin(bone · up), in radians, at a joint's typical
+// pose: the median over the poses (Y up) for a clavicle; for a foot, over the fifth of them
+// with the lowest ankle, where the foot stands flat on any rig.
+double build_elevation(const Role& role, const Poses& g) {
+  std::vector<int> frames(static_cast<std::size_t>(g.frames));
+  for (int f = 0; f < g.frames; ++f) frames[static_cast<std::size_t>(f)] = f;
+  if (role.build == Role::Build::Foot) {
+    std::sort(frames.begin(), frames.end(),
+              [&](int x, int y) { return g.position(x, role.joint).y < g.position(y, role.joint).y; });
+    frames.resize(std::max<std::size_t>(1, frames.size() / 5));
+  }
+  std::vector<double> e;
+  for (int f : frames) {
+    const dvec3 bone = g.position(f, role.to) - g.position(f, role.from);
+    if (glm::length(bone) > kTiny) e.push_back(std::asin(std::clamp(glm::normalize(bone).y, -1.0, 1.0)));
+  }
+  if (e.empty()) return 0.0;
+  std::nth_element(e.begin(), e.begin() + static_cast<long>(e.size() / 2), e.end());
+  return e[e.size() / 2];
+}
+
+// The joint's local axis that raises its bone (bone × up, as the joint sees it), averaged.
+dvec3 raising_axis(const Role& role, const Poses& g) {
+  dvec3 k(0.0);
+  for (int f = 0; f < g.frames; ++f)
+    k += glm::conjugate(g.rotation(f, role.joint)) *
+         glm::cross(g.position(f, role.to) - g.position(f, role.from), dvec3(0.0, 1.0, 0.0));
+  return glm::length(k) > kTiny ? glm::normalize(k) : dvec3(0.0);
 }
 
 // One frame's globals from locals (rotations, positions per joint).
@@ -279,8 +322,23 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
       mr2.from2 = m.rigid_from, mr2.to2 = m.rigid_to, cr2.from2 = c.rigid_from, cr2.to2 = c.rigid_to;
       const dquat rigid = glm::normalize(
           mat_to_quat(anatomical_frame(cr2, up_mapping, g) * glm::transpose(anatomical_frame(mr2, model.mapping, model.poses))));
-      constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
       if (2.0 * std::acos(std::min(1.0, std::abs(glm::dot(rigid, link.offset)))) < kSameRig) link.offset = rigid;
+    }
+    // A bone the build decides: a CMU clavicle rises 23-27 degrees where Bandai Namco's lies
+    // within 7 of level, and a standing CMU foot points 12-28 degrees down where Bandai Namco's
+    // points 40 (an ankle placed higher above the toe). Matched bone for bone, the model saw
+    // shrugged shoulders and flat feet it never learnt; so the model's bone is raised by the
+    // difference of the typical elevations, O_j' = O_j C, C a turn about the joint's raising
+    // axis, and not swung. A foot standing flat is the same pose on every rig and takes the
+    // whole difference; a clavicle's median moves with the motion, so it takes only what
+    // exceeds kClavicleMotion.
+    if (m.build != Role::Build::None && m.build == c.build) {
+      double raise = build_elevation(m, model.poses) - build_elevation(c, g);
+      if (m.build == Role::Build::Clavicle)
+        raise = raise > 0.0 ? std::max(0.0, raise - kClavicleMotion) : std::min(0.0, raise + kClavicleMotion);
+      const dvec3 axis = raising_axis(m, model.poses);
+      if (raise != 0.0 && glm::length(axis) > 0.0) link.offset = glm::normalize(link.offset * glm::angleAxis(raise, axis));
+      link.posture = true;
     }
     link_of_model_[m.joint] = static_cast<int>(links_.size());
     if (link_of_clip_[c.joint] < 0) link_of_clip_[c.joint] = static_cast<int>(links_.size());
@@ -289,7 +347,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   // The swings: a link's bone points toward the next part, on both sides.
   for (const auto& [m, c] : pairs) {
     const int i = link_of_model_[m.joint];
-    if (i < 0 || links_[i].clip != c.joint || m.next < 0 || c.next < 0) continue;
+    if (i < 0 || links_[i].clip != c.joint || m.next < 0 || c.next < 0 || links_[i].posture) continue;
     if (link_of_model_[m.next] < 0) continue;
     links_[i].model_next = m.next;
     links_[i].clip_next = links_[link_of_model_[m.next]].clip;
