@@ -268,24 +268,26 @@ async function run() {
     const started = state.changedAt, method = state.method;
     const keys = state.keys;
     // A drag's newest step first: the Worker edits its clip, then in-betweens it (both asked at
-    // once: it serves them in order).
+    // once: it serves them in order). The edited take is drawn with the in-between, in one
+    // frame: drawn alone, its frame would hold the in-between back by as much.
     const draft = state.draft, events = state.unshown.splice(0);
     state.draft = null;
     const edited = draft && previewEdit(draft);
     if (keys.length < 2 || !state.clip) {
-      await edited;
+      showTake(await edited);
       state.result = null;
       viewer.setResult(state.clip?.positions ?? null, null);
       messages.setStatus(state.clip ? 'Nothing to fill: the in-between is the take.' : '');
       continue;
     }
     messages.setStatus(`${METHOD_NAMES[method]}: in-betweening ${state.plan.filled} frames…`, true);
-    let r;
+    let r, take;
     try {
       const asked = worker.request('inbetween', { keys, method, ik: state.ik });
-      await edited;
+      take = await edited;
       r = await asked;
     } catch (e) {
+      showTake(take);
       if (!state.pending) {
         messages.add('keys', 'error', `${METHOD_NAMES[method]} failed: ${e.message}`);
         messages.setStatus(`${METHOD_NAMES[method]} failed (the view shows the last result).`);
@@ -296,6 +298,7 @@ async function run() {
     // the newest at hand, while the next one runs: dropping the ones overtaken would show
     // nothing until the drag stops.
     if (state.pending && !draft) continue;
+    showTake(take);
     viewer.setResult(r.positions, r.filled);
     timeline.set({ filled: r.filled });
     state.result = r;
@@ -373,18 +376,21 @@ function preview(change, time) {
   schedule(time);
 }
 
-/** Sends a drag's step to the Worker and shows the edited take (or says why the core refused it). */
+/** Sends a drag's step to the Worker: the edited take's positions, or null (the message says why the core refused it). */
 async function previewEdit(change) {
   try {
     const { positions } = await worker.request('edit', { base: state.version, change });
-    showTake(positions);
     messages.set('edit', []);
+    return positions;
   } catch (e) {
     messages.set('edit', [{ level: 'error', text: `The edit was not made: ${sentence(e.message)}` }]);
+    return null;
   }
 }
 
+/** The take's poses after an edit (null: as they were). */
 function showTake(positions) {
+  if (!positions || !state.clip) return;
   state.clip.positions = positions;
   viewer.setTake(positions);
 }

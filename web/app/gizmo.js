@@ -43,7 +43,10 @@ export class Gizmo {
     this.start = new THREE.Vector3();
     this.grabs = 0;
     this.moved = false;
-    this.controls.addEventListener('change', () => render());
+    // While dragged, the handle is drawn with the in-between its step asks for, in that frame:
+    // a frame of its own would hold the page's thread (on software WebGL, tens of milliseconds)
+    // while the Worker's answer waits, and the figure would lag the handle.
+    this.controls.addEventListener('change', () => { if (!this.controls.dragging) render(); });
     this.controls.addEventListener('dragging-changed', (e) => { orbit.enabled = !e.value; });
     this.controls.addEventListener('mouseDown', () => {
       this.start.copy(this.target.position);

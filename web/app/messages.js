@@ -9,6 +9,7 @@ export class Messages {
 
   /** Replaces the messages of one source ('file', 'keys' or 'edit'): [{ level, text }]. */
   set(source, items) {
+    if (!items.length && !this.notes[source].length) return;  // no change: the list is not redrawn (a drag clears it at every step)
     this.notes[source] = items;
     this.#render();
   }
