@@ -128,31 +128,21 @@ dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, dou
 
 }  // namespace
 
-void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
-                    dquat& upper_rotation, dquat& middle_rotation) {
-  const double l1 = glm::length(b - a), l2 = glm::length(c - b);
-  const double scale = std::max({l1, l2, 1.0});
-  // Degenerate limbs: with one bone of zero length only the other can reach; it turns by the
-  // shortest arc toward the target.
-  if (!(l1 > kTiny * scale) && !(l2 > kTiny * scale)) return;
-  if (!(l1 > kTiny * scale)) {
-    middle_rotation = shortest_arc(c - b, target - b) * middle_rotation;
-    return;
-  }
-  if (!(l2 > kTiny * scale)) {
-    upper_rotation = shortest_arc(b - a, target - a) * upper_rotation;
-    return;
-  }
+namespace {
 
-  // The limb's line before (u_old) and its hinge m ⊥ u_old. The hinge of the positions alone
-  // is the direction of a cross product of nearly parallel bones when the limb is nearly
-  // straight: rounding and the network's error turn it anywhere. So it fades into the hint as
-  // the bend toward the hint's side vanishes (weight 3t² − 2t³: its rate of turn times the
-  // weight stays bounded, so no rounding is amplified). A limb bent against its hint (a knee or
-  // elbow bent backwards, the network's error) takes the hint's side. Two simpler rules jump:
-  // forcing the hint's sign on the own hinge flips it where it turns ⊥ the hint (an elbow the
-  // network swings through there popped 74° in one frame), and a blend by the bend alone
-  // cancels where a limb bent against the hint reaches w = 1/2 (90° in a frame).
+// The hinge m ⊥ u_old (the limb's line a → c) a limb bends about (ik.hpp). The hinge of the
+// positions alone is the direction of a cross product of nearly parallel bones when the limb
+// is nearly straight: rounding and the network's error turn it anywhere. So it fades into the
+// hint as the bend vanishes (weight 3t² − 2t³: its rate of turn times the weight stays
+// bounded, so no rounding is amplified). Three rules that read the side jumped: forcing the
+// hint's sign on the own hinge flipped it where it turns ⊥ the hint (an elbow the network
+// swings through there popped 74° in one frame); a weight by the bend toward the hint's side
+// took the hint for a limb bent against it, and a folding elbow whose plane the network
+// turned past ⊥ the hint was turned about its line at once (the upper arm 86° in a frame on a
+// LaFAN1 sprint, 120° with no target to reach); a blend of a limb bent against the hint
+// passes near zero, which HingeTrack bounds in apply_ik.
+dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge) {
+  const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
   const dvec3 x = (b - a) / l1;
   dvec3 u_old = c - a;
   if (!normalise(u_old, scale)) u_old = x;
@@ -163,11 +153,22 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
   const double largest = std::max({std::abs(hinge.x), std::abs(hinge.y), std::abs(hinge.z)});
   dvec3 hint = std::isfinite(largest) && largest > 0.0 ? perpendicular_part(hinge / largest, u_old) : dvec3(0.0);
   const bool has_hint = normalise(hint, 1.0);
-  dvec3 m = has_hint ? hint : has_own ? own : any_perpendicular(u_old);
-  if (has_own && has_hint) {
-    const double t = std::clamp(glm::dot(bent, hint) / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
-    m = glm::normalize(w * own + (1.0 - w) * hint);  // w > 0: own · hint > 0, so |m| >= 1/√2
-  }
+  if (!has_own || !has_hint) return has_hint ? hint : has_own ? own : any_perpendicular(u_old);
+  const double t = std::clamp(glm::length(bent) / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
+  dvec3 m = w * own + (1.0 - w) * hint;
+  return normalise(m, 1.0) ? m : any_perpendicular(u_old);
+}
+
+// Two-bone IK about the hinge m (any vector not along the limb's line; ik.hpp: the swing).
+void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
+                 dquat& upper_rotation, dquat& middle_rotation) {
+  const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+  const double scale = std::max({l1, l2, 1.0});
+  const dvec3 x = (b - a) / l1;
+  dvec3 u_old = c - a;
+  if (!normalise(u_old, scale)) u_old = x;
+  dvec3 m = perpendicular_part(hinge, u_old);
+  if (!normalise(m, 1.0)) m = any_perpendicular(u_old);
 
   // The target's direction u and clamped distance d; a target at a keeps the old direction.
   dvec3 u = target - a;
@@ -198,19 +199,100 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
   middle_rotation = glm::normalize(r2 * r1 * middle_rotation);
 }
 
-void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
-                const dvec3& hinge) {
+}  // namespace
+
+namespace {
+
+// A limb with a bone of zero length: only the other can reach, and it turns by the shortest
+// arc toward the target. True when the limb was one (both of zero length: nothing to do).
+bool solve_degenerate(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, dquat& upper_rotation,
+                      dquat& middle_rotation) {
+  const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
+  if (!(l1 > kTiny * scale) && !(l2 > kTiny * scale)) return true;
+  if (!(l1 > kTiny * scale)) {
+    middle_rotation = shortest_arc(c - b, target - b) * middle_rotation;
+    return true;
+  }
+  if (!(l2 > kTiny * scale)) {
+    upper_rotation = shortest_arc(b - a, target - a) * upper_rotation;
+    return true;
+  }
+  return false;
+}
+
+// The hinge of one limb over consecutive frames, seen from its upper joint's parent (the
+// shoulder or the pelvis, which the IK does not turn): limb_plane's choice, turned from the
+// frame before's by at most kHingeStep, so no choice of plane spins the limb in a frame.
+constexpr double kHingeStep = 10.0 * 3.14159265358979 / 180.0;
+class HingeTrack {
+ public:
+  dvec3 next(const dvec3& chosen) {
+    if (!has_) {
+      has_ = true;
+      return last_ = chosen;
+    }
+    const double angle = std::acos(std::clamp(glm::dot(last_, chosen), -1.0, 1.0));
+    if (angle <= kHingeStep) return last_ = chosen;
+    dvec3 axis = glm::cross(last_, chosen);
+    if (!normalise(axis, 1.0)) axis = any_perpendicular(last_);
+    return last_ = glm::normalize(glm::angleAxis(kHingeStep, axis) * last_);
+  }
+
+ private:
+  dvec3 last_{0.0};
+  bool has_ = false;
+};
+
+// solve_limb with the hinge of `track` (none: limb_plane's alone).
+void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
+                        const dvec3& hinge, HingeTrack* track) {
   const Poses g = frame_global(local, skeleton, frame);
   dquat gu = g.rotation(0, limb.upper), gm = g.rotation(0, limb.middle);
   const dquat ge = g.rotation(0, limb.end);
   const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
-  solve_two_bone(a, b, c, target, gu * hinge, gu, gm);
-  // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
   const int parent = skeleton.joints[limb.upper].parent;
   const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  if (!solve_degenerate(a, b, c, target, gu, gm)) {
+    dvec3 m = limb_plane(a, b, c, gu * hinge);
+    if (track) m = gp * track->next(glm::conjugate(gp) * m);
+    solve_about(a, b, c, target, m, gu, gm);
+  }
+  // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
   local.rotation(frame, limb.upper) = glm::normalize(glm::conjugate(gp) * gu);
   local.rotation(frame, limb.middle) = glm::normalize(glm::conjugate(gu) * gm);
   local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
+}
+
+// Frame f's hinge as the pose stands (limb_plane) carried on by the track, unsolved.
+void follow(HingeTrack& track, const Poses& local, const Skeleton& skeleton, int f, const Limb& limb,
+            const dvec3& hinge) {
+  const Poses g = frame_global(local, skeleton, f);
+  const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
+  const dquat gu = g.rotation(0, limb.upper);
+  const int parent = skeleton.joints[limb.upper].parent;
+  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  if (glm::length(b - a) > kTiny && glm::length(c - b) > kTiny)
+    track.next(glm::conjugate(gp) * limb_plane(a, b, c, gu * hinge));
+}
+
+// A track that starts from frame f's hinge (none before the first frame).
+HingeTrack track_from(const Poses& local, const Skeleton& skeleton, int f, const Limb& limb, const dvec3& hinge) {
+  HingeTrack track;
+  if (f >= 0) follow(track, local, skeleton, f, limb, hinge);
+  return track;
+}
+
+}  // namespace
+
+void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
+                    dquat& upper_rotation, dquat& middle_rotation) {
+  if (!solve_degenerate(a, b, c, target, upper_rotation, middle_rotation))
+    solve_about(a, b, c, target, limb_plane(a, b, c, hinge), upper_rotation, middle_rotation);
+}
+
+void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
+                const dvec3& hinge) {
+  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr);
 }
 
 dvec3 limb_hinge(const Poses& global, const Limb& limb) {
@@ -409,6 +491,9 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // no further from the upper joint than soft_reach allows.
+  std::vector<HingeTrack> tracks;
+  for (std::size_t l = 0; l < rig.limbs.size(); ++l)
+    tracks.push_back(track_from(local, skeleton, first - 1, rig.limbs[l], hinges[l]));
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
@@ -417,7 +502,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
       const double length = glm::length(g.position(0, limb.middle) - a) + glm::length(fk - g.position(0, limb.middle));
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), length);
-      solve_limb(local, skeleton, f, limb, target, hinges[l]);
+      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l]);
     }
   }
 
@@ -448,12 +533,17 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
         if (!more) break;
       }
       // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
+      const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
+      HingeTrack track = track_from(local, skeleton, first - 1, leg, hinge);
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];
-        if (d == dvec2(0.0)) continue;
+        if (d == dvec2(0.0)) {
+          follow(track, local, skeleton, f, leg, hinge);
+          continue;
+        }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
         const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
-        solve_limb(local, skeleton, f, leg, target, hinges[static_cast<std::size_t>(foot.limb)]);
+        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track);
       }
     }
   }

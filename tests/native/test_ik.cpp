@@ -75,15 +75,21 @@ TEST_CASE("two-bone IK keeps the end's global rotation and the bend side of the 
   const dvec3 side = (b - a) - glm::dot(b - a, u) * u;
   CHECK(side.y < -1.0);
 
-  // A hint of the opposite sign (the hinge is +Z here) flips the bend to its side.
-  const Poses g0 = forward_kinematics(s, chain_pose(s, 40));
-  dquat gu = g0.rotation(0, 1), gm = g0.rotation(0, 2);
-  const dvec3 a0 = g0.position(0, 1), b0 = g0.position(0, 2), c0 = g0.position(0, 3);
-  solve_two_bone(a0, b0, c0, dvec3(60, 0, 0), dvec3(0, 0, -1), gu, gm);
-  const dvec3 knee = a0 + gu * s.joints[2].offset;
-  const dvec3 end = knee + gm * s.joints[3].offset;
-  CHECK(knee.y > 1.0);
-  CHECK(glm::length(end - dvec3(60, 0, 0)) < 1e-9);
+  // A hint of the opposite sign (the hinge is +Z here) decides the side of a straight limb but
+  // leaves a clearly bent one on its own: switching a bent limb's plane to the hint's side
+  // turned the whole limb about its line at once (an upper arm 86-120° in a frame).
+  const auto knee_after = [&](double bend) {
+    const Poses g0 = forward_kinematics(s, chain_pose(s, bend));
+    dquat gu = g0.rotation(0, 1), gm = g0.rotation(0, 2);
+    const dvec3 a0 = g0.position(0, 1), b0 = g0.position(0, 2), c0 = g0.position(0, 3);
+    solve_two_bone(a0, b0, c0, dvec3(60, 0, 0), dvec3(0, 0, -1), gu, gm);
+    const dvec3 knee = a0 + gu * s.joints[2].offset;
+    CHECK(glm::length(knee + gm * s.joints[3].offset - dvec3(60, 0, 0)) < 1e-9);
+    return knee;
+  };
+  CHECK(knee_after(40).y < -1.0);
+  CHECK(knee_after(0).y > 1.0);
+  CHECK(knee_after(-40).y > 1.0);
 }
 
 namespace {

@@ -10,10 +10,12 @@
 // joint's angle):
 //   hinge       m = normalise(w m_own + (1 − w) h), m_own = (b − a) × (c − b) normalised
 //               (the limb's own plane), h the hint's part ⊥ u_old normalised, w = 3t² − 2t³
-//               with t = clamp(β (m_own · h) / 0.3, 0, 1): the limb's own hinge when it is
-//               clearly bent to the hint's side, the hint's when it is straight (its own is
-//               then noise) or bent against the hint. Without a hint m = m_own (any ⊥ u_old
-//               if straight);
+//               with t = clamp(β / 0.3, 0, 1): the limb's own hinge when it is clearly bent,
+//               to either side, the hint's when it is straight (its own is then noise).
+//               Without a hint m = m_own (any ⊥ u_old if straight). In apply_ik the hinge,
+//               seen from the upper joint's parent, turns at most 10° from one frame of the
+//               gap to the next (where a limb bent against its hint straightens, the blend
+//               passes near zero);
 //   swing only  m' = arc(u_old → u) m (the shortest arc), bend side n = u × m';
 //   law of cosines at a:  cos α = (l1² + d² − l2²) / (2 l1 d);
 //   new middle  b' = a + l1 (cos α u + sin α n),   new end  c' = a + d u.
@@ -149,8 +151,8 @@ struct IkSettings {
 
 /// Two-bone IK (formulas above) on global positions a, b, c and global rotations of the upper
 /// and middle joints; writes their new global rotations. `hinge`: the hint, a world axis the
-/// middle joint's hinge is near (any length; zero: none, the limb's own plane). A hint of
-/// the opposite sign to a bent limb's own hinge flips the bend to the other side. Degenerate
+/// middle joint's hinge is near (any length; zero: none, the limb's own plane); it decides
+/// the bend side of a straight limb, a clearly bent one keeps its own. Degenerate
 /// cases give no NaN: a zero-length bone turns only the other one toward the target; a target
 /// at a keeps the old direction; a straight limb without a usable hint bends in any plane.
 void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
