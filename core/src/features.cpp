@@ -46,9 +46,11 @@ void check_stats(const FeatureStats& stats, const FeatureLayout& layout) {
   const auto out = static_cast<std::size_t>(layout.output_size());
   require(stats.input_mean.size() == in && stats.input_std.size() == in &&
               stats.output_mean.size() == out && stats.output_std.size() == out,
-          "feature statistics do not fit a skeleton of " + std::to_string(layout.joints) +
-              " joints (expected " + std::to_string(in) + " input and " + std::to_string(out) +
-              " output features)");
+          [&] {
+            return "feature statistics do not fit a skeleton of " + std::to_string(layout.joints) +
+                   " joints (expected " + std::to_string(in) + " input and " + std::to_string(out) +
+                   " output features)";
+          });
 }
 
 float normalise(double x, double mean, double std) { return static_cast<float>((x - mean) / std); }
@@ -74,7 +76,7 @@ OutputMode parse_output_mode(const std::string& text) {
 }
 
 Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& profile) {
-  require(frame >= 0 && frame < global.frames, "frame " + std::to_string(frame) + " is outside the clip");
+  require(frame >= 0 && frame < global.frames, [&] { return "frame " + std::to_string(frame) + " is outside the clip"; });
   require(profile.hip >= 0 && profile.hip < global.joints, "the skeleton profile has no valid hip joint");
   const dvec3 hip = global.position(frame, profile.hip);
   const dvec3 f = global.rotation(frame, profile.hip) * profile.forward;
@@ -85,8 +87,10 @@ Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& pro
 std::vector<double> static_features(const Poses& global, int first, int count,
                                     const SkeletonProfile& profile, const Trajectory& reference) {
   require(first >= 0 && count >= 0 && first + count <= global.frames,
-          "frames [" + std::to_string(first) + ", " + std::to_string(first + count) +
-              ") are outside a clip of " + std::to_string(global.frames) + " frames");
+          [&] {
+            return "frames [" + std::to_string(first) + ", " + std::to_string(first + count) +
+                   ") are outside a clip of " + std::to_string(global.frames) + " frames";
+          });
   const int J = global.joints;
   const FeatureLayout layout{J};
   const int S = layout.static_size();
@@ -123,9 +127,11 @@ std::vector<double> input_features(const std::vector<double>& statics, const Fea
   const int I = layout.input_size();
   const int joints = S - kRoot;  // 9J joint numbers
   require(statics.size() == at(shape.frames(), S),
-          "a window of " + std::to_string(shape.frames()) + " frames needs " +
-              std::to_string(at(shape.frames(), S)) + " static features, got " +
-              std::to_string(statics.size()));
+          [&] {
+            return "a window of " + std::to_string(shape.frames()) + " frames needs " +
+                   std::to_string(at(shape.frames(), S)) + " static features, got " +
+                   std::to_string(statics.size());
+          });
   std::vector<double> out(at(shape.tokens(), I));
   for (int t = 0; t < shape.tokens(); ++t) {
     // v_t = s_b − s_a. Forward differences everywhere, except the causal mode's context
@@ -218,7 +224,7 @@ std::vector<double> interpolated_gap(const std::vector<double>& statics, const F
   check_shape(shape);
   const int O = layout.output_size();
   require(statics.size() >= at(shape.tokens(), O),
-          "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens");
+          [&] { return "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens"; });
   const double* start = statics.data() + at(shape.context - 1, O);
   const double* end = statics.data() + at(shape.target(), O);
   std::vector<double> out(at(shape.missing, O));
@@ -235,7 +241,7 @@ std::vector<float> normalised_output(const std::vector<double>& statics, const F
   check_stats(stats, layout);
   const int O = layout.output_size();
   require(statics.size() >= at(shape.tokens(), O),
-          "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens");
+          [&] { return "the window has fewer static rows than its " + std::to_string(shape.tokens()) + " tokens"; });
   std::vector<float> out(at(shape.tokens(), O));
   for (std::size_t i = 0; i < out.size(); ++i) {
     const std::size_t k = i % static_cast<std::size_t>(O);
@@ -258,10 +264,9 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
   require(count >= 0, "cannot denormalise a negative number of rows");
   const int O = layout.output_size();
   std::vector<double> out(at(count, O));
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    const std::size_t k = i % static_cast<std::size_t>(O);
-    out[i] = static_cast<double>(rows[i]) * stats.output_std[k] + stats.output_mean[k];
-  }
+  for (int t = 0; t < count; ++t)
+    for (int k = 0; k < O; ++k)
+      out[at(t, O) + k] = static_cast<double>(rows[at(t, O) + k]) * stats.output_std[k] + stats.output_mean[k];
   return out;
 }
 
@@ -311,12 +316,20 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
     path = twist;
     // Forward from the start key and back to the target's twist, alternately: each pass keeps
     // the path within kTwistRate of its neighbour while following it; a few of them settle on
-    // a path that meets the limit from both keys.
-    for (int pass = 0; pass < 8; ++pass) {
+    // a path that meets the limit from both keys. A pass that moves nothing is a fixed point,
+    // which every later pass would keep: the loop stops there.
+    bool moved = true;
+    for (int pass = 0; pass < 8 && moved; ++pass) {
+      moved = false;
+      const auto follow = [&moved](double& x, double previous) {
+        const double y = previous + std::clamp(x - previous, -kTwistRate, kTwistRate);
+        moved = moved || y != x;  // a NaN never settles, so it still takes every pass
+        return x = y;
+      };
       double previous = 0.0;
-      for (int i = 0; i < M; ++i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
+      for (int i = 0; i < M; ++i) previous = follow(path[i], previous);
       previous = sum;
-      for (int i = M - 1; i >= 0; --i) previous = path[i] = previous + std::clamp(path[i] - previous, -kTwistRate, kTwistRate);
+      for (int i = M - 1; i >= 0; --i) previous = follow(path[i], previous);
     }
     for (int i = 0; i < M; ++i) {
       const double turn = path[i] - twist[i];
@@ -337,39 +350,54 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   check_stats(stats, layout);
   const int O = layout.output_size();
   std::vector<double> out = interpolated_gap(statics, layout, shape);
-  for (std::size_t i = 0; i < out.size(); ++i)
-    out[i] += static_cast<double>(missing_rows[i]) * stats.output_std[i % static_cast<std::size_t>(O)];
+  for (int t = 0; t < shape.missing; ++t)
+    for (int k = 0; k < O; ++k) out[at(t, O) + k] += static_cast<double>(missing_rows[at(t, O) + k]) * stats.output_std[k];
   limit_twist_rate(out, statics, layout, shape);
   return out;
 }
 
-// Root yaw from atan2 of (sin, cos); global rotations R_y(θ) · GS(6D); the hip's global
-// position R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local
-// position is solved (from its predicted global position): every other joint keeps its bone.
+namespace {
+
+// A static row's root back in the world: θ = θ_ref + atan2(ŝ, ĉ) (atan2 is blind to the length
+// of (ĉ, ŝ), so it renormalises) and r = R_y(θ_ref) r̂ + r_ref; the row's joint j lies at
+// R_y(θ) p̂_j + r.
+struct RootPlacement {
+  dmat3 rotation;
+  dvec3 position;
+};
+
+RootPlacement place_root(const double* row, const Trajectory& reference) {
+  return {yaw_mat(reference.yaw + std::atan2(row[3], row[2])), yaw_mat(reference.yaw) * dvec3(row[0], 0.0, row[1]) + ground(reference)};
+}
+
+dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
+  const double* p = row + kRoot + 3 * joint;
+  return root.rotation * dvec3(p[0], p[1], p[2]) + root.position;
+}
+
+}  // namespace
+
+// The root placed by place_root; global rotations R_y(θ) · GS(6D); the hip's global position
+// R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local position
+// is solved (from its predicted global position): every other joint keeps its bone.
 Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
                   const SkeletonProfile& profile, const Trajectory& reference,
                   const std::vector<dvec3>& offsets) {
   const int J = skeleton.size();
   require(count >= 0, "cannot reconstruct a negative number of frames");
   require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
-  require(offsets.size() == static_cast<std::size_t>(J),
-          "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " +
-              std::to_string(offsets.size()));
+  require(offsets.size() == static_cast<std::size_t>(J), [&] {
+    return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
+  });
   const FeatureLayout layout{J};
   const int S = layout.static_size();
   const std::vector<int> parent = skeleton.parents();
-  const dmat3 reference_yaw = yaw_mat(reference.yaw);
   Poses local(count, J);
   std::vector<dmat3> G(static_cast<std::size_t>(J));  // global rotations of the frame
   std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions, by FK
   for (int f = 0; f < count; ++f) {
     const double* row = static_rows + at(f, S);
-    // Root back to the world: θ = θ_ref + atan2(ŝ, ĉ) (atan2 is blind to the length of
-    // (ĉ, ŝ), so it renormalises), r = R_y(θ_ref) r̂ + r_ref.
-    const double yaw = reference.yaw + std::atan2(row[3], row[2]);
-    const dvec3 r = reference_yaw * dvec3(row[0], 0.0, row[1]) + ground(reference);
-    const dmat3 root = yaw_mat(yaw);
-    const double* position = row + kRoot;
+    const RootPlacement root = place_root(row, reference);
     const double* rotation = row + kRoot + 3 * J;
     for (int j = 0; j < J; ++j) {  // parents come first
       const int p = parent[static_cast<std::size_t>(j)];
@@ -377,13 +405,12 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
       const dvec3 parent_position = p < 0 ? dvec3(0.0) : P[static_cast<std::size_t>(p)];
       dmat3& g = G[static_cast<std::size_t>(j)];
       dvec3& pos = P[static_cast<std::size_t>(j)];
-      g = root * mat_from_6d(rotation + 6 * j);  // R̂_j = R_y(θ̂) GS(6D̂_j)
+      g = root.rotation * mat_from_6d(rotation + 6 * j);  // R̂_j = R_y(θ̂) GS(6D̂_j)
       local.rotation(f, j) = mat_to_quat(parent_inv * g);  // L_j = G_p(j)ᵀ G_j
       if (j == profile.hip) {
         // The hip is placed where it was predicted, P̂_hip = R_y(θ̂) p̂_hip + r, and its local
         // position solved through its (static) ancestors: o = G_pᵀ (P̂_hip − P_p).
-        const dvec3 p_hip(position[3 * j], position[3 * j + 1], position[3 * j + 2]);
-        pos = root * p_hip + r;
+        pos = joint_position(root, row, j);
         local.position(f, j) = parent_inv * (pos - parent_position);
       } else {
         const dvec3& o = offsets[static_cast<std::size_t>(j)];
@@ -393,6 +420,18 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
     }
   }
   return local;
+}
+
+std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference) {
+  require(count >= 0 && joints >= 0, "cannot place a negative number of rows or joints");
+  const int S = FeatureLayout{joints}.static_size();
+  std::vector<dvec3> out(at(count, joints));
+  for (int f = 0; f < count; ++f) {
+    const double* row = static_rows + at(f, S);
+    const RootPlacement root = place_root(row, reference);
+    for (int j = 0; j < joints; ++j) out[at(f, joints) + static_cast<std::size_t>(j)] = joint_position(root, row, j);
+  }
+  return out;
 }
 
 }  // namespace silk

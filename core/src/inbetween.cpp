@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <utility>
 
 #include "silk/baselines.hpp"
@@ -93,6 +94,64 @@ void sample_pose(const Poses& local, double frame, dquat* r, dvec3* p) {
 // Model frames per clip frame.
 double model_rate(const Clip& clip) { return clip.frame_time * kModelFps; }
 
+// What every SILK run checks before it measures the clip, so that bad keys are named first.
+void check_run(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap) {
+  check_model_inbetweens(model, max_gap);
+  check_keys(keys, clip.frames());
+}
+
+template <typename T>
+bool same_bits(const T* a, const T* b, std::size_t n) {
+  return n == 0 || std::memcmp(a, b, n * sizeof(T)) == 0;
+}
+
+// True when a run cannot tell the clips apart: the same skeleton, frame time and poses, bit for
+// bit (a blanked frame's NaN matches itself, -0 does not match 0).
+bool same_clip(const Clip& a, const Clip& b) {
+  if (!same_bits(&a.frame_time, &b.frame_time, 1) || a.local.frames != b.local.frames ||
+      a.local.joints != b.local.joints || a.skeleton.size() != b.skeleton.size())
+    return false;
+  for (std::size_t j = 0; j < a.skeleton.joints.size(); ++j) {
+    const Joint &x = a.skeleton.joints[j], &y = b.skeleton.joints[j];
+    if (x.name != y.name || x.parent != y.parent || x.channels != y.channels || x.has_end_site != y.has_end_site ||
+        !same_bits(&x.offset, &y.offset, 1) || !same_bits(&x.end_site, &y.end_site, 1))
+      return false;
+  }
+  return same_bits(a.local.rotations.data(), b.local.rotations.data(), a.local.rotations.size()) &&
+         same_bits(a.local.positions.data(), b.local.positions.data(), a.local.positions.size());
+}
+
+// The IK's rig of a clip that fits the model directly: the mapping found on the poses of every
+// frame the clip gives (the benchmark blanks its gaps: those are skipped), whose feet stand on
+// the ground somewhere, and the feet's standing heights measured there.
+IkRig direct_ik_rig(const Clip& clip) {
+  std::vector<int> known_frames;
+  for (int f = 0; f < clip.frames(); ++f) {
+    bool finite = true;
+    for (int j = 0; j < clip.local.joints && finite; ++j) {
+      const dquat& q = clip.local.rotation(f, j);
+      const dvec3& p = clip.local.position(f, j);
+      finite = std::isfinite(q.w + q.x + q.y + q.z + p.x + p.y + p.z);
+    }
+    if (finite) known_frames.push_back(f);
+  }
+  Clip known{clip.skeleton, clip.frame_time, Poses(static_cast<int>(known_frames.size()), clip.local.joints)};
+  for (std::size_t k = 0; k < known_frames.size(); ++k)
+    for (int j = 0; j < clip.local.joints; ++j) {
+      known.local.rotation(static_cast<int>(k), j) = clip.local.rotation(known_frames[k], j);
+      known.local.position(static_cast<int>(k), j) = clip.local.position(known_frames[k], j);
+    }
+  const Poses global = sampled_global(known, 512);
+  BodyMapping own;
+  try {
+    own = map_skeleton(known.skeleton, global);
+  } catch (const Error& e) {  // the model's skeleton, in poses no body takes
+    throw Error(std::string("SILK cannot run on this clip's skeleton: ") + e.what() +
+                " (interpolation and zero velocity still work)");
+  }
+  return ik_rig(clip.skeleton, own, global);
+}
+
 }  // namespace
 
 std::string to_string(InbetweenMethod method) {
@@ -157,6 +216,12 @@ struct Inbetweener::Network {
   std::vector<float> prediction;
 };
 
+struct Inbetweener::Measured {
+  Clip clip;
+  std::shared_ptr<const Retarget> given;  // the run's retargeting argument
+  InbetweenSteps::Setup setup;
+};
+
 Inbetweener::Inbetweener(const InbetweenOptions& options) : options_(options) {
   if (options.method != InbetweenMethod::Silk) return;
   const SilkModel* model = options.model;
@@ -178,8 +243,15 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys)
 InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys, const BodyMapping* mapping,
                                  std::shared_ptr<const Retarget> retarget) {
   if (options_.method == InbetweenMethod::Silk) {
-    InbetweenSteps steps(*options_.model, clip, keys, options_.max_gap, options_.ik, mapping, std::move(retarget),
-                         options_.skip_long_gaps);
+    const SilkModel& model = *options_.model;
+    check_run(model, clip, keys, options_.max_gap);
+    // A clip the last run measured is not measured again. A mapping given may have changed
+    // behind its pointer, so a run given one measures its clip each time.
+    const bool measured = !mapping && measured_ && measured_->given == retarget && same_clip(measured_->clip, clip);
+    InbetweenSteps::Setup setup =
+        measured ? measured_->setup : InbetweenSteps::measure(model, clip, options_.ik, mapping, retarget);
+    if (!measured && !mapping) measured_ = std::make_unique<Measured>(Measured{clip, retarget, setup});
+    InbetweenSteps steps(model, clip, keys, options_.max_gap, options_.ik, std::move(setup), options_.skip_long_gaps);
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -261,19 +333,38 @@ std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip&
   return std::make_shared<const Retarget>(clip, mapping ? *mapping : found, std::make_shared<const ModelRig>(model_rig(model)));
 }
 
+InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip& clip, IkMode ik,
+                                              const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget) {
+  if (retarget && (retarget->clip_skeleton().names() != clip.skeleton.names() ||
+                   retarget->clip_skeleton().parents() != clip.skeleton.parents()))
+    throw Error("the retargeting given was prepared for another skeleton than the clip's");
+  if (!retarget && (mapping || !fits_directly(model, clip))) retarget = retarget_for(model, clip, mapping);
+  // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
+  // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
+  Setup setup{std::move(retarget), {}};
+  if (ik != IkMode::Off)
+    setup.rig = setup.retarget ? ik_rig(setup.retarget->model().skeleton, setup.retarget->model().mapping,
+                                        setup.retarget->model_samples())
+                               : direct_ik_rig(clip);
+  return setup;
+}
+
 InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
                                IkMode ik, const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget,
                                bool skip_long_gaps)
-    : model_(model), input_(clip), retarget_(std::move(retarget)), ik_(ik) {
-  check_model_inbetweens(model, max_gap);
-  check_keys(keys, clip.frames());
+    : InbetweenSteps(model, clip, keys, max_gap, ik,
+                     [&] {
+                       check_run(model, clip, keys, max_gap);  // bad keys are named before the clip is measured
+                       return measure(model, clip, ik, mapping, std::move(retarget));
+                     }(),
+                     skip_long_gaps) {}
+
+InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
+                               IkMode ik, Setup setup, bool skip_long_gaps)
+    : model_(model), input_(clip), retarget_(std::move(setup.retarget)), ik_(ik), rig_(std::move(setup.rig)) {
   profile_ = model.profile();
   result_ = empty_result(clip, keys);
   const double rate = model_rate(clip);
-  if (retarget_ && (retarget_->clip_skeleton().names() != clip.skeleton.names() ||
-                    retarget_->clip_skeleton().parents() != clip.skeleton.parents()))
-    throw Error("the retargeting given was prepared for another skeleton than the clip's");
-  if (!retarget_ && (mapping || !fits_directly(model, clip))) retarget_ = retarget_for(model, clip, mapping);
   if (retarget_) {
     char line[160];
     std::snprintf(line, sizeof line, "retargeted onto the model's skeleton (scale %.3g)%s", retarget_->scale(),
@@ -282,40 +373,6 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
     if (std::abs(rate - 1.0) > 1e-3) {
       std::snprintf(line, sizeof line, ", resampled from %.4g fps to 30", 1.0 / clip.frame_time);
       result_.retargeting += line;
-    }
-  }
-  // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
-  // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
-  if (ik_ != IkMode::Off) {
-    if (retarget_) rig_ = ik_rig(retarget_->model().skeleton, retarget_->model().mapping, retarget_->model_samples());
-    else {
-      // Measured on every frame the clip gives (the benchmark blanks its gaps: those are
-      // skipped), whose feet stand on the ground somewhere.
-      std::vector<int> known_frames;
-      for (int f = 0; f < clip.frames(); ++f) {
-        bool finite = true;
-        for (int j = 0; j < clip.local.joints && finite; ++j) {
-          const dquat& q = clip.local.rotation(f, j);
-          const dvec3& p = clip.local.position(f, j);
-          finite = std::isfinite(q.w + q.x + q.y + q.z + p.x + p.y + p.z);
-        }
-        if (finite) known_frames.push_back(f);
-      }
-      Clip known{clip.skeleton, clip.frame_time, Poses(static_cast<int>(known_frames.size()), clip.local.joints)};
-      for (std::size_t k = 0; k < known_frames.size(); ++k)
-        for (int j = 0; j < clip.local.joints; ++j) {
-          known.local.rotation(static_cast<int>(k), j) = clip.local.rotation(known_frames[k], j);
-          known.local.position(static_cast<int>(k), j) = clip.local.position(known_frames[k], j);
-        }
-      const Poses global = sampled_global(known, 512);
-      BodyMapping own;
-      try {
-        own = map_skeleton(known.skeleton, global);
-      } catch (const Error& e) {  // the model's skeleton, in poses no body takes
-        throw Error(std::string("SILK cannot run on this clip's skeleton: ") + e.what() +
-                    " (interpolation and zero velocity still work)");
-      }
-      rig_ = ik_rig(clip.skeleton, own, global);
     }
   }
   std::vector<Gap> gaps;

@@ -1,7 +1,9 @@
 // Windows of local poses to network tokens and back (model_io.hpp).
 #include "silk/model_io.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "common.hpp"
@@ -15,14 +17,40 @@ namespace {
 void check_window(const Poses& local, const Skeleton& skeleton, const WindowShape& shape) {
   require(shape.context >= 1 && shape.missing >= 0,
           "a window needs at least one context frame and no negative number of missing frames");
-  require(local.joints == skeleton.size(),
-          "the window has " + std::to_string(local.joints) + " joints, its skeleton " +
-              std::to_string(skeleton.size()));
-  require(local.frames >= shape.frames(),
-          "a window of " + std::to_string(shape.context) + " context, " +
-              std::to_string(shape.missing) + " missing frames and a target needs " +
-              std::to_string(shape.frames()) + " frames (the last one for the target's velocity), got " +
-              std::to_string(local.frames));
+  require(local.joints == skeleton.size(), [&] {
+    return "the window has " + std::to_string(local.joints) + " joints, its skeleton " + std::to_string(skeleton.size());
+  });
+  require(local.frames >= shape.frames(), [&] {
+    return "a window of " + std::to_string(shape.context) + " context, " + std::to_string(shape.missing) +
+           " missing frames and a target needs " + std::to_string(shape.frames()) +
+           " frames (the last one for the target's velocity), got " + std::to_string(local.frames);
+  });
+}
+
+// The static rows of the window's `frames` (increasing) relative to `reference`, in an array
+// of all the window's rows whose others are NaN. FK and the features work frame by frame, so
+// each row is, to the bit, the one the whole window's features hold, at the cost of the rows
+// asked for: a gap of 30 frames is read through 2 of the window's 42.
+std::vector<double> statics_of(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
+                               const WindowShape& shape, const std::vector<int>& frames, const Trajectory& reference) {
+  const int J = local.joints, S = FeatureLayout{J}.static_size();
+  Poses picked(static_cast<int>(frames.size()), J);
+  for (int i = 0; i < picked.frames; ++i) {
+    std::copy_n(&local.rotation(frames[i], 0), J, &picked.rotation(i, 0));
+    std::copy_n(&local.position(frames[i], 0), J, &picked.position(i, 0));
+  }
+  const std::vector<double> rows =
+      static_features(forward_kinematics(skeleton, picked), 0, picked.frames, profile, reference);
+  std::vector<double> out(at(shape.frames(), S), std::numeric_limits<double>::quiet_NaN());
+  for (int i = 0; i < picked.frames; ++i) std::copy_n(rows.data() + at(i, S), S, out.data() + at(frames[i], S));
+  return out;
+}
+
+// The frames [0, n) of a window.
+std::vector<int> first_frames(int n) {
+  std::vector<int> frames(static_cast<std::size_t>(n));
+  for (int f = 0; f < n; ++f) frames[static_cast<std::size_t>(f)] = f;
+  return frames;
 }
 
 bool row_finite(const std::vector<double>& rows, int row, int width) {
@@ -37,25 +65,32 @@ bool finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) &&
 
 Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
                             const SkeletonProfile& profile, const WindowShape& shape) {
-  require(shape.context >= 1 && local.frames >= shape.context,
-          "the window has fewer frames than its " + std::to_string(shape.context) + " context frames");
-  const Poses context = forward_kinematics(skeleton, local.slice(0, shape.context));
-  return trajectory(context, shape.context - 1, profile);
+  require(shape.context >= 1 && local.frames >= shape.context, [&] {
+    return "the window has fewer frames than its " + std::to_string(shape.context) + " context frames";
+  });
+  const Poses last_context = forward_kinematics(skeleton, local.slice(shape.context - 1, 1));
+  return trajectory(last_context, 0, profile);
 }
 
 std::vector<double> window_statics(const Poses& local, const Skeleton& skeleton,
                                    const SkeletonProfile& profile, const WindowShape& shape) {
   check_window(local, skeleton, shape);
   // FK works frame by frame, so a blanked gap stays in its own rows.
-  const Poses global = forward_kinematics(skeleton, local.slice(0, shape.frames()));
-  const Trajectory reference = trajectory(global, shape.context - 1, profile);
-  return static_features(global, 0, shape.frames(), profile, reference);
+  return statics_of(local, skeleton, profile, shape, first_frames(shape.frames()),
+                    window_reference(local, skeleton, profile, shape));
 }
 
 std::vector<float> model_input(const Poses& local_window, const Skeleton& skeleton,
                                const SkeletonProfile& profile, const WindowShape& shape,
                                VelocityMode mode, const FeatureStats& stats) {
-  const std::vector<double> statics = window_statics(local_window, skeleton, profile, shape);
+  check_window(local_window, skeleton, shape);
+  // The tokens the network sees read frames [0, C] and T, T + 1 (their velocities: features.hpp);
+  // the gap's later frames feed only the missing tokens, which are zero.
+  std::vector<int> frames;
+  for (int f = 0; f < shape.frames(); ++f)
+    if (f <= shape.context || f >= shape.target()) frames.push_back(f);
+  const std::vector<double> statics = statics_of(local_window, skeleton, profile, shape, frames,
+                                                 window_reference(local_window, skeleton, profile, shape));
   const FeatureLayout layout{skeleton.size()};
   const int S = layout.static_size();
   // The reference frame first: when it is broken every row is, and it is the one to name.
@@ -93,8 +128,7 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 // position is kept. The written rotations continue the sign chain of frame C − 1
 // (make_continuous), as the clips the windows come from do. Throws silk::Error when the window
 // is shorter than shape.frames() or an ancestor of the hip has a non-finite position in the gap.
-// The predicted positions are P̂_j = R_y(θ_ref + θ̂) p̂_j + R_y(θ_ref) r̂ + r_ref, the same
-// placement as the hip's.
+// The predicted positions are the rows' own (row_positions), placed as the hip is.
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,
@@ -106,20 +140,26 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   const FeatureLayout layout{J};
   const int C = shape.context, M = shape.missing;
   const Trajectory reference = window_reference(local_window, skeleton, profile, shape);
-  require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw),
-          "the window's last context frame (frame " + std::to_string(C - 1) +
-              ") is not finite: the prediction is placed relative to it");
+  require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw), [&] {
+    return "the window's last context frame (frame " + std::to_string(C - 1) +
+           ") is not finite: the prediction is placed relative to it";
+  });
   for (int f = C; f < C + M; ++f)
     for (std::size_t k = at(f, layout.output_size()); k < at(f + 1, layout.output_size()); ++k)
-      require(std::isfinite(output_rows[k]), "the network's output for frame " + std::to_string(f) +
-                                                 " of the window is not finite; nothing was changed");
+      require(std::isfinite(output_rows[k]), [&] {
+        return "the network's output for frame " + std::to_string(f) + " of the window is not finite; nothing was changed";
+      });
+  // The residual mode's blend reads the rows of the start key and the target alone.
   const std::vector<double> keys =
-      mode == OutputMode::Absolute ? std::vector<double>{} : window_statics(local_window, skeleton, profile, shape);
+      mode == OutputMode::Absolute
+          ? std::vector<double>{}
+          : statics_of(local_window, skeleton, profile, shape, {C - 1, shape.target()}, reference);
   if (mode == OutputMode::InterpolationResidual)
     for (int f : {C - 1, shape.target()})
-      require(row_finite(keys, f, layout.static_size()),
-              "frame " + std::to_string(f) + " of the window is not finite: the network's output is a "
-              "correction to the blend of frames " + std::to_string(C - 1) + " and " + std::to_string(shape.target()));
+      require(row_finite(keys, f, layout.static_size()), [&] {
+        return "frame " + std::to_string(f) + " of the window is not finite: the network's output is a correction to the blend of frames " +
+               std::to_string(C - 1) + " and " + std::to_string(shape.target());
+      });
   const std::vector<double> rows = decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
 
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;
@@ -129,9 +169,10 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   for (int f = C; f < C + M; ++f)
     for (int a = skeleton.joints[static_cast<std::size_t>(hip)].parent; a >= 0;
          a = skeleton.joints[static_cast<std::size_t>(a)].parent)
-      require(finite(local_window.position(f, a)),
-              "joint " + skeleton.joints[static_cast<std::size_t>(a)].name + " has no finite position in frame " +
-                  std::to_string(f) + ": the hip's position is solved against it");
+      require(finite(local_window.position(f, a)), [&] {
+        return "joint " + skeleton.joints[static_cast<std::size_t>(a)].name + " has no finite position in frame " +
+               std::to_string(f) + ": the hip's position is solved against it";
+      });
   std::vector<dvec3> offsets(static_cast<std::size_t>(J));
   for (int i = 0; i < M; ++i) {
     const int f = C + i;
@@ -143,26 +184,13 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   if (M > 0)
     for (int j = 0; j < J; ++j)
       make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));
-  if (predicted_positions) {
-    // As reconstruct() places the hip: θ = θ_ref + atan2(ŝ, ĉ), r = R_y(θ_ref) r̂ + r_ref,
-    // P̂_j = R_y(θ) p̂_j + r.
-    predicted_positions->assign(static_cast<std::size_t>(M) * J, dvec3(0.0));
-    const dmat3 reference_yaw = yaw_mat(reference.yaw);
-    for (int i = 0; i < M; ++i) {
-      const double* row = rows.data() + at(i, layout.output_size());
-      const dmat3 root = yaw_mat(reference.yaw + std::atan2(row[3], row[2]));
-      const dvec3 r = reference_yaw * dvec3(row[0], 0.0, row[1]) + dvec3(reference.x, 0.0, reference.z);
-      for (int j = 0; j < J; ++j) {
-        const double* p = row + 4 + 3 * j;
-        (*predicted_positions)[at(i, J) + static_cast<std::size_t>(j)] = root * dvec3(p[0], p[1], p[2]) + r;
-      }
-    }
-  }
+  if (predicted_positions) *predicted_positions = row_positions(rows.data(), M, J, reference);
 }
 
 void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row) {
-  require(reference_row >= 0 && reference_row < count,
-          "reference row " + std::to_string(reference_row) + " is outside the " + std::to_string(count) + " rows");
+  require(reference_row >= 0 && reference_row < count, [&] {
+    return "reference row " + std::to_string(reference_row) + " is outside the " + std::to_string(count) + " rows";
+  });
   const int S = layout.static_size();
   // The new reference b in the old frame: position (xb, zb) and yaw θb as (cb, sb), renormalised
   // because rows stored in float32 are unit only to ~1e-7.

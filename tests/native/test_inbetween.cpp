@@ -239,3 +239,24 @@ TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames
   CHECK(results[0].clip.local.rotations != results[1].clip.local.rotations);
   CHECK(results[1].clip.local.rotations != results[2].clip.local.rotations);
 }
+
+TEST_CASE("an Inbetweener measures a clip once: a run on the same clip or on another gives what a fresh one gives") {
+  const SilkModel model = tiny_model();
+  InbetweenOptions options;
+  options.model = &model;
+  const Clip walk = bandai_test_clip();
+  const std::vector<int> keys = parse_keys("0-9,40,70", walk.frames());
+  // The same frames around the gap, the frames after 71 lowered by 20 cm: the network reads the
+  // same windows, but the feet stand lower on the clip, so the IK's contacts differ.
+  Clip lowered = walk;
+  for (int f = 72; f < lowered.frames(); ++f) lowered.local.position(f, 0).y -= 20.0;
+  const InbetweenResult walk_fresh = inbetween(walk, keys, options);
+  const InbetweenResult lowered_fresh = inbetween(lowered, keys, options);
+  REQUIRE(walk_fresh.clip.local.rotations != lowered_fresh.clip.local.rotations);
+  Inbetweener reused(options);
+  CHECK(reused.run(walk, keys).clip.local.rotations == walk_fresh.clip.local.rotations);
+  CHECK(reused.run(walk, parse_keys("0-9,30,70", walk.frames())).clip.local.rotations ==
+        inbetween(walk, parse_keys("0-9,30,70", walk.frames()), options).clip.local.rotations);
+  CHECK(reused.run(lowered, keys).clip.local.rotations == lowered_fresh.clip.local.rotations);
+  CHECK(reused.run(walk, keys).clip.local.rotations == walk_fresh.clip.local.rotations);
+}

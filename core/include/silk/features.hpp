@@ -116,4 +116,8 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
                   const SkeletonProfile& profile, const Trajectory& reference,
                   const std::vector<dvec3>& offsets);
 
+/// The global joint positions that static rows (denormalised, relative to `reference`) hold
+/// themselves: count × joints, frame-major, each root placed as reconstruct places it.
+std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference);
+
 }  // namespace silk

@@ -110,8 +110,10 @@ std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip&
 
 /// Fills gaps again and again with one method: the network and its buffers are made once, for
 /// the longest gap allowed, so a run allocates nothing for them (an animator moving keys
-/// re-in-betweens many times). Throws silk::Error when Silk has no model or the model's
-/// velocity mode cannot in-between new keys (paper mode reads the first missing frame).
+/// re-in-betweens many times), and what SILK measures on a clip (its retargeting, the IK's
+/// feet) is kept for the next run on the same clip. Throws silk::Error when Silk has no model
+/// or the model's velocity mode cannot in-between new keys (paper mode reads the first
+/// missing frame).
 class Inbetweener {
  public:
   explicit Inbetweener(const InbetweenOptions& options);
@@ -131,8 +133,10 @@ class Inbetweener {
 
  private:
   struct Network;
+  struct Measured;  // the last clip a run measured, and what it measured
   InbetweenOptions options_;
   std::unique_ptr<Network> network_;
+  std::unique_ptr<Measured> measured_;
 };
 
 /// One SILK run split at the network, for a network that runs outside the core (the npm
@@ -164,6 +168,18 @@ class InbetweenSteps {
   InbetweenResult take_result() { return std::move(result_); }
 
  private:
+  friend class Inbetweener;
+  // What a run measures on its clip before the first gap, from the clip alone: how it reaches
+  // the model (retarget, null when it fits directly) and the IK's limbs and feet on it.
+  struct Setup {
+    std::shared_ptr<const Retarget> retarget;
+    IkRig rig;
+  };
+  static Setup measure(const SilkModel& model, const Clip& clip, IkMode ik, const BodyMapping* mapping,
+                       std::shared_ptr<const Retarget> retarget);
+  // The run on a clip measured already, its keys and max_gap checked.
+  InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap, IkMode ik,
+                 Setup setup, bool skip_long_gaps);
   void prepare();  // the window and tokens of gap next_
   void take_retargeted_gap();  // the clip's gap frames from the model's window
 

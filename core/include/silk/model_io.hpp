@@ -21,8 +21,8 @@
 
 namespace silk {
 
-/// The window's reference: the trajectory joint of frame shape.context − 1, from FK of the
-/// context frames only.
+/// The window's reference: the trajectory joint of frame shape.context − 1, from FK of that
+/// frame alone.
 Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
                             const SkeletonProfile& profile, const WindowShape& shape);
 
