@@ -212,8 +212,7 @@ function editKeys(change) {
 function keysChanged() {
   state.keys = keyList(state.flags);
   $('keys').value = formatKeys(state.keys);
-  syncEditor();
-  replanAndRun();
+  replanAndRun();  // the gizmo follows the keys with the in-between, drawn in its frame (see run)
 }
 
 /** The core's plan of the keys (from the Worker), shown; then the in-between. */
@@ -277,10 +276,11 @@ async function run() {
       showTake(await edited);
       state.result = null;
       viewer.setResult(state.clip?.positions ?? null, null);
+      syncEditor();
       messages.setStatus(state.clip ? 'Nothing to fill: the in-between is the take.' : '');
       continue;
     }
-    messages.setStatus(`${METHOD_NAMES[method]}: in-betweening ${state.plan.filled} frames…`, true);
+    if (!draft) messages.setStatus(`${METHOD_NAMES[method]}: in-betweening ${state.plan.filled} frames…`, true);
     let r, take;
     try {
       const asked = worker.request('inbetween', { keys, method, ik: state.ik });
@@ -288,6 +288,7 @@ async function run() {
       r = await asked;
     } catch (e) {
       showTake(take);
+      syncEditor();
       if (!state.pending) {
         messages.add('keys', 'error', `${METHOD_NAMES[method]} failed: ${e.message}`);
         messages.setStatus(`${METHOD_NAMES[method]} failed (the view shows the last result).`);
@@ -300,8 +301,10 @@ async function run() {
     if (state.pending && !draft) continue;
     showTake(take);
     viewer.setResult(r.positions, r.filled);
-    timeline.set({ filled: r.filled });
+    if (!draft) timeline.set({ filled: r.filled });  // a drag changes poses, not which frames are filled
     state.result = r;
+    // The gizmo is put on the key (or taken off) here, with the new poses: a frame of its own
+    // just before them would hold this thread while the Worker's answer waits.
     syncEditor();
     const drawn = viewer.rendered().then((at) => {
       for (const t of events) state.timings.push(at - t);
