@@ -141,6 +141,29 @@ async function measureDrag(page, events) {
   if (s.frame !== 40 || s.edit.gizmo !== 'move') throw new Error(`the gizmo is not on key 40: ${JSON.stringify(s.edit)}`);
   const from = await page.evaluate(() => window.silkApp.gizmoHandle('XZ'));
   if (!from) throw new Error('the gizmo shows no ground square');
+  // For reference: the page drawing the same view every frame, nothing else (what a frame
+  // costs this machine's WebGL, and whether drawing alone blocks the page's thread).
+  const frames = await page.evaluate(async () => {
+    const tasks = [], gaps = [];
+    const observer = new PerformanceObserver((list) => { for (const e of list.getEntries()) tasks.push(e.duration); });
+    observer.observe({ type: 'longtask' });
+    let last = performance.now();
+    await new Promise((resolve) => {
+      let n = 0;
+      const tick = () => {
+        const now = performance.now();
+        gaps.push(now - last);
+        last = now;
+        window.silkApp.viewer.requestRender();
+        if (++n < 60) requestAnimationFrame(tick);
+        else resolve();
+      };
+      requestAnimationFrame(tick);
+    });
+    await new Promise((resolve) => setTimeout(resolve, 300));
+    observer.disconnect();
+    return { frame_ms: gaps.sort((a, b) => a - b)[gaps.length >> 1], longest_task_ms: Math.max(0, ...tasks) };
+  });
   await page.evaluate(() => {
     const p = (window.__probe = { longest: 0, gap: 0, last: performance.now() });
     p.observer = new PerformanceObserver((list) => {
@@ -174,7 +197,7 @@ async function measureDrag(page, events) {
   });
   if (seen.result.gaps.length !== 1 || seen.result.gaps[0].length !== 30) throw new Error(`the drag did not in-between one 30-frame gap: ${JSON.stringify(seen.result.gaps)}`);
   if (seen.timings.length < events / 2) throw new Error(`only ${seen.timings.length} of ${events} drag events reached the screen`);
-  return { events, shown: seen.timings.length, events_per_s: events / seconds, timings: seen.timings, longest_task_ms: seen.longest, longest_timer_gap_ms: seen.gap };
+  return { events, shown: seen.timings.length, events_per_s: events / seconds, timings: seen.timings, longest_task_ms: seen.longest, longest_timer_gap_ms: seen.gap, frames };
 }
 
 const out = {
@@ -185,6 +208,7 @@ const out = {
     event_to_screen_ms: median(drag.timings), p90_ms: quantile(drag.timings, 0.9), max_ms: Math.max(...drag.timings),
     events: drag.events, shown: drag.shown, events_per_s: drag.events_per_s, target_ms: 33,
     longest_task_ms: drag.longest_task_ms, longest_timer_gap_ms: drag.longest_timer_gap_ms, blocking_target_ms: 100,
+    drawing_only: drag.frames,
   },
 };
 console.log(JSON.stringify(out));
@@ -200,4 +224,5 @@ console.error(`app in Chromium: re-in-betweening a 30-frame gap, key change to s
 const d = out.app_drag_30_gap;
 console.error(`app in Chromium: a gizmo drag re-in-betweening a 30-frame gap, ${d.events} pointer events (${d.events_per_s.toFixed(0)}/s): ` +
   `event to screen ${d.event_to_screen_ms.toFixed(1)} ms median, ${d.p90_ms.toFixed(1)} ms p90, ${d.max_ms.toFixed(1)} ms max (target: median 33 ms); ` +
-  `the page's thread blocked at most ${d.longest_task_ms.toFixed(0)} ms (long tasks), ${d.longest_timer_gap_ms.toFixed(0)} ms between 10 ms timer ticks (target 100 ms)`);
+  `the page's thread blocked at most ${d.longest_task_ms.toFixed(0)} ms (long tasks), ${d.longest_timer_gap_ms.toFixed(0)} ms between 10 ms timer ticks (target 100 ms); ` +
+  `drawing alone, every frame: ${d.drawing_only.frame_ms.toFixed(1)} ms a frame, longest task ${d.drawing_only.longest_task_ms.toFixed(0)} ms`);
