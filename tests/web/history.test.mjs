@@ -38,8 +38,13 @@ test('the limit lets the oldest states go; reset lets every state go', () => {
   assert.equal(h.undo(), 4);
   assert.equal(h.undo(), 3);
   assert.equal(h.canUndo, false);
+  h.limit = 2;  // a longer clip: fewer snapshots fit
+  h.redo();
+  h.push(6);
+  assert.deepEqual(h.states(), [4, 6]);
+  assert.deepEqual(dropped, [0, 1, 2, 5, 3], 'the undone state goes, and a lower limit lets the oldest go at the next change');
   h.reset('new clip');
-  assert.deepEqual(dropped, [0, 1, 2, 3, 4, 5]);
+  assert.deepEqual(dropped, [0, 1, 2, 5, 3, 4, 6]);
   assert.deepEqual(h.states(), ['new clip']);
   assert.equal(h.canUndo || h.canRedo, false);
 });

@@ -114,6 +114,7 @@ function present(clip) {
   state.clip = clip;
   state.version = clip.version ?? state.version;
   state.result = null;
+  history.limit = clip.undoSteps;
   const notes = [];
   const silkRadio = document.querySelector('input[name=method][value=silk]');
   silkRadio.disabled = !clip.fits;

@@ -31,6 +31,10 @@ import { checkSize, checkText } from './limits.js';
 let silk = null, clip = null, result = null, resultMethod = null;
 const snapshots = new Map();  // version -> Clip, never edited
 let lastVersion = 0;
+// What the snapshots of one clip may take of the wasm heap (2 GiB at most): a snapshot holds the
+// clip's local poses, 7 numbers a joint a frame (the source text is shared), so a long take gets
+// fewer steps of undo.
+const SNAPSHOT_BYTES = 256 * 1024 * 1024, MAX_UNDO_STEPS = 200;
 
 const handlers = {
   async init({ modelUrl }) {
@@ -243,7 +247,8 @@ async function readSource({ file, url, name, text }) {
 /**
  * What the page draws and says: joints, parents, world positions (Float32Array F·J·3),
  * bounds; whether SILK runs on it (any humanoid: fits), else why not (fitMessage); the
- * mapping's parts; SILK's limits in its frames; and whether it is retargeted or resampled.
+ * mapping's parts; SILK's limits in its frames; whether it is retargeted or resampled; and
+ * how many steps of undo its snapshots may keep (undoSteps).
  */
 function describe(c) {
   const { names, parents } = c.skeleton;
@@ -279,6 +284,7 @@ function describe(c) {
     mappingError: c.mappingError,
     limits: { fps: limits.fps, context: limits.context, maxGap: limits.maxGap },
     direct,
+    undoSteps: Math.max(2, Math.min(MAX_UNDO_STEPS, Math.floor(SNAPSHOT_BYTES / (F * J * 7 * 8)))),
   };
 }
 
