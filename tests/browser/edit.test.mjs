@@ -170,6 +170,7 @@ test('a key moved with the gizmo: the download holds it, later frames come along
   await page.keyboard.press('Control+z');
   await idle();
   assert.equal((await download()).text, before.text, 'Ctrl-Z gives back the BVH before the edit, byte for byte');
+  await screenshot(page, 'edit-undone');
   s = await state();
   assert.equal(s.canRedo, true);
   await page.keyboard.press('Control+Shift+z');
