@@ -560,14 +560,14 @@ PYBIND11_MODULE(silk_core, m) {
       .def_static("from_dict", &stats_from_dict, "d"_a, "The inverse of to_dict.")
       .def(py::pickle(&stats_dict, &stats_from_dict));
 
-  m.def("feature_stats", &feature_stats, "statics"_a, "mode"_a, "context"_a = 10, "indices"_a = py::none(),
+  m.def("feature_stats", &feature_stats, "statics"_a, "mode"_a, "context"_a = silk::kPaperContext, "indices"_a = py::none(),
         "FeatureStats over whole windows (N, W, 9J+4) (or the windows at `indices`): every token's input "
         "features in velocity mode `mode` ('paper' | 'causal') and static rows, all frames known.");
-  m.def("model_inputs", &model_inputs, "statics"_a, "missing"_a, "mode"_a, "stats"_a, "start"_a = 0, "context"_a = 10,
+  m.def("model_inputs", &model_inputs, "statics"_a, "missing"_a, "mode"_a, "stats"_a, "start"_a = 0, "context"_a = silk::kPaperContext,
         "The network's input for a batch: statics (B, F, 9J+4), of each window frames [start, start + "
         "context + missing + 2) re-referenced to its frame start + context - 1. Returns float32 "
         "(B, context + missing + 1, 18J+8), normalised, missing tokens 0. start: an int or B ints.");
-  m.def("model_targets", &model_targets, "statics"_a, "missing"_a, "stats"_a, "start"_a = 0, "context"_a = 10,
+  m.def("model_targets", &model_targets, "statics"_a, "missing"_a, "stats"_a, "start"_a = 0, "context"_a = silk::kPaperContext,
         "output"_a = "absolute",
         "The training target for the same crops as model_inputs: float32 (B, context + missing + 1, 9J+4), "
         "normalised static features of every token; the missing ones as the output mode says ('absolute' | "
@@ -584,7 +584,7 @@ PYBIND11_MODULE(silk_core, m) {
              require(dt.equal(py::dtype::of<double>()), "dtype must be float32 or float64");
              return read_training_set<double>(paths, window, offset, context, progress);
            }),
-           "paths"_a, "window"_a = 42, "offset"_a = 5, "context"_a = 10, "dtype"_a = "float32", "progress"_a = py::none(),
+           "paths"_a, "window"_a = 42, "offset"_a = 5, "context"_a = silk::kPaperContext, "dtype"_a = "float32", "progress"_a = py::none(),
            "Reads the files in the given order (rotations made continuous; one skeleton for all) and "
            "takes windows of `window` frames at starts 0, offset, ... (start + window < frames). "
            "progress: None or a callable(done, total) called after each file.")

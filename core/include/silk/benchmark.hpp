@@ -15,7 +15,7 @@ namespace silk {
 
 struct Protocol {
   std::string name;  // "lafan1" or "bandai"
-  int context = 10;
+  int context = kPaperContext;
   std::vector<int> lengths = {5, 15, 30, 45};
   int stats_window = 50, stats_offset = 20;
   int test_window = 65, test_offset = 40;

@@ -45,10 +45,14 @@ Trajectory trajectory(const Poses& global, int frame, const SkeletonProfile& pro
 std::vector<double> static_features(const Poses& global, int first, int count,
                                     const SkeletonProfile& profile, const Trajectory& reference);
 
+/// The context frames before each gap: 10, the paper's (§4) and every benchmark's. A model file
+/// records its own; this is the default of the trainer and of what reads older files.
+constexpr int kPaperContext = 10;
+
 /// A window of C context frames, M missing frames and 1 target: C + M + 1 tokens, built from
 /// C + M + 2 frames (the last one feeds only the target's velocity).
 struct WindowShape {
-  int context = 10;
+  int context = kPaperContext;
   int missing = 0;
   int tokens() const { return context + missing + 1; }
   int frames() const { return context + missing + 2; }

@@ -23,7 +23,7 @@ struct SilkModel {
   TransformerConfig network;
   VelocityMode velocity_mode = VelocityMode::Causal;
   OutputMode output_mode = OutputMode::Absolute;  // features.output_mode (absent: absolute)
-  int context = 10;
+  int context = kPaperContext;
   // The skeleton it was trained on.
   std::string profile_name;
   int hip = -1;
