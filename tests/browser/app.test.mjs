@@ -11,33 +11,22 @@
 //   node --test tests/browser/            (needs /usr/bin/chromium and web/dist: scripts/build wasm)
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
-import { createSilk } from '../../web/node.js';
-import { open, openApp, root, screenshot } from './browser.mjs';
+import { appSession, openApp, root, screenshot, sharedData } from './browser.mjs';
 
 const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
 const malformed = path.join(root, 'tests/data/malformed/non_numeric.bvh');
-const cmuTake = path.join(process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data'), 'cmu/131_01.bvh');
-let env, page, silk, tmp;
+const cmuTake = path.join(sharedData, 'cmu/131_01.bvh');
+let session, env, page, silk, tmp, state, idle;
 
 before(async () => {
-  env = await open();
-  page = env.page;
-  silk = await createSilk();
-  tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'silk-browser-'));
-  await openApp(page, env.url);
+  session = await appSession('silk-browser-');
+  ({ env, page, silk, tmp, state, idle } = session);
 });
 
-after(async () => {
-  await env?.close();
-  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
-});
-
-const state = () => page.evaluate(() => window.silkApp.state());
-const idle = () => page.evaluate(() => window.silkApp.idle());
+after(() => session?.close());
 
 /**
  * Loads a file through the file picker and waits until the page has dealt with it: the clip

@@ -9,34 +9,22 @@
 //   node --test tests/browser/            (needs /usr/bin/chromium and web/dist: scripts/build wasm)
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
-import { createSilk } from '../../web/node.js';
 import { assertGlbMatchesClip } from '../web/glb.mjs';
-import { open, openApp, root, screenshot } from './browser.mjs';
+import { appSession, root, screenshot, sharedData } from './browser.mjs';
 
 const sample = path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh');
-const lafanTake = path.join(process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data'), 'lafan1-excerpts/walk1_subject1__frames0-1799.bvh');
-let env, page, silk, tmp;
+const lafanTake = path.join(sharedData, 'lafan1-excerpts/walk1_subject1__frames0-1799.bvh');
+let session, env, page, silk, tmp, state, idle;
 
 before(async () => {
-  env = await open();
-  page = env.page;
-  silk = await createSilk({ modelBytes: null });
-  tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'silk-body-'));
-  await openApp(page, env.url);
+  session = await appSession('silk-body-', { modelBytes: null });
+  ({ env, page, silk, tmp, state, idle } = session);
 });
 
-after(async () => {
-  await env?.close();
-  silk?.dispose();
-  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
-});
-
-const state = () => page.evaluate(() => window.silkApp.state());
-const idle = () => page.evaluate(() => window.silkApp.idle());
+after(() => session?.close());
 
 /** Shows frame f as the scrub bar does, and waits until it is drawn. */
 async function showFrame(f) {

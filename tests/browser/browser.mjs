@@ -1,14 +1,17 @@
 // Shared by the browser tests and bench/browser_speed.mjs: the static server (scripts/serve.mjs)
 // and Debian's Chromium driven by playwright-core, with the flags below.
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
 
 import { startServer } from '../../scripts/serve.mjs';
+import { createSilk } from '../../web/node.js';
 
 export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
 export const artifacts = path.join(root, 'build/browser-artifacts');
+export const sharedData = process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data');
 
 export const chromiumPath = process.env.SILK_CHROMIUM || '/usr/bin/chromium';
 export const chromiumFlags = ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
@@ -43,4 +46,26 @@ export async function openApp(page, url) {
 export function screenshot(page, name) {
   fs.mkdirSync(artifacts, { recursive: true });
   return page.screenshot({ path: path.join(artifacts, `${name}.png`) });
+}
+
+/**
+ * One test file's session: the app open in a fresh page, the package in Node beside it (for
+ * checks of what the page downloads; `silkOptions` as createSilk takes them) and a scratch
+ * folder named `prefix`…. close() ends all three.
+ */
+export async function appSession(prefix, silkOptions) {
+  const env = await open();
+  const silk = await createSilk(silkOptions);
+  const tmp = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
+  await openApp(env.page, env.url);
+  return {
+    env, page: env.page, silk, tmp,
+    state: () => env.page.evaluate(() => window.silkApp.state()),
+    idle: () => env.page.evaluate(() => window.silkApp.idle()),
+    async close() {
+      await env.close();
+      silk.dispose();
+      fs.rmSync(tmp, { recursive: true, force: true });
+    },
+  };
 }

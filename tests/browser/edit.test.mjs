@@ -9,32 +9,21 @@
 //   node --test tests/browser/edit.test.mjs      (needs /usr/bin/chromium and web/dist)
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
-import { createSilk } from '../../web/node.js';
-import { open, openApp, root, screenshot } from './browser.mjs';
+import { appSession, root, screenshot, sharedData } from './browser.mjs';
 
 const walk = 'dataset-2_walk_normal_001.bvh', run = 'dataset-2_run_normal_001.bvh';
-const cmuTake = path.join(process.env.SILK_SHARED_DATA ?? path.resolve(root, '../shared/data'), 'cmu/131_01.bvh');
-let env, page, silk, tmp;
+const cmuTake = path.join(sharedData, 'cmu/131_01.bvh');
+let session, env, page, silk, tmp, state, idle;
 
 before(async () => {
-  env = await open();
-  page = env.page;
-  silk = await createSilk();
-  tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'silk-edit-'));
-  await openApp(page, env.url);
+  session = await appSession('silk-edit-');
+  ({ env, page, silk, tmp, state, idle } = session);
 });
 
-after(async () => {
-  await env?.close();
-  if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
-});
-
-const state = () => page.evaluate(() => window.silkApp.state());
-const idle = () => page.evaluate(() => window.silkApp.idle());
+after(() => session?.close());
 
 async function download() {
   const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
