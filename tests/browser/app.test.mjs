@@ -12,21 +12,15 @@
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
 import { appSession, openApp, root, screenshot, sharedData } from './browser.mjs';
 
 const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
 const malformed = path.join(root, 'tests/data/malformed/non_numeric.bvh');
 const cmuTake = path.join(sharedData, 'cmu/131_01.bvh');
-let session, env, page, silk, tmp, state, idle;
-
-before(async () => {
-  session = await appSession('silk-browser-');
-  ({ env, page, silk, tmp, state, idle } = session);
-});
-
-after(() => session?.close());
+let env, page, silk, tmp, state, idle;
+appSession('silk-browser-', undefined, (s) => ({ env, page, silk, tmp, state, idle } = s));
 
 /**
  * Loads a file through the file picker and waits until the page has dealt with it: the clip

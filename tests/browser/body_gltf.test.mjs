@@ -10,21 +10,15 @@
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
 import { assertGlbMatchesClip } from '../web/glb.mjs';
 import { appSession, root, screenshot, sharedData } from './browser.mjs';
 
 const sample = path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh');
 const lafanTake = path.join(sharedData, 'lafan1-excerpts/walk1_subject1__frames0-1799.bvh');
-let session, env, page, silk, tmp, state, idle;
-
-before(async () => {
-  session = await appSession('silk-body-', { modelBytes: null });
-  ({ env, page, silk, tmp, state, idle } = session);
-});
-
-after(() => session?.close());
+let env, page, silk, tmp, state, idle;
+appSession('silk-body-', { modelBytes: null }, (s) => ({ env, page, silk, tmp, state, idle } = s));
 
 /** Shows frame f as the scrub bar does, and waits until it is drawn. */
 async function showFrame(f) {

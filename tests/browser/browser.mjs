@@ -3,6 +3,7 @@
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
+import { after, before } from 'node:test';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
 
@@ -49,23 +50,28 @@ export function screenshot(page, name) {
 }
 
 /**
- * One test file's session: the app open in a fresh page, the package in Node beside it (for
- * checks of what the page downloads; `silkOptions` as createSilk takes them) and a scratch
- * folder named `prefix`…. close() ends all three.
+ * One test file's session: before its tests, the app open in a fresh page, the package in Node
+ * beside it (for checks of what the page downloads; `silkOptions` as createSilk takes them) and
+ * a scratch folder named `prefix`…, handed to `use` as { env, page, silk, tmp, state, idle };
+ * after them all three are closed.
  */
-export async function appSession(prefix, silkOptions) {
-  const env = await open();
-  const silk = await createSilk(silkOptions);
-  const tmp = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
-  await openApp(env.page, env.url);
-  return {
-    env, page: env.page, silk, tmp,
-    state: () => env.page.evaluate(() => window.silkApp.state()),
-    idle: () => env.page.evaluate(() => window.silkApp.idle()),
-    async close() {
-      await env.close();
-      silk.dispose();
-      fs.rmSync(tmp, { recursive: true, force: true });
-    },
-  };
+export function appSession(prefix, silkOptions, use) {
+  let session;
+  before(async () => {
+    const env = await open();
+    const silk = await createSilk(silkOptions);
+    const tmp = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
+    session = { env, silk, tmp };
+    await openApp(env.page, env.url);
+    use({
+      env, page: env.page, silk, tmp,
+      state: () => env.page.evaluate(() => window.silkApp.state()),
+      idle: () => env.page.evaluate(() => window.silkApp.idle()),
+    });
+  });
+  after(async () => {
+    await session?.env.close();
+    session?.silk.dispose();
+    if (session) fs.rmSync(session.tmp, { recursive: true, force: true });
+  });
 }

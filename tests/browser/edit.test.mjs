@@ -10,20 +10,14 @@
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
 import { appSession, root, screenshot, sharedData } from './browser.mjs';
 
 const walk = 'dataset-2_walk_normal_001.bvh', run = 'dataset-2_run_normal_001.bvh';
 const cmuTake = path.join(sharedData, 'cmu/131_01.bvh');
-let session, env, page, silk, tmp, state, idle;
-
-before(async () => {
-  session = await appSession('silk-edit-');
-  ({ env, page, silk, tmp, state, idle } = session);
-});
-
-after(() => session?.close());
+let env, page, silk, tmp, state, idle;
+appSession('silk-edit-', undefined, (s) => ({ env, page, silk, tmp, state, idle } = s));
 
 async function download() {
   const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
