@@ -1,4 +1,5 @@
-// Two-bone IK, foot contacts and foot locking (ik.hpp: the formulas).
+// Two-bone IK, foot contacts and foot placement, each derivation beside the code that does it.
+// The settings and how their values were chosen: docs/ik.md.
 #include "silk/ik.hpp"
 
 #include <algorithm>
@@ -117,8 +118,34 @@ IkRig ik_rig(const Skeleton& skeleton, const BodyMapping& mapping, const Poses& 
 
 namespace {
 
+// Two-bone IK (solve_two_bone). A limb is a chain upper → middle → end (hip → knee → ankle,
+// shoulder → elbow → wrist) with global positions a, b, c and bone lengths l1 = |b − a|,
+// l2 = |c − b|. For a target t, with u = (t − a)/|t − a| and d = |t − a| clamped to
+// [|l1 − l2|, l1 + l2] (an unreachable target straightens the limb toward it), u_old the
+// direction of c − a and the bend β = |(b − a) × (c − b)| / (l1 l2) (the sine of the middle
+// joint's angle):
+//   hinge       m = normalise(w m_own + (1 − w) h), m_own = (b − a) × (c − b) normalised
+//               (the limb's own plane), h the hint's part ⊥ u_old normalised, w = 3t² − 2t³
+//               with t = clamp(β / 0.3, 0, 1): the limb's own hinge when it is clearly bent,
+//               to either side, the hint's when it is straight (its own is then noise).
+//               Without a hint m = m_own (any ⊥ u_old if straight). In apply_ik the hinge,
+//               seen from the upper joint's parent, turns at most 10° from one frame of the
+//               gap to the next (where a limb bent against its hint straightens, the blend
+//               passes near zero);
+//   swing only  m' = arc(u_old → u) m (the shortest arc), bend side n = u × m';
+//   law of cosines at a:  cos α = (l1² + d² − l2²) / (2 l1 d);
+//   new middle  b' = a + l1 (cos α u + sin α n),   new end  c' = a + d u.
+// Rotations: the upper joint's global rotation is turned by R1 = F' Fᵀ, F = [x, m_x, x × m_x]
+// the frame of the upper bone x = (b − a)/l1 and m_x = m made ⊥ x, F' the same for b' and m';
+// so the middle joint's hinge axis goes to m' and the limb twists no more than its swing. The
+// middle joint is then turned by the shortest arc R2 from R1 (c − b) to c' − b' (an arc about
+// m'). The end joint keeps its global rotation (a foot stays as the network turned it). Then
+// b and c land on b' and c' exactly. Degenerate cases give no NaN: a zero-length bone turns
+// only the other one toward the target (solve_degenerate); a target at a keeps the old
+// direction; a straight limb without a usable hint bends in any plane.
+
 // The bend (|(b − a) × (c − b)| / (l1 l2), the sine of the middle joint's angle) from which the
-// limb's own plane is trusted fully; below it the hinge blends toward the hint (ik.hpp).
+// limb's own plane is trusted fully; below it the hinge blends toward the hint (above).
 constexpr double kClearBend = 0.3;  // about 17.5°
 
 // (b − a) × (c − b) / (l1 l2): along the hinge axis m = n_old × u_old, of length the bend.
@@ -130,7 +157,7 @@ dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, dou
 
 namespace {
 
-// The hinge m ⊥ u_old (the limb's line a → c) a limb bends about (ik.hpp). The hinge of the
+// The hinge m ⊥ u_old (the limb's line a → c) a limb bends about (above). The hinge of the
 // positions alone is the direction of a cross product of nearly parallel bones when the limb
 // is nearly straight: rounding and the network's error turn it anywhere. So it fades into the
 // hint as the bend vanishes (weight 3t² − 2t³: its rate of turn times the weight stays
@@ -159,7 +186,7 @@ dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hi
   return normalise(m, 1.0) ? m : any_perpendicular(u_old);
 }
 
-// Two-bone IK about the hinge m (any vector not along the limb's line; ik.hpp: the swing).
+// Two-bone IK about the hinge m (any vector not along the limb's line; the swing above).
 void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
                  dquat& upper_rotation, dquat& middle_rotation) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b);
@@ -243,15 +270,16 @@ class HingeTrack {
   bool has_ = false;
 };
 
-// solve_limb with the hinge of `track` (none: limb_plane's alone).
+// solve_limb on frame `frame` of local poses whose globals are frame gf of g, with the hinge
+// of `track` (none: limb_plane's alone). Limbs share no joint and none turns another's
+// parent, so one FK of a frame serves every limb of it.
 void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
-                        const dvec3& hinge, HingeTrack* track) {
-  const Poses g = frame_global(local, skeleton, frame);
-  dquat gu = g.rotation(0, limb.upper), gm = g.rotation(0, limb.middle);
-  const dquat ge = g.rotation(0, limb.end);
-  const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
+                        const dvec3& hinge, HingeTrack* track, const Poses& g, int gf) {
+  dquat gu = g.rotation(gf, limb.upper), gm = g.rotation(gf, limb.middle);
+  const dquat ge = g.rotation(gf, limb.end);
+  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
   const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
   if (!solve_degenerate(a, b, c, target, gu, gm)) {
     dvec3 m = limb_plane(a, b, c, gu * hinge);
     if (track) m = gp * track->next(glm::conjugate(gp) * m);
@@ -263,23 +291,15 @@ void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const
   local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
 }
 
-// Frame f's hinge as the pose stands (limb_plane) carried on by the track, unsolved.
-void follow(HingeTrack& track, const Poses& local, const Skeleton& skeleton, int f, const Limb& limb,
-            const dvec3& hinge) {
-  const Poses g = frame_global(local, skeleton, f);
-  const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
-  const dquat gu = g.rotation(0, limb.upper);
+// The hinge of frame gf of global poses g as the pose stands (limb_plane), carried on by the
+// track, unsolved.
+void follow(HingeTrack& track, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, const Poses& g, int gf) {
+  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
+  const dquat gu = g.rotation(gf, limb.upper);
   const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
   if (glm::length(b - a) > kTiny && glm::length(c - b) > kTiny)
     track.next(glm::conjugate(gp) * limb_plane(a, b, c, gu * hinge));
-}
-
-// A track that starts from frame f's hinge (none before the first frame).
-HingeTrack track_from(const Poses& local, const Skeleton& skeleton, int f, const Limb& limb, const dvec3& hinge) {
-  HingeTrack track;
-  if (f >= 0) follow(track, local, skeleton, f, limb, hinge);
-  return track;
 }
 
 }  // namespace
@@ -292,9 +312,14 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
 
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
                 const dvec3& hinge) {
-  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr);
+  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr, frame_global(local, skeleton, frame), 0);
 }
 
+// The hint: the limb's hinge in its upper joint's frame, the mean over every frame of the window
+// of gu⁻¹ (b − a) × (c − b) / (l1 l2) (each weighted by its bend and sign-aligned with the most
+// bent frame's), turned by the frame's upper global rotation gu. A knee or an elbow is a hinge
+// fixed in the upper bone, so the bent frames (the keys and context among them) give it where a
+// straight one cannot.
 dvec3 limb_hinge(const Poses& global, const Limb& limb) {
   // Per frame the hinge in the upper joint's frame, as long as the bend; each frame's sign is
   // aligned with the most bent frame's (the surest), so that a straight frame's noise, short
@@ -316,6 +341,17 @@ dvec3 limb_hinge(const Poses& global, const Limb& limb) {
 
 namespace {
 
+// Foot contacts (detect_contacts). A foot joint j (ankle or toe) enters contact in frame f
+// when it is low and slow:
+//   h_j(f) < settings.contact_height   and   s_j(f) < limit(h_j(f)),
+//   limit(h) = contact_speed + (1 − clamp(h / contact_height, 0, 1)) (contact_speed_low − contact_speed),
+// with h_j(f) = P_j,y(f) − g_j its height above its standing height g_j (standing_height of
+// the clip; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and LaFAN1)
+// and s_j(f) its horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1). It
+// stays in contact while h_j < release_height and s_j < release_speed (hysteresis). The
+// foot's contact is Both, Ankle, Toe or None. Contacts are detected on the window after the
+// limbs' IK: the keys and context as they are, the gap as predicted.
+
 // Horizontal speed of a joint in frame f (frame 0: that of frame 1).
 double joint_speed(const Poses& global, int joint, int f) {
   const int F = global.frames;
@@ -324,7 +360,7 @@ double joint_speed(const Poses& global, int joint, int f) {
                 : horizontal_distance(global.position(f, joint), global.position(f - 1, joint));
 }
 
-// Per frame: does the joint touch (ik.hpp: contacts with hysteresis)?
+// Per frame: does the joint touch (contacts with hysteresis, above)?
 std::vector<bool> joint_contacts(const Poses& global, int joint, double ground, const IkSettings& settings) {
   std::vector<bool> on(static_cast<std::size_t>(global.frames), false);
   bool was = false;
@@ -364,8 +400,34 @@ std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, 
 
 namespace {
 
+// Foot placement (apply_ik with IkMode::LimbsFeet). Inside the gap each foot is moved
+// horizontally by a correction Δ(f) (x, z; its height stays the prediction's) that trades its
+// skating against its distance from the prediction. With d_j(t) = P_j,xz(t) − P_j,xz(t − 1)
+// the step of joint j (ankle, toe) into frame t and
+//   w_j(t) = contact_weight                                  when j touches in frame t,
+//            skate_weight (2 − 2^(h_j(t)/skate_height))     when it is lower than skate_height,
+//            0                                               in the air,
+// W(t) = Σ_j w_j(t) and m(t) = Σ_j w_j(t) d_j(t) / W(t), Δ minimises
+//   E(Δ) = Σ_{t = first}^{end} [W(t) |m(t) + Δ(t) − Δ(t − 1)|² + smoothness |Δ(t) − Δ(t − 1)|²]
+//          + Σ_{f = first}^{end − 1} λ_f |Δ(f)|²
+// with Δ(first − 1) = Δ(end) = 0 (the last context frame and the target stay where they are).
+// The first sum is the squared speed the skating measure weighs (metrics.hpp), a touching
+// joint's weighted as a lock (it holds its ground position, continuing a contact of the
+// context or into one of the target); the second spreads a correction over several frames;
+// the last keeps the foot near the prediction, with
+// λ_f = fidelity / k_f, k_f the frames from f to the nearest known frame (1 next to the
+// context or the target): the prediction is surest next to the keys and least sure mid-gap,
+// where it drifts most. E is quadratic, so Δ solves a tridiagonal system (foot_correction) and
+// is smooth: a foot eases into and out of a hold with no pop. A foot is held only while the leg
+// reaches it: a touching frame whose ankle + Δ lies further from the hip than the leg reaches
+// (bent by 0.1 %, or as bent as the prediction) is released, weighted as a free foot, and Δ
+// solved again until no frame is (at most 8 rounds). The ankle is moved to its position + Δ
+// by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe moves with
+// it; a target still beyond the reach is pulled toward the hip at its height. Frames outside
+// the gap are never touched, and only rotations change: bone lengths stay exact.
+
 // Per transition t (frame t − 1 → t) of frames [first, end]: the weight W(t) of the foot's
-// horizontal speed and the weighted mean step m(t) of its joints (ik.hpp: foot placement),
+// horizontal speed and the weighted mean step m(t) of its joints (foot placement, above),
 // the smoothness term folded in (a step of 0 with weight S).
 struct FootSteps {
   std::vector<double> weight;
@@ -398,7 +460,7 @@ FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contac
 }
 
 // The foot's horizontal correction Δ(f), f in [first, end), with Δ(first − 1) = Δ(end) = 0:
-// the minimiser of Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (ik.hpp), whose
+// the minimiser of Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (above), whose
 // gradient is zero where
 //   (W_f + W_{f+1} + λ_f) Δ_f − W_f Δ_{f−1} − W_{f+1} Δ_{f+1} = W_{f+1} m_{f+1} − W_f m_f:
 // tridiagonal and strictly diagonally dominant (λ_f > 0), solved by the Thomas algorithm.
@@ -490,10 +552,13 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   }
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
-  // no further from the upper joint than soft_reach allows.
-  std::vector<HingeTrack> tracks;
-  for (std::size_t l = 0; l < rig.limbs.size(); ++l)
-    tracks.push_back(track_from(local, skeleton, first - 1, rig.limbs[l], hinges[l]));
+  // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
+  // the frame before the gap.
+  std::vector<HingeTrack> tracks(rig.limbs.size());
+  if (first > 0) {
+    const Poses before = frame_global(local, skeleton, first - 1);
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], before, 0);
+  }
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
@@ -502,7 +567,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
       const double length = glm::length(g.position(0, limb.middle) - a) + glm::length(fk - g.position(0, limb.middle));
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), length);
-      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l]);
+      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], g, 0);
     }
   }
 
@@ -534,16 +599,17 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       }
       // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
-      HingeTrack track = track_from(local, skeleton, first - 1, leg, hinge);
+      HingeTrack track;
+      if (first > 0) follow(track, skeleton, leg, hinge, global, first - 1);
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];
         if (d == dvec2(0.0)) {
-          follow(track, local, skeleton, f, leg, hinge);
+          follow(track, skeleton, leg, hinge, global, f);
           continue;
         }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
         const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
-        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track);
+        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track, global, f);
       }
     }
   }

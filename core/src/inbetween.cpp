@@ -32,7 +32,14 @@ int parse_frame(const std::string& item, const std::string& text) {
   return std::stoi(item);
 }
 
-// The window of one gap: C context frames, the gap, the target and the frame after it.
+// The window of one gap (a, b) of a clip of the model's skeleton and rate:
+//   context  the C frames a − C + 1 .. a of the clip as filled so far (C = the model's
+//            context, 10). Before the clip's first frame there is nothing: those context
+//            frames repeat frame 0, as if the character had stood still before the clip began.
+//   gap      the b − a − 1 frames to fill (the input's, overwritten by the network's);
+//   target   key b;
+//   after    frame b + 1 of the input clip (it gives the target's velocity; the input's frame,
+//            even when it lies in the next gap); past the clip's end, key b again.
 Poses gap_window(const Poses& filled, const Poses& input, const Gap& gap, int context) {
   const WindowShape shape{context, gap.length()};
   Poses w(shape.frames(), filled.joints);
@@ -211,6 +218,8 @@ std::vector<Gap> find_gaps(const std::vector<int>& keys) {
   return gaps;
 }
 
+// The network and its buffers, made once for the longest gap allowed, so that a run allocates
+// nothing for them (an animator moving keys re-in-betweens many times).
 struct Inbetweener::Network {
   Transformer transformer;
   std::vector<float> prediction;
@@ -410,7 +419,9 @@ void InbetweenSteps::prepare() {
     tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats);
     return;
   }
-  // The window on the model's time: key a and key b on model frames C − 1 and C + M.
+  // The window on the model's time (docs/retargeting.md, "Frame rates"): key a and key b on
+  // model frames C − 1 and C + M, the context and the frame after the target one model frame
+  // apart, each sampled from the clip and retargeted onto the model's skeleton.
   const int C = model_.context;
   const double span = gap.target - gap.start_key;
   missing_ = model_gap_length(gap, input_.frame_time);

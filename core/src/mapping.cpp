@@ -62,7 +62,10 @@ std::string neutral_name(const std::string& name) {
   return out;
 }
 
-// Usual names of each part across the conventions mapping.hpp lists, side marks removed.
+// Usual names of each part, side marks removed, across the conventions of Bandai Namco, LaFAN1,
+// CMU, Mixamo, Xsens MVN, Perception Neuron, the Unreal mannequin, Daz, Rigify and Character
+// Creator. Names confirm and explain: a part's reason says whether its name follows one of them
+// or names another part.
 const std::map<std::string, std::vector<std::string>>& usual_names() {
   static const std::map<std::string, std::vector<std::string>> names = {
       {"hips", {"hips", "hip", "pelvis"}},

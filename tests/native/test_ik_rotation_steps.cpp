@@ -1,5 +1,5 @@
 // No pops in rotations: on real clips, no joint of an in-between turns in one frame much more
-// than the capture's own joint does over the same frames, whatever the IK setting (ik.hpp:
+// than the capture's own joint does over the same frames, whatever the IK setting (ik.cpp:
 // the hinge of a nearly straight limb).
 #include <catch2/catch.hpp>
 

@@ -1,26 +1,10 @@
-// The in-betweening pipeline: a clip and a set of keys -> the clip with every gap between
-// two keys filled by SILK, interpolation or zero-velocity.
-//
-// A gap is the frames strictly between two consecutive keys a < b (b − a > 1). Gaps are
-// filled from the first to the last, each as one window of the network (model_io.hpp):
-//   context  the C frames a − C + 1 .. a of the clip as filled so far (C = the model's
-//            context, 10). Before the clip's first frame there is nothing: those context
-//            frames repeat frame 0, as if the character had stood still before the clip began.
-//   target   key b;
-//   after    frame b + 1 of the input clip (it gives the target's velocity; the input's frame,
-//            even when it lies in the next gap); past the clip's end, key b again.
-// Frames outside the gaps are returned exactly as they came.
-//
-// A clip of another skeleton or frame rate than the model's (Bandai Namco at 30 fps) reaches
-// it through the mapping (mapping.hpp) and the retargeting (retarget.hpp): each window is
-// sampled at the model's rate on the clip's own time (context and the frame after the target
-// one model frame apart, the gap of b − a clip frames spanning round((b − a) · 30 · frame_time)
-// model frames, stretched by at most half a frame so both keys fall on model frames),
-// retargeted onto the model's skeleton, filled there (network, reconstruction, IK), and each
-// gap frame of the clip is the model's motion at its time, retargeted back. Joints the
-// mapping does not cover follow the interpolation baseline between the keys. Keys are always
-// frames of the clip, and the limits are the model's, in seconds: max_gap model frames is
-// max_gap / 30 s.
+// The in-betweening pipeline: a clip and a set of keys -> the clip with every gap between two
+// keys filled by SILK, interpolation or zero velocity. Gaps are filled first to last, each as
+// one window of the network: the context frames before it as filled so far (frame 0 repeated
+// before the clip begins), the key after it as the target, and the input's frame after the
+// target (past the clip's end, the target again). Frames outside the gaps are returned exactly
+// as they came. Other rigs and frame rates reach the model through the mapping and the
+// retargeting: docs/retargeting.md.
 #pragma once
 #include <memory>
 #include <string>
@@ -39,10 +23,9 @@ enum class InbetweenMethod { Silk, Interp, Zero };
 std::string to_string(InbetweenMethod method);
 InbetweenMethod parse_inbetween_method(const std::string& text);  // "silk" | "interp" | "zero"
 
-/// Parses keys such as "0-9,40,80" for a clip of `frames` frames: comma-separated frame
-/// numbers (from 0) and inclusive ranges, in increasing order. Throws silk::Error naming the
-/// offending item for: a non-number, a range that runs backwards, a frame outside the clip,
-/// keys out of order or repeated, fewer than two keys.
+/// Parses keys such as "0-9,40,80" (frames from 0, inclusive ranges, increasing) for a clip of
+/// `frames` frames. Throws silk::Error naming the offending item: a non-number, a backward range,
+/// a frame outside the clip, keys out of order or repeated, fewer than two keys.
 std::vector<int> parse_keys(const std::string& text, int frames);
 
 struct Gap {
@@ -108,12 +91,9 @@ bool fits_directly(const SilkModel& model, const Clip& clip);
 /// not a humanoid.
 std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip& clip, const BodyMapping* mapping = nullptr);
 
-/// Fills gaps again and again with one method: the network and its buffers are made once, for
-/// the longest gap allowed, so a run allocates nothing for them (an animator moving keys
-/// re-in-betweens many times), and what SILK measures on a clip (its retargeting, the IK's
-/// feet) is kept for the next run on the same clip. Throws silk::Error when Silk has no model
-/// or the model's velocity mode cannot in-between new keys (paper mode reads the first
-/// missing frame).
+/// Fills gaps again and again with one method: the network and its buffers are made once, and
+/// what SILK measures on a clip (its retargeting, the IK's feet) is kept for the next run on it.
+/// Throws silk::Error when Silk has no model or one whose velocity mode cannot take new keys.
 class Inbetweener {
  public:
   explicit Inbetweener(const InbetweenOptions& options);

@@ -1,19 +1,6 @@
-// Skeleton mapping: which joints of any humanoid skeleton are the body parts the model knows.
-//
-// The parts: hips, a spine chain (one or more joints, the last one the chest the neck and arms
-// hang from), neck and head; per side an optional clavicle, upper arm, forearm, hand, thigh,
-// shin, foot and an optional toe. docs/retargeting.md describes how they are found:
-//   structure  from the hierarchy and the clip's own motion, never from its zero pose: the
-//              feet are the two lowest leaves on separate chains, the head the highest leaf,
-//              the hips the joint where the legs and the spine meet, the chest the joint the
-//              two arms branch from;
-//   bones      inside a leg or an arm the thigh and shin (upper arm and forearm) are the two
-//              longest consecutive bones: a knee or an elbow is the chain's bend, not a name;
-//   sides      from names marked left/right when both sides agree, else from the motion (the
-//              toes point forward on average; left = up × forward).
-// Names confirm and explain: each part's reason says whether its name follows a known
-// convention (Bandai Namco, LaFAN1, CMU, Mixamo, Xsens MVN, Perception Neuron, the Unreal
-// mannequin, Daz, Rigify, Character Creator) or names another part.
+// Skeleton mapping: which joints of any humanoid skeleton are the body parts the model knows
+// (hips, spine, neck, head, and per side clavicle, arm, leg and toe), found from the hierarchy,
+// the bone lengths and the clip's motion, never from names alone (docs/retargeting.md).
 #pragma once
 #include <string>
 #include <string_view>

@@ -1,26 +1,6 @@
-// Retargeting between a clip's skeleton and the model's, through a common reference pose
-// (docs/retargeting.md has the derivation).
-//
-// Zero poses are not trusted: LaFAN1 and Bandai Namco lay every bone along its parent's +X
-// when all rotations are zero, other rigs stand in a T-pose or raise their arms. Each mapped
-// joint j gets instead an anatomical frame A_j = [P, S, P × S] in its own local axes:
-//   P  the direction of its bone (toward the next part: thigh → shin, chest → head, ...; an
-//      end joint, hand or toe, continues its parent's bone), averaged over the clip;
-//   S  the body's forward (for feet and toes, which point forward: its left), as the joint
-//      sees it on average over the clip, made perpendicular to P; for the upper arm, forearm
-//      and hand the elbow's hinge instead (upper arm × forearm, weighted by the bend), which
-//      the bones of an elbow fix whatever the arm does, where the forward an arm sees turns
-//      with every swing (22-50 degrees apart between a walk and a run).
-// The model's frames come from poses of its training motion that its file holds (older files:
-// its mean pose, the mean of its training features). A joint of
-// the clip and its part in the model then differ by the constant O_j = A_clip A_modelᵀ, and
-//   model   G_m = W G_j O_j          clip   G_j = Wᵀ G_m O_jᵀ
-// with W the turn of the clip's up axis onto +Y. A limb joint is then swung (the shortest
-// arc) so that its bone points where the other skeleton's does: positions of mapped joints
-// follow the source up to the skeletons' proportions, whatever lies between them (twist
-// joints, extra spine joints), and the hips' translation is scaled by the legs' length and
-// lifted so that the clip's standing ankles (their tenth-percentile height) stand at the
-// model's (an ankle joint sits 7 cm above the sole in LaFAN1, 11.7 cm in Bandai Namco).
+// Retargeting between a clip's skeleton and the model's, through an anatomical frame per mapped
+// joint measured from the motion (never the zero pose): rotations, bone directions and the hips'
+// translation onto the other skeleton and back. The derivation: docs/retargeting.md.
 #pragma once
 #include <memory>
 #include <vector>
@@ -52,11 +32,9 @@ class Retarget {
   /// of the model's, in the model's units.
   void to_model(const dquat* rotations, const dvec3* positions, dquat* model_rotations, dvec3* model_positions) const;
 
-  /// One local pose of the model's skeleton back onto the clip's: `rotations`, `positions`
-  /// hold the clip's pose to start from and receive the result. Joints the mapping does not
-  /// cover keep their rotation, except those between two that it does (extra spine joints,
-  /// twist bones): they share evenly the turn the model puts between those two beyond the
-  /// starting pose's.
+  /// One local pose of the model's skeleton back onto the clip's: `rotations`, `positions` hold
+  /// the clip's pose to start from and receive the result. Unmapped joints keep their rotation,
+  /// but those between two mapped ones (extra spine, twist bones) share the model's turn evenly.
   void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
 
   /// True when the clip's joint follows the model (from_model ignores its input rotation).
