@@ -322,7 +322,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
       mr2.from2 = m.rigid_from, mr2.to2 = m.rigid_to, cr2.from2 = c.rigid_from, cr2.to2 = c.rigid_to;
       const dquat rigid = glm::normalize(
           mat_to_quat(anatomical_frame(cr2, up_mapping, g) * glm::transpose(anatomical_frame(mr2, model.mapping, model.poses))));
-      if (2.0 * std::acos(std::min(1.0, std::abs(glm::dot(rigid, link.offset)))) < kSameRig) link.offset = rigid;
+      if (turn_angle(rigid, link.offset) < kSameRig) link.offset = rigid;
     }
     // A bone the build decides: a CMU clavicle rises 23-27 degrees where Bandai Namco's lies
     // within 7 of level, and a standing CMU foot points 12-28 degrees down where Bandai Namco's
