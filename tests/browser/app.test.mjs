@@ -14,7 +14,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { test } from 'node:test';
 
-import { appSession, openApp, root, screenshot, sharedData } from './browser.mjs';
+import { appSession, dragKeys, openApp, root, screenshot, sharedData } from './browser.mjs';
 
 const testTake = path.join(root, '.data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_011.bvh');
 const malformed = path.join(root, 'tests/data/malformed/non_numeric.bvh');
@@ -53,14 +53,6 @@ async function uploadPath(file) {
 }
 
 /** Clicks (or drags across) frames of the timeline's key lane. */
-async function timelineFrame(frame) {
-  return page.evaluate((f) => {
-    const canvas = document.getElementById('timeline'), r = canvas.getBoundingClientRect();
-    const frames = window.silkApp.state().clip.frames, pad = 8;
-    return { x: r.left + pad + ((f + 0.5) / frames) * (r.width - 2 * pad), y: r.top + 20 + 18 };
-  }, frame);
-}
-
 async function download() {
   const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
   const target = path.join(tmp, file.suggestedFilename());
@@ -114,17 +106,7 @@ test('a test take: keys on the timeline, SILK differs from interpolation, the BV
   let s = await state();
   assert.equal(s.clip.name, path.basename(testTake));
   // Clear the keys, drag over frames 0-9 (context), click frame 40 (the target).
-  await page.click('#keys-clear');
-  await idle();
-  const a = await timelineFrame(0), b = await timelineFrame(9), c = await timelineFrame(40);
-  await page.mouse.move(a.x, a.y);
-  await page.mouse.down();
-  await page.mouse.move((a.x + b.x) / 2, a.y, { steps: 3 });
-  await page.mouse.move(b.x, b.y, { steps: 3 });
-  await page.mouse.up();
-  await page.mouse.click(c.x, c.y);
-  await page.waitForTimeout(50);
-  await idle();
+  await dragKeys(page, 40);
   s = await state();
   assert.equal(s.keys, '0-9,40');
   assert.deepEqual(s.result.gaps, [{ startKey: 9, target: 40, length: 30 }]);

@@ -75,3 +75,28 @@ export function appSession(prefix, silkOptions, use) {
     if (session) fs.rmSync(session.tmp, { recursive: true, force: true });
   });
 }
+
+/** Where frame `frame` sits on the page's timeline: on its key lane, or on its ruler. */
+export function timelinePoint(page, frame, lane = 'keys') {
+  return page.evaluate(([f, onRuler]) => {
+    const canvas = document.getElementById('timeline'), r = canvas.getBoundingClientRect();
+    const frames = window.silkApp.state().clip.frames, pad = 8;
+    return { x: r.left + pad + ((f + 0.5) / frames) * (r.width - 2 * pad), y: r.top + (onRuler ? 10 : 20 + 18) };
+  }, [frame, lane === 'ruler']);
+}
+
+/** Sets keys 0-9 (a drag across the key lane) and `target` (a click) as a user does. */
+export async function dragKeys(page, target) {
+  const idle = () => page.evaluate(() => window.silkApp.idle());
+  await page.click('#keys-clear');
+  await idle();
+  const a = await timelinePoint(page, 0), b = await timelinePoint(page, 9), c = await timelinePoint(page, target);
+  await page.mouse.move(a.x, a.y);
+  await page.mouse.down();
+  await page.mouse.move((a.x + b.x) / 2, a.y, { steps: 3 });
+  await page.mouse.move(b.x, b.y, { steps: 3 });
+  await page.mouse.up();
+  await page.mouse.click(c.x, c.y);
+  await page.waitForTimeout(50);
+  await idle();
+}

@@ -12,7 +12,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { test } from 'node:test';
 
-import { appSession, root, screenshot, sharedData } from './browser.mjs';
+import { appSession, dragKeys, root, screenshot, sharedData, timelinePoint } from './browser.mjs';
 
 const walk = 'dataset-2_walk_normal_001.bvh', run = 'dataset-2_run_normal_001.bvh';
 const cmuTake = path.join(sharedData, 'cmu/131_01.bvh');
@@ -34,33 +34,14 @@ function frameLines(text) {
 }
 
 /** A point of the timeline at frame f: on the ruler (scrubs) or on the key lane (keys). */
-function timelinePoint(frame, lane) {
-  return page.evaluate(([f, onRuler]) => {
-    const canvas = document.getElementById('timeline'), r = canvas.getBoundingClientRect();
-    const frames = window.silkApp.state().clip.frames, pad = 8;
-    return { x: r.left + pad + ((f + 0.5) / frames) * (r.width - 2 * pad), y: r.top + (onRuler ? 10 : 20 + 18) };
-  }, [frame, lane === 'ruler']);
-}
-
-/** Keys 0-9 (dragged across) and `target` (clicked) on the timeline's key lane. */
 async function keysByTimeline(target) {
-  await page.click('#keys-clear');
-  await idle();
-  const a = await timelinePoint(0), b = await timelinePoint(9), c = await timelinePoint(target);
-  await page.mouse.move(a.x, a.y);
-  await page.mouse.down();
-  await page.mouse.move((a.x + b.x) / 2, a.y, { steps: 3 });
-  await page.mouse.move(b.x, b.y, { steps: 3 });
-  await page.mouse.up();
-  await page.mouse.click(c.x, c.y);
-  await page.waitForTimeout(50);
-  await idle();
+  await dragKeys(page, target);
   assert.equal((await state()).keys, `0-9,${target}`);
 }
 
 /** Shows frame f by a click on the ruler. */
 async function goTo(frame) {
-  const p = await timelinePoint(frame, 'ruler');
+  const p = await timelinePoint(page, frame, 'ruler');
   await page.mouse.click(p.x, p.y);
   await idle();
   assert.equal((await state()).frame, frame);
@@ -167,7 +148,7 @@ test('a key moved with the gizmo: the download holds it, later frames come along
   assert.equal((await download()).text, moved.text, 'and the Redo button');
 
   // Keys are undone as poses are: a key clicked, then taken back.
-  const p = await timelinePoint(20);
+  const p = await timelinePoint(page, 20);
   await page.mouse.click(p.x, p.y);
   await idle();
   assert.equal((await state()).keys, '0-9,20,40');
