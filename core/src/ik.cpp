@@ -270,15 +270,16 @@ class HingeTrack {
   bool has_ = false;
 };
 
-// solve_limb with the hinge of `track` (none: limb_plane's alone).
+// solve_limb on frame `frame` of local poses whose globals are frame gf of g, with the hinge
+// of `track` (none: limb_plane's alone). Limbs share no joint and none turns another's
+// parent, so one FK of a frame serves every limb of it.
 void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
-                        const dvec3& hinge, HingeTrack* track) {
-  const Poses g = frame_global(local, skeleton, frame);
-  dquat gu = g.rotation(0, limb.upper), gm = g.rotation(0, limb.middle);
-  const dquat ge = g.rotation(0, limb.end);
-  const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
+                        const dvec3& hinge, HingeTrack* track, const Poses& g, int gf) {
+  dquat gu = g.rotation(gf, limb.upper), gm = g.rotation(gf, limb.middle);
+  const dquat ge = g.rotation(gf, limb.end);
+  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
   const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
   if (!solve_degenerate(a, b, c, target, gu, gm)) {
     dvec3 m = limb_plane(a, b, c, gu * hinge);
     if (track) m = gp * track->next(glm::conjugate(gp) * m);
@@ -290,23 +291,15 @@ void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const
   local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
 }
 
-// Frame f's hinge as the pose stands (limb_plane) carried on by the track, unsolved.
-void follow(HingeTrack& track, const Poses& local, const Skeleton& skeleton, int f, const Limb& limb,
-            const dvec3& hinge) {
-  const Poses g = frame_global(local, skeleton, f);
-  const dvec3 a = g.position(0, limb.upper), b = g.position(0, limb.middle), c = g.position(0, limb.end);
-  const dquat gu = g.rotation(0, limb.upper);
+// The hinge of frame gf of global poses g as the pose stands (limb_plane), carried on by the
+// track, unsolved.
+void follow(HingeTrack& track, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, const Poses& g, int gf) {
+  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
+  const dquat gu = g.rotation(gf, limb.upper);
   const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(0, parent);
+  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
   if (glm::length(b - a) > kTiny && glm::length(c - b) > kTiny)
     track.next(glm::conjugate(gp) * limb_plane(a, b, c, gu * hinge));
-}
-
-// A track that starts from frame f's hinge (none before the first frame).
-HingeTrack track_from(const Poses& local, const Skeleton& skeleton, int f, const Limb& limb, const dvec3& hinge) {
-  HingeTrack track;
-  if (f >= 0) follow(track, local, skeleton, f, limb, hinge);
-  return track;
 }
 
 }  // namespace
@@ -319,7 +312,7 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
 
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
                 const dvec3& hinge) {
-  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr);
+  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr, frame_global(local, skeleton, frame), 0);
 }
 
 // The hint: the limb's hinge in its upper joint's frame, the mean over every frame of the window
@@ -559,10 +552,13 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   }
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
-  // no further from the upper joint than soft_reach allows.
-  std::vector<HingeTrack> tracks;
-  for (std::size_t l = 0; l < rig.limbs.size(); ++l)
-    tracks.push_back(track_from(local, skeleton, first - 1, rig.limbs[l], hinges[l]));
+  // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
+  // the frame before the gap.
+  std::vector<HingeTrack> tracks(rig.limbs.size());
+  if (first > 0) {
+    const Poses before = frame_global(local, skeleton, first - 1);
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], before, 0);
+  }
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
@@ -571,7 +567,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
       const double length = glm::length(g.position(0, limb.middle) - a) + glm::length(fk - g.position(0, limb.middle));
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), length);
-      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l]);
+      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], g, 0);
     }
   }
 
@@ -603,16 +599,17 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       }
       // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
-      HingeTrack track = track_from(local, skeleton, first - 1, leg, hinge);
+      HingeTrack track;
+      if (first > 0) follow(track, skeleton, leg, hinge, global, first - 1);
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];
         if (d == dvec2(0.0)) {
-          follow(track, local, skeleton, f, leg, hinge);
+          follow(track, skeleton, leg, hinge, global, f);
           continue;
         }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
         const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
-        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track);
+        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track, global, f);
       }
     }
   }
