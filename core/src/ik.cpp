@@ -481,6 +481,12 @@ std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
   return d;
 }
 
+// A limb's length in frame f of global poses: upper to middle to end.
+double limb_length(const Poses& global, int f, const Limb& limb) {
+  return glm::length(global.position(f, limb.middle) - global.position(f, limb.upper)) +
+         glm::length(global.position(f, limb.end) - global.position(f, limb.middle));
+}
+
 // How far a limb's end may lie from its upper joint when its IK target lies at distance d and
 // its end (FK) at e: d up to e, beyond it e' = e + (L − e)(1 − exp(−(d − e)/(L − e))), L the
 // limb's length: slope 1 at d = e, toward L but never to it. The network's positions do not
@@ -506,10 +512,6 @@ dvec3 soft_target(const dvec3& a, const dvec3& fk, const dvec3& target, double l
 // one frame or ends, and a few suffice in practice.
 constexpr int kReleaseRounds = 8;
 
-double leg_length(const Poses& global, int f, const Limb& leg) {
-  return glm::length(global.position(f, leg.middle) - global.position(f, leg.upper)) +
-         glm::length(global.position(f, leg.end) - global.position(f, leg.middle));
-}
 
 // A held foot is released where the leg would have to be straighter than kStraightLeg of its
 // length (or than the prediction's) to reach it.
@@ -545,28 +547,23 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 
   // Each limb's hinge in its upper joint's frame, from the whole window as it is (the keys and
   // context bend it surely): the bend plane of a nearly straight limb in the gap.
+  const Poses window = forward_kinematics(skeleton, local);
   std::vector<dvec3> hinges;
-  {
-    const Poses window = forward_kinematics(skeleton, local);
-    for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(window, limb));
-  }
+  for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(window, limb));
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
   // the frame before the gap.
   std::vector<HingeTrack> tracks(rig.limbs.size());
-  if (first > 0) {
-    const Poses before = frame_global(local, skeleton, first - 1);
-    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], before, 0);
-  }
+  if (first > 0)
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], window, first - 1);
   for (int f = first; f < end; ++f) {
     const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
       const Limb& limb = rig.limbs[l];
       const dvec3 a = g.position(0, limb.upper), fk = g.position(0, limb.end);
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
-      const double length = glm::length(g.position(0, limb.middle) - a) + glm::length(fk - g.position(0, limb.middle));
-      const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), length);
+      const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(g, 0, limb));
       solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], g, 0);
     }
   }
@@ -593,7 +590,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
           if (released[k] || contacts[static_cast<std::size_t>(f) * N + i] == FootContact::None) continue;
           const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
           const dvec3 held = ankle + dvec3(delta[k].x, 0.0, delta[k].y);
-          if (glm::length(held - hip) > leg_reach(hip, ankle, leg_length(global, f, leg))) released[k] = more = true;
+          if (glm::length(held - hip) > leg_reach(hip, ankle, limb_length(global, f, leg))) released[k] = more = true;
         }
         if (!more) break;
       }
@@ -608,7 +605,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
           continue;
         }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
-        const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length(global, f, leg));
+        const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), limb_length(global, f, leg));
         solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track, global, f);
       }
     }

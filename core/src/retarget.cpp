@@ -338,7 +338,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
         raise = raise > 0.0 ? std::max(0.0, raise - kClavicleMotion) : std::min(0.0, raise + kClavicleMotion);
       const dvec3 axis = raising_axis(m, model.poses);
       if (raise != 0.0 && glm::length(axis) > 0.0) link.offset = glm::normalize(link.offset * glm::angleAxis(raise, axis));
-      link.posture = true;
+      link.build_turned = true;
     }
     link_of_model_[m.joint] = static_cast<int>(links_.size());
     if (link_of_clip_[c.joint] < 0) link_of_clip_[c.joint] = static_cast<int>(links_.size());
@@ -347,7 +347,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   // The swings: a link's bone points toward the next part, on both sides.
   for (const auto& [m, c] : pairs) {
     const int i = link_of_model_[m.joint];
-    if (i < 0 || links_[i].clip != c.joint || m.next < 0 || c.next < 0 || links_[i].posture) continue;
+    if (i < 0 || links_[i].clip != c.joint || m.next < 0 || c.next < 0 || links_[i].build_turned) continue;
     if (link_of_model_[m.next] < 0) continue;
     links_[i].model_next = m.next;
     links_[i].clip_next = links_[link_of_model_[m.next]].clip;

@@ -69,7 +69,7 @@ class Retarget {
     int model = -1, clip = -1;  // the joint on either side
     int model_next = -1, clip_next = -1;  // the part its bone points to, for the swing (-1: none)
     dquat offset{1, 0, 0, 0};   // O_j: model local axes -> clip local axes
-    bool posture = false;       // O_j carries the build's elevation: no swing
+    bool build_turned = false;  // O_j carries the build's elevation (Role::Build): no swing
   };
   Skeleton clip_skeleton_;
   std::shared_ptr<const ModelRig> model_;
