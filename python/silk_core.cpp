@@ -12,7 +12,7 @@
 //   static_size(J) = 9J+4 = output_size(J),  input_size(J) = 18J+8
 //
 //   FeatureStats(input_mean, input_std, output_mean, output_std)   .to_dict()  .from_dict(d)
-//   TrainingSet(paths, window=42, offset=5, context=10, dtype="float32", progress=None)
+//   TrainingSet(paths, window=42, offset=5, context=10, dtype="float32", mirror=False, progress=None)
 //       .statics (N, window, 9J+4) relative to each window's frame context-1
 //       .files  .window_file (N,)  .window_start (N,)  .names .parents .offsets .profile
 //       .feature_stats(mode, indices=None) -> FeatureStats
@@ -59,6 +59,8 @@
 #include "silk/error.hpp"
 #include "silk/features.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/mapping.hpp"
+#include "silk/mirror.hpp"
 #include "silk/model_io.hpp"
 #include "silk/profile.hpp"
 
@@ -285,7 +287,19 @@ struct TrainingSet {
   int window = 0, offset = 0, context = 0;
   py::array statics;
   py::array_t<int> window_file, window_start;
+  py::array_t<bool> window_mirrored;
 };
+
+// The files' shared mirror, measured on up to kMirrorSample of them spread over the list: Q_j
+// is the rig's, and one take's asymmetry (a run's swinging arms) would decide it alone.
+constexpr std::size_t kMirrorSample = 64;
+
+silk::MirrorRig training_mirror(const std::vector<std::string>& paths) {
+  std::vector<silk::Clip> sample;
+  const std::size_t n = std::min(paths.size(), kMirrorSample);
+  for (std::size_t k = 0; k < n; ++k) sample.push_back(silk::read_bvh_file(paths[k * paths.size() / n]));
+  return silk::mirror_rig(sample, silk::map_skeleton(sample.front()));
+}
 
 bool same_skeleton(const silk::Skeleton& a, const silk::Skeleton& b) {
   return a.names() == b.names() && a.parents() == b.parents();
@@ -293,7 +307,7 @@ bool same_skeleton(const silk::Skeleton& a, const silk::Skeleton& b) {
 
 template <class T>
 TrainingSet read_training_set(const std::vector<std::string>& paths, int window, int offset, int context,
-                              const py::object& progress) {
+                              bool mirror, const py::object& progress) {
   require(!paths.empty(), "a training set needs at least one file");
   require(context >= 1 && window >= context + 2,
           "a training window needs its " + std::to_string(context) + " context frames, a target and one more frame");
@@ -305,8 +319,10 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
   const silk::WindowShape shape{context, window - context - 2};
   std::vector<T> statics;
   std::vector<int> file_of, start_of;
+  std::vector<char> mirrored_of;
   {
     py::gil_scoped_release released;
+    const silk::MirrorRig rig = mirror ? training_mirror(paths) : silk::MirrorRig{};
     for (std::size_t i = 0; i < paths.size(); ++i) {
       silk::Clip clip = silk::read_bvh_file(paths[i]);
       silk::make_rotations_continuous(clip.local);
@@ -317,12 +333,18 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
         require(same_skeleton(set.skeleton, clip.skeleton),
                 paths[i] + ": its skeleton differs from " + paths[0] + "'s; a training set needs one skeleton");
       }
-      for (int start : silk::window_starts(clip.frames(), window, offset)) {
-        const std::vector<double> rows =
-            silk::window_statics(clip.local.slice(start, window), set.skeleton, set.profile, shape);
-        statics.insert(statics.end(), rows.begin(), rows.end());
-        file_of.push_back(static_cast<int>(i));
-        start_of.push_back(start);
+      const silk::Clip mirrored = mirror ? silk::mirror_clip(clip, rig) : silk::Clip{};
+      const std::vector<const silk::Clip*> takes = mirror ? std::vector<const silk::Clip*>{&clip, &mirrored}
+                                                          : std::vector<const silk::Clip*>{&clip};
+      for (const silk::Clip* take : takes) {
+        for (int start : silk::window_starts(take->frames(), window, offset)) {
+          const std::vector<double> rows =
+              silk::window_statics(take->local.slice(start, window), set.skeleton, set.profile, shape);
+          statics.insert(statics.end(), rows.begin(), rows.end());
+          file_of.push_back(static_cast<int>(i));
+          start_of.push_back(start);
+          mirrored_of.push_back(take == &mirrored);
+        }
       }
       if (!progress.is_none()) {
         py::gil_scoped_acquire held;
@@ -335,6 +357,8 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
   set.statics = owned_array(std::move(statics), {n, window, width});
   set.window_file = owned_array(std::move(file_of), {n});
   set.window_start = owned_array(std::move(start_of), {n});
+  set.window_mirrored = py::array_t<bool>(n);
+  std::copy(mirrored_of.begin(), mirrored_of.end(), set.window_mirrored.mutable_data());
   return set;
 }
 
@@ -577,22 +601,26 @@ PYBIND11_MODULE(silk_core, m) {
   py::class_<TrainingSet>(m, "TrainingSet",
                           "Every training window of some clips as static features, computed in C++.")
       .def(py::init([](const std::vector<std::string>& paths, int window, int offset, int context,
-                       const py::object& dtype, const py::object& progress) {
+                       const py::object& dtype, bool mirror, const py::object& progress) {
              const py::dtype dt = py::dtype::from_args(dtype);
              if (dt.equal(py::dtype::of<float>()))
-               return read_training_set<float>(paths, window, offset, context, progress);
+               return read_training_set<float>(paths, window, offset, context, mirror, progress);
              require(dt.equal(py::dtype::of<double>()), "dtype must be float32 or float64");
-             return read_training_set<double>(paths, window, offset, context, progress);
+             return read_training_set<double>(paths, window, offset, context, mirror, progress);
            }),
-           "paths"_a, "window"_a = 42, "offset"_a = 5, "context"_a = silk::kPaperContext, "dtype"_a = "float32", "progress"_a = py::none(),
+           "paths"_a, "window"_a = 42, "offset"_a = 5, "context"_a = silk::kPaperContext, "dtype"_a = "float32",
+           "mirror"_a = false, "progress"_a = py::none(),
            "Reads the files in the given order (rotations made continuous; one skeleton for all) and "
            "takes windows of `window` frames at starts 0, offset, ... (start + window < frames). "
-           "progress: None or a callable(done, total) called after each file.")
+           "mirror: also every file's left/right mirror (mirror.hpp; the rig measured on up to 64 of the "
+           "files), its windows after the file's own. progress: None or a callable(done, total) called after "
+           "each file.")
       .def_readonly("statics", &TrainingSet::statics,
                     "(N, window, 9J+4): static features of each window relative to its frame context-1")
       .def_readonly("files", &TrainingSet::files)
       .def_readonly("window_file", &TrainingSet::window_file, "(N,) index into files of each window")
       .def_readonly("window_start", &TrainingSet::window_start, "(N,) first frame of each window in its file")
+      .def_readonly("window_mirrored", &TrainingSet::window_mirrored, "(N,) whether the window is of the file's mirror")
       .def_readonly("window", &TrainingSet::window)
       .def_readonly("offset", &TrainingSet::offset)
       .def_readonly("context", &TrainingSet::context)
@@ -650,11 +678,12 @@ PYBIND11_MODULE(silk_core, m) {
              std::map<std::string, ModelOutputs> models;
              models.emplace("model", ModelOutputs{stats, {{L, outputs}}, silk::parse_output_mode(output)});
              const silk::Scores s = run_benchmark(b, models, false, {L}).methods.at(0).by_length.at(L);
-             return py::dict("L2P"_a = s.l2p, "L2Q"_a = s.l2q, "NPSS"_a = s.npss);
+             return py::dict("L2P"_a = s.l2p, "L2Q"_a = s.l2q, "NPSS"_a = s.npss, "RS"_a = s.rotation_step,
+                            "POP"_a = s.pop_rate);
            },
            "L"_a, "outputs"_a, "stats"_a, "output"_a = "absolute",
            "Scores the network's normalised outputs (S, C+L+1, 9J+4), meant as output mode `output` says, for "
-           "every test window at length L: {'L2P', 'L2Q', 'NPSS'}, through apply_model_output and the CLI's "
+           "every test window at length L: {'L2P', 'L2Q', 'NPSS', 'RS', 'POP'}, through apply_model_output and the CLI's "
            "evaluate().")
       .def("evaluate",
            [](const Benchmark& b, const py::dict& models, bool baselines) {

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <numeric>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -351,11 +352,9 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     return out;
   };
   // RS: the transitions [C − 1 → C, ..., C + L − 1 → C + L] of every window's local poses.
-  const auto mean_rotation_step = [&](const std::vector<Poses>& locals, int context, int L) {
-    double sum = 0.0;
-    for (const Poses& p : locals) sum += rotation_step(only_scored(p), context - 1, context + L);
-    return sum / static_cast<double>(locals.size());
-  };
+  const auto window_rotation_step = [&](const Poses& local, int L) { return rotation_step(only_scored(local), C - 1, C + L); };
+  std::map<int, std::vector<double>> truth_steps;  // per L, per window: the capture's own RS
+
   // Foot skating reads frames [C − 1, C + L): L + 1 frames per window.
   const auto skating_frames = [&](const std::vector<Poses>& globals, int L) {
     Poses out(S * (L + 1), J);
@@ -366,7 +365,9 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
     if (C + L + 2 > protocol.test_window) continue;  // refused below
     std::vector<Poses> truths;
     for (int s = 0; s < S; ++s) truths.push_back(forward_kinematics(test.skeleton, windows[s].slice(0, C + L + 2)));
-    result.truth_rotation_step[L] = mean_rotation_step(windows, C, L);
+    std::vector<double>& steps = truth_steps[L];
+    for (const Poses& w : windows) steps.push_back(window_rotation_step(w, L));
+    result.truth_rotation_step[L] = std::accumulate(steps.begin(), steps.end(), 0.0) / S;
     result.truth_foot_skating[L] = feet.empty() ? 0.0 : foot_skating(skating_frames(truths, L), L + 1, feet);
     result.truth_key_acceleration[L] = mean_key_acceleration(truths, C, L);
   }
@@ -380,6 +381,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
       Poses truth(S * L, K), prediction(S * L, K);
       std::vector<Poses> filled_globals;
       double step_sum = 0.0;
+      int pops = 0;
       double bone_error = 0.0;
       std::vector<dquat> reference(J);
       for (int s = 0; s < S; ++s) {
@@ -387,7 +389,9 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
         Poses filled = window;
         blank_gap(filled, test.profile.hip, C, C + L);
         method(filled, C, C + L);
-        step_sum += rotation_step(only_scored(filled), C - 1, C + L);
+        const double step = window_rotation_step(filled, L);
+        step_sum += step;
+        pops += step > truth_steps.at(L)[static_cast<std::size_t>(s)] + kPopMargin;
         for (int f = 0; f < window.frames; ++f)
           if ((f < C || f >= C + L) && !frames_equal(window, filled, f))
             throw Error("method '" + name + "' changed frame " + std::to_string(f) +
@@ -405,7 +409,8 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
       }
       scores.by_length[L] = {l2p(truth, prediction, scored_std), l2q(truth, prediction), npss(truth, prediction, L),
                              feet.empty() ? 0.0 : foot_skating(skating_frames(filled_globals, L), L + 1, feet),
-                             bone_error, mean_key_acceleration(filled_globals, C, L), step_sum / S};
+                             bone_error, mean_key_acceleration(filled_globals, C, L), step_sum / S,
+                             static_cast<double>(pops) / S};
       if (progress) progress("scoring", ++done, total);
     }
     result.methods.push_back(std::move(scores));
@@ -469,7 +474,8 @@ std::string format_table(const BenchmarkResult& result) {
                  {"NPSS", &Scores::npss, "%.5f"},
                  {"FS", &Scores::foot_skating, "%.4f"},
                  {"KA", &Scores::key_acceleration, "%.4f"},
-                 {"RS", &Scores::rotation_step, "%.2f"}};
+                 {"RS", &Scores::rotation_step, "%.2f"},
+                 {"POP", &Scores::pop_rate, "%.3f"}};
   for (const auto& metric : metrics) {
     char cell[64];
     std::snprintf(cell, sizeof cell, "\n%-16s", metric.name);
@@ -488,7 +494,7 @@ std::string format_table(const BenchmarkResult& result) {
         std::snprintf(value, sizeof value, metric.format, s.*metric.field);
         if (interp && interp->by_length.count(L)) {
           const double base = interp->by_length.at(L).*metric.field;
-          std::snprintf(ratio, sizeof ratio, " (%.2fx)", base > 0 ? s.*metric.field / base : 0.0);
+          if (base > 0) std::snprintf(ratio, sizeof ratio, " (%.2fx)", s.*metric.field / base);
         }
         std::snprintf(cell, sizeof cell, "%18s", (std::string(value) + ratio).c_str());
         out << cell;
@@ -517,14 +523,16 @@ std::string format_table(const BenchmarkResult& result) {
          "KA: key acceleration, the mean over both keys of every window (last context frame, target) of\n"
          "the largest joint acceleration |P(t+1) - 2P(t) + P(t-1)| (units/frame^2): a pop at a key\n"
          "RS: rotation step, the mean over windows of the largest change of any joint's local rotation\n"
-         "from one frame to the next (degrees), last context frame to target: a joint that spins, a pop\n";
+         "from one frame to the next (degrees), last context frame to target: a joint that spins, a pop\n"
+         "POP: the share of windows whose largest such step exceeds the capture's own largest in that\n"
+         "window by more than 30 degrees: a flip or a spin the capture does not have\n";
   return out.str();
 }
 
 std::string to_json(const BenchmarkResult& result) {
   nlohmann::json methods = nlohmann::json::object();
   for (const auto& m : result.methods) {
-    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, rs_j, bone_j;
+    nlohmann::json l2p_j, l2q_j, npss_j, fs_j, ka_j, rs_j, pop_j, bone_j;
     for (const auto& [L, s] : m.by_length) {
       l2p_j[std::to_string(L)] = s.l2p;
       l2q_j[std::to_string(L)] = s.l2q;
@@ -532,10 +540,11 @@ std::string to_json(const BenchmarkResult& result) {
       fs_j[std::to_string(L)] = s.foot_skating;
       ka_j[std::to_string(L)] = s.key_acceleration;
       rs_j[std::to_string(L)] = s.rotation_step;
+      pop_j[std::to_string(L)] = s.pop_rate;
       bone_j[std::to_string(L)] = s.bone_length_error;
     }
     methods[m.method] = {{"L2P", l2p_j}, {"L2Q", l2q_j}, {"NPSS", npss_j}, {"FS", fs_j}, {"KA", ka_j},
-                         {"RS", rs_j}, {"bone_length_error", bone_j}};
+                         {"RS", rs_j}, {"POP", pop_j}, {"bone_length_error", bone_j}};
   }
   nlohmann::json truth_fs = nlohmann::json::object(), truth_ka = nlohmann::json::object(),
                  truth_rs = nlohmann::json::object();

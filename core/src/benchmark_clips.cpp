@@ -130,6 +130,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
         t.foot_skating += w * s.foot_skating * scale * rate;
         t.key_acceleration += w * s.key_acceleration * scale * rate * rate;
         t.rotation_step += w * s.rotation_step * rate;
+        t.pop_rate += w * s.pop_rate;
         t.bone_length_error = std::max(t.bone_length_error, s.bone_length_error * scale);
       }
     }
@@ -143,7 +144,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
   for (const std::string& name : order) {
     MethodScores m{name, {}};
     for (auto [L, s] : sums[name]) {
-      s.l2p /= n, s.l2q /= n, s.npss /= n, s.foot_skating /= n, s.key_acceleration /= n, s.rotation_step /= n;
+      s.l2p /= n, s.l2q /= n, s.npss /= n, s.foot_skating /= n, s.key_acceleration /= n, s.rotation_step /= n, s.pop_rate /= n;
       m.by_length[L] = s;
     }
     merged.methods.push_back(std::move(m));

@@ -15,7 +15,6 @@ namespace {
 
 constexpr double kTiny = 1e-12;
 
-// The shortest-arc rotation taking direction v to direction w; identity when either is zero:
 // Two frames of one part that agree within this come from rigs of one build: the finer of
 // the two fits is kept (on Bandai Namco's own clips, walks and runs alike, they agree within
 // 2 degrees).
@@ -23,18 +22,6 @@ constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
 // How far a clavicle's median elevation moves with the motion on one rig: a Bandai Namco run
 // carries the left one 11-14 degrees above a walk, and above the model's training mean.
 constexpr double kClavicleMotion = 15.0 * 3.14159265358979 / 180.0;
-
-// q = (|v||w| + v·w, v × w) normalised, half the angle between them about v × w.
-dquat arc(const dvec3& v, const dvec3& w) {
-  const double lvw = std::sqrt(glm::dot(v, v) * glm::dot(w, w));
-  if (!(lvw > kTiny)) return dquat(1, 0, 0, 0);
-  const double c = glm::dot(v, w);
-  if (c < (-1.0 + 1e-12) * lvw) {  // opposite: half a turn about any perpendicular
-    const dvec3 axis = glm::cross(v, std::abs(v.x) < 0.6 * std::sqrt(glm::dot(v, v)) ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
-    return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
-  }
-  return glm::normalize(dquat(lvw + c, glm::cross(v, w)));
-}
 
 // The parts whose frames and swings the retargeting uses, on one skeleton. `primary` runs
 // from joint `from` to joint `to`; the secondary is the body's forward, or its left (`lateral`).
@@ -253,7 +240,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   const ModelRig& model = *model_;
   const Skeleton& cs = clip.skeleton;
   const Skeleton& ms = model.skeleton;
-  up_ = arc(mapping.up, dvec3(0, 1, 0));
+  up_ = shortest_arc(mapping.up, dvec3(0, 1, 0));
   Poses g = sampled_global(clip, 256);
   for (dquat& q : g.rotations) q = up_ * q;
   for (dvec3& p : g.positions) p = up_ * p;
@@ -464,7 +451,7 @@ void Retarget::to_model(const dquat* rotations, const dvec3* positions, dquat* o
     mg[m] = cg[l.clip] * l.offset;
     if (l.model_next >= 0) {
       const dvec3 v = chain_vector(ms, m, l.model_next, model_rest_local_.data(), model_offsets_.data());
-      mg[m] = arc(mg[m] * v, cp[l.clip_next] - cp[l.clip]) * mg[m];
+      mg[m] = shortest_arc(mg[m] * v, cp[l.clip_next] - cp[l.clip]) * mg[m];
     }
     out_r[m] = glm::normalize(glm::conjugate(pg) * mg[m]);
   }
@@ -519,7 +506,7 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
     const dquat r = mg[l.model] * glm::conjugate(l.offset);
     if (l.clip_next < 0) return r;
     const dvec3 v = chain_vector(cs, clip_joint, l.clip_next, rotations, positions);
-    return arc(r * v, mp[l.model_next] - mp[l.model]) * r;
+    return shortest_arc(r * v, mp[l.model_next] - mp[l.model]) * r;
   };
   thread_local std::vector<std::pair<const Share*, dquat>> below;
   thread_local std::vector<dquat> given;

@@ -16,11 +16,14 @@ moves arrays, trains and writes files. Choices and their reasons: models/train/R
 
 Training, in short (paper §3.2, §4; docs/features.md, docs/benchmarks.md):
   data      Bandai Namco train split minus the validation files (dataset-2, ID ≡ 5 mod 10),
+            with --mirror also each file's left/right mirror (docs/features.md, "Mirroring"),
             windows of 42 frames at offset 5 (10 context + up to 30 missing + target + 1).
   batch     64 windows; one transition length L uniform in 5..30 per batch (--long-gaps: 31..45
             for a share of them, windows of 57 frames); the first
             10 + L + 2 frames of each window; missing tokens zero in normalised space.
-  loss      one L1 over every output feature of the missing tokens (normalised space).
+  loss      one L1 over every output feature of the missing tokens (normalised space);
+            --unit-6d W adds W times rotation_degeneracy (the decoded 6D columns' distance
+            from unit length and from a right angle), against end-joint flips.
   output    --output absolute (the paper's: the missing frames' features) or
             interpolation-residual (their difference to the gap's linear blend, features.hpp).
   optimiser AdamW (0.9, 0.999), eps 1e-8, weight decay 0 by default; Noam schedule
@@ -61,6 +64,7 @@ TRANSITIONS = (5, 30)  # the paper's training lengths L, uniform, both ends incl
 LONG_TRANSITIONS = (31, 45)  # --long-gaps: the share of batches drawn here instead (45: the longest scored)
 VAL_LENGTHS = (5, 15, 30, 45)
 SELECT_LENGTH = 30
+VAL_METRICS = ("L2P", "L2Q", "NPSS", "RS", "POP")  # RS, POP: the benchmark's rotation step and pop share
 
 
 def log(*args):
@@ -191,6 +195,26 @@ def validate(model, bench, stats, mode, output, device, lengths=VAL_LENGTHS):
     return scores
 
 
+def rotation_degeneracy(out, crops, L, J, output, std, mean):
+    """How far the missing frames' decoded 6D rotations are from two orthonormal columns:
+    mean |1 - |c1|| + |1 - |c2|| + |c1·c2|. Where the network is unsure of an end joint (a hand
+    on motion unlike its training) its L1-trained output falls toward the average of the
+    rotations it weighs, near the origin of 6D; Gram-Schmidt then turns noise into the pose, and
+    the hand flips 50-65 degrees in a frame (docs/features.md, "Rotations near degenerate").
+    out: (B, T, 9J+4) normalised outputs; crops: the windows' static rows (B, frames, 9J+4)."""
+    six = slice(4 + 3 * J, 4 + 9 * J)
+    pred = out[:, CONTEXT:CONTEXT + L, six] * std[six]
+    if output == "interpolation-residual":  # the gap's linear blend, as features.hpp decodes it
+        a, b = crops[:, CONTEXT - 1, six], crops[:, CONTEXT + L, six]
+        w = torch.arange(1, L + 1, dtype=pred.dtype, device=pred.device).view(1, L, 1) / (L + 1)
+        pred = pred + a[:, None] + w * (b - a)[:, None]
+    else:
+        pred = pred + mean[six]
+    m = pred.reshape(pred.shape[0], L, J, 3, 2)  # rows (m00, m01), (m10, m11), (m20, m21)
+    c1, c2 = m[..., 0], m[..., 1]
+    return ((1 - c1.norm(dim=-1)).abs() + (1 - c2.norm(dim=-1)).abs() + (c1 * c2).sum(-1).abs()).mean()
+
+
 def selection_score(scores):
     s = scores[SELECT_LENGTH]
     return s["L2P"] + s["L2Q"] + 10.0 * s["NPSS"]
@@ -281,12 +305,14 @@ def train(args):
         if args.init:
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
                                                        "dataset1_repeat": args.dataset1_repeat,
-                                                       "output": args.output, "long_gaps": args.long_gaps}]
+                                                       "output": args.output, "long_gaps": args.long_gaps,
+                                                       "unit_6d": args.unit_6d, "mirror": args.mirror}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
             args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
             args.output = saved.get("output", "absolute")  # checkpoints older than --output
             args.long_gaps, args.fresh_from = saved.get("long_gaps", 0.0), saved.get("fresh_from")
+            args.unit_6d, args.mirror = saved.get("unit_6d", 0.0), saved.get("mirror", False)
             say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
@@ -299,7 +325,7 @@ def train(args):
     say(f"reading {len(train_files)} training files ({len(val_files)} validation files held out)")
     t0 = time.time()
     window = window_frames(args.long_gaps)
-    data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT)
+    data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT, mirror=args.mirror)
     statics = data.statics
     windows = len(data)
     pool = epoch_pool(names, data.window_file, args.dataset1_repeat)
@@ -358,7 +384,7 @@ def train(args):
             trim_csv(train_csv, step)
             trim_csv(val_csv, step)
         train_log = CsvLog(train_csv, ["step", "epoch", "loss", "lr", "steps_per_s", "elapsed_s"])
-        val_log = CsvLog(val_csv, ["step"] + [f"{m}@{L}" for L in VAL_LENGTHS for m in ("L2P", "L2Q", "NPSS")]
+        val_log = CsvLog(val_csv, ["step"] + [f"{m}@{L}" for L in VAL_LENGTHS for m in VAL_METRICS]
                          + ["score", "best"])
 
     def checkpoint(path, step_done):
@@ -370,6 +396,8 @@ def train(args):
                         elapsed=time.time() - run_start)
 
     per_rank = args.batch // world
+    std_out, mean_out = (torch.tensor(np.asarray(stats.to_dict()[k]), dtype=torch.float32, device=device)
+                         for k in ("output_std", "output_mean"))
     loss_sum, loss_count = torch.zeros((), dtype=torch.float64, device=device), 0  # no sync per step
     interval_start, interval_steps = time.time(), 0
     run_start = time.time() - (resume["elapsed"] if resume else 0.0)  # training time, resumes included
@@ -382,6 +410,9 @@ def train(args):
         y = torch.from_numpy(core.model_targets(crops, L, stats, output=args.output)).to(device)
         out = net(x)
         loss = F.l1_loss(out[:, CONTEXT:CONTEXT + L], y[:, CONTEXT:CONTEXT + L])
+        if args.unit_6d:
+            loss = loss + args.unit_6d * rotation_degeneracy(out, torch.from_numpy(crops).to(device, out.dtype), L,
+                                                             data.joints, args.output, std_out, mean_out)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
@@ -416,10 +447,11 @@ def train(args):
             if improved:
                 best = {"step": step, "score": score, "scores": {str(L): s for L, s in scores.items()}}
                 checkpoint(os.path.join(args.out, "best.pt"), step)
-            val_log.row([step] + [f"{scores[L][m]:.6f}" for L in VAL_LENGTHS for m in ("L2P", "L2Q", "NPSS")]
+            val_log.row([step] + [f"{scores[L][m]:.6f}" for L in VAL_LENGTHS for m in VAL_METRICS]
                         + [f"{score:.6f}", int(improved)])
             say(f"validation at step {step}: " + "  ".join(
-                f"L={L} L2P {s['L2P']:.3f} L2Q {s['L2Q']:.3f} NPSS {s['NPSS']:.4f}" for L, s in scores.items())
+                f"L={L} L2P {s['L2P']:.3f} L2Q {s['L2Q']:.3f} NPSS {s['NPSS']:.4f} POP {s['POP']:.3f}"
+                for L, s in scores.items())
                 + f"  score {score:.4f}{'  (best)' if improved else ''}  [{time.time() - t0:.1f} s]")
             interval_start += time.time() - t0  # keep steps/s about training
 
@@ -469,7 +501,8 @@ def export_checkpoint(path, out, onnx=None):
     training = {"dataset": described[a.get("dataset", "bandai")],
                 "files": len(d["files"]), "windows": d["windows"], "window": d["window"], "offset": d["offset"],
                 "steps": ckpt["step"], "batch": d["batch"], "seed": d["seed"], "transition": list(TRANSITIONS),
-                "loss": "L1 over the missing tokens' outputs, normalised space",
+                "loss": "L1 over the missing tokens' outputs, normalised space"
+                        + (f" + {a['unit_6d']} x rotation_degeneracy" if a.get("unit_6d") else ""),
                 "optimizer": {"name": "AdamW", "betas": [0.9, 0.999], "eps": 1e-8,
                               "weight_decay": a["weight_decay"]},
                 "schedule": {"name": "noam", "base_lr": a["base_lr"], "warmup": a["warmup"]},
@@ -480,6 +513,8 @@ def export_checkpoint(path, out, onnx=None):
         training["stages"] = a["stages"]
     if a.get("dataset1_repeat", 1) > 1:
         training["dataset1_repeat"] = a["dataset1_repeat"]
+    if a.get("mirror"):
+        training["mirror"] = True
     if a.get("long_gaps", 0) > 0:
         training["long_transition"] = {"share": a["long_gaps"], "range": list(LONG_TRANSITIONS)}
     config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training,
@@ -599,6 +634,10 @@ def main(argv=None):
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
     t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
                    "(fine-tuning with another data plan); --out is a new run folder")
+    t.add_argument("--mirror", action="store_true",
+                   help="also train on every file's left/right mirror (the core's mirror_clip)")
+    t.add_argument("--unit-6d", type=float, default=0.0, metavar="W",
+                   help="weight of the rotations' distance from orthonormal 6D (rotation_degeneracy); 0: off")
     t.add_argument("--long-gaps", type=float, default=0.0, metavar="SHARE",
                    help=f"draw L in {LONG_TRANSITIONS[0]}..{LONG_TRANSITIONS[1]} for this share of the batches "
                         f"(default 0: the paper's {TRANSITIONS[0]}..{TRANSITIONS[1]} only)")

@@ -176,6 +176,10 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
     CHECK(zerov.at(L).rotation_step > 2 * r.truth_rotation_step.at(L));
     CHECK(interp.at(L).rotation_step < r.truth_rotation_step.at(L));
     CHECK(r.truth_rotation_step.at(L) > 0);
+    // POP: the held pose turns to the target's in one frame, far beyond any capture's step in
+    // most windows; interpolation never outruns the capture's own largest step by 30 degrees.
+    CHECK(zerov.at(L).pop_rate > 0.5);
+    CHECK(interp.at(L).pop_rate == 0);
   }
 
   const nlohmann::json j = nlohmann::json::parse(to_json(r));
@@ -187,10 +191,12 @@ TEST_CASE("baselines on the LaFAN1 excerpt: interpolation beats zero-velocity ev
   CHECK(j["ground_truth"]["KA"]["5"].get<double>() == r.truth_key_acceleration.at(5));
   CHECK(j["methods"]["interp"]["RS"]["15"].get<double>() == interp.at(15).rotation_step);
   CHECK(j["ground_truth"]["RS"]["45"].get<double>() == r.truth_rotation_step.at(45));
+  CHECK(j["methods"]["zerov"]["POP"]["30"].get<double>() == zerov.at(30).pop_rate);
   const std::string table = format_table(r);
   CHECK_THAT(table, Catch::Contains("L2Q") && Catch::Contains("NPSS") && Catch::Contains("(1.00x)") &&
                         Catch::Contains("\nKA ") && Catch::Contains("KA: key acceleration") &&
-                        Catch::Contains("\nRS ") && Catch::Contains("RS: rotation step"));
+                        Catch::Contains("\nRS ") && Catch::Contains("RS: rotation step") &&
+                        Catch::Contains("\nPOP ") && Catch::Contains("POP: the share of windows"));
 }
 
 TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion signs, and blanks the gap") {

@@ -221,7 +221,7 @@ TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot sk
   REQUIRE(json.status == 0);
   const nlohmann::json j = nlohmann::json::parse(json.out);
   for (const char* method : {"zerov", "interp", "silk", "silk+limbs", "silk+limbs+feet"})
-    for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "bone_length_error"})
+    for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "POP", "bone_length_error"})
       for (const char* L : {"5", "15", "30", "45"}) CHECK(j["methods"][method][metric][L].is_number());
   for (const char* L : {"5", "15", "30", "45"}) {
     CHECK(j["ground_truth"]["FS"][L].get<double>() > 0);

@@ -157,6 +157,34 @@ def test_training_set_windows_and_statics(training_set):
     np.testing.assert_allclose(double.statics, ts.statics, rtol=1e-6, atol=1e-4)
 
 
+def test_a_mirrored_training_set_is_the_reflection_with_left_and_right_swapped(training_set):
+    files = training_set.files
+    plain = sc.TrainingSet(files, window=42, offset=5, dtype="float64")
+    both = sc.TrainingSet(files, window=42, offset=5, dtype="float64", mirror=True)
+    assert len(both) == 2 * len(plain) and both.window_mirrored.sum() == len(plain)
+    np.testing.assert_array_equal(both.statics[~both.window_mirrored], plain.statics)
+    own, mirror = plain.statics, both.statics[both.window_mirrored]
+    names = plain.names
+    swap = {"_L": "_R", "_R": "_L"}
+    partner = [names.index(n[:-2] + swap[n[-2:]]) if n[-2:] in swap else names.index(n) for n in names]
+    assert partner != list(range(J))
+    # Root space: forward (x) and up (y) kept, the lateral z and the yaw's sine negated.
+    np.testing.assert_allclose(mirror[..., :4], own[..., :4] * [1, -1, 1, -1], atol=1e-6)
+    positions = lambda s: s[..., 4:4 + 3 * J].reshape(*s.shape[:2], J, 3)
+    np.testing.assert_allclose(positions(mirror)[:, :, partner], positions(own) * [1, 1, -1], atol=0.1)  # cm
+    # Rotations: R'_s(j) = M R_j Q_j with one Q_j per joint for every frame of every window.
+    rotations = lambda s: s[..., 4 + 3 * J:].reshape(*s.shape[:2], J, 3, 2)
+    def matrices(six):
+        a = six[..., 0] / np.linalg.norm(six[..., 0], axis=-1, keepdims=True)
+        b = six[..., 1] - (a * six[..., 1]).sum(-1, keepdims=True) * a
+        b /= np.linalg.norm(b, axis=-1, keepdims=True)
+        return np.stack([a, b, np.cross(a, b)], axis=-1)
+    R, Rm = matrices(rotations(own)), matrices(rotations(mirror)[:, :, partner])
+    Q = np.einsum("...ji,jk,...kl->...il", R, np.diag([1.0, 1.0, -1.0]), Rm)
+    np.testing.assert_allclose(Q, np.broadcast_to(Q[:1, :1], Q.shape), atol=1e-4)
+    np.testing.assert_allclose(np.abs(Q[0, 0]).sum(axis=-1), 1, atol=1e-6)  # Bandai Namco: axis permutations
+
+
 def test_crops_are_rereferenced_to_their_own_last_context_frame(training_set):
     # A 50-frame window cropped at frame 5 is the 42-frame window that starts 5 frames later.
     files = training_set.files[:1]

@@ -544,7 +544,7 @@ def test_eval_prints_the_benchmark_with_the_model_row(tmp_path):
     assert set(result["methods"]) == {"zerov", "interp", "silk"}
     assert result["protocol"] == "bandai" and result["windows"] > 0
     for m in result["methods"].values():
-        assert set(m) == {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "bone_length_error"} and set(m["L2P"]) == {"5", "15", "30", "45"}
+        assert set(m) == {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "POP", "bone_length_error"} and set(m["L2P"]) == {"5", "15", "30", "45"}
     cli = BUILD.parent / "silk"
     if cli.exists():  # the baselines are the CLI's, to the digit
         ref = json.loads(subprocess.run([str(cli), "benchmark", "bandai", "--data", str(SAMPLES), "--json"],

@@ -89,7 +89,12 @@ struct Scores {
   // RS: rotation_step (metrics.hpp, degrees) of the transitions from the last context frame
   // to the target, averaged over windows.
   double rotation_step = 0;
+  // POP: the share of windows (0..1) whose largest local rotation step (as RS) exceeds the
+  // ground truth's own largest in that window by more than kPopMargin: a flip or a spin.
+  double pop_rate = 0;
 };
+/// Degrees a window's largest rotation step may exceed the capture's before it counts as a pop.
+constexpr double kPopMargin = 30.0;
 struct MethodScores {
   std::string method;
   std::map<int, Scores> by_length;
@@ -138,7 +143,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
 std::string format_table(const BenchmarkResult& result);
 /// The result as JSON text, indented by two spaces: {"protocol", "windows", "default_method",
 /// "methods": {name: {"L2P": {"5": x, ...}, "L2Q", "NPSS", "FS", "KA", "RS",
-/// "bone_length_error"}}, "ground_truth": {"FS", "KA", "RS"}}.
+/// "POP", "bone_length_error"}}, "ground_truth": {"FS", "KA", "RS"}}.
 std::string to_json(const BenchmarkResult& result);
 
 }  // namespace silk

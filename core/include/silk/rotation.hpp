@@ -59,6 +59,10 @@ dquat yaw_quat(double radians);
 /// half the digits; tolerant of a small drift in norm).
 double turn_angle(const dquat& a, const dquat& b);
 
+/// The shortest-arc rotation taking direction v to direction w (any lengths; identity when
+/// either is zero, half a turn about some perpendicular when they are opposite).
+dquat shortest_arc(const dvec3& v, const dvec3& w);
+
 /// The official LaFAN1 SLERP: both ends normalised, shorter arc (the end is negated when
 /// the dot product is negative), LERP when 1 − dot < 0.01, result renormalised.
 dquat slerp_shorter_arc(const dquat& a, const dquat& b, double t);
