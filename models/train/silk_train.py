@@ -32,7 +32,8 @@ Training, in short (paper §3.2, §4; docs/features.md, docs/benchmarks.md):
             sees exactly the batches the uninterrupted run would have seen.
   selection every --val-every steps on the validation files with the core's benchmark
             (L2P statistics from the remaining train files) at L = 5, 15, 30, 45; the best
-            checkpoint has the lowest L2P + L2Q + 10·NPSS at L = 30.
+            checkpoint has the lowest L2P + L2Q + 10·NPSS at L = 30 (--hold-out-styles: the
+            sum of that score on the validation files and on the held-out styles' takes).
 """
 import os
 
@@ -118,6 +119,20 @@ def split_files(core, files, dataset="bandai"):
         train = sorted(train, key=os.path.basename)
         return [f for i, f in enumerate(train) if i % 8 != 7], [f for i, f in enumerate(train) if i % 8 == 7]
     return [f for f in train if not is_validation(f)], [f for f in train if is_validation(f)]
+
+
+def style_of(name):
+    """A Bandai Namco dataset-1 take's style ('dataset-1_bow_happy_001' -> 'happy'), else None."""
+    stem = os.path.splitext(os.path.basename(name))[0]
+    return stem.rsplit("_", 2)[1] if stem.startswith("dataset-1_") and stem.count("_") >= 3 else None
+
+
+def hold_out_styles(files, styles):
+    """-> (files, held out): the takes of `styles` taken out of `files`, to validate on styles the
+    network never saw, as the test-styles split does (the paper's benchmark has no such split)."""
+    styles = set(styles)
+    held = [f for f in files if style_of(f) in styles]
+    return [f for f in files if style_of(f) not in styles], held
 
 
 def window_frames(long_gaps):
@@ -306,23 +321,32 @@ def train(args):
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
                                                        "dataset1_repeat": args.dataset1_repeat,
                                                        "output": args.output, "long_gaps": args.long_gaps,
-                                                       "unit_6d": args.unit_6d, "mirror": args.mirror}]
+                                                       "unit_6d": args.unit_6d, "mirror": args.mirror,
+                                                       "hold_out_styles": args.hold_out_styles}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
             args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])
             args.output = saved.get("output", "absolute")  # checkpoints older than --output
             args.long_gaps, args.fresh_from = saved.get("long_gaps", 0.0), saved.get("fresh_from")
             args.unit_6d, args.mirror = saved.get("unit_6d", 0.0), saved.get("mirror", False)
+            args.hold_out_styles = saved.get("hold_out_styles")
             say(f"resuming {path} at step {resume['step']}")
 
     core = import_core(args.core_path)
     train_files, val_files = split_files(core, bvh_files(args.data), args.dataset)
+    styles_files = []
+    if args.hold_out_styles:
+        train_files, styles_files = hold_out_styles(train_files, args.hold_out_styles.split(","))
+        if not styles_files:
+            sys.exit(f"silk_train: no training takes of the styles {args.hold_out_styles} to hold out")
     if args.max_files:
         train_files, val_files = train_files[:args.max_files], val_files[:args.max_files]
+        styles_files = styles_files[:args.max_files]
     if not train_files:
         sys.exit(f"silk_train: no training files under {args.data}")
     names = [os.path.basename(f) for f in train_files]
-    say(f"reading {len(train_files)} training files ({len(val_files)} validation files held out)")
+    say(f"reading {len(train_files)} training files ({len(val_files)} validation files held out"
+        + (f", and {len(styles_files)} of the styles {args.hold_out_styles})" if styles_files else ")"))
     t0 = time.time()
     window = window_frames(args.long_gaps)
     data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT, mirror=args.mirror)
@@ -372,11 +396,14 @@ def train(args):
 
     skeleton = export.skeleton_config(data.profile, data.names, data.parents, data.offsets)
     reference = reference_poses(statics)
-    bench = None
+    benches = {}  # name -> validation benchmark; the selection score is the sum of theirs
     if lead and val_files and args.val_every:
         t0 = time.time()
-        bench = core.Benchmark(train_files, val_files, protocol=args.dataset)
-        say(f"validation: {len(val_files)} files, {bench.windows} windows ({time.time() - t0:.1f} s)")
+        benches["val"] = core.Benchmark(train_files, val_files, protocol=args.dataset)
+        if styles_files:
+            benches["styles"] = core.Benchmark(train_files, styles_files, protocol=args.dataset)
+        say("validation: " + ", ".join(f"{name} {b.windows} windows" for name, b in benches.items())
+            + f" ({time.time() - t0:.1f} s)")
     os.makedirs(args.out, exist_ok=True)
     train_csv, val_csv = os.path.join(args.out, "train_log.csv"), os.path.join(args.out, "val_log.csv")
     if lead:
@@ -384,8 +411,9 @@ def train(args):
             trim_csv(train_csv, step)
             trim_csv(val_csv, step)
         train_log = CsvLog(train_csv, ["step", "epoch", "loss", "lr", "steps_per_s", "elapsed_s"])
-        val_log = CsvLog(val_csv, ["step"] + [f"{m}@{L}" for L in VAL_LENGTHS for m in VAL_METRICS]
-                         + ["score", "best"])
+        prefix = lambda name: "" if name == "val" else f"{name}:"  # the first benchmark keeps plain names
+        val_log = CsvLog(val_csv, ["step"] + [f"{prefix(n)}{m}@{L}" for n in (benches or {"val": 0})
+                                              for L in VAL_LENGTHS for m in VAL_METRICS] + ["score", "best"])
 
     def checkpoint(path, step_done):
         save_checkpoint(path, step=step_done, args=vars(args), config=cfg.__dict__, model=model.state_dict(),
@@ -439,20 +467,23 @@ def train(args):
             loss_sum.zero_()
             loss_count, interval_steps, interval_start = 0, 0, time.time()
 
-        if lead and bench is not None and (step % args.val_every == 0 or step == args.steps):
+        if lead and benches and (step % args.val_every == 0 or step == args.steps):
             t0 = time.time()
-            scores = validate(model, bench, stats, args.mode, args.output, device)
-            score = selection_score(scores)
+            scores = {n: validate(model, b, stats, args.mode, args.output, device) for n, b in benches.items()}
+            score = sum(selection_score(s) for s in scores.values())
             improved = best is None or score < best["score"]
             if improved:
-                best = {"step": step, "score": score, "scores": {str(L): s for L, s in scores.items()}}
+                best = {"step": step, "score": score, "scores": {str(L): s for L, s in scores["val"].items()}}
+                if "styles" in scores:
+                    best["styles_scores"] = {str(L): s for L, s in scores["styles"].items()}
                 checkpoint(os.path.join(args.out, "best.pt"), step)
-            val_log.row([step] + [f"{scores[L][m]:.6f}" for L in VAL_LENGTHS for m in VAL_METRICS]
+            val_log.row([step] + [f"{scores[n][L][m]:.6f}" for n in scores for L in VAL_LENGTHS for m in VAL_METRICS]
                         + [f"{score:.6f}", int(improved)])
-            say(f"validation at step {step}: " + "  ".join(
-                f"L={L} L2P {s['L2P']:.3f} L2Q {s['L2Q']:.3f} NPSS {s['NPSS']:.4f} POP {s['POP']:.3f}"
-                for L, s in scores.items())
-                + f"  score {score:.4f}{'  (best)' if improved else ''}  [{time.time() - t0:.1f} s]")
+            for n, by_length in scores.items():
+                say(f"validation ({n}) at step {step}: " + "  ".join(
+                    f"L={L} L2P {s['L2P']:.3f} L2Q {s['L2Q']:.3f} NPSS {s['NPSS']:.4f} POP {s['POP']:.3f}"
+                    for L, s in by_length.items()))
+            say(f"  score {score:.4f}{'  (best)' if improved else ''}  [{time.time() - t0:.1f} s]")
             interval_start += time.time() - t0  # keep steps/s about training
 
         if lead and (step % args.checkpoint_every == 0 or step == args.steps):
@@ -634,6 +665,8 @@ def main(argv=None):
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
     t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
                    "(fine-tuning with another data plan); --out is a new run folder")
+    t.add_argument("--hold-out-styles", metavar="STYLE,...",
+                   help="validate also on these dataset-1 styles of the train split, trained on none of their takes")
     t.add_argument("--mirror", action="store_true",
                    help="also train on every file's left/right mirror (the core's mirror_clip)")
     t.add_argument("--unit-6d", type=float, default=0.0, metavar="W",

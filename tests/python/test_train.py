@@ -215,6 +215,33 @@ def test_validation_files_are_train_files_and_never_test_files():
     assert "dataset-1_bow_angry_001.bvh" not in train and "dataset-2_walk_normal_011.bvh" not in train
 
 
+def test_held_out_styles_leave_training_whole():
+    files = [f"dataset-1_bow_{s}_00{i}.bvh" for s in ("old", "proud", "happy") for i in (1, 2)] + \
+            ["dataset-2_walk_normal_001.bvh", "dataset-1_walk-back_old_003.bvh"]
+    train, held = silk_train.hold_out_styles(files, ["old", "proud"])
+    assert held == ["dataset-1_bow_old_001.bvh", "dataset-1_bow_old_002.bvh", "dataset-1_bow_proud_001.bvh",
+                    "dataset-1_bow_proud_002.bvh", "dataset-1_walk-back_old_003.bvh"]
+    assert train == ["dataset-1_bow_happy_001.bvh", "dataset-1_bow_happy_002.bvh", "dataset-2_walk_normal_001.bvh"]
+    assert silk_train.style_of("dataset-2_walk_normal_001.bvh") is None
+
+
+@pytest.mark.parametrize("output", ["absolute", "interpolation-residual"])
+def test_rotation_degeneracy_is_zero_on_captured_rotations_only(output):
+    sc = core()
+    data = sc.TrainingSet([str(SAMPLES / "dataset-2_walk_normal_001.bvh")], window=42, offset=5)
+    stats = data.feature_stats("causal")
+    std, mean = (torch.tensor(np.asarray(stats.to_dict()[k]), dtype=torch.float32) for k in ("output_std", "output_mean"))
+    crops, L = data.statics[:8], 20
+    degeneracy = lambda out: silk_train.rotation_degeneracy(torch.from_numpy(out), torch.from_numpy(crops), L,
+                                                            data.joints, output, std, mean).item()
+    truth = sc.model_targets(crops, L, stats, output=output)
+    assert degeneracy(truth) < 1e-3
+    # Halfway from the truth to zero: absolute outputs fall to the mean pose's short columns,
+    # residual outputs to halfway between the truth and the blend. Both leave unit length.
+    assert degeneracy(0.5 * truth) > 2e-3
+    assert degeneracy(np.zeros_like(truth)) > (0.05 if output == "absolute" else 1e-3)
+
+
 # ---- training ---------------------------------------------------------------------------------
 
 def test_loss_falls_on_real_windows(tmp_path):
