@@ -341,6 +341,47 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
   }
 }
 
+// A rotation that turns faster than kTurnRate in one frame is not a human's at 30 fps: the
+// fastest captured steps (a sprint's hands) stay near 40 degrees. The network turns faster
+// only where its 6D output collapses toward zero on motion unlike its training and
+// Gram-Schmidt decodes noise (docs/features.md, "Rotations near degenerate"): a LaFAN1
+// sprint's hand steps 53 and 65 degrees in consecutive frames. Such a run of frames is
+// replaced by the slerp between the nearest frames around it that the limit can join, the
+// keys included, so the joint turns through the network's flip at the fastest human rate
+// instead. Every other frame keeps the network's rotation.
+constexpr double kTurnRate = 45.0 * 3.14159265358979323846 / 180.0;
+
+void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                     const WindowShape& shape) {
+  const int O = layout.output_size(), J = layout.joints, M = shape.missing;
+  if (M < 1) return;
+  const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
+  const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
+  std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
+  for (int j = 0; j < J; ++j) {
+    double* six = rows.data() + kRoot + 3 * J + 6 * j;
+    q[0] = mat_to_quat(mat_from_6d(start + 6 * j));
+    for (int i = 0; i < M; ++i) q[i + 1] = mat_to_quat(mat_from_6d(six + at(i, O)));
+    q[M + 1] = mat_to_quat(mat_from_6d(end + 6 * j));
+    for (int i = 1; i <= M + 1; ++i) {
+      if (turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
+      // Widen [a, b] around the fast step, a frame at a time on the side that joins slower,
+      // until the slerp from a to b turns within the limit per frame.
+      int a = i - 1, b = i;
+      while (turn_angle(q[a], q[b]) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
+        const bool left = a > 0 && (b == M + 1 || turn_angle(q[a - 1], q[b]) <= turn_angle(q[a], q[b + 1]));
+        left ? --a : ++b;
+      }
+      for (int k = a + 1; k < b; ++k) {
+        q[k] = slerp_shorter_arc(q[a], q[b], double(k - a) / double(b - a));
+        const auto m = mat_to_6d(quat_to_mat(q[k]));
+        std::copy(m.begin(), m.end(), six + at(k - 1, O));
+      }
+      i = b;
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
@@ -353,6 +394,7 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   for (int t = 0; t < shape.missing; ++t)
     for (int k = 0; k < O; ++k) out[at(t, O) + k] += static_cast<double>(missing_rows[at(t, O) + k]) * stats.output_std[k];
   limit_twist_rate(out, statics, layout, shape);
+  limit_turn_rate(out, statics, layout, shape);
   return out;
 }
 
