@@ -341,15 +341,15 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
   }
 }
 
-// A rotation that turns faster than kTurnRate in one frame is not a human's at 30 fps: the
-// fastest captured steps (a sprint's hands) stay near 40 degrees. The network turns faster
-// only where its 6D output collapses toward zero on motion unlike its training and
-// Gram-Schmidt decodes noise (docs/features.md, "Rotations near degenerate"): a LaFAN1
-// sprint's hand steps 53 and 65 degrees in consecutive frames. Such a run of frames is
-// replaced by the slerp between the nearest frames around it that the limit can join, the
-// keys included, so the joint turns through the network's flip at the fastest human rate
-// instead. Every other frame keeps the network's rotation.
+// Where the network's 6D output collapses toward zero (on motion unlike its training),
+// Gram-Schmidt decodes noise and the joint flips: a LaFAN1 sprint's hand steps 53 and 65
+// degrees in consecutive frames (docs/features.md, "Rotations near degenerate"). A step of
+// more than kTurnRate into or out of a frame whose two columns span less than kDegenerate
+// (|c1 × c2|, 1 for a rotation) is taken for such a flip: the run of frames around it is
+// replaced by the slerp between the nearest frames the limit can join, the keys included.
+// A confident output keeps its rotation however fast it turns, as a capture's own does.
 constexpr double kTurnRate = 45.0 * 3.14159265358979323846 / 180.0;
+constexpr double kDegenerate = 0.5;
 
 void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                      const WindowShape& shape) {
@@ -358,13 +358,18 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
   const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
   const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
   std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
+  std::vector<bool> unsure(static_cast<std::size_t>(M + 2), false);
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
     q[0] = mat_to_quat(mat_from_6d(start + 6 * j));
-    for (int i = 0; i < M; ++i) q[i + 1] = mat_to_quat(mat_from_6d(six + at(i, O)));
+    for (int i = 0; i < M; ++i) {
+      const double* r = six + at(i, O);
+      q[i + 1] = mat_to_quat(mat_from_6d(r));
+      unsure[i + 1] = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))) < kDegenerate;
+    }
     q[M + 1] = mat_to_quat(mat_from_6d(end + 6 * j));
     for (int i = 1; i <= M + 1; ++i) {
-      if (turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
+      if (!(unsure[i - 1] || unsure[i]) || turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
       // Widen [a, b] around the fast step, a frame at a time on the side that joins slower,
       // until the slerp from a to b turns within the limit per frame.
       int a = i - 1, b = i;
