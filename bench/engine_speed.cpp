@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -50,10 +51,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    const silk::SilkModel model = silk::read_model_file(model_path);
+    const auto shared = std::make_shared<const silk::SilkModel>(silk::read_model_file(model_path));
+    const silk::SilkModel& model = *shared;
     const silk::Clip clip = silk::read_bvh_file(clip_path);
     silk::InbetweenOptions options;
-    options.model = &model;
+    options.model = shared;
     silk::Inbetweener inbetweener(options);
     silk::Transformer network(model.network, model.tensors, 10 + 45 + 1);
     nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"network_ms", {}}};

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -72,7 +73,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    const silk::SilkModel model = silk::read_model_file(model_path);
+    const auto shared = std::make_shared<const silk::SilkModel>(silk::read_model_file(model_path));
+    const silk::SilkModel& model = *shared;
     silk::Clip clip = silk::read_bvh_file(clip_path);
     if (!silk::fits_directly(model, clip)) throw silk::Error(clip_path + ": not the model's skeleton at 30 fps");
     // The window and a few frames after it: the pipeline returns a copy of the whole clip, which
@@ -83,7 +85,7 @@ int main(int argc, char** argv) {
     const silk::BodyMapping mapping = silk::map_skeleton(clip);
 
     silk::InbetweenOptions direct;
-    direct.model = &model;
+    direct.model = shared;
     silk::InbetweenOptions through = direct, fast_options = direct;
     through.retarget = silk::retarget_for(model, clip, &mapping);
     fast_options.retarget = silk::retarget_for(model, fast);

@@ -337,7 +337,8 @@ inline InbetweenResult run_inbetweener(const InbetweenOptions& options, const Cl
   return Inbetweener(options).run(clip, keys);
 }
 
-inline std::string check_inbetween(std::string_view data, const SilkModel& model, InbetweenRun run = &run_inbetweener) {
+inline std::string check_inbetween(std::string_view data, const std::shared_ptr<const SilkModel>& model,
+                                   InbetweenRun run = &run_inbetweener) {
   const std::size_t newline = data.find('\n');
   if (newline == std::string_view::npos) return "";  // no clip: nothing to in-between
   std::string keys_text(data.substr(0, newline));
@@ -364,7 +365,7 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
     const std::string name = "inbetween (" + to_string(method) + ")";
     InbetweenOptions options;
     options.method = method;
-    options.model = &model;
+    options.model = model;
     options.max_gap = kInbetweenMaxGap;
     InbetweenResult result;
     std::string refusal;
@@ -377,7 +378,7 @@ inline std::string check_inbetween(std::string_view data, const SilkModel& model
           }
         })) {
       if (!problem.empty()) return problem;
-      const std::string why = inbetween_refusal_problem(method, refusal, clip, gaps, model, largest);
+      const std::string why = inbetween_refusal_problem(method, refusal, clip, gaps, *model, largest);
       if (!why.empty()) return name + " " + why;
       continue;
     }
@@ -690,10 +691,10 @@ inline std::string check_mapping(std::string_view data, const std::shared_ptr<co
 
 // The tiny parity fixture (models/fixtures/tiny.safetensors, a Bandai Namco skeleton), read
 // once from `path`; a fixture that does not read is a broken build, not a finding.
-inline const SilkModel& fixture_model(const std::string& path) {
-  static const SilkModel model = [&] {
+inline const std::shared_ptr<const SilkModel>& fixture_model(const std::string& path) {
+  static const std::shared_ptr<const SilkModel> model = [&] {
     try {
-      return read_model_file(path);
+      return std::make_shared<const SilkModel>(read_model_file(path));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "cannot read the model fixture: %s\n", e.what());
       std::abort();

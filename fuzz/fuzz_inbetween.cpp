@@ -10,7 +10,7 @@ namespace {
 
 // SILK_FUZZ_MODEL names another model file; else the fixture of the source tree (the path
 // CMake compiles in, SILK_FUZZ_TINY_MODEL).
-const silk::SilkModel& model() {
+const std::shared_ptr<const silk::SilkModel>& model() {
   const char* path = std::getenv("SILK_FUZZ_MODEL");
   return silk::fuzz::fixture_model(path && *path ? path : SILK_FUZZ_TINY_MODEL);
 }

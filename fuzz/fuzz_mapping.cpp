@@ -10,7 +10,7 @@ namespace {
 const std::shared_ptr<const silk::ModelRig>& rig() {
   static const std::shared_ptr<const silk::ModelRig> model_rig = [] {
     const char* path = std::getenv("SILK_FUZZ_MODEL");
-    return std::make_shared<const silk::ModelRig>(silk::model_rig(silk::fuzz::fixture_model(path && *path ? path : SILK_FUZZ_TINY_MODEL)));
+    return std::make_shared<const silk::ModelRig>(silk::model_rig(*silk::fuzz::fixture_model(path && *path ? path : SILK_FUZZ_TINY_MODEL)));
   }();
   return model_rig;
 }

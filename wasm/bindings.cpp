@@ -529,20 +529,21 @@ val result_object(const ClipHandle& input, silk::InbetweenResult&& r, double ms)
 }
 
 /// One method with its network built once (for up to max_gap frames), kept between runs: an
-/// animator moving keys re-in-betweens many times.
+/// animator moving keys re-in-betweens many times. Its options share the model with the
+/// JavaScript handle it came from, so either may be disposed of first.
 class EngineHandle {
  public:
-  EngineHandle(std::shared_ptr<const silk::SilkModel> model, const silk::InbetweenOptions& options)
-      : model_(std::move(model)), silk_(options.method == silk::InbetweenMethod::Silk),
-        inbetweener_(with_model(options, model_.get())) {}
+  explicit EngineHandle(const silk::InbetweenOptions& options) : inbetweener_(options) {}
 
   /// `mapping_json`: this run's own mapping (empty: the clip's), SILK only; its errors name
   /// `mapping_source`.
   val run(const ClipHandle& clip, const val& keys, const std::string& mapping_json, const std::string& mapping_source) {
     return guarded([&] {
       const auto started = std::chrono::steady_clock::now();
+      const silk::InbetweenOptions& options = inbetweener_.options();
       std::shared_ptr<const silk::Retarget> retarget;
-      if (model_ && silk_) retarget = clip.retarget(model_, mapping_json, mapping_source);
+      if (options.model && options.method == silk::InbetweenMethod::Silk)
+        retarget = clip.retarget(options.model, mapping_json, mapping_source);
       silk::InbetweenResult r = inbetweener_.run(clip.clip(), keys_from(keys), nullptr, std::move(retarget));
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
       return result_object(clip, std::move(r), ms);
@@ -550,13 +551,6 @@ class EngineHandle {
   }
 
  private:
-  static silk::InbetweenOptions with_model(silk::InbetweenOptions options, const silk::SilkModel* model) {
-    options.model = model;
-    return options;
-  }
-
-  std::shared_ptr<const silk::SilkModel> model_;  // before the inbetweener, which points into it
-  bool silk_;
   silk::Inbetweener inbetweener_;
 };
 
@@ -568,9 +562,8 @@ val create_engine(const val& model, const std::string& method, int max_gap, cons
     options.max_gap = max_gap;
     options.skip_long_gaps = skip_long_gaps;
     options.ik = silk::parse_ik_mode(ik);
-    std::shared_ptr<const silk::SilkModel> m;
-    if (!model.isNull() && !model.isUndefined()) m = model.as<const ModelHandle&>().model;
-    return val(EngineHandle(std::move(m), options));
+    if (!model.isNull() && !model.isUndefined()) options.model = model.as<const ModelHandle&>().model;
+    return val(EngineHandle(options));
   });
 }
 
@@ -679,7 +672,7 @@ val plan(const val& model, int frames, double frame_time, const val& keys, const
     silk::InbetweenOptions options;
     options.method = silk::parse_inbetween_method(method);
     options.max_gap = max_gap;
-    if (!model.isNull() && !model.isUndefined()) options.model = model.as<const ModelHandle&>().model.get();
+    if (!model.isNull() && !model.isUndefined()) options.model = model.as<const ModelHandle&>().model;
     const silk::InbetweenPlan p = silk::plan_inbetween(frames, frame_time, keys_from(keys), options);
     val gaps = val::array();
     for (const silk::PlannedGap& g : p.gaps) {

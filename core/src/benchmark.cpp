@@ -425,13 +425,13 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
   };
 }
 
-std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
-                                                         int threads, std::shared_ptr<const Retarget> retarget,
+std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const SilkModel> model, const Skeleton& skeleton,
+                                                         int max_gap, int threads, std::shared_ptr<const Retarget> retarget,
                                                          double frame_time) {
   std::vector<std::pair<std::string, Method>> methods;
   for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
     InbetweenOptions options;
-    options.model = &model;
+    options.model = model;
     options.max_gap = max_gap;
     options.threads = threads;
     options.ik = ik;

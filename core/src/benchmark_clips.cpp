@@ -30,7 +30,7 @@ struct Group {
 
 }  // namespace
 
-BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const SilkModel* model, int threads,
+BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, std::shared_ptr<const SilkModel> model, int threads,
                                 const Progress& progress) {
   if (paths.empty()) throw Error("benchmark clips needs at least one clip");
   // Clips of one skeleton and frame rate are windowed and scored together.
@@ -113,7 +113,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const Sil
     if (windows.empty()) continue;
     std::vector<std::pair<std::string, Method>> methods = baseline_methods(data.profile);
     if (model)
-      for (auto& m : silk_methods(*model, data.skeleton, bandai.lengths.back(), threads, retarget,
+      for (auto& m : silk_methods(model, data.skeleton, bandai.lengths.back(), threads, retarget,
                                   first.frame_time))
         methods.push_back(std::move(m));
     const BenchmarkResult r = evaluate(data, windows, stats, protocol, methods, progress);

@@ -233,7 +233,7 @@ struct Inbetweener::Measured {
 
 Inbetweener::Inbetweener(const InbetweenOptions& options) : options_(options) {
   if (options.method != InbetweenMethod::Silk) return;
-  const SilkModel* model = options.model;
+  const SilkModel* model = options.model.get();
   if (!model) throw Error("the silk method needs a model file");
   check_model_inbetweens(*model, options.max_gap);
   network_ = std::make_unique<Network>(

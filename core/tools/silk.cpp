@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -213,12 +214,10 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   const std::vector<int> keys = silk::parse_keys(keys_text, clip.frames());
   if (silk::find_gaps(keys).empty())
     throw silk::Error("keys '" + keys_text + "' leave no gap to fill: every key is next to the one before it");
-  silk::SilkModel model;
   if (options.method == silk::InbetweenMethod::Silk) {
     if (!model_given && !fs::exists(model_path))
       throw silk::Error("the shipped model is not at " + model_path + "; pass --model FILE or --method interp");
-    model = silk::read_model_file(model_path);
-    options.model = &model;
+    options.model = std::make_shared<const silk::SilkModel>(silk::read_model_file(model_path));
   }
   silk::BodyMapping mapping;
   if (!mapping_path.empty()) {
@@ -233,7 +232,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
 
   std::printf("%s: %d frames, %d joints\n", in.c_str(), clip.frames(), clip.skeleton.size());
   std::printf("method %s%s%s\n", method_text.c_str(),
-              options.model ? (" (" + model_path + ", preset " + model.preset + ")").c_str() : "",
+              options.model ? (" (" + model_path + ", preset " + options.model->preset + ")").c_str() : "",
               options.model ? (", IK " + ik_text).c_str() : "");
   if (!result.retargeting.empty())
     std::printf("%s%s\n", result.retargeting.c_str(), mapping_path.empty() ? " (mapping: silk info)" : (", mapping " + mapping_path).c_str());
@@ -335,10 +334,9 @@ int cmd_benchmark(const std::vector<std::string>& args) {
   const BenchmarkArgs b = parse_benchmark_args(args);
   const auto started = std::chrono::steady_clock::now();
   if (b.protocol == "clips") {
-    silk::SilkModel model;
-    if (!b.model.empty()) model = silk::read_model_file(b.model);
-    const silk::BenchmarkResult result =
-        silk::benchmark_clips(b.test_files, b.model.empty() ? nullptr : &model, 1, stderr_progress());
+    std::shared_ptr<const silk::SilkModel> model;
+    if (!b.model.empty()) model = std::make_shared<const silk::SilkModel>(silk::read_model_file(b.model));
+    const silk::BenchmarkResult result = silk::benchmark_clips(b.test_files, model, 1, stderr_progress());
     print_benchmark(result, b.json);
     if (!b.json)
       std::printf("\n%zu clips, %.1f s\n", b.test_files.size(),
@@ -371,15 +369,14 @@ int cmd_benchmark(const std::vector<std::string>& args) {
   const silk::Dataset data = silk::load_dataset(test, progress);
   const std::vector<silk::Poses> windows = silk::test_windows(data, protocol, stats);
   std::vector<std::pair<std::string, silk::Method>> methods = silk::baseline_methods(data.profile);
-  silk::SilkModel model;
   std::string retargeting;
   if (!b.model.empty()) {
-    model = silk::read_model_file(b.model);
+    const auto model = std::make_shared<const silk::SilkModel>(silk::read_model_file(b.model));
     // Another skeleton than the model's goes through the retargeting, measured on the first
     // training clip (never on a test clip).
     std::shared_ptr<const silk::Retarget> retarget;
-    if (!silk::fits_directly(model, data.clips.front())) {
-      retarget = silk::retarget_for(model, silk::read_bvh_file(train.front()));
+    if (!silk::fits_directly(*model, data.clips.front())) {
+      retarget = silk::retarget_for(*model, silk::read_bvh_file(train.front()));
       char line[160];
       std::snprintf(line, sizeof line, "SILK through the retargeting onto the model's skeleton (scale %.3g), measured on %s\n",
                     retarget->scale(), train.front().c_str());

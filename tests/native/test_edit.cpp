@@ -27,8 +27,8 @@ const double kPi = 3.14159265358979323846;
 Clip walk() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")); }
 Clip run() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_run_normal_001.bvh")); }
 
-const SilkModel& shipped_model() {
-  static const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+const std::shared_ptr<const SilkModel>& shipped_model() {
+  static const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
   return model;
 }
 
@@ -198,7 +198,7 @@ TEST_CASE("join_clips places the second take where and facing as the first ends,
   for (int j = 1; j < first.skeleton.size(); ++j) CHECK(joined.clip.local.rotation(90, j) == second.local.rotation(0, j));
 
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   const InbetweenResult filled = inbetween(joined.clip, joined.keys, options);
   const Poses gf = forward_kinematics(filled.clip.skeleton, filled.clip.local);
   // The transition covers the ground between the takes without a jump.
@@ -218,7 +218,7 @@ TEST_CASE("join_clips retargets a take of another rig and rate onto the first, a
   second.local = second.local.slice(0, 240);
   const BodyMapping m = map_skeleton(first), ml = map_skeleton(second);
   CHECK_THAT(refusal([&] { join_clips(first, m, second, ml, 30); }), Catch::Contains("skeleton is not the first's"));
-  const auto rig = std::make_shared<const ModelRig>(model_rig(shipped_model()));
+  const auto rig = std::make_shared<const ModelRig>(model_rig(*shipped_model()));
   const JoinedClips joined = join_clips(first, m, second, ml, 30, rig);
   CHECK(joined.clip.skeleton.names() == first.skeleton.names());
   CHECK(joined.clip.frames() == 60 + 30 + 120);
@@ -232,7 +232,7 @@ TEST_CASE("join_clips retargets a take of another rig and rate onto the first, a
   for (int f = 0; f < 60; ++f) walk_hips += g.position(f, m.hips).y / 60.0;
   CHECK(hips == Approx(walk_hips).epsilon(0.15));
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   const InbetweenResult filled = inbetween(joined.clip, joined.keys, options);
   CHECK(filled.gaps.size() == 1);
 }

@@ -35,7 +35,7 @@ std::string check_inbetween(std::string_view data) {
 // fuzz_mapping's property with the rig its harness retargets onto: the tiny fixture's.
 std::string check_mapping(std::string_view data) {
   static const auto rig = std::make_shared<const silk::ModelRig>(
-      silk::model_rig(silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors"))));
+      silk::model_rig(*silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors"))));
   return silk::fuzz::check_mapping(data, rig);
 }
 
@@ -132,7 +132,7 @@ TEST_CASE("the fuzz properties catch what they are meant to catch") {
 namespace {
 
 // The tiny fixture, as the regressions' fuzz_inbetween check runs it.
-const silk::SilkModel& tiny() {
+const std::shared_ptr<const silk::SilkModel>& tiny() {
   return silk::fuzz::fixture_model(silk::test::source_path("models/fixtures/tiny.safetensors"));
 }
 
@@ -283,16 +283,16 @@ TEST_CASE("a refusal of the in-betweening counts as clean only for a reason the 
   CHECK(check_inbetween("0,200\n" + text) == "");  // a gap over kInbetweenMaxGap
   const std::string lafan = silk::test::read_text(silk::test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
   const silk::Clip lafan_clip = silk::parse_bvh(lafan, "walk.bvh");
-  REQUIRE_FALSE(silk::fits_directly(tiny(), lafan_clip));  // SILK reaches it through the retargeting
+  REQUIRE_FALSE(silk::fits_directly(*tiny(), lafan_clip));  // SILK reaches it through the retargeting
   const std::vector<silk::Gap> gaps = silk::find_gaps({0, 30});
   CHECK(silk::fuzz::inbetween_refusal_problem(silk::InbetweenMethod::Silk, "cannot retarget: the clip's legs have no length",
-                                              lafan_clip, gaps, tiny(), 100.0) == "");
+                                              lafan_clip, gaps, *tiny(), 100.0) == "");
   const silk::Clip bandai = silk::parse_bvh(text, "run.bvh");
-  REQUIRE(silk::fits_directly(tiny(), bandai));
+  REQUIRE(silk::fits_directly(*tiny(), bandai));
   CHECK(silk::fuzz::inbetween_refusal_problem(silk::InbetweenMethod::Silk, "frame 3 of the window is not finite", bandai, gaps,
-                                              tiny(), silk::fuzz::kSilkHoldsBelow) == "");
+                                              *tiny(), silk::fuzz::kSilkHoldsBelow) == "");
   CHECK(silk::fuzz::inbetween_refusal_problem(silk::InbetweenMethod::Silk, "frame 3 of the window is not finite", bandai, gaps,
-                                              tiny(), 1000.0) != "");
+                                              *tiny(), 1000.0) != "");
   CHECK(silk::fuzz::inbetween_refusal_problem(silk::InbetweenMethod::Interp, "cannot retarget: the clip's legs have no length",
-                                              lafan_clip, gaps, tiny(), 100.0) != "");
+                                              lafan_clip, gaps, *tiny(), 100.0) != "");
 }

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <map>
+#include <memory>
 #include <tuple>
 
 #include "silk/bvh.hpp"
@@ -335,9 +336,9 @@ TEST_CASE("contacts on a real Bandai Namco walk alternate between the feet") {
 }
 
 TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet skate less") {
-  const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+  const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
-  const SkeletonProfile profile = model.profile();
+  const SkeletonProfile profile = model->profile();
   const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const std::vector<FootJoint> feet = skating_joints(rig);
   std::vector<int> parents = clip.skeleton.parents();
@@ -354,7 +355,7 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   std::map<IkMode, InbetweenResult> results;
   for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
     InbetweenOptions options;
-    options.model = &model;
+    options.model = model;
     options.ik = ik;
     results[ik] = inbetween(clip, keys, options);
     const InbetweenResult& r = results[ik];
@@ -425,11 +426,11 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   // 3.8 -> 6.5 (7.7 with the smoothness weight of 1 that suited the absolute model).
   CHECK(accel_after < 1.5 * std::max(accel_before, accel_truth));
   // The default is limbs+feet, for InbetweenSteps as for the pipeline.
-  InbetweenSteps steps(model, clip, keys);
+  InbetweenSteps steps(*model, clip, keys);
   std::vector<float> out;
-  Transformer network(model.network, model.tensors, steps.token_count());
+  Transformer network(model->network, model->tensors, steps.token_count());
   while (!steps.done()) {
-    out.resize(static_cast<std::size_t>(steps.token_count()) * model.network.d_out);
+    out.resize(static_cast<std::size_t>(steps.token_count()) * model->network.d_out);
     network.forward(steps.tokens().data(), steps.token_count(), out.data());
     steps.apply(out.data());
   }

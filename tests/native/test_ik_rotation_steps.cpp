@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <sstream>
 
 #include "silk/bvh.hpp"
@@ -38,7 +39,7 @@ std::vector<int> pattern_keys(int start, const std::vector<int>& gaps) {
 }  // namespace
 
 TEST_CASE("in-betweens of real clips turn no joint in one frame much more than the capture does") {
-  const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+  const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
   // The gaps of "0-9,40,80", "0-9,25,55", "0-9,45" and a 60-frame gap ("0-9,70").
   const std::vector<std::vector<int>> patterns = {{30, 39}, {15, 29}, {35}, {60}};
   int cases = 0;
@@ -54,7 +55,7 @@ TEST_CASE("in-betweens of real clips turn no joint in one frame much more than t
         if (keys.back() >= clip.frames()) continue;
         for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
           InbetweenOptions options;
-          options.model = &model;
+          options.model = model;
           options.ik = ik;
           const InbetweenResult r = inbetween(clip, keys, options);
           ++cases;

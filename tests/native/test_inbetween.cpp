@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "silk/baselines.hpp"
@@ -18,7 +19,10 @@ namespace {
 
 Clip bandai_test_clip() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")); }
 
-SilkModel tiny_model() { return read_model_file(test::source_path("models/fixtures/tiny.safetensors")); }
+// Not const: a test changes the model behind the options that share it.
+std::shared_ptr<SilkModel> tiny_model() {
+  return std::make_shared<SilkModel>(read_model_file(test::source_path("models/fixtures/tiny.safetensors")));
+}
 
 bool frame_equal(const Poses& a, const Poses& b, int f) {
   for (int j = 0; j < a.joints; ++j)
@@ -122,10 +126,10 @@ TEST_CASE("interpolation fills exactly the gaps and leaves every other frame as 
 
 TEST_CASE("SILK fills the gaps with the network, finite, different from interpolation") {
   const Clip clip = bandai_test_clip();
-  const SilkModel model = tiny_model();
+  const auto model = tiny_model();
   const std::vector<int> keys = parse_keys("0-9,40,41,80,150", clip.frames());
   InbetweenOptions options;
-  options.model = &model;
+  options.model = model;
   const InbetweenResult silk = inbetween(clip, keys, options);
   options.method = InbetweenMethod::Interp;
   const InbetweenResult interp = inbetween(clip, keys, options);
@@ -148,9 +152,9 @@ TEST_CASE("SILK fills the gaps with the network, finite, different from interpol
 
 TEST_CASE("context before the clip's first frame repeats frame 0, and a target on its last frame stands for the frame after it") {
   const Clip clip = bandai_test_clip();
-  const SilkModel model = tiny_model();
+  const auto model = tiny_model();
   InbetweenOptions options;
-  options.model = &model;
+  options.model = model;
   const int last = clip.frames() - 1;
   const InbetweenResult r = inbetween(clip, {2, 30, 120, last - 50, last}, options);
   REQUIRE(r.gaps.size() == 4);
@@ -162,16 +166,16 @@ TEST_CASE("context before the clip's first frame repeats frame 0, and a target o
   // those frames recorded (frame 0 held `before` frames longer, the last frame one longer)
   // gives the same windows and the same fill; padding with anything else (zeros) would not.
   const std::vector<int> keys = {2, 30, 120, last - 50, last};
-  const int before = model.context - 1 - keys.front();  // the first window's frames before frame 0
+  const int before = model->context - 1 - keys.front();  // the first window's frames before frame 0
   REQUIRE(before > 0);
   const Clip held = held_at_both_ends(clip, before, 1);
   std::vector<int> held_keys;
   for (int k : keys) held_keys.push_back(k + before);
-  const std::vector<float> tokens = first_window_tokens(model, clip, keys);
-  CHECK(tokens == first_window_tokens(model, held, held_keys));
+  const std::vector<float> tokens = first_window_tokens(*model, clip, keys);
+  CHECK(tokens == first_window_tokens(*model, held, held_keys));
   Clip other_start = held;  // frames before the clip that are not frame 0: another window
   copy_frame(clip.local, 20, other_start.local, 0);
-  CHECK(tokens != first_window_tokens(model, other_start, held_keys));
+  CHECK(tokens != first_window_tokens(*model, other_start, held_keys));
 
   // The whole fill, IK off (the IK measures the feet's standing heights on every frame of the
   // clip, which the held frames change): every gap, the last one included, as on the held clip.
@@ -188,10 +192,10 @@ TEST_CASE("context before the clip's first frame repeats frame 0, and a target o
 
 TEST_CASE("the pipeline refuses what it cannot do, saying why") {
   const Clip clip = bandai_test_clip();
-  SilkModel model = tiny_model();
+  const auto model = tiny_model();
   InbetweenOptions options;
   CHECK_THROWS_WITH(inbetween(clip, {0, 20}, options), Catch::Contains("needs a model"));
-  options.model = &model;
+  options.model = model;
   options.max_gap = 20;
   CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("30 frames") && Catch::Contains("add a key"));
   options.max_gap = 120;
@@ -202,7 +206,7 @@ TEST_CASE("the pipeline refuses what it cannot do, saying why") {
       "MOTION\nFrames: 3\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n1 0 0 0 0 0 0 0 0\n2 0 0 0 0 0 0 0 0\n",
       "chain.bvh");
   CHECK_THROWS_WITH(inbetween(chain, {0, 2}, options), Catch::Contains("SILK cannot run") && Catch::Contains("interpolation"));
-  model.velocity_mode = VelocityMode::Paper;
+  model->velocity_mode = VelocityMode::Paper;
   CHECK_THROWS_WITH(inbetween(clip, {0, 9, 40}, options), Catch::Contains("causal"));
   // Interpolation works on any skeleton, the CMU one included.
   const Clip cmu = read_bvh_file(test::shared_data("cmu/131_01.bvh"));
@@ -213,24 +217,24 @@ TEST_CASE("the pipeline refuses what it cannot do, saying why") {
 
 TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames, the same through the steps") {
   const Clip clip = bandai_test_clip();
-  const SilkModel model = tiny_model();
+  const auto model = tiny_model();
   CHECK(InbetweenOptions{}.ik == IkMode::LimbsFeet);
   const std::vector<int> keys = parse_keys("0-9,40,70", clip.frames());
   std::vector<InbetweenResult> results;
   for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
     InbetweenOptions options;
-    options.model = &model;
+    options.model = model;
     options.ik = ik;
     results.push_back(inbetween(clip, keys, options));
     const InbetweenResult& r = results.back();
     for (int f = 0; f < clip.frames(); ++f)
       if (!r.filled[f]) CHECK(frame_equal(r.clip.local, clip.local, f));
     // The async path gives the same clip.
-    InbetweenSteps steps(model, clip, keys, options.max_gap, ik);
-    Transformer network(model.network, model.tensors, WindowShape{model.context, options.max_gap}.tokens());
+    InbetweenSteps steps(*model, clip, keys, options.max_gap, ik);
+    Transformer network(model->network, model->tensors, WindowShape{model->context, options.max_gap}.tokens());
     std::vector<float> out;
     while (!steps.done()) {
-      out.resize(static_cast<std::size_t>(steps.token_count()) * model.network.d_out);
+      out.resize(static_cast<std::size_t>(steps.token_count()) * model->network.d_out);
       network.forward(steps.tokens().data(), steps.token_count(), out.data());
       steps.apply(out.data());
     }
@@ -241,9 +245,9 @@ TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames
 }
 
 TEST_CASE("an Inbetweener measures a clip once: a run on the same clip or on another gives what a fresh one gives") {
-  const SilkModel model = tiny_model();
+  const auto model = tiny_model();
   InbetweenOptions options;
-  options.model = &model;
+  options.model = model;
   const Clip walk = bandai_test_clip();
   const std::vector<int> keys = parse_keys("0-9,40,70", walk.frames());
   // The same frames around the gap, the frames after 71 lowered by 20 cm: the network reads the

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -23,8 +24,8 @@ using namespace silk;
 
 namespace {
 
-const SilkModel& shipped_model() {
-  static const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+const std::shared_ptr<const SilkModel>& shipped_model() {
+  static const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
   return model;
 }
 
@@ -85,9 +86,9 @@ struct Difference {
 Difference silk_difference(const test::SyntheticRig& rig, const Take& take, const InbetweenOptions& options,
                            bool through_retargeting = false) {
   InbetweenOptions silk_options = options;
-  silk_options.model = &shipped_model();
+  silk_options.model = shipped_model();
   InbetweenOptions reference_options;
-  reference_options.model = &shipped_model();
+  reference_options.model = shipped_model();
   const BodyMapping own = map_skeleton(take.clip);
   if (through_retargeting) reference_options.mapping = &own;
   const InbetweenResult reference = inbetween(take.clip, keys_of(take), reference_options);
@@ -194,7 +195,7 @@ TEST_CASE("SILK on a synthetic rig equals SILK on the Bandai Namco clip sent thr
       if (known_to_differ(spec)) continue;
       INFO("rig " << spec.kind << ", " << keys_line(take));
       const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
-      if (fits_directly(shipped_model(), rig.clip)) continue;  // the model's own skeleton and layout
+      if (fits_directly(*shipped_model(), rig.clip)) continue;  // the model's own skeleton and layout
       const Difference d = silk_difference(rig, take, {}, true);
       INFO(d.line());
       CHECK_FALSE(d.retargeting.empty());
@@ -273,7 +274,7 @@ TEST_CASE("SILK on a rig with forearm twist joints equals SILK on the Bandai Nam
 
 TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1") {
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   std::vector<std::string> files = test::list_files(test::shared_data("cmu"), ".bvh");
   for (const std::string& f : test::list_files(test::shared_data("lafan1-excerpts"), ".bvh")) files.push_back(f);
   REQUIRE(files.size() >= 9);
@@ -327,7 +328,7 @@ TEST_CASE("a LaFAN1 excerpt of 10 frames: a short gap is filled, no context befo
   const Clip clip = parse_bvh(text, "dance1_subject2__frames0-9.bvh");
   REQUIRE(clip.frames() == 10);
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   for (const std::vector<int>& keys : {std::vector<int>{0, 9}, std::vector<int>{0, 1, 2, 5, 9}, std::vector<int>{6, 9}}) {
     INFO("keys " << keys.front() << " .. " << keys.back() << " (" << keys.size() << ")");
     // The core fills these, the context before frame 0 repeating frame 0; a refusal fails
@@ -370,7 +371,7 @@ TEST_CASE("joints between two mapped ones share the model's turn between them") 
   for (const Take& take : takes()) {
     const BodyMapping own = map_skeleton(take.clip);
     InbetweenOptions reference_options;
-    reference_options.model = &shipped_model();
+    reference_options.model = shipped_model();
     reference_options.mapping = &own;
     const InbetweenResult reference = inbetween(take.clip, keys_of(take), reference_options);
     for (const char* kind : {"second-spine", "twist"}) {
@@ -379,7 +380,7 @@ TEST_CASE("joints between two mapped ones share the model's turn between them") 
       const test::SyntheticRig expected = test::make_synthetic_rig(reference.clip, rig_kind(kind));
       const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, own), kind, rig.clip);
       InbetweenOptions options;
-      options.model = &shipped_model();
+      options.model = shipped_model();
       options.mapping = &mapping;
       const InbetweenResult silk = inbetween(rig.clip, rig_keys(rig, take), options);
       options.method = InbetweenMethod::Interp;
@@ -413,7 +414,7 @@ TEST_CASE("an extra spine joint of a real rig takes an even share of the spine's
   const Clip clip = read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
   const std::vector<int> keys = parse_keys("0-40,70,110", clip.frames());
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   const InbetweenResult silk = inbetween(clip, keys, options);
   options.method = InbetweenMethod::Interp;
   const InbetweenResult interp = inbetween(clip, keys, options);

@@ -4,6 +4,8 @@
 // 120 fps CMU take.
 #include <catch2/catch.hpp>
 
+#include <memory>
+
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
@@ -17,7 +19,9 @@ namespace {
 
 Clip bandai_clip() { return read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh")); }
 
-SilkModel tiny_model() { return read_model_file(test::source_path("models/fixtures/tiny.safetensors")); }
+std::shared_ptr<const SilkModel> tiny_model() {
+  return std::make_shared<const SilkModel>(read_model_file(test::source_path("models/fixtures/tiny.safetensors")));
+}
 
 bool frames_equal(const Poses& a, const Poses& b, int first, int end) {
   for (int f = first; f < end; ++f)
@@ -83,9 +87,9 @@ TEST_CASE("the plan says which gaps SILK can fill, why not, and what their conte
 }
 
 TEST_CASE("SILK skips the gaps the plan calls unusable when asked, and fills the others as alone") {
-  const SilkModel model = tiny_model();
+  const auto model = tiny_model();
   InbetweenOptions options;
-  options.model = &model;
+  options.model = model;
   options.ik = IkMode::Off;
   options.max_gap = 40;
   const Clip clip = bandai_clip();
@@ -111,19 +115,19 @@ TEST_CASE("SILK skips the gaps the plan calls unusable when asked, and fills the
   CHECK(frames_equal(r.clip.local, after.clip.local, 121, 150));
 
   // The steps (the ONNX Runtime path) skip the same gap.
-  InbetweenSteps steps(model, clip, keys, options.max_gap, IkMode::Off, nullptr, nullptr, true);
+  InbetweenSteps steps(*model, clip, keys, options.max_gap, IkMode::Off, nullptr, nullptr, true);
   CHECK(steps.result().gaps.size() == 2);
   CHECK(steps.result().skipped.size() == 1);
 }
 
 TEST_CASE("on a 120 fps take the plan's usable gaps are exactly those the pipeline accepts") {
-  const SilkModel model = read_model_file(test::source_path("models/fixtures/tiny.safetensors"));
+  const auto model = tiny_model();
   const Clip cmu = read_bvh_file(test::shared_data("cmu/131_01.bvh"));
   InbetweenOptions options;
-  options.model = &model;
+  options.model = model;
   options.ik = IkMode::Off;
   options.max_gap = 30;
-  const int longest = clip_limits(cmu.frame_time, model.context, options.max_gap).max_gap;
+  const int longest = clip_limits(cmu.frame_time, model->context, options.max_gap).max_gap;
   for (int length : {longest, longest + 1}) {
     const std::vector<int> keys{39, 40 + length};
     const InbetweenPlan plan = plan_inbetween(cmu.frames(), cmu.frame_time, keys, options);

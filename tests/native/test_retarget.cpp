@@ -26,8 +26,8 @@ using namespace silk;
 
 namespace {
 
-const SilkModel& shipped_model() {
-  static const SilkModel model = read_model_file(test::source_path("models/silk-small-bandai.safetensors"));
+const std::shared_ptr<const SilkModel>& shipped_model() {
+  static const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
   return model;
 }
 
@@ -46,7 +46,7 @@ test::RigSpec rig_kind(const std::string& kind) {
 // whatever map_skeleton finds (test_mapping.cpp checks that).
 std::shared_ptr<const Retarget> known_retarget(const test::SyntheticRig& rig, const BodyMapping& bandai_mapping) {
   const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, bandai_mapping), rig.spec.kind, rig.clip);
-  return retarget_for(shipped_model(), rig.clip, &mapping);
+  return retarget_for(*shipped_model(), rig.clip, &mapping);
 }
 
 double angle_degrees(const dquat& a, const dquat& b) { return turn_angle(a, b) * 180.0 / 3.14159265358979; }
@@ -191,7 +191,7 @@ TEST_CASE("to_model on a CMU-like rig puts every mapped joint within 0.5 cm") {
 }
 
 TEST_CASE("the model's skeleton is measured on the reference poses its file holds") {
-  const SilkModel& model = shipped_model();
+  const SilkModel& model = *shipped_model();
   REQUIRE(model.reference_poses.size() > 1);
   const ModelRig rig = model_rig(model);
   CHECK(rig.poses.frames == static_cast<int>(model.reference_poses.size()));
@@ -222,7 +222,7 @@ TEST_CASE("a rig's rotation orders and 6-channel joints survive SILK's in-betwee
   const Clip bandai = bandai_clips()[0];
   const BodyMapping original = map_skeleton(bandai);
   InbetweenOptions options;
-  options.model = &shipped_model();
+  options.model = shipped_model();
   for (const char* kind : {"mixed-orders", "yxz-six-channels", "bandai", "everything"}) {
     INFO("rig " << kind);
     const test::SyntheticRig rig = test::make_synthetic_rig(bandai, rig_kind(kind));
@@ -252,7 +252,7 @@ TEST_CASE("a rig's rotation orders and 6-channel joints survive SILK's in-betwee
 
     const Clip again = parse_bvh(written, std::string(kind) + "-inbetween.bvh");
     REQUIRE(again.skeleton.size() == rig.clip.skeleton.size());
-    const std::shared_ptr<const Retarget> retarget = retarget_for(shipped_model(), rig.clip, &mapping);
+    const std::shared_ptr<const Retarget> retarget = retarget_for(*shipped_model(), rig.clip, &mapping);
     for (int j = 0; j < again.skeleton.size(); ++j) {
       const Joint& joint = again.skeleton.joints[j];
       INFO(joint.name);

@@ -122,14 +122,14 @@ Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skelet
 /// evaluation scores it), "silk+limbs" and "silk+limbs+feet", each in-betweened as
 /// `silk inbetween --ik ...` does. `max_gap`: the protocol's longest L.
 /// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
-std::vector<std::pair<std::string, Method>> silk_methods(const SilkModel& model, const Skeleton& skeleton, int max_gap,
-                                                         int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
+std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const SilkModel> model, const Skeleton& skeleton,
+                                                         int max_gap, int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
                                                          double frame_time = 1.0 / 30.0);
 
 /// The Bandai Namco protocol on clips of any humanoid rig and frame rate, counted in 30 fps
 /// frames and scored on the clips' own frames (docs/benchmarks.md): zerov, interp and, with a
-/// model, every SILK row through the retargeting.
-BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, const SilkModel* model, int threads = 1,
+/// model (null: none), every SILK row through the retargeting.
+BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, std::shared_ptr<const SilkModel> model, int threads = 1,
                                 const Progress& progress = {});
 
 /// Methods × lengths for L2Q, L2P and NPSS, each cell with its ratio to "interp", then foot

@@ -51,7 +51,9 @@ std::vector<Gap> find_gaps(const std::vector<int>& keys);
 
 struct InbetweenOptions {
   InbetweenMethod method = InbetweenMethod::Silk;
-  const SilkModel* model = nullptr;  // required for Silk
+  // Required for Silk. Shared: an Inbetweener made from these options reads it on every run,
+  // and keeps it alive itself instead of its caller having to.
+  std::shared_ptr<const SilkModel> model;
   // The longest gap SILK fills. Its relative positional encoding is a function of the offset,
   // so it runs past the 30 frames it was trained on; the paper evaluates 45. Beyond this the
   // user is told to add a key.
@@ -110,6 +112,8 @@ class Inbetweener {
   /// Retarget measured once (the npm package keeps one per clip).
   InbetweenResult run(const Clip& clip, const std::vector<int>& keys, const BodyMapping* mapping,
                       std::shared_ptr<const Retarget> retarget);
+  /// The options it was made with: its model among them, for retargetings measured outside.
+  const InbetweenOptions& options() const { return options_; }
 
  private:
   struct Network;
