@@ -258,6 +258,17 @@ class ClipHandle {
     });
   }
 
+  /// turn_joint: joint `joint` of `frame` turned by `turn` (w, x, y, z), a rotation in the world.
+  val turn_joint(int frame, int joint, const val& turn) {
+    return guarded([&] {
+      edit([&] {
+        const std::vector<double> q = numbers<double>(turn, 4, "turn joint: the turn");
+        silk::turn_joint(clip_, frame, joint, silk::dquat(q[0], q[1], q[2], q[3]));
+      });
+      return val(true);
+    });
+  }
+
   /// move_frames about the clip's up axis: its mapping's, +Y for a clip without one.
   val move_frames(int first, int last, const val& pivot, double yaw, const val& shift) {
     return guarded([&] {
@@ -811,6 +822,7 @@ EMSCRIPTEN_BINDINGS(silk_core) {
       .function("globalPoses", &ClipHandle::global_poses)
       .function("setLocal", &ClipHandle::set_local)
       .function("setPose", &ClipHandle::set_pose)
+      .function("turnJoint", &ClipHandle::turn_joint)
       .function("moveFrames", &ClipHandle::move_frames)
       .function("reach", &ClipHandle::reach)
       .function("toBvh", &ClipHandle::to_bvh)

@@ -145,6 +145,24 @@ export class Clip {
   }
 
   /**
+   * Turns one joint of `frame` by `turn` (w, x, y, z), a rotation in the world such as a
+   * gizmo's: the joint's world rotation becomes turn · its old one, what hangs below it turns
+   * with it, every other joint keeps its pose. `joint`: an index into skeleton.names, or a
+   * name. The core refuses a turn more than 1e-3 off unit length (closer ones are normalised)
+   * and a joint without rotation channels turned. toBvh() reprints the frame.
+   */
+  turnJoint(frame, joint, turn) {
+    const name = this.handle.name();
+    checkFrame(frame, `${name}: turnJoint's frame`);
+    const j = typeof joint === 'string' ? this.skeleton.names.indexOf(joint) : joint;
+    if (typeof joint === 'string' && j < 0) throw new Error(`${name}: turn joint: the clip has no joint named '${joint}'`);
+    if (!Number.isInteger(j) || Math.abs(j) > 2 ** 31 - 1)
+      throw new TypeError(`${name}: turnJoint's joint is ${describe(joint)}: expected a joint's index or name`);
+    checkNumbers(turn, 4, `${name}: turnJoint's turn`);
+    check(this.#core, this.handle.turnJoint(frame, j, turn));
+  }
+
+  /**
    * Moves frames first..last (both included) as one rigid motion on the ground: turned by
    * `yaw` radians (counter-clockwise seen from above) about the vertical line through `pivot`,
    * then shifted by `shift`, whose vertical part is ignored. Vertical is the mapping's up
@@ -180,7 +198,7 @@ export class Clip {
 
   /**
    * BVH text. A clip parsed from text gives that text back with only the frames that changed
-   * (in-betweened, or set by setLocal, setPose, moveFrames or reach) reprinted; every other byte is the original's. With
+   * (in-betweened, or set by setLocal, setPose, turnJoint, moveFrames or reach) reprinted; every other byte is the original's. With
    * { fresh: true } every line is printed anew (same hierarchy and channels, 6 decimals).
    */
   toBvh({ fresh = false } = {}) { return utf8.decode(check(this.#core, this.handle.toBvh(!!fresh))); }

@@ -222,6 +222,11 @@ export class Clip {
    */
   setPose(frame: number, rotations: ArrayLike<number>, positions?: ArrayLike<number>): void;
   /**
+   * Turns one joint (index or name) of `frame` by `turn` (w, x, y, z), a rotation in the world:
+   * its world rotation becomes turn · its old one, what hangs below it follows, nothing else moves.
+   */
+  turnJoint(frame: number, joint: number | string, turn: ArrayLike<number>): void;
+  /**
    * Moves frames first..last (both included) rigidly on the ground: turned by yaw radians
    * about the vertical through pivot, then shifted (its vertical part ignored). Vertical: the
    * mapping's up axis, +Y without a mapping. Only the roots change.

@@ -1,4 +1,4 @@
-// Editing a clip (edit.hpp): poses, rigid moves, reaching, joining takes.
+// Editing a clip (edit.hpp): poses, turning a joint, rigid moves, reaching, joining takes.
 #include "silk/edit.hpp"
 
 #include <algorithm>
@@ -62,6 +62,31 @@ void set_pose(Clip& clip, int frame, const std::vector<dquat>& rotations, const 
     clip.local.rotation(frame, j) = rotations[j] / std::sqrt(glm::dot(rotations[j], rotations[j]));
     clip.local.position(frame, j) = positions[j];
   }
+}
+
+void turn_joint(Clip& clip, int frame, int joint, const dquat& turn) {
+  require_frames(clip, frame, frame, "turn joint");
+  const Skeleton& s = clip.skeleton;
+  require(joint >= 0 && joint < s.size(), "turn joint: the clip has no joint " + std::to_string(joint) + ": its " +
+                                              std::to_string(s.size()) + " joints are 0 to " + std::to_string(s.size() - 1));
+  const Joint& j = s.joints[joint];
+  const double length = std::sqrt(glm::dot(turn, turn));
+  require(std::isfinite(length) && std::abs(length - 1.0) <= kUnitTolerance,
+          "turn joint: the turn of '" + j.name + "' has length " + std::to_string(length) + ", more than " +
+              std::to_string(kUnitTolerance) + " from a unit quaternion");
+  const dquat d = turn / length;
+  if (!has(j, Channel::Kind::Rotation)) {
+    require(turn_angle(d, dquat(1, 0, 0, 0)) <= 1e-9, "turn joint: '" + j.name + "' has no rotation channels, so it cannot turn");
+    return;  // no turn: nothing for its BVH line to hold
+  }
+  // G = P · L becomes d · G, so L becomes P⁻¹ · d · P · L; P, the parent's global rotation,
+  // multiplied from the root down as forward kinematics does.
+  std::vector<int> chain;
+  for (int k = j.parent; k >= 0; k = s.joints[k].parent) chain.push_back(k);
+  dquat parent(1, 0, 0, 0);
+  for (auto k = chain.rbegin(); k != chain.rend(); ++k) parent = parent * clip.local.rotation(frame, *k);
+  dquat& local = clip.local.rotation(frame, joint);
+  local = glm::normalize(glm::inverse(parent) * d * parent * local);
 }
 
 void move_frames(Clip& clip, int first, int last, const dvec3& up_axis, const dvec3& pivot, double yaw, const dvec3& shift) {

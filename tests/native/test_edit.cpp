@@ -85,6 +85,68 @@ TEST_CASE("set_pose refuses a position a joint without position channels cannot 
   CHECK(clip.local.position(0, 0).x == p[0].x);
 }
 
+TEST_CASE("turn_joint turns a joint in the world: its global rotation R·G, what hangs below it with it, nothing else") {
+  const Clip before = walk();
+  const Skeleton& s = before.skeleton;
+  const int J = s.size(), elbow = s.find("LowerArm_L"), hand = s.find("Hand_L");
+  REQUIRE(elbow >= 0);
+  REQUIRE(s.joints[hand].parent == elbow);
+  const auto below = [&](int j, int top) {
+    for (int k = j; k >= 0; k = s.joints[k].parent)
+      if (k == top) return true;
+    return false;
+  };
+  const Poses g0 = forward_kinematics(s, before.local);
+  const dquat R = glm::angleAxis(0.8, glm::normalize(dvec3(0.3, 1.0, -0.4)));
+  // The elbow (whose parents are turned: a local turn would miss) and the root (no parent).
+  for (const int top : {elbow, 0}) {
+    Clip clip = before;
+    turn_joint(clip, 50, top, R);
+    const Poses g1 = forward_kinematics(s, clip.local);
+    for (int f = 0; f < clip.frames(); ++f)
+      for (int j = 0; j < J; ++j) {
+        INFO("joint " << s.joints[j].name << ", frame " << f << ", turned " << s.joints[top].name);
+        if (f != 50 || j != top) REQUIRE(clip.local.rotation(f, j) == before.local.rotation(f, j));
+        if (f != 50) continue;
+        if (below(j, top)) {
+          REQUIRE(degrees(g1.rotation(f, j), R * g0.rotation(f, j)) < 1e-7);
+          const dvec3 pivot = g0.position(f, top);
+          REQUIRE(glm::length(g1.position(f, j) - (pivot + R * (g0.position(f, j) - pivot))) < 1e-9 * (1.0 + glm::length(pivot)));
+        } else {
+          REQUIRE(g1.rotation(f, j) == g0.rotation(f, j));
+          REQUIRE(g1.position(f, j) == g0.position(f, j));
+        }
+      }
+    CHECK(degrees(g1.rotation(50, top), g0.rotation(50, top)) > 45.0);
+    CHECK(glm::length(clip.local.rotation(50, top)) == Approx(1.0).margin(1e-15));
+  }
+  // A turn near unit length is normalised: the same turn.
+  Clip near = before, exact = before;
+  turn_joint(near, 50, hand, R * 1.0009);
+  turn_joint(exact, 50, hand, R);
+  CHECK(degrees(near.local.rotation(50, hand), exact.local.rotation(50, hand)) < 1e-9);
+}
+
+TEST_CASE("turn_joint refuses a frame, a joint or a turn it cannot take, and a joint without rotation channels, leaving the clip") {
+  Clip clip = walk();
+  const Clip before = clip;
+  const dquat R = glm::angleAxis(0.5, dvec3(1, 0, 0));
+  CHECK(refusal([&] { turn_joint(clip, clip.frames(), 3, R); }) == "turn joint: frames 273 to 273 are not within the clip's 273 frames");
+  CHECK(refusal([&] { turn_joint(clip, -1, 3, R); }) == "turn joint: frames -1 to -1 are not within the clip's 273 frames");
+  CHECK(refusal([&] { turn_joint(clip, 5, 22, R); }) == "turn joint: the clip has no joint 22: its 22 joints are 0 to 21");
+  CHECK(refusal([&] { turn_joint(clip, 5, -1, R); }) == "turn joint: the clip has no joint -1: its 22 joints are 0 to 21");
+  CHECK_THAT(refusal([&] { turn_joint(clip, 5, 3, R * 1.01); }),
+             Catch::Contains("turn joint: the turn of '" + clip.skeleton.joints[3].name + "' has length 1.01"));
+  CHECK_THAT(refusal([&] { turn_joint(clip, 5, 3, dquat(std::nan(""), 0, 0, 0)); }), Catch::Contains("has length nan"));
+  CHECK(clip.local.rotations == before.local.rotations);
+  Clip fixed = clip;
+  const int knee = fixed.skeleton.find("LowerLeg_L");
+  fixed.skeleton.joints[knee].channels.clear();
+  CHECK(refusal([&] { turn_joint(fixed, 5, knee, R); }) == "turn joint: 'LowerLeg_L' has no rotation channels, so it cannot turn");
+  turn_joint(fixed, 5, knee, dquat(1, 0, 0, 0));  // no turn: nothing to hold
+  CHECK(fixed.local.rotations == before.local.rotations);
+}
+
 TEST_CASE("move_frames moves a frame range as one rigid motion on the ground") {
   Clip clip = walk();
   const Poses before = forward_kinematics(clip.skeleton, clip.local);

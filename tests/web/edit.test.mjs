@@ -1,7 +1,8 @@
 // The edit API of the npm package on real takes (Bandai Namco samples and LaFAN1 excerpts):
-// clip.setPose, clip.moveFrames and clip.reach change the clip in place as the core's
-// set_pose, move_frames and reach do (a set pose reads back, a move is a rigid motion of
-// every joint, a hand or foot reaches its target), toBvh() reprints exactly the frames they
+// clip.setPose, clip.turnJoint, clip.moveFrames and clip.reach change the clip in place as the
+// core's set_pose, turn_joint, move_frames and reach do (a set pose reads back, a turned joint
+// and what hangs below it turn in the world, a move is a rigid motion of every joint, a hand or
+// foot reaches its target), toBvh() reprints exactly the frames they
 // changed; silk.joinClips lays two takes (of one rig or of two) end to end, aligned, with a
 // transition that SILK fills on both backends and that differs from interpolation. Wrong
 // arguments are refused with messages naming what was passed.
@@ -56,6 +57,15 @@ function turn(v, up, angle) {
   const cross = [up[1] * v[2] - up[2] * v[1], up[2] * v[0] - up[0] * v[2], up[0] * v[1] - up[1] * v[0]];
   return [0, 1, 2].map((k) => v[k] * c + cross[k] * s + up[k] * d * (1 - c));
 }
+
+/** The product a · b of quaternions (w, x, y, z). */
+function mul([aw, ax, ay, az], [bw, bx, by, bz]) {
+  return [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+    aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw];
+}
+
+/** The angle in radians between two rotations (w, x, y, z), q and −q being one. */
+const rotationAngle = (a, b) => 2 * Math.asin(Math.min(1, Math.hypot(...mul([a[0], -a[1], -a[2], -a[3]], b).slice(1))));
 
 const point = (positions, frame, joints, j) => Array.from(positions.subarray(3 * (frame * joints + j), 3 * (frame * joints + j) + 3));
 const distance = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
@@ -147,6 +157,70 @@ test('setPose refuses what it cannot hold, naming the joint and what was passed,
     { message: "slide.bvh: set pose: 'B' has no rotation channels, so it cannot turn" });
   slide.setPose(1, [1, 0, 0, 0, 1, 0, 0, 0], [0, 0, 0, 12, 0, 0]);
   assert.equal(motionLines(slide.toBvh())[1], '0.000000 0.000000 0.000000 0.000000 0.000000 0.000000 12.000000 0.000000 0.000000');
+  slide.dispose();
+});
+
+test('turnJoint: the joint and what hangs below it turn by the world rotation about it, nothing else; only its frame is reprinted', () => {
+  for (const [file, name] of takes()) {
+    const source = text(file), clip = wasm.parseBvh(source, name);
+    const { names, parents } = clip.skeleton, J = names.length, f = 30;
+    const elbow = names.indexOf(clip.mapping.joints['left forearm']), hand = names.indexOf(clip.mapping.joints['left hand']);
+    const below = (j) => { for (let k = j; k >= 0; k = parents[k]) if (k === elbow) return true; return false; };
+    const before = clip.globalPoses(), local = clip.localRotations();
+    const axis = [0.3, 1, -0.4].map((x, _, v) => x / Math.hypot(...v));
+    const R = [Math.cos(0.4), ...axis.map((x) => x * Math.sin(0.4))];  // 46° in the world
+    clip.turnJoint(f, elbow, R);
+    const after = clip.globalPoses();
+    const q = (r, j) => Array.from(r.subarray(4 * (f * J + j), 4 * (f * J + j) + 4));
+    const pivot = point(before.positions, f, J, elbow);
+    for (let j = 0; j < J; ++j) {
+      const was = point(before.positions, f, J, j), is = point(after.positions, f, J, j);
+      if (below(j)) {
+        // The world turn, not a local one: the elbow's parents are turned in this frame.
+        assert.ok(rotationAngle(q(after.rotations, j), mul(R, q(before.rotations, j))) < 1e-7, `${name}: ${names[j]} turned by R`);
+        const want = rotate(R, 0, was.map((x, k) => x - pivot[k])).map((x, k) => x + pivot[k]);
+        assert.ok(distance(is, want) < 1e-6, `${name}: ${names[j]} turned about the elbow`);
+      } else {
+        assert.deepEqual(q(after.rotations, j), q(before.rotations, j), `${name}: ${names[j]} keeps its world rotation`);
+        assert.deepEqual(is, was, `${name}: ${names[j]} stays`);
+      }
+    }
+    assert.ok(distance(point(after.positions, f, J, hand), point(before.positions, f, J, hand)) > 1, `${name}: the hand moved`);
+    const turned = clip.localRotations();
+    for (let i = 0; i < turned.length; ++i)
+      if (Math.floor(i / 4) !== f * J + elbow) assert.equal(turned[i], local[i], `${name}: only the elbow's local rotation changes`);
+    assert.deepEqual(changedLines(source, clip.toBvh()), [f], `${name}: only the turned frame is reprinted`);
+    // By name, the same turn.
+    const byName = wasm.parseBvh(source, name);
+    byName.turnJoint(f, names[elbow], R);
+    assert.deepEqual(byName.localRotations(), turned);
+    byName.dispose();
+    clip.dispose();
+  }
+});
+
+test('turnJoint refuses a frame, a joint or a turn it cannot take, naming them, and leaves the clip as it was', () => {
+  const source = text(walkFile), clip = wasm.parseBvh(source, 'walk.bvh');
+  const R = [Math.cos(0.2), Math.sin(0.2), 0, 0];
+  assert.throws(() => clip.turnJoint(273, 3, R), { message: "walk.bvh: turn joint: frames 273 to 273 are not within the clip's 273 frames" });
+  assert.throws(() => clip.turnJoint(1.5, 3, R), { name: 'TypeError', message: "walk.bvh: turnJoint's frame is the number 1.5: expected a frame number" });
+  assert.throws(() => clip.turnJoint(5, 22, R), { message: 'walk.bvh: turn joint: the clip has no joint 22: its 22 joints are 0 to 21' });
+  assert.throws(() => clip.turnJoint(5, -1, R), { message: 'walk.bvh: turn joint: the clip has no joint -1: its 22 joints are 0 to 21' });
+  assert.throws(() => clip.turnJoint(5, 'Elbow', R), { message: "walk.bvh: turn joint: the clip has no joint named 'Elbow'" });
+  assert.throws(() => clip.turnJoint(5, null, R), { name: 'TypeError', message: "walk.bvh: turnJoint's joint is null: expected a joint's index or name" });
+  assert.throws(() => clip.turnJoint(5, 3, [1, 0, 0]), { message: "walk.bvh: turnJoint's turn: expected 4 numbers, found 3" });
+  assert.throws(() => clip.turnJoint(5, 3, [1.1, 0, 0, 0]),
+    { message: "walk.bvh: turn joint: the turn of 'Chest' has length 1.100000, more than 0.001000 from a unit quaternion" });
+  assert.throws(() => clip.turnJoint(5, 3, [NaN, 0, 0, 0]), { message: /walk\.bvh: turn joint: the turn of 'Chest' has length -?nan/ });
+  assert.equal(clip.toBvh(), source, 'every refusal left the clip as it was');
+  clip.dispose();
+
+  const slide = wasm.parseBvh(['HIERARCHY', 'ROOT A', '{', '  OFFSET 0 0 0', '  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation',
+    '  JOINT B', '  {', '    OFFSET 10 0 0', '    CHANNELS 3 Xposition Yposition Zposition', '    End Site', '    {', '      OFFSET 0 5 0', '    }', '  }', '}',
+    'MOTION', 'Frames: 2', 'Frame Time: 0.0333333', '1 2 3 0 0 0 10 0 0', '1 2 3 0 0 0 10 0 0', ''].join('\n'), 'slide.bvh');
+  assert.throws(() => slide.turnJoint(1, 'B', R), { message: "slide.bvh: turn joint: 'B' has no rotation channels, so it cannot turn" });
+  slide.turnJoint(1, 'A', R);  // the root has them
+  assert.ok(rotationAngle(Array.from(slide.localRotations().subarray(8, 12)), R) < 1e-12);  // frame 1, joint 0
   slide.dispose();
 });
 

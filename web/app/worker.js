@@ -195,35 +195,8 @@ function forgetAll() {
 function applyChange(c, change) {
   if (change.kind === 'move') return c.moveFrames(change.first, change.last, { pivot: change.pivot, yaw: change.yaw, shift: change.shift });
   if (change.kind === 'reach') return c.reach(change.frame, change.end, change.target);
-  if (change.kind === 'turn') return c.setPose(change.frame, turnedRotations(c, change.frame, change.joint, change.turn));
+  if (change.kind === 'turn') return c.turnJoint(change.frame, change.joint, change.turn);
   throw new Error(`unknown edit '${change.kind}'`);
-}
-
-/**
- * The local rotations of `frame` with joint j turned by world rotation d: its world rotation
- * P·L becomes d·P·L (P its parent's), so its local one becomes P⁻¹·d·P·L. setPose takes local
- * rotations; the gizmo turns in the world.
- */
-function turnedRotations(c, frame, j, d) {
-  const J = c.skeleton.names.length, parent = c.skeleton.parents[j];
-  if (!Number.isInteger(j) || j < 0 || j >= J) throw new Error(`${c.name} has no joint ${j}`);
-  if (!Number.isInteger(frame) || frame < 0 || frame >= c.frames) throw new Error(`${c.name} has no frame ${frame}`);
-  const local = c.localRotations().subarray(frame * J * 4, (frame + 1) * J * 4);
-  const p = parent < 0 ? [1, 0, 0, 0] : Array.from(c.globalPoses().rotations.subarray((frame * J + parent) * 4, (frame * J + parent) * 4 + 4));
-  const turned = mul(mul(mul(conjugate(p), d), p), Array.from(local.subarray(j * 4, j * 4 + 4)));
-  const rotations = Float64Array.from(local);
-  rotations.set(turned, j * 4);
-  return rotations;
-}
-
-/** Quaternions (w, x, y, z). */
-function mul([aw, ax, ay, az], [bw, bx, by, bz]) {
-  return [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-    aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw];
-}
-
-function conjugate([w, x, y, z]) {
-  return [w, -x, -y, -z];
 }
 
 /** The text of a file, a URL or a string, refused (with a message) before decoding if it is too big or binary. */

@@ -1,5 +1,6 @@
-// Editing a clip the way an animator does between in-betweens: a frame's pose, a rigid move of
-// frames on the ground, a hand or a foot put somewhere else, two takes joined by a transition.
+// Editing a clip the way an animator does between in-betweens: a frame's pose, one joint turned,
+// a rigid move of frames on the ground, a hand or a foot put somewhere else, two takes joined by
+// a transition.
 // Each changes local poses only; SILK then fills the gaps around what was edited.
 #pragma once
 #include <memory>
@@ -19,6 +20,12 @@ constexpr double kUnitTolerance = 1e-3;
 /// kUnitTolerance from unit length, or a position or a turn that a joint without position or
 /// rotation channels cannot hold.
 void set_pose(Clip& clip, int frame, const std::vector<dquat>& rotations, const std::vector<dvec3>& positions);
+
+/// Turns `joint` of `frame` by `turn`, a rotation in the world (a gizmo's): its global rotation
+/// becomes turn · its old one, what hangs below it follows, every other joint stays. Throws
+/// silk::Error for a frame or joint outside the clip, a turn not within kUnitTolerance of unit
+/// length (closer: normalised), or a turn of a joint without rotation channels.
+void turn_joint(Clip& clip, int frame, int joint, const dquat& turn);
 
 /// Moves frames [first, last] as one rigid motion on the ground: turned by `yaw` radians about
 /// the vertical line through `pivot` (`up`: the clip's up axis), then shifted by `shift` (its

@@ -85,6 +85,10 @@ export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uin
   const J = names.length;
   filled.setPose(3, local.subarray(0, 4 * J), filled.localPositions().subarray(0, 3 * J));
   filled.setPose(3, Array.from(local.subarray(0, 4 * J)));
+  filled.turnJoint(3, 2, [Math.cos(0.1), 0, Math.sin(0.1), 0]);
+  filled.turnJoint(3, names[2], new Float64Array([1, 0, 0, 0]));
+  // @ts-expect-error: a joint is its index or its name
+  filled.turnJoint(3, [2], [1, 0, 0, 0]);
   const move: MoveOptions = { pivot: [0, 0, 0], yaw: 0.5, shift: new Float64Array(3) };
   filled.moveFrames(10, filled.frames - 1, move);
   filled.moveFrames(0, 0);
