@@ -343,13 +343,15 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
 
 // Where the network's 6D output collapses toward zero (on motion unlike its training),
 // Gram-Schmidt decodes noise and the joint flips: a LaFAN1 sprint's hand steps 53 and 65
-// degrees in consecutive frames (docs/features.md, "Rotations near degenerate"). A step of
-// more than kTurnRate into or out of a frame whose two columns span less than kDegenerate
-// (|c1 × c2|, 1 for a rotation) is taken for such a flip: the run of frames around it is
-// replaced by the slerp between the nearest frames the limit can join, the keys included.
-// A confident output keeps its rotation however fast it turns, as a capture's own does.
+// degrees in consecutive frames, a forearm sweeps 40 degrees a frame for seven frames
+// (docs/features.md, "Rotations near degenerate"). |c1 × c2|, 1 for a rotation, is how sure
+// a row is. A run of frames below kLost is bridged by the slerp between the sure frames (or
+// keys) around it. A step of more than kTurnRate into or out of a frame below kDegenerate is
+// bridged the same way. Each bridge widens until it turns within kTurnRate a frame. A
+// confident output keeps its rotation however fast it turns, as a capture's own does.
 constexpr double kTurnRate = 45.0 * 3.14159265358979323846 / 180.0;
 constexpr double kDegenerate = 0.5;
+constexpr double kLost = 0.3;
 
 void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                      const WindowShape& shape) {
@@ -358,21 +360,21 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
   const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
   const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
   std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
-  std::vector<bool> unsure(static_cast<std::size_t>(M + 2), false);
+  std::vector<bool> unsure(static_cast<std::size_t>(M + 2), false), lost(static_cast<std::size_t>(M + 2), false);
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
     q[0] = mat_to_quat(mat_from_6d(start + 6 * j));
     for (int i = 0; i < M; ++i) {
       const double* r = six + at(i, O);
       q[i + 1] = mat_to_quat(mat_from_6d(r));
-      unsure[i + 1] = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))) < kDegenerate;
+      const double span = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));
+      unsure[i + 1] = span < kDegenerate;
+      lost[i + 1] = span < kLost;
     }
     q[M + 1] = mat_to_quat(mat_from_6d(end + 6 * j));
-    for (int i = 1; i <= M + 1; ++i) {
-      if (!(unsure[i - 1] || unsure[i]) || turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
-      // Widen [a, b] around the fast step, a frame at a time on the side that joins slower,
-      // until the slerp from a to b turns within the limit per frame.
-      int a = i - 1, b = i;
+    // Widen [a, b] a frame at a time on the side that joins slower, until the slerp from a to
+    // b turns within the limit per frame, and put that slerp in between.
+    const auto bridge = [&](int a, int b) {
       while (turn_angle(q[a], q[b]) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
         const bool left = a > 0 && (b == M + 1 || turn_angle(q[a - 1], q[b]) <= turn_angle(q[a], q[b + 1]));
         left ? --a : ++b;
@@ -382,7 +384,17 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
         const auto m = mat_to_6d(quat_to_mat(q[k]));
         std::copy(m.begin(), m.end(), six + at(k - 1, O));
       }
-      i = b;
+      return b;
+    };
+    for (int i = 1; i <= M; ++i) {  // runs of lost frames: bridged from the sure frames around them
+      if (!lost[i]) continue;
+      int last = i;
+      while (last + 1 <= M && lost[last + 1]) ++last;
+      i = bridge(i - 1, last + 1);
+    }
+    for (int i = 1; i <= M + 1; ++i) {
+      if (!(unsure[i - 1] || unsure[i]) || turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
+      i = bridge(i - 1, i);
     }
   }
 }
