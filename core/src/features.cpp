@@ -289,18 +289,26 @@ double turn_about(const dvec3& axis, const dvec3& from, const dvec3& to) {
   return std::atan2(glm::dot(glm::cross(f, t), axis), glm::dot(f, t));
 }
 
+// Joint j's 6D rows from the start key through the gap to the target (M + 2 of them): the
+// key rows come from the window's statics, the gap's from the decoded rows.
+std::vector<const double*> key_to_key(const std::vector<double>& rows, const std::vector<double>& statics,
+                                      const FeatureLayout& layout, const WindowShape& shape, int j) {
+  const int O = layout.output_size(), M = shape.missing, six = kRoot + 3 * layout.joints + 6 * j;
+  std::vector<const double*> path{statics.data() + at(shape.context - 1, O) + six};
+  for (int i = 0; i < M; ++i) path.push_back(rows.data() + at(i, O) + six);
+  path.push_back(statics.data() + at(shape.target(), O) + six);
+  return path;
+}
+
 void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                       const WindowShape& shape) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
-  const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
-  const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
   std::vector<dmat3> R(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
   for (int j = 0; j < J; ++j) {
-    R[0] = mat_from_6d(start + 6 * j);
-    for (int i = 0; i < M; ++i) R[i + 1] = mat_from_6d(rows.data() + at(i, O) + kRoot + 3 * J + 6 * j);
-    R[M + 1] = mat_from_6d(end + 6 * j);
+    const std::vector<const double*> sixes = key_to_key(rows, statics, layout, shape, j);
+    for (int i = 0; i < M + 2; ++i) R[i] = mat_from_6d(sixes[static_cast<std::size_t>(i)]);
     bool usable = true;
     double sum = 0.0;
     for (int i = 1; i <= M + 1 && usable; ++i) {
@@ -357,21 +365,18 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
                      const WindowShape& shape) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
-  const double* start = statics.data() + at(shape.context - 1, O) + kRoot + 3 * J;
-  const double* end = statics.data() + at(shape.target(), O) + kRoot + 3 * J;
   std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
   std::vector<bool> unsure(static_cast<std::size_t>(M + 2), false), lost(static_cast<std::size_t>(M + 2), false);
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
-    q[0] = mat_to_quat(mat_from_6d(start + 6 * j));
-    for (int i = 0; i < M; ++i) {
-      const double* r = six + at(i, O);
-      q[i + 1] = mat_to_quat(mat_from_6d(r));
+    const std::vector<const double*> path = key_to_key(rows, statics, layout, shape, j);
+    for (int i = 0; i < M + 2; ++i) {
+      const double* r = path[static_cast<std::size_t>(i)];
+      q[i] = mat_to_quat(mat_from_6d(r));
       const double span = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));
-      unsure[i + 1] = span < kDegenerate;
-      lost[i + 1] = span < kLost;
+      unsure[i] = span < kDegenerate;  // the keys span 1
+      lost[i] = span < kLost;
     }
-    q[M + 1] = mat_to_quat(mat_from_6d(end + 6 * j));
     // Widen [a, b] a frame at a time on the side that joins slower, until the slerp from a to
     // b turns within the limit per frame, and put that slerp in between.
     const auto bridge = [&](int a, int b) {
