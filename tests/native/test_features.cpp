@@ -468,6 +468,56 @@ TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twist
   for (int i = 0; i < 8; ++i) CHECK(kept[i] == Approx(slow[i]).margin(1e-4));
 }
 
+TEST_CASE("decoding bridges rotations whose 6D collapsed; confident fast turns are kept") {
+  // One joint, keys at rest, a gap of 8. The decoded rotation turns about +Z (a swing of the
+  // bone, the first column) by the angles given, each row's two columns scaled by `span`.
+  const FeatureLayout layout{1};
+  const WindowShape shape{2, 8};
+  const int O = layout.output_size();
+  FeatureStats stats;
+  stats.output_mean.assign(O, 0.0);
+  stats.output_std.assign(O, 1.0);
+  stats.input_mean.assign(static_cast<std::size_t>(layout.input_size()), 0.0);
+  stats.input_std.assign(static_cast<std::size_t>(layout.input_size()), 1.0);
+  std::vector<double> statics(static_cast<std::size_t>(shape.tokens() * O), 0.0);
+  for (int t = 0; t < shape.tokens(); ++t) {
+    double* six = statics.data() + t * O + 7;
+    six[0] = 1, six[3] = 1;
+    statics[t * O + 2] = 1;
+  }
+  const auto decoded = [&](const std::vector<double>& degrees, const std::vector<double>& span) {
+    std::vector<float> residual(static_cast<std::size_t>(shape.missing * O), 0.0f);
+    for (int i = 0; i < shape.missing; ++i) {
+      const double a = degrees[i] * 3.14159265358979 / 180.0, s = span[i];
+      float* six = residual.data() + i * O + 7;  // (m00, m01, m10, m11, m20, m21) less the blend's (1, 0, 0, 1, 0, 0)
+      six[0] = static_cast<float>(s * std::cos(a) - 1.0), six[1] = static_cast<float>(-s * std::sin(a));
+      six[2] = static_cast<float>(s * std::sin(a)), six[3] = static_cast<float>(s * std::cos(a) - 1.0);
+    }
+    const std::vector<double> rows = decode_gap(residual.data(), statics, layout, shape, stats, OutputMode::InterpolationResidual);
+    std::vector<double> out;  // the decoded turn about +Z, degrees
+    for (int i = 0; i < shape.missing; ++i) out.push_back(std::atan2(rows[i * O + 7 + 2], rows[i * O + 7]) * 180.0 / 3.14159265358979);
+    return out;
+  };
+  const auto largest_step = [](const std::vector<double>& a) {
+    double step = std::abs(a.front());
+    for (std::size_t i = 1; i < a.size(); ++i) step = std::max(step, std::abs(a[i] - a[i - 1]));
+    return std::max(step, std::abs(a.back()));
+  };
+  // A collapse in the middle (span 0.1): the network's noise there flips the bone by 120 and
+  // -100 degrees. It is bridged from the sure frames around it, which keep their own turn.
+  const std::vector<double> sure = {5, 10, 15, 0, 0, 0, 15, 10}, spans = {1, 1, 1, 0.1, 0.1, 0.1, 1, 1};
+  const std::vector<double> flip = decoded({5, 10, 15, 120, -100, 150, 15, 10}, spans);
+  CHECK(largest_step(flip) <= 45.0 + 1e-6);
+  for (int i : {0, 1, 2, 6, 7}) CHECK(flip[i] == Approx(sure[i]).margin(1e-6));
+  for (int i : {3, 4, 5}) CHECK(flip[i] == Approx(15.0).margin(1e-6));  // between 15 and 15
+  // A confident turn of 60 degrees a frame is a rotation the network is sure of: kept.
+  const std::vector<double> fast = {60, 120, 180 - 1e-3, 120, 60, 30, 20, 10};
+  const std::vector<double> kept = decoded(fast, std::vector<double>(8, 1.0));
+  for (int i = 0; i < 8; ++i) CHECK(kept[i] == Approx(fast[i]).margin(1e-4));
+  // The same turn half sure (span 0.45, a degenerate row): its 60-degree steps are bridged.
+  CHECK(largest_step(decoded(fast, std::vector<double>(8, 0.45))) <= 45.0 + 1e-6);
+}
+
 TEST_CASE("velocity mode names and argument errors") {
   CHECK(to_string(VelocityMode::Paper) == "paper");
   CHECK(to_string(VelocityMode::Causal) == "causal");
