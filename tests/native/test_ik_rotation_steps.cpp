@@ -28,11 +28,12 @@ double joint_step(const Poses& local, int j, int first, int last) {
   return rotation_step(one, first, last);
 }
 
-// Keys: 10 context frames from `start`, then a key after each gap.
-std::vector<int> pattern_keys(int start, const std::vector<int>& gaps) {
+// Keys: 10 context frames from `start`, then a key after each gap; frames at 30 fps, times
+// `scale` clip frames for a clip at another rate.
+std::vector<int> pattern_keys(int start, const std::vector<int>& gaps, int scale = 1) {
   std::vector<int> keys;
-  for (int k = start; k < start + 10; ++k) keys.push_back(k);
-  for (int g : gaps) keys.push_back(keys.back() + g + 1);
+  for (int k = start; k < start + 10 * scale; ++k) keys.push_back(k);
+  for (int g : gaps) keys.push_back(keys.back() + g * scale + 1);
   return keys;
 }
 
@@ -45,13 +46,19 @@ TEST_CASE("in-betweens of real clips turn no joint in one frame much more than t
   int cases = 0;
   double worst_excess = -1e9;  // the largest step minus its bound, over everything
   std::string worst;
-  for (const std::string& path : test::list_files(test::source_path("samples/bandai"), ".bvh")) {
+  // Bandai Namco's own takes, and CMU's at 120 fps through the retargeting (LaFAN1's sprint
+  // still flips forearms and toes beyond this bound: docs/features.md, "Rotations near
+  // degenerate").
+  std::vector<std::string> paths = test::list_files(test::source_path("samples/bandai"), ".bvh");
+  for (const char* cmu : {"cmu/131_01.bvh", "cmu/131_02.bvh", "cmu/131_03.bvh"}) paths.push_back(test::shared_data(cmu));
+  for (const std::string& path : paths) {
     const Clip clip = read_bvh_file(path);
     const std::string name = std::filesystem::path(path).filename().string();
     const int J = clip.skeleton.size();
+    const int scale = static_cast<int>(std::lround(1.0 / (30.0 * clip.frame_time)));
     for (const auto& gaps : patterns)
-      for (int start : {0, 120}) {  // the long walks in a second phase of the cycle as well
-        const std::vector<int> keys = pattern_keys(start, gaps);
+      for (int start : {0, 120 * scale}) {  // the long walks in a second phase of the cycle as well
+        const std::vector<int> keys = pattern_keys(start, gaps, scale);
         if (keys.back() >= clip.frames()) continue;
         for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
           InbetweenOptions options;
@@ -80,6 +87,6 @@ TEST_CASE("in-betweens of real clips turn no joint in one frame much more than t
       }
   }
   INFO("closest to its bound: " << worst);
-  CHECK(cases >= 6 * 3 * 3);
+  CHECK(cases >= 9 * 3 * 3);
   WARN("closest to its bound (" << cases << " in-betweens): " << worst);
 }
