@@ -24,6 +24,7 @@
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/mapping.hpp"
+#include "silk/mirror.hpp"
 #include "silk/model_file.hpp"
 #include "silk/profile.hpp"
 #include "silk/retarget.hpp"
@@ -663,6 +664,35 @@ inline std::string check_mapping(std::string_view data, const std::shared_ptr<co
     return out;
   };
   if (joints(back) != joints(m) || back.up != m.up) return "the mapping read back from its JSON has other joints or another up axis";
+
+  // Mirroring: a rig or a clear refusal; a mirrored clip of unit rotations, mirrored back to
+  // the clip's own global pose.
+  MirrorRig mirror;
+  bool mirrored = false;
+  if (!returns_or_refuses("mirror_rig", "", problem, [&] {
+        mirror = mirror_rig({clip}, m);
+        mirrored = true;
+      }) && !problem.empty())
+    return problem;  // a clean refusal goes on to the retargeting
+  if (mirrored) {
+    Clip once, twice;
+    if (!returns_or_refuses("mirror_clip", "", problem, [&] {
+          once = mirror_clip(clip, mirror);
+          twice = mirror_clip(once, mirror);
+        }))
+      return problem;
+    const Poses g = forward_kinematics(s, clip.local), g2 = forward_kinematics(s, twice.local);
+    for (int f = 0; f < frames; ++f)
+      for (int j = 0; j < J; ++j) {
+        const dquat& q = once.local.rotation(f, j);
+        if (!finite(q) || std::abs(glm::length(q) - 1.0) > 1e-6 || !finite(once.local.position(f, j)))
+          return "mirror_clip gave a non-finite or non-unit pose at frame " + std::to_string(f) + ", joint " + std::to_string(j);
+        const double scale = 1.0 + glm::length(g.position(f, j));
+        if (glm::length(g2.position(f, j) - g.position(f, j)) > 1e-6 * scale ||
+            std::abs(std::abs(glm::dot(g2.rotation(f, j), g.rotation(f, j))) - 1.0) > 1e-6)
+          return "mirroring twice did not give the clip back at frame " + std::to_string(f) + ", joint " + std::to_string(j);
+      }
+  }
 
   std::unique_ptr<Retarget> retarget;
   if (!returns_or_refuses("Retarget", "", problem, [&] { retarget = std::make_unique<Retarget>(clip, m, model); }))

@@ -144,7 +144,28 @@ std::vector<int> pair_joints(const Skeleton& skeleton, const BodyMapping& mappin
       throw Error("cannot mirror: " + name(j) + " has no joint of the other side under " + name(p));
     pair(j, other[rank]);
   }
+  // A mirror is an involution of the hierarchy: partners of partners, hung from partners.
+  for (int j = 0; j < J; ++j) {
+    const int s = partner[static_cast<std::size_t>(j)];
+    const int p = skeleton.joints[static_cast<std::size_t>(j)].parent, q = skeleton.joints[static_cast<std::size_t>(s)].parent;
+    if (partner[static_cast<std::size_t>(s)] != j)
+      throw Error("cannot mirror: " + name(j) + " is paired with " + name(s) + ", which is paired with another joint");
+    if ((p < 0) != (q < 0) || (p >= 0 && partner[static_cast<std::size_t>(p)] != q))
+      throw Error("cannot mirror: " + name(j) + " and its partner " + name(s) + " hang from joints that are not partners");
+  }
   return partner;
+}
+
+// A midline joint's Q_j mirrors it onto itself, so it must be its own inverse: a reflection
+// through a plane (−Q a half turn about the plane's normal n, Q = I − 2nnᵀ), or −I.
+dmat3 involution(const dmat3& q) {
+  const dmat3 r = -q;
+  if (r[0][0] + r[1][1] + r[2][2] > 1.0) return dmat3(-1.0);
+  const dmat3 nn = 0.5 * (r + dmat3(1.0));  // n nᵀ for a half turn
+  dvec3 n = nn[0];
+  for (int c = 1; c < 3; ++c)
+    if (glm::length(nn[c]) > glm::length(n)) n = nn[c];
+  return reflection(glm::normalize(n));
 }
 
 }  // namespace
@@ -175,7 +196,7 @@ MirrorRig mirror_rig(const std::vector<Clip>& clips, const BodyMapping& mapping)
     const Poses global = sampled_global(clip, 240);
     for (int f = 0; f < global.frames; ++f) {
       const dvec3 width = global.position(f, mapping.left.thigh) - global.position(f, mapping.right.thigh);
-      require(glm::length(width) > 0, "cannot mirror: the thighs start at one point");
+      require(glm::length(width) > 1e-9, "cannot mirror: the thighs start at one point");
       const dmat3 plane = reflection(glm::normalize(width));
       for (int j = 0; j < J; ++j)
         if (skeleton.joints[static_cast<std::size_t>(j)].parent < 0) {
@@ -189,10 +210,21 @@ MirrorRig mirror_rig(const std::vector<Clip>& clips, const BodyMapping& mapping)
   rig.axes.resize(static_cast<std::size_t>(J));
   for (int j = 0; j < J; ++j) {  // parents first
     const int p = skeleton.joints[static_cast<std::size_t>(j)].parent, s = rig.partner[static_cast<std::size_t>(j)];
-    const auto mean = [&](int k) { return quat_to_mat(glm::normalize(local[static_cast<std::size_t>(k)])); };
-    const dmat3 motion = p < 0 ? -quat_to_mat(glm::normalize(root[static_cast<std::size_t>(j)]))
-                               : glm::transpose(mean(j)) * rig.axes[static_cast<std::size_t>(p)] * mean(s);
-    rig.axes[static_cast<std::size_t>(j)] = fit_bones(skeleton, rig.partner, j, motion);
+    if (s < j) {  // mirroring twice is the identity: Q_{s(j)} = Q_jᵀ
+      rig.axes[static_cast<std::size_t>(j)] = glm::transpose(rig.axes[static_cast<std::size_t>(s)]);
+      continue;
+    }
+    // Rotations that cancel out (a joint turned half round and back) have no mean.
+    const auto mean = [&](const dquat& sum, int k) {
+      if (!(glm::length(sum) > 1e-9))
+        throw Error("cannot mirror: the rotations of '" + skeleton.joints[static_cast<std::size_t>(k)].name + "' have no mean");
+      return quat_to_mat(glm::normalize(sum));
+    };
+    const dmat3 motion = p < 0 ? -mean(root[static_cast<std::size_t>(j)], j)
+                               : glm::transpose(mean(local[static_cast<std::size_t>(j)], j)) * rig.axes[static_cast<std::size_t>(p)] *
+                                     mean(local[static_cast<std::size_t>(s)], s);
+    const dmat3 q = fit_bones(skeleton, rig.partner, j, motion);
+    rig.axes[static_cast<std::size_t>(j)] = s == j ? involution(q) : q;
   }
   return rig;
 }
