@@ -321,8 +321,8 @@ def train(args):
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
                                                        "dataset1_repeat": args.dataset1_repeat,
                                                        "output": args.output, "long_gaps": args.long_gaps,
-                                                       "unit_6d": args.unit_6d, "mirror": args.mirror,
-                                                       "hold_out_styles": args.hold_out_styles}]
+                                                       **{k: getattr(args, k) for k in ("unit_6d", "mirror", "hold_out_styles")
+                                                          if getattr(args, k)}}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
             args.dataset1_repeat, args.stages = saved.get("dataset1_repeat", 1), saved.get("stages", [])

@@ -279,8 +279,9 @@ def test_ground_truth_output_scores_zero(benchmark, stats):
         truth = benchmark.model_targets(L, stats)
         assert truth.shape == (benchmark.windows, 10 + L + 1, 202)
         scores = benchmark.score(L, truth, stats)
-        assert set(scores) == {"L2P", "L2Q", "NPSS"}
-        assert all(v < 1e-3 for v in scores.values()), scores
+        assert set(scores) == {"L2P", "L2Q", "NPSS", "RS", "POP"}
+        assert all(scores[m] < 1e-3 for m in ("L2P", "L2Q", "NPSS", "POP")), scores
+        assert scores["RS"] > 1  # the capture's own largest steps, degrees
         # A network that outputs the mean pose is far from it.
         assert benchmark.score(L, np.zeros_like(truth), stats)["L2P"] > 0.5
 
@@ -295,7 +296,7 @@ def test_interpolation_residual_targets_and_scores(benchmark, stats):
         blend = absolute[:, 9:10] + w * (absolute[:, -1:] - absolute[:, 9:10])
         np.testing.assert_allclose(residual[:, 10:10 + L], absolute[:, 10:10 + L] - blend, atol=1e-4)
         scores = benchmark.score(L, residual, stats, "interpolation-residual")
-        assert all(v < 1e-3 for v in scores.values()), scores
+        assert all(scores[m] < 1e-3 for m in ("L2P", "L2Q", "NPSS", "POP")), scores
         # Read as absolute rows, the residual is a wrong pose; a zero residual is the blend,
         # far nearer the truth than the mean pose that zero absolute rows give.
         assert benchmark.score(L, residual, stats)["L2P"] > 0.5
