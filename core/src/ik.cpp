@@ -547,29 +547,31 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 
   // Each limb's hinge in its upper joint's frame, from the whole window as it is (the keys and
   // context bend it surely): the bend plane of a nearly straight limb in the gap.
-  const Poses window = forward_kinematics(skeleton, local);
+  Poses global = forward_kinematics(skeleton, local);
   std::vector<dvec3> hinges;
-  for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(window, limb));
+  for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(global, limb));
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
-  // the frame before the gap.
+  // the frame before the gap. A frame's limbs read its FK as it stands (the IK changes one
+  // frame at a time); the feet's stage below reads it after them, so a solved frame's FK is
+  // brought up to date when there are feet to place.
+  const bool feet = mode == IkMode::LimbsFeet && !rig.feet.empty();
   std::vector<HingeTrack> tracks(rig.limbs.size());
   if (first > 0)
-    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], window, first - 1);
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], global, first - 1);
   for (int f = first; f < end; ++f) {
-    const Poses g = frame_global(local, skeleton, f);
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
       const Limb& limb = rig.limbs[l];
-      const dvec3 a = g.position(0, limb.upper), fk = g.position(0, limb.end);
+      const dvec3 a = global.position(f, limb.upper), fk = global.position(f, limb.end);
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
-      const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(g, 0, limb));
-      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], g, 0);
+      const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(global, f, limb));
+      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], global, f);
     }
+    if (feet) forward_kinematics_frame(skeleton, local, f, global);
   }
 
-  if (mode == IkMode::LimbsFeet && !rig.feet.empty()) {
-    const Poses global = forward_kinematics(skeleton, local);
+  if (feet) {
     const std::vector<FootContact> contacts = detect_contacts(global, rig, settings);
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {

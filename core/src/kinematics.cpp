@@ -23,25 +23,35 @@ void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what)
                 " positions, expected " + std::to_string(n) + " of each");
 }
 
+// One frame: G_j = G_p · L_j,  P_j = P_p + G_p · o_j.
+void frame_fk(const Skeleton& skeleton, const Poses& local, int f, Poses& global) {
+  for (int j = 0; j < local.joints; ++j) {
+    const int p = skeleton.joints[j].parent;
+    if (p < 0) {
+      global.rotation(f, j) = local.rotation(f, j);
+      global.position(f, j) = local.position(f, j);
+    } else {
+      const dquat& gp = global.rotation(f, p);
+      global.rotation(f, j) = gp * local.rotation(f, j);
+      global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
+    }
+  }
+}
+
 }  // namespace
 
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
   check_shape(skeleton, local, "forward_kinematics");
   Poses global(local.frames, local.joints);
-  for (int f = 0; f < local.frames; ++f)
-    for (int j = 0; j < local.joints; ++j) {
-      const int p = skeleton.joints[j].parent;
-      if (p < 0) {
-        global.rotation(f, j) = local.rotation(f, j);
-        global.position(f, j) = local.position(f, j);
-      } else {
-        // G_j = G_p · L_j,  P_j = P_p + G_p · o_j
-        const dquat& gp = global.rotation(f, p);
-        global.rotation(f, j) = gp * local.rotation(f, j);
-        global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
-      }
-    }
+  for (int f = 0; f < local.frames; ++f) frame_fk(skeleton, local, f, global);
   return global;
+}
+
+void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global) {
+  check_shape(skeleton, local, "forward_kinematics_frame");
+  if (frame < 0 || frame >= local.frames || global.frames != local.frames || global.joints != local.joints)
+    throw Error("forward_kinematics_frame: frame " + std::to_string(frame) + " or the global poses do not fit the local ones");
+  frame_fk(skeleton, local, frame, global);
 }
 
 Poses global_to_local(const Skeleton& skeleton, const Poses& global) {

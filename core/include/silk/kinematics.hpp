@@ -10,6 +10,10 @@ namespace silk {
 /// Global poses of every frame.
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local);
 
+/// Frame `frame` of `global` (poses of as many joints) recomputed from frame `frame` of
+/// `local`, bit for bit as forward_kinematics computes it: the one frame an edit changed.
+void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global);
+
 /// Global poses of at most `most` evenly spaced frames of the clip (its first and last among
 /// them): what the mapping, the retargeting and the IK measure a clip's skeleton on.
 Poses sampled_global(const Clip& clip, int most);
