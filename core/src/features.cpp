@@ -120,42 +120,52 @@ std::vector<double> static_features(const Poses& global, int first, int count,
   return out;
 }
 
-std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
-                                   const WindowShape& shape, VelocityMode mode) {
-  check_shape(shape);
-  const int S = layout.static_size();
-  const int I = layout.input_size();
+namespace {
+
+// Token t's input row (layout.input_size() numbers) from the window's static rows: its own
+// static numbers and their velocity v_t = s_b − s_a. Forward differences everywhere, except
+// the causal mode's context frames 1..C−1, which look back. A missing token's velocity (seen
+// by the statistics, zeroed in the network's input) is the forward difference in both modes.
+void input_row(const double* statics, int S, const WindowShape& shape, VelocityMode mode, int t, double* row) {
   const int joints = S - kRoot;  // 9J joint numbers
+  int a = t, b = t + 1;
+  if (mode == VelocityMode::Causal && t >= 1 && t < shape.context) {
+    a = t - 1;
+    b = t;
+  }
+  const double* s = statics + at(t, S);
+  const double* sa = statics + at(a, S);
+  const double* sb = statics + at(b, S);
+  // [root 4][root velocity 4][joints 9J][joint velocity 9J]
+  for (int k = 0; k < kRoot; ++k) {
+    row[k] = s[k];
+    row[kRoot + k] = sb[k] - sa[k];
+  }
+  for (int k = 0; k < joints; ++k) {
+    row[2 * kRoot + k] = s[kRoot + k];
+    row[2 * kRoot + joints + k] = sb[kRoot + k] - sa[kRoot + k];
+  }
+}
+
+void check_statics(const std::vector<double>& statics, const FeatureLayout& layout, const WindowShape& shape) {
+  const int S = layout.static_size();
   require(statics.size() == at(shape.frames(), S),
           [&] {
             return "a window of " + std::to_string(shape.frames()) + " frames needs " +
                    std::to_string(at(shape.frames(), S)) + " static features, got " +
                    std::to_string(statics.size());
           });
+}
+
+}  // namespace
+
+std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
+                                   const WindowShape& shape, VelocityMode mode) {
+  check_shape(shape);
+  check_statics(statics, layout, shape);
+  const int S = layout.static_size(), I = layout.input_size();
   std::vector<double> out(at(shape.tokens(), I));
-  for (int t = 0; t < shape.tokens(); ++t) {
-    // v_t = s_b − s_a. Forward differences everywhere, except the causal mode's context
-    // frames 1..C−1, which look back. A missing token's velocity (seen by the statistics,
-    // zeroed in the network's input) is the forward difference in both modes.
-    int a = t, b = t + 1;
-    if (mode == VelocityMode::Causal && t >= 1 && t < shape.context) {
-      a = t - 1;
-      b = t;
-    }
-    const double* s = statics.data() + at(t, S);
-    const double* sa = statics.data() + at(a, S);
-    const double* sb = statics.data() + at(b, S);
-    double* row = out.data() + at(t, I);
-    // [root 4][root velocity 4][joints 9J][joint velocity 9J]
-    for (int k = 0; k < kRoot; ++k) {
-      row[k] = s[k];
-      row[kRoot + k] = sb[k] - sa[k];
-    }
-    for (int k = 0; k < joints; ++k) {
-      row[2 * kRoot + k] = s[kRoot + k];
-      row[2 * kRoot + joints + k] = sb[kRoot + k] - sa[kRoot + k];
-    }
-  }
+  for (int t = 0; t < shape.tokens(); ++t) input_row(statics.data(), S, shape, mode, t, out.data() + at(t, I));
   return out;
 }
 
@@ -208,13 +218,15 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
                                     const WindowShape& shape, VelocityMode mode,
                                     const FeatureStats& stats) {
   check_stats(stats, layout);
-  const std::vector<double> x = input_features(statics, layout, shape, mode);
-  const int I = layout.input_size();
-  std::vector<float> out(x.size(), 0.0f);  // missing tokens stay 0: the mean, in raw units
+  check_shape(shape);
+  check_statics(statics, layout, shape);
+  const int S = layout.static_size(), I = layout.input_size();
+  std::vector<float> out(at(shape.tokens(), I), 0.0f);  // missing tokens stay 0: the mean, in raw units
+  std::vector<double> x(static_cast<std::size_t>(I));  // the rows of the tokens the network reads
   for (int t = 0; t < shape.tokens(); ++t) {
     if (t >= shape.context && t < shape.target()) continue;
-    for (int k = 0; k < I; ++k)
-      out[at(t, I) + k] = normalise(x[at(t, I) + k], stats.input_mean[k], stats.input_std[k]);
+    input_row(statics.data(), S, shape, mode, t, x.data());
+    for (int k = 0; k < I; ++k) out[at(t, I) + k] = normalise(x[static_cast<std::size_t>(k)], stats.input_mean[k], stats.input_std[k]);
   }
   return out;
 }

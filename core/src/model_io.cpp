@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -111,13 +113,28 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
                 "keys needs a causal-mode model");
   std::vector<float> input = normalised_input(statics, layout, shape, mode, stats);
   // Finite doubles can still overflow float32 (a position of 1e39 cm): the network would then
-  // turn the whole window into NaN, so the frame is named here instead.
+  // turn the whole window into NaN, so the frame is named here instead. The missing tokens are
+  // zero; the others are screened at once (a float is not finite when its exponent bits are all
+  // ones), and only a window with such a value is searched for its first one.
   const int width = layout.input_size();
-  for (std::size_t k = 0; k < input.size(); ++k)
-    if (!std::isfinite(input[k]))
-      throw Error("frame " + std::to_string(k / static_cast<std::size_t>(width)) +
-                  " of the window has values beyond float32's range (about 3.4e38) once normalised: the "
-                  "network cannot read it");
+  bool overflow = false;
+  for (int t = 0; t < shape.tokens(); ++t) {
+    if (t >= shape.context && t < shape.target()) continue;
+    const float* row = input.data() + at(t, width);
+    std::uint32_t all_ones = 0;
+    for (int k = 0; k < width; ++k) {
+      std::uint32_t bits;
+      std::memcpy(&bits, row + k, sizeof bits);
+      all_ones |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
+    }
+    overflow = overflow || all_ones != 0;
+  }
+  if (overflow)
+    for (std::size_t k = 0; k < input.size(); ++k)
+      if (!std::isfinite(input[k]))
+        throw Error("frame " + std::to_string(k / static_cast<std::size_t>(width)) +
+                    " of the window has values beyond float32's range (about 3.4e38) once normalised: the "
+                    "network cannot read it");
   return input;
 }
 
