@@ -416,7 +416,7 @@ void InbetweenSteps::prepare() {
   if (!retarget_) {
     const WindowShape shape{model_.context, gap.length()};
     window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
-    tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats);
+    tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
     return;
   }
   // The window on the model's time (docs/retargeting.md, "Frame rates"): key a and key b on
@@ -441,7 +441,7 @@ void InbetweenSteps::prepare() {
   put(result_.clip.local, gap.target, shape.target());
   put(input_.local, gap.target + step_, shape.target() + 1);
   make_rotations_continuous(window_);
-  tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats);
+  tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats, &features_);
 }
 
 void InbetweenSteps::apply(const float* output_rows) {
@@ -450,7 +450,7 @@ void InbetweenSteps::apply(const float* output_rows) {
   const WindowShape shape{model_.context, retarget_ ? missing_ : gap.length()};
   const Skeleton& skeleton = retarget_ ? retarget_->model().skeleton : input_.skeleton;
   apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
-                     ik_ == IkMode::Off ? nullptr : &predicted_);
+                     ik_ == IkMode::Off ? nullptr : &predicted_, &features_);
   if (ik_ != IkMode::Off) apply_ik(window_, skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
   if (retarget_) take_retargeted_gap();
   else take_gap(window_, gap, model_.context, result_);

@@ -33,16 +33,25 @@ void check_window(const Poses& local, const Skeleton& skeleton, const WindowShap
 // of all the window's rows whose others are NaN. FK and the features work frame by frame, so
 // each row is, to the bit, the one the whole window's features hold, at the cost of the rows
 // asked for: a gap of 30 frames is read through 2 of the window's 42.
+// With find_reference, the reference is found from the same FK, that of the picked frame
+// C − 1 (which `frames` must hold; window_reference's, to the bit), and written there.
 std::vector<double> statics_of(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
-                               const WindowShape& shape, const std::vector<int>& frames, const Trajectory& reference) {
+                               const WindowShape& shape, const std::vector<int>& frames, Trajectory& reference,
+                               bool find_reference = false) {
   const int J = local.joints, S = FeatureLayout{J}.static_size();
   Poses picked(static_cast<int>(frames.size()), J);
+  int last_context = -1;
   for (int i = 0; i < picked.frames; ++i) {
     std::copy_n(&local.rotation(frames[i], 0), J, &picked.rotation(i, 0));
     std::copy_n(&local.position(frames[i], 0), J, &picked.position(i, 0));
+    if (frames[i] == shape.context - 1) last_context = i;
   }
-  const std::vector<double> rows =
-      static_features(forward_kinematics(skeleton, picked), 0, picked.frames, profile, reference);
+  const Poses global = forward_kinematics(skeleton, picked);
+  if (find_reference) {
+    require(last_context >= 0, "the frames of the window's statics hold no last context frame");
+    reference = trajectory(global, last_context, profile);
+  }
+  const std::vector<double> rows = static_features(global, 0, picked.frames, profile, reference);
   std::vector<double> out(at(shape.frames(), S), std::numeric_limits<double>::quiet_NaN());
   for (int i = 0; i < picked.frames; ++i) std::copy_n(rows.data() + at(i, S), S, out.data() + at(frames[i], S));
   return out;
@@ -78,21 +87,22 @@ std::vector<double> window_statics(const Poses& local, const Skeleton& skeleton,
                                    const SkeletonProfile& profile, const WindowShape& shape) {
   check_window(local, skeleton, shape);
   // FK works frame by frame, so a blanked gap stays in its own rows.
-  return statics_of(local, skeleton, profile, shape, first_frames(shape.frames()),
-                    window_reference(local, skeleton, profile, shape));
+  Trajectory reference = window_reference(local, skeleton, profile, shape);
+  return statics_of(local, skeleton, profile, shape, first_frames(shape.frames()), reference);
 }
 
 std::vector<float> model_input(const Poses& local_window, const Skeleton& skeleton,
                                const SkeletonProfile& profile, const WindowShape& shape,
-                               VelocityMode mode, const FeatureStats& stats) {
+                               VelocityMode mode, const FeatureStats& stats, WindowFeatures* measured) {
   check_window(local_window, skeleton, shape);
   // The tokens the network sees read frames [0, C] and T, T + 1 (their velocities: features.hpp);
   // the gap's later frames feed only the missing tokens, which are zero.
   std::vector<int> frames;
   for (int f = 0; f < shape.frames(); ++f)
     if (f <= shape.context || f >= shape.target()) frames.push_back(f);
-  const std::vector<double> statics = statics_of(local_window, skeleton, profile, shape, frames,
-                                                 window_reference(local_window, skeleton, profile, shape));
+  // The reference from the same FK (that of frame C − 1 alone, as window_reference's).
+  Trajectory reference;
+  std::vector<double> statics = statics_of(local_window, skeleton, profile, shape, frames, reference, true);
   const FeatureLayout layout{skeleton.size()};
   const int S = layout.static_size();
   // The reference frame first: when it is broken every row is, and it is the one to name.
@@ -135,6 +145,10 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
         throw Error("frame " + std::to_string(k / static_cast<std::size_t>(width)) +
                     " of the window has values beyond float32's range (about 3.4e38) once normalised: the "
                     "network cannot read it");
+  if (measured) {
+    measured->reference = reference;
+    measured->statics = std::move(statics);
+  }
   return input;
 }
 
@@ -149,14 +163,17 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,
-                        std::vector<dvec3>* predicted_positions) {
+                        std::vector<dvec3>* predicted_positions, const WindowFeatures* measured) {
   check_window(local_window, skeleton, shape);
   const int J = skeleton.size();
   const int hip = profile.hip;
   require(hip >= 0 && hip < J, "the skeleton profile has no valid hip joint");
   const FeatureLayout layout{J};
   const int C = shape.context, M = shape.missing;
-  const Trajectory reference = window_reference(local_window, skeleton, profile, shape);
+  require(!measured || measured->statics.size() == at(shape.frames(), layout.static_size()),
+          "the window's measured features are not of this window's shape");
+  Trajectory own_reference = measured ? Trajectory{} : window_reference(local_window, skeleton, profile, shape);
+  const Trajectory& reference = measured ? measured->reference : own_reference;
   require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw), [&] {
     return "the window's last context frame (frame " + std::to_string(C - 1) +
            ") is not finite: the prediction is placed relative to it";
@@ -167,10 +184,10 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
         return "the network's output for frame " + std::to_string(f) + " of the window is not finite; nothing was changed";
       });
   // The residual mode's blend reads the rows of the start key and the target alone.
-  const std::vector<double> keys =
-      mode == OutputMode::Absolute
-          ? std::vector<double>{}
-          : statics_of(local_window, skeleton, profile, shape, {C - 1, shape.target()}, reference);
+  std::vector<double> own_keys;
+  if (mode != OutputMode::Absolute && !measured)
+    own_keys = statics_of(local_window, skeleton, profile, shape, {C - 1, shape.target()}, own_reference);
+  const std::vector<double>& keys = measured && mode != OutputMode::Absolute ? measured->statics : own_keys;
   if (mode == OutputMode::InterpolationResidual)
     for (int f : {C - 1, shape.target()})
       require(row_finite(keys, f, layout.static_size()), [&] {

@@ -15,6 +15,7 @@
 #include "silk/ik.hpp"
 #include "silk/mapping.hpp"
 #include "silk/model_file.hpp"
+#include "silk/model_io.hpp"
 #include "silk/retarget.hpp"
 
 namespace silk {
@@ -177,6 +178,7 @@ class InbetweenSteps {
   std::size_t next_ = 0;
   Poses window_;
   std::vector<float> tokens_;
+  WindowFeatures features_;  // what the tokens measured on window_, for its reconstruction
   std::vector<dvec3> predicted_;  // the network's global positions of the gap, for IK
 };
 

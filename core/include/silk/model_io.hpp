@@ -32,21 +32,33 @@ Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
 std::vector<double> window_statics(const Poses& local, const Skeleton& skeleton,
                                    const SkeletonProfile& profile, const WindowShape& shape);
 
+/// What model_input measures on a window that apply_model_output needs again: the window's
+/// reference and its static rows (shape.frames() rows of 9J + 4; those of the frames the
+/// tokens read, the start key and the target among them, the others NaN).
+struct WindowFeatures {
+  Trajectory reference;
+  std::vector<double> statics;
+};
+
 /// The network's input for the window: shape.tokens() rows of 18J + 8 floats, normalised,
 /// missing tokens zero (normalised_input of window_statics). Throws silk::Error when a frame
-/// it reads (see above) is not finite; in paper mode frame C is one of them.
+/// it reads (see above) is not finite; in paper mode frame C is one of them. `measured`
+/// (optional) gets the reference and the static rows it computed.
 std::vector<float> model_input(const Poses& local_window, const Skeleton& skeleton,
                                const SkeletonProfile& profile, const WindowShape& shape,
-                               VelocityMode mode, const FeatureStats& stats);
+                               VelocityMode mode, const FeatureStats& stats, WindowFeatures* measured = nullptr);
 
 /// Writes the network's output (shape.tokens() rows of 9J + 4, meant as `mode` says) into the
 /// missing frames [C, C + M): every local rotation and the hip's local position; frames outside
 /// the gap are untouched. `predicted_positions` (optional) gets the network's own global joint
-/// positions of those frames (M × J, frame-major: what the IK reaches for).
+/// positions of those frames (M × J, frame-major: what the IK reaches for). `measured`
+/// (optional): model_input's of this window, whose frames outside the gap have not changed
+/// since; the same result, without measuring them again.
 void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const SkeletonProfile& profile, const WindowShape& shape,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,
-                        std::vector<dvec3>* predicted_positions = nullptr);
+                        std::vector<dvec3>* predicted_positions = nullptr,
+                        const WindowFeatures* measured = nullptr);
 
 /// Re-expresses `count` static rows relative to the trajectory of row `reference_row`, in
 /// place: the same numbers window_statics gives a window whose last context frame is that
