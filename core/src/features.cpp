@@ -387,28 +387,25 @@ dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
   return root.rotation * dvec3(p[0], p[1], p[2]) + root.position;
 }
 
-}  // namespace
-
-// The root placed by place_root; global rotations R_y(θ) · GS(6D); the hip's global position
-// R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local position
-// is solved (from its predicted global position): every other joint keeps its bone.
-Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
-                  const SkeletonProfile& profile, const Trajectory& reference,
-                  const std::vector<dvec3>& offsets) {
+// reconstruct's loop: rows to frames [first, first + count) of `local`, frame i's offsets at
+// offsets_of + i · stride (a stride of 0: the same offsets for every frame). The global
+// positions P are only needed for the hip's ancestors (the hip's own is predicted); no other
+// is computed.
+void reconstruct_rows(const double* static_rows, int count, const Skeleton& skeleton, const SkeletonProfile& profile,
+                      const Trajectory& reference, const dvec3* offsets_of, std::size_t stride, Poses& local, int first) {
   const int J = skeleton.size();
-  require(count >= 0, "cannot reconstruct a negative number of frames");
-  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
-  require(offsets.size() == static_cast<std::size_t>(J), [&] {
-    return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
-  });
   const FeatureLayout layout{J};
   const int S = layout.static_size();
   const std::vector<int> parent = skeleton.parents();
-  Poses local(count, J);
   std::vector<dmat3> G(static_cast<std::size_t>(J));  // global rotations of the frame
-  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions, by FK
-  for (int f = 0; f < count; ++f) {
-    const double* row = static_rows + at(f, S);
+  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions of the hip's ancestors, by FK
+  std::vector<bool> above_hip(static_cast<std::size_t>(J), false);
+  for (int a = parent[static_cast<std::size_t>(profile.hip)]; a >= 0; a = parent[static_cast<std::size_t>(a)])
+    above_hip[static_cast<std::size_t>(a)] = true;
+  for (int i = 0; i < count; ++i) {
+    const int f = first + i;
+    const dvec3* offsets = offsets_of + i * stride;
+    const double* row = static_rows + at(i, S);
     const RootPlacement root = place_root(row, reference);
     const double* rotation = row + kRoot + 3 * J;
     for (int j = 0; j < J; ++j) {  // parents come first
@@ -425,13 +422,48 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
         pos = joint_position(root, row, j);
         local.position(f, j) = parent_inv * (pos - parent_position);
       } else {
-        const dvec3& o = offsets[static_cast<std::size_t>(j)];
-        pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
+        const dvec3& o = offsets[j];
+        if (above_hip[static_cast<std::size_t>(j)]) pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
         local.position(f, j) = o;
       }
     }
   }
+}
+
+void check_reconstruct(int count, int J, const SkeletonProfile& profile) {
+  require(count >= 0, "cannot reconstruct a negative number of frames");
+  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
+}
+
+}  // namespace
+
+// The root placed by place_root; global rotations R_y(θ) · GS(6D); the hip's global position
+// R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local position
+// is solved (from its predicted global position): every other joint keeps its bone.
+Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
+                  const SkeletonProfile& profile, const Trajectory& reference,
+                  const std::vector<dvec3>& offsets) {
+  const int J = skeleton.size();
+  check_reconstruct(count, J, profile);
+  require(offsets.size() == static_cast<std::size_t>(J), [&] {
+    return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
+  });
+  Poses local(count, J);
+  reconstruct_rows(static_rows, count, skeleton, profile, reference, offsets.data(), 0, local, 0);
   return local;
+}
+
+void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                      const SkeletonProfile& profile, const Trajectory& reference) {
+  const int J = skeleton.size();
+  check_reconstruct(count, J, profile);
+  require(local.joints == J && first >= 0 && first + count <= local.frames, [&] {
+    return "frames [" + std::to_string(first) + ", " + std::to_string(first + count) + ") of " + std::to_string(J) +
+           " joints lie outside poses of " + std::to_string(local.frames) + " frames of " + std::to_string(local.joints);
+  });
+  if (count > 0)
+    reconstruct_rows(static_rows, count, skeleton, profile, reference, &local.position(first, 0),
+                     static_cast<std::size_t>(J), local, first);
 }
 
 std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference) {

@@ -207,14 +207,7 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
         return "joint " + skeleton.joints[static_cast<std::size_t>(a)].name + " has no finite position in frame " +
                std::to_string(f) + ": the hip's position is solved against it";
       });
-  std::vector<dvec3> offsets(static_cast<std::size_t>(J));
-  for (int i = 0; i < M; ++i) {
-    const int f = C + i;
-    for (int j = 0; j < J; ++j) offsets[static_cast<std::size_t>(j)] = local_window.position(f, j);
-    const Poses pose = reconstruct(rows.data() + at(i, layout.output_size()), 1, skeleton, profile, reference, offsets);
-    for (int j = 0; j < J; ++j) local_window.rotation(f, j) = pose.rotation(0, j);
-    local_window.position(f, hip) = pose.position(0, hip);
-  }
+  reconstruct_into(local_window, C, rows.data(), M, skeleton, profile, reference);
   if (M > 0)
     for (int j = 0; j < J; ++j)
       make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));

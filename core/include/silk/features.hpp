@@ -120,6 +120,12 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
                   const SkeletonProfile& profile, const Trajectory& reference,
                   const std::vector<dvec3>& offsets);
 
+/// reconstruct() of `count` rows into frames [first, first + count) of `local`, in place, each
+/// frame's own local positions its offsets: the rotations and the hip's position are written,
+/// every other position stays. The same numbers as reconstruct's, without a Poses per frame.
+void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                      const SkeletonProfile& profile, const Trajectory& reference);
+
 /// The global joint positions that static rows (denormalised, relative to `reference`) hold
 /// themselves: count × joints, frame-major, each root placed as reconstruct places it.
 std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference);
