@@ -120,42 +120,52 @@ std::vector<double> static_features(const Poses& global, int first, int count,
   return out;
 }
 
-std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
-                                   const WindowShape& shape, VelocityMode mode) {
-  check_shape(shape);
-  const int S = layout.static_size();
-  const int I = layout.input_size();
+namespace {
+
+// Token t's input row (layout.input_size() numbers) from the window's static rows: its own
+// static numbers and their velocity v_t = s_b − s_a. Forward differences everywhere, except
+// the causal mode's context frames 1..C−1, which look back. A missing token's velocity (seen
+// by the statistics, zeroed in the network's input) is the forward difference in both modes.
+void input_row(const double* statics, int S, const WindowShape& shape, VelocityMode mode, int t, double* row) {
   const int joints = S - kRoot;  // 9J joint numbers
+  int a = t, b = t + 1;
+  if (mode == VelocityMode::Causal && t >= 1 && t < shape.context) {
+    a = t - 1;
+    b = t;
+  }
+  const double* s = statics + at(t, S);
+  const double* sa = statics + at(a, S);
+  const double* sb = statics + at(b, S);
+  // [root 4][root velocity 4][joints 9J][joint velocity 9J]
+  for (int k = 0; k < kRoot; ++k) {
+    row[k] = s[k];
+    row[kRoot + k] = sb[k] - sa[k];
+  }
+  for (int k = 0; k < joints; ++k) {
+    row[2 * kRoot + k] = s[kRoot + k];
+    row[2 * kRoot + joints + k] = sb[kRoot + k] - sa[kRoot + k];
+  }
+}
+
+void check_statics(const std::vector<double>& statics, const FeatureLayout& layout, const WindowShape& shape) {
+  const int S = layout.static_size();
   require(statics.size() == at(shape.frames(), S),
           [&] {
             return "a window of " + std::to_string(shape.frames()) + " frames needs " +
                    std::to_string(at(shape.frames(), S)) + " static features, got " +
                    std::to_string(statics.size());
           });
+}
+
+}  // namespace
+
+std::vector<double> input_features(const std::vector<double>& statics, const FeatureLayout& layout,
+                                   const WindowShape& shape, VelocityMode mode) {
+  check_shape(shape);
+  check_statics(statics, layout, shape);
+  const int S = layout.static_size(), I = layout.input_size();
   std::vector<double> out(at(shape.tokens(), I));
-  for (int t = 0; t < shape.tokens(); ++t) {
-    // v_t = s_b − s_a. Forward differences everywhere, except the causal mode's context
-    // frames 1..C−1, which look back. A missing token's velocity (seen by the statistics,
-    // zeroed in the network's input) is the forward difference in both modes.
-    int a = t, b = t + 1;
-    if (mode == VelocityMode::Causal && t >= 1 && t < shape.context) {
-      a = t - 1;
-      b = t;
-    }
-    const double* s = statics.data() + at(t, S);
-    const double* sa = statics.data() + at(a, S);
-    const double* sb = statics.data() + at(b, S);
-    double* row = out.data() + at(t, I);
-    // [root 4][root velocity 4][joints 9J][joint velocity 9J]
-    for (int k = 0; k < kRoot; ++k) {
-      row[k] = s[k];
-      row[kRoot + k] = sb[k] - sa[k];
-    }
-    for (int k = 0; k < joints; ++k) {
-      row[2 * kRoot + k] = s[kRoot + k];
-      row[2 * kRoot + joints + k] = sb[kRoot + k] - sa[kRoot + k];
-    }
-  }
+  for (int t = 0; t < shape.tokens(); ++t) input_row(statics.data(), S, shape, mode, t, out.data() + at(t, I));
   return out;
 }
 
@@ -208,13 +218,15 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
                                     const WindowShape& shape, VelocityMode mode,
                                     const FeatureStats& stats) {
   check_stats(stats, layout);
-  const std::vector<double> x = input_features(statics, layout, shape, mode);
-  const int I = layout.input_size();
-  std::vector<float> out(x.size(), 0.0f);  // missing tokens stay 0: the mean, in raw units
+  check_shape(shape);
+  check_statics(statics, layout, shape);
+  const int S = layout.static_size(), I = layout.input_size();
+  std::vector<float> out(at(shape.tokens(), I), 0.0f);  // missing tokens stay 0: the mean, in raw units
+  std::vector<double> x(static_cast<std::size_t>(I));  // the rows of the tokens the network reads
   for (int t = 0; t < shape.tokens(); ++t) {
     if (t >= shape.context && t < shape.target()) continue;
-    for (int k = 0; k < I; ++k)
-      out[at(t, I) + k] = normalise(x[at(t, I) + k], stats.input_mean[k], stats.input_std[k]);
+    input_row(statics.data(), S, shape, mode, t, x.data());
+    for (int k = 0; k < I; ++k) out[at(t, I) + k] = normalise(x[static_cast<std::size_t>(k)], stats.input_mean[k], stats.input_std[k]);
   }
   return out;
 }
@@ -439,28 +451,25 @@ dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
   return root.rotation * dvec3(p[0], p[1], p[2]) + root.position;
 }
 
-}  // namespace
-
-// The root placed by place_root; global rotations R_y(θ) · GS(6D); the hip's global position
-// R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local position
-// is solved (from its predicted global position): every other joint keeps its bone.
-Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
-                  const SkeletonProfile& profile, const Trajectory& reference,
-                  const std::vector<dvec3>& offsets) {
+// reconstruct's loop: rows to frames [first, first + count) of `local`, frame i's offsets at
+// offsets_of + i · stride (a stride of 0: the same offsets for every frame). The global
+// positions P are only needed for the hip's ancestors (the hip's own is predicted); no other
+// is computed.
+void reconstruct_rows(const double* static_rows, int count, const Skeleton& skeleton, const SkeletonProfile& profile,
+                      const Trajectory& reference, const dvec3* offsets_of, std::size_t stride, Poses& local, int first) {
   const int J = skeleton.size();
-  require(count >= 0, "cannot reconstruct a negative number of frames");
-  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
-  require(offsets.size() == static_cast<std::size_t>(J), [&] {
-    return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
-  });
   const FeatureLayout layout{J};
   const int S = layout.static_size();
   const std::vector<int> parent = skeleton.parents();
-  Poses local(count, J);
   std::vector<dmat3> G(static_cast<std::size_t>(J));  // global rotations of the frame
-  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions, by FK
-  for (int f = 0; f < count; ++f) {
-    const double* row = static_rows + at(f, S);
+  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions of the hip's ancestors, by FK
+  std::vector<bool> above_hip(static_cast<std::size_t>(J), false);
+  for (int a = parent[static_cast<std::size_t>(profile.hip)]; a >= 0; a = parent[static_cast<std::size_t>(a)])
+    above_hip[static_cast<std::size_t>(a)] = true;
+  for (int i = 0; i < count; ++i) {
+    const int f = first + i;
+    const dvec3* offsets = offsets_of + i * stride;
+    const double* row = static_rows + at(i, S);
     const RootPlacement root = place_root(row, reference);
     const double* rotation = row + kRoot + 3 * J;
     for (int j = 0; j < J; ++j) {  // parents come first
@@ -477,13 +486,48 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
         pos = joint_position(root, row, j);
         local.position(f, j) = parent_inv * (pos - parent_position);
       } else {
-        const dvec3& o = offsets[static_cast<std::size_t>(j)];
-        pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
+        const dvec3& o = offsets[j];
+        if (above_hip[static_cast<std::size_t>(j)]) pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
         local.position(f, j) = o;
       }
     }
   }
+}
+
+void check_reconstruct(int count, int J, const SkeletonProfile& profile) {
+  require(count >= 0, "cannot reconstruct a negative number of frames");
+  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
+}
+
+}  // namespace
+
+// The root placed by place_root; global rotations R_y(θ) · GS(6D); the hip's global position
+// R_y(θ) p_hip + r; local rotations through the parent inverse. Only the hip's local position
+// is solved (from its predicted global position): every other joint keeps its bone.
+Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton,
+                  const SkeletonProfile& profile, const Trajectory& reference,
+                  const std::vector<dvec3>& offsets) {
+  const int J = skeleton.size();
+  check_reconstruct(count, J, profile);
+  require(offsets.size() == static_cast<std::size_t>(J), [&] {
+    return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
+  });
+  Poses local(count, J);
+  reconstruct_rows(static_rows, count, skeleton, profile, reference, offsets.data(), 0, local, 0);
   return local;
+}
+
+void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                      const SkeletonProfile& profile, const Trajectory& reference) {
+  const int J = skeleton.size();
+  check_reconstruct(count, J, profile);
+  require(local.joints == J && first >= 0 && first + count <= local.frames, [&] {
+    return "frames [" + std::to_string(first) + ", " + std::to_string(first + count) + ") of " + std::to_string(J) +
+           " joints lie outside poses of " + std::to_string(local.frames) + " frames of " + std::to_string(local.joints);
+  });
+  if (count > 0)
+    reconstruct_rows(static_rows, count, skeleton, profile, reference, &local.position(first, 0),
+                     static_cast<std::size_t>(J), local, first);
 }
 
 std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference) {
