@@ -427,23 +427,32 @@ TEST_CASE("the interpolation-residual output: the missing rows less the gap's bl
   CHECK_THROWS_WITH(parse_output_mode("delta"), Catch::Contains("'delta'") && Catch::Contains("interpolation-residual"));
 }
 
-TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twists are kept") {
-  // One joint, keys at rest, a gap of 8 whose decoded rotations twist about the bone (the
-  // first column, +X) by the angles given: a flip of 170 degrees within a frame, and back.
-  const FeatureLayout layout{1};
-  const WindowShape shape{2, 8};
-  const int O = layout.output_size();
+// One joint, 2 context frames, a gap of 8 and the target, every key at rest (the window's
+// static rows), with unit statistics: the decoded rows are the residual plus the blend.
+struct OneJointGap {
+  FeatureLayout layout{1};
+  WindowShape shape{2, 8};
+  int O = layout.output_size();
   FeatureStats stats;
-  stats.output_mean.assign(O, 0.0);
-  stats.output_std.assign(O, 1.0);
-  stats.input_mean.assign(static_cast<std::size_t>(layout.input_size()), 0.0);
-  stats.input_std.assign(static_cast<std::size_t>(layout.input_size()), 1.0);
-  std::vector<double> statics(static_cast<std::size_t>(shape.tokens() * O), 0.0);
-  for (int t = 0; t < shape.tokens(); ++t) {
-    double* six = statics.data() + t * O + 7;  // root 4, position 3, then the 6D
-    six[0] = 1, six[3] = 1;                    // columns (1, 0, 0) and (0, 1, 0): at rest
-    statics[t * O + 2] = 1;                    // cos of the root's yaw
+  std::vector<double> statics;
+  OneJointGap() : statics(static_cast<std::size_t>(shape.tokens() * O), 0.0) {
+    stats.output_mean.assign(O, 0.0);
+    stats.output_std.assign(O, 1.0);
+    stats.input_mean.assign(static_cast<std::size_t>(layout.input_size()), 0.0);
+    stats.input_std.assign(static_cast<std::size_t>(layout.input_size()), 1.0);
+    for (int t = 0; t < shape.tokens(); ++t) {
+      double* six = statics.data() + t * O + 7;  // root 4, position 3, then the 6D
+      six[0] = 1, six[3] = 1;                    // columns (1, 0, 0) and (0, 1, 0): at rest
+      statics[t * O + 2] = 1;                    // cos of the root's yaw
+    }
   }
+};
+
+TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twists are kept") {
+  // Decoded rotations twist about the bone (the first column, +X) by the angles given: a flip
+  // of 170 degrees within a frame, and back.
+  const OneJointGap gap;
+  const auto& [layout, shape, O, stats, statics] = gap;
   const auto decoded_twists = [&](const std::vector<double>& degrees) {
     std::vector<float> residual(static_cast<std::size_t>(shape.missing * O), 0.0f);
     for (int i = 0; i < shape.missing; ++i) {
@@ -469,22 +478,10 @@ TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twist
 }
 
 TEST_CASE("decoding bridges rotations whose 6D collapsed; confident fast turns are kept") {
-  // One joint, keys at rest, a gap of 8. The decoded rotation turns about +Z (a swing of the
-  // bone, the first column) by the angles given, each row's two columns scaled by `span`.
-  const FeatureLayout layout{1};
-  const WindowShape shape{2, 8};
-  const int O = layout.output_size();
-  FeatureStats stats;
-  stats.output_mean.assign(O, 0.0);
-  stats.output_std.assign(O, 1.0);
-  stats.input_mean.assign(static_cast<std::size_t>(layout.input_size()), 0.0);
-  stats.input_std.assign(static_cast<std::size_t>(layout.input_size()), 1.0);
-  std::vector<double> statics(static_cast<std::size_t>(shape.tokens() * O), 0.0);
-  for (int t = 0; t < shape.tokens(); ++t) {
-    double* six = statics.data() + t * O + 7;
-    six[0] = 1, six[3] = 1;
-    statics[t * O + 2] = 1;
-  }
+  // The decoded rotation turns about +Z (a swing of the bone, the first column) by the angles
+  // given, each row's two columns scaled by `span`.
+  const OneJointGap gap;
+  const auto& [layout, shape, O, stats, statics] = gap;
   const auto decoded = [&](const std::vector<double>& degrees, const std::vector<double>& span) {
     std::vector<float> residual(static_cast<std::size_t>(shape.missing * O), 0.0f);
     for (int i = 0; i < shape.missing; ++i) {
