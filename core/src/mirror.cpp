@@ -23,8 +23,8 @@
 namespace silk {
 namespace {
 
-// Axis permutations lie 90 degrees apart, so one within 30 is the nearest by far; a Bandai
-// Namco take's own asymmetry leaves its hands' and forearms' estimates 12-14 degrees off theirs.
+// Axis permutations lie 90 degrees apart, so one within 30 is the nearest by far. The motion's
+// estimate carries the take's own asymmetry: a hand's mean pose is not its partner's mirror.
 constexpr double kSnap = 30.0 * 3.14159265358979323846 / 180.0;
 constexpr double kBoneMatch = 0.02;  // about a degree between unit bone directions
 
