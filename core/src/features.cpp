@@ -382,13 +382,16 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
     const std::vector<const double*> path = key_to_key(rows, statics, layout, shape, j);
+    bool any = false;
     for (int i = 0; i < M + 2; ++i) {
       const double* r = path[static_cast<std::size_t>(i)];
-      q[i] = mat_to_quat(mat_from_6d(r));
       const double span = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));
       unsure[i] = span < kDegenerate;  // the keys span 1
-      lost[i] = span < kLost;
+      lost[i] = span < kLost;          // lost frames are unsure too
+      any = any || unsure[i];
     }
+    if (!any) continue;  // a sure joint (nearly every one) keeps every row: no rotations to build
+    for (int i = 0; i < M + 2; ++i) q[i] = mat_to_quat(mat_from_6d(path[static_cast<std::size_t>(i)]));
     // Widen [a, b] a frame at a time on the side that joins slower, until the slerp from a to
     // b turns within the limit per frame, and put that slerp in between.
     const auto bridge = [&](int a, int b) {
