@@ -32,6 +32,8 @@
 namespace silk {
 namespace {
 
+using glm::dvec2;
+
 constexpr int kRoot = 4;  // root numbers of a static row: x, z, cos θ, sin θ
 
 dvec3 ground(const Trajectory& t) { return {t.x, 0.0, t.z}; }
@@ -295,10 +297,11 @@ namespace {
 // network (or a capture) turns at a human speed is kept as it is.
 constexpr double kTwistRate = 30.0 * 3.14159265358979323846 / 180.0;
 
-// The signed turn about unit `axis` from `from` to `to` (both made perpendicular to it).
-double turn_about(const dvec3& axis, const dvec3& from, const dvec3& to) {
+// The signed turn about unit `axis` from `from` to `to` (both made perpendicular to it), as
+// the sine and cosine it is atan2 of (each scaled by |from⊥| |to⊥|).
+dvec2 turn_about(const dvec3& axis, const dvec3& from, const dvec3& to) {
   const dvec3 f = from - glm::dot(from, axis) * axis, t = to - glm::dot(to, axis) * axis;
-  return std::atan2(glm::dot(glm::cross(f, t), axis), glm::dot(f, t));
+  return {glm::dot(glm::cross(f, t), axis), glm::dot(f, t)};
 }
 
 // Joint j's 6D rows from the start key through the gap to the target (M + 2 of them): the
@@ -317,22 +320,30 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
   std::vector<dmat3> R(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
+  std::vector<dvec2> steps(static_cast<std::size_t>(M + 1));
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
+  static const double tan_rate = std::tan(kTwistRate);
   for (int j = 0; j < J; ++j) {
     const std::vector<const double*> sixes = key_to_key(rows, statics, layout, shape, j);
     for (int i = 0; i < M + 2; ++i) R[i] = mat_from_6d(sixes[static_cast<std::size_t>(i)]);
-    bool usable = true;
-    double sum = 0.0;
+    bool usable = true, fast = false;
     for (int i = 1; i <= M + 1 && usable; ++i) {
       const dvec3 a0 = R[i - 1][0], a1 = R[i][0];
       const double along = glm::dot(a0, a1);
       if (along < -0.99) usable = false;  // the bone turned half round: no swing to take out
       const dvec3 axis = glm::cross(a0, a1);
       const dquat swing = glm::normalize(dquat(1.0 + along, axis.x, axis.y, axis.z));
-      sum += turn_about(a1, swing * R[i - 1][1], R[i][1]);
+      const dvec2 sc = steps[i - 1] = turn_about(a1, swing * R[i - 1][1], R[i][1]);
+      fast = fast || (!(sc.y > 0.0 && std::abs(sc.x) <= tan_rate * sc.y) && sc != dvec2(0.0));  // |atan2| > kTwistRate
+    }
+    // A joint whose every step is within the limit keeps its path: the passes below would
+    // leave it as it is.
+    if (!usable || !fast) continue;
+    double sum = 0.0;
+    for (int i = 1; i <= M + 1; ++i) {
+      sum += std::atan2(steps[i - 1].x, steps[i - 1].y);
       if (i <= M) twist[i - 1] = sum;
     }
-    if (!usable) continue;
     path = twist;
     // Forward from the start key and back to the target's twist, alternately: each pass keeps
     // the path within kTwistRate of its neighbour while following it; a few of them settle on

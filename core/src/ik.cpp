@@ -34,25 +34,17 @@ dvec3 any_perpendicular(const dvec3& u) {
   return glm::normalize(perpendicular_part(axis, u));
 }
 
-// The shortest-arc rotation taking direction v to direction w (any lengths): axis v × w,
-// angle atan2(|v × w|, v · w); opposite directions turn by π about any perpendicular.
-dquat shortest_arc(dvec3 v, dvec3 w) {
-  if (!normalise(v, 1.0) || !normalise(w, 1.0)) return dquat(1, 0, 0, 0);
-  const double cosine = glm::dot(v, w);
-  dvec3 axis = glm::cross(v, w);
-  if (!normalise(axis, 1.0)) {
-    if (cosine > 0) return dquat(1, 0, 0, 0);
-    axis = any_perpendicular(v);
-  }
-  const double angle = std::atan2(glm::length(glm::cross(v, w)), cosine);
-  return glm::angleAxis(angle, axis);
-}
-
-// The rotation with R x = x', R m = m' for orthonormal pairs (x, m), (x', m'): F' Fᵀ with
-// F = [x, m, x × m].
+// The rotation with R x = x', R m = m' for orthonormal pairs (x, m), (x', m'): the swing S, the
+// shortest arc from x to x', then the twist about x' from S m to m' (both ⊥ x'), as the
+// shortest arc between them: (1 + cos, sin x'), normalised; half a turn about x' when opposite.
+// The same rotation as F' Fᵀ with F = [x, m, x × m], for a third of the work.
 dquat frame_rotation(const dvec3& x, const dvec3& m, const dvec3& x2, const dvec3& m2) {
-  const dmat3 F(x, m, glm::cross(x, m)), F2(x2, m2, glm::cross(x2, m2));  // columns
-  return mat_to_quat(F2 * glm::transpose(F));
+  const dquat swing = shortest_arc(x, x2);
+  const dvec3 turned = swing * m;
+  const double cosine = glm::dot(turned, m2);
+  const dquat twist = cosine > -1.0 + 1e-12 ? glm::normalize(dquat(1.0 + cosine, glm::cross(turned, m2)))
+                                             : dquat(0.0, glm::normalize(x2));
+  return twist * swing;
 }
 
 // Frame f of local poses to global (the frame alone).
@@ -258,11 +250,12 @@ class HingeTrack {
       has_ = true;
       return last_ = chosen;
     }
-    const double angle = std::acos(std::clamp(glm::dot(last_, chosen), -1.0, 1.0));
-    if (angle <= kHingeStep) return last_ = chosen;
+    // Both are unit vectors: within the step when their cosine is at least the step's.
+    static const double cos_step = std::cos(kHingeStep), cos_half = std::cos(kHingeStep / 2), sin_half = std::sin(kHingeStep / 2);
+    if (glm::dot(last_, chosen) >= cos_step) return last_ = chosen;
     dvec3 axis = glm::cross(last_, chosen);
     if (!normalise(axis, 1.0)) axis = any_perpendicular(last_);
-    return last_ = glm::normalize(glm::angleAxis(kHingeStep, axis) * last_);
+    return last_ = glm::normalize(dquat(cos_half, sin_half * axis) * last_);
   }
 
  private:
