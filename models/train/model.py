@@ -54,10 +54,12 @@ class SilkConfig:
 
 # Presets: the network's sizes (with_joints adds the feature widths). `paper` is the paper's
 # model (§4.2): GPU only. `small` is the CPU-trainable
-# default (see models/train/README.md for how it was sized), `tiny` is for tests and the
-# C++ engine's parity fixture.
+# default (see models/train/README.md for how it was sized); `medium`, twice as wide, trains on
+# a CPU across sessions (`--resume`) and still runs interactively in the browser; `tiny` is for
+# tests and the C++ engine's parity fixture.
 PRESETS = {
     "paper": SilkConfig(n_layer=6, n_head=8, d_model=1024, d_ff=4096),
+    "medium": SilkConfig(n_layer=4, n_head=8, d_model=256, d_ff=1024),
     "small": SilkConfig(n_layer=4, n_head=4, d_model=128, d_ff=512),
     "tiny": SilkConfig(n_layer=2, n_head=2, d_model=32, d_ff=64),
 }
@@ -66,9 +68,11 @@ PRESETS = {
 # base / sqrt(W) at s = W. TST uses W = 8000, base 0.0625 for d_model 512 (peak 7e-4); the
 # paper preset keeps TST's constants (its configs/lafan1_context_model.json); the paper gives no step budget
 # (200k is our default). The smaller presets train for far fewer steps, so they warm up faster,
-# and being narrow they take a larger peak: 1e-3 (small), 2e-3 (tiny).
+# and being narrow they take a larger peak: 7e-4 (medium, TST's for a wider model), 1e-3 (small),
+# 2e-3 (tiny). `medium` runs as long as the shipped small model's stages together.
 SCHEDULES = {
     "paper": dict(warmup=8000, base_lr=0.0625, steps=200000),
+    "medium": dict(warmup=2000, base_lr=7e-4 * math.sqrt(2000), steps=140000),
     "small": dict(warmup=2000, base_lr=1e-3 * math.sqrt(2000), steps=40000),
     "tiny": dict(warmup=100, base_lr=2e-3 * math.sqrt(100), steps=2000),
 }

@@ -106,7 +106,7 @@ def data_with_validation(tmp_path_factory):
 
 # ---- the network ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("preset", ["tiny", "small"])
+@pytest.mark.parametrize("preset", ["tiny", "small", "medium"])
 def test_preset_shapes_and_parameter_count(preset):
     cfg = network(preset)
     model = SilkTransformer(cfg)
