@@ -372,6 +372,7 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
                                IkMode ik, Setup setup, bool skip_long_gaps)
     : model_(model), input_(clip), retarget_(std::move(setup.retarget)), ik_(ik), rig_(std::move(setup.rig)) {
   profile_ = model.profile();
+  floor_ = model.floor_height();
   result_ = empty_result(clip, keys);
   const double rate = model_rate(clip);
   if (retarget_) {
@@ -416,6 +417,7 @@ void InbetweenSteps::prepare() {
   if (!retarget_) {
     const WindowShape shape{model_.context, gap.length()};
     window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
+    lower_window(input_.skeleton, shape);
     tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
     return;
   }
@@ -441,7 +443,41 @@ void InbetweenSteps::prepare() {
   put(result_.clip.local, gap.target, shape.target());
   put(input_.local, gap.target + step_, shape.target() + 1);
   make_rotations_continuous(window_);
+  lower_window(ms, shape);
   tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+}
+
+// The hip carries the body; the joints above it (Bandai Namco's static joint_Root) stay where
+// the training motion always has them, on the floor. So the hip alone moves, straight down in
+// the world (the network's world is +Y up on both paths): its local position by the lift as
+// its parent sees it. The known frames get their own positions back to the bit; the gap is
+// raised by the lift, through the ancestors' rotations the network gave it.
+namespace {
+dvec3 lift_seen_by_hip(const Poses& window, const Skeleton& skeleton, int hip, int frame, double lift) {
+  dquat above{1, 0, 0, 0};
+  for (int a = skeleton.joints[hip].parent; a >= 0; a = skeleton.joints[a].parent) above = window.rotation(frame, a) * above;
+  return glm::inverse(above) * dvec3(0.0, lift, 0.0);
+}
+}  // namespace
+
+void InbetweenSteps::lower_window(const Skeleton& skeleton, const WindowShape& shape) {
+  lift_ = window_lift(window_, skeleton, profile_, shape, floor_);
+  if (lift_ == 0.0) return;
+  const int hip = profile_.hip;
+  hip_position_.resize(static_cast<std::size_t>(window_.frames));
+  for (int f = 0; f < window_.frames; ++f) {
+    hip_position_[static_cast<std::size_t>(f)] = window_.position(f, hip);
+    window_.position(f, hip) -= lift_seen_by_hip(window_, skeleton, hip, f, lift_);
+  }
+}
+
+void InbetweenSteps::raise_window(const Skeleton& skeleton, const WindowShape& shape) {
+  if (lift_ == 0.0) return;
+  const int hip = profile_.hip;
+  for (int f = 0; f < window_.frames; ++f) {
+    if (f >= shape.context && f < shape.target()) window_.position(f, hip) += lift_seen_by_hip(window_, skeleton, hip, f, lift_);
+    else window_.position(f, hip) = hip_position_[static_cast<std::size_t>(f)];
+  }
 }
 
 void InbetweenSteps::apply(const float* output_rows) {
@@ -452,6 +488,7 @@ void InbetweenSteps::apply(const float* output_rows) {
   apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
                      ik_ == IkMode::Off ? nullptr : &predicted_, &features_);
   if (ik_ != IkMode::Off) apply_ik(window_, skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
+  raise_window(skeleton, shape);
   if (retarget_) take_retargeted_gap();
   else take_gap(window_, gap, model_.context, result_);
   ++next_;

@@ -1,6 +1,8 @@
 #include "silk/model_file.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -66,6 +68,25 @@ SkeletonProfile SilkModel::profile() const {
   p.hip = hip;
   p.forward = forward;
   return p;
+}
+
+double SilkModel::floor_height() const {
+  const std::vector<std::vector<double>> mean_only = {stats.output_mean};
+  const std::vector<std::vector<double>>& rows = reference_poses.empty() ? mean_only : reference_poses;
+  std::vector<int> body;  // the hip and the joints below it (parents come first)
+  std::vector<bool> below(joints.size(), false);
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    below[j] = static_cast<int>(j) == hip || (parents[j] >= 0 && below[static_cast<std::size_t>(parents[j])]);
+    if (below[j]) body.push_back(static_cast<int>(j));
+  }
+  std::vector<double> lowest;
+  for (const std::vector<double>& row : rows) {
+    double low = std::numeric_limits<double>::infinity();
+    for (int j : body) low = std::min(low, row[static_cast<std::size_t>(4 + 3 * j + 1)]);  // root-space y
+    lowest.push_back(low);
+  }
+  std::nth_element(lowest.begin(), lowest.begin() + static_cast<std::ptrdiff_t>(lowest.size() / 2), lowest.end());
+  return lowest[lowest.size() / 2];
 }
 
 SilkModel parse_model_file(std::string_view bytes, const std::string& source_name) {

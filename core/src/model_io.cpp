@@ -214,6 +214,27 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   if (predicted_positions) *predicted_positions = row_positions(rows.data(), M, J, reference);
 }
 
+double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
+                   const WindowShape& shape, double floor) {
+  check_window(local, skeleton, shape);
+  require(profile.hip >= 0 && profile.hip < skeleton.size(), "the skeleton profile has no valid hip joint");
+  Poses known(shape.context + 2, local.joints);
+  for (int i = 0; i < known.frames; ++i) {
+    const int f = i < shape.context ? i : shape.target() + (i - shape.context);
+    std::copy_n(&local.rotation(f, 0), local.joints, &known.rotation(i, 0));
+    std::copy_n(&local.position(f, 0), local.joints, &known.position(i, 0));
+  }
+  const Poses global = forward_kinematics(skeleton, known);
+  // A static root above the hip (Bandai Namco's joint_Root) stays on the floor: it is not the body.
+  double lowest = std::numeric_limits<double>::infinity();
+  for (int f = 0; f < global.frames; ++f)
+    for (int j = 0; j < global.joints; ++j)
+      if (skeleton.is_ancestor(profile.hip, j)) lowest = std::min(lowest, global.position(f, j).y);
+  const double above = lowest - floor;
+  if (!std::isfinite(above) || above <= kFloorClearance) return 0.0;
+  return above * std::min(1.0, (above - kFloorClearance) / kFloorClearance);
+}
+
 void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row) {
   require(reference_row >= 0 && reference_row < count, [&] {
     return "reference row " + std::to_string(reference_row) + " is outside the " + std::to_string(count) + " rows";

@@ -264,3 +264,52 @@ TEST_CASE("an Inbetweener measures a clip once: a run on the same clip or on ano
   CHECK(reused.run(lowered, keys).clip.local.rotations == lowered_fresh.clip.local.rotations);
   CHECK(reused.run(walk, keys).clip.local.rotations == walk_fresh.clip.local.rotations);
 }
+
+// The network's positions are heights above the world's floor, and no training window stands
+// higher than a foot's lift off it (model_io.hpp, window_lift). A character on a box is lowered
+// to the floor's clearance for the network, so how high the box is changes nothing: without it
+// the network sees a body floating where it never saw one (the shipped network pulled the hips
+// 4-6 cm toward the floor at L = 5 on CMU's playground climb, 01_03).
+TEST_CASE("a take on a platform gets the same in-between at any height, raised, with every IK setting") {
+  const Clip clip = bandai_test_clip();
+  const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
+  const int hip = clip.skeleton.find("Hips");
+  REQUIRE(hip >= 0);
+  const auto raised = [&](double height) {
+    Clip out = clip;
+    for (int f = 0; f < out.frames(); ++f) out.local.position(f, hip).y += height;
+    return out;
+  };
+  const Clip low = raised(40.0), high = raised(120.0);
+  std::vector<double> from_floor;  // per IK setting: the largest distance of a hip in a gap from the floor's
+  const std::vector<int> keys = parse_keys("0-9,40,80", clip.frames());
+  for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
+    INFO("ik " << to_string(ik));
+    InbetweenOptions options;
+    options.model = model;
+    options.ik = ik;
+    const InbetweenResult a = inbetween(low, keys, options), b = inbetween(high, keys, options),
+                          on_floor = inbetween(clip, keys, options);
+    REQUIRE(b.retargeting.empty());  // the model's own skeleton: no retargeting, so no lift of its own
+    double worst = 0.0;
+    for (int f = 0; f < clip.frames(); ++f) {
+      if (!b.filled[f]) REQUIRE(frame_equal(b.clip.local, high.local, f));
+      for (int j = 0; j < clip.skeleton.size(); ++j) {
+        const dvec3 expected = a.clip.local.position(f, j) + (j == hip ? dvec3(0.0, 80.0, 0.0) : dvec3(0.0));
+        worst = std::max(worst, glm::length(b.clip.local.position(f, j) - expected));
+        worst = std::max(worst, 1.0 - std::abs(glm::dot(b.clip.local.rotation(f, j), a.clip.local.rotation(f, j))));
+      }
+    }
+    CHECK(worst < 1e-3);  // the float32 network rounds the two windows' last bits apart
+    double hip_from_floor = 0.0;
+    for (int f = 0; f < clip.frames(); ++f)
+      if (a.filled[f])
+        hip_from_floor = std::max(hip_from_floor, glm::length(a.clip.local.position(f, hip) - dvec3(0.0, 40.0, 0.0) -
+                                                              on_floor.clip.local.position(f, hip)));
+    from_floor.push_back(hip_from_floor);
+    // What the box still changes: how high this take's lowest joint stands on the floor
+    // against the training motion's median (1.0 cm at most; without the lift the hips sank
+    // 11-13 cm and strayed 8 cm forward).
+    CHECK(hip_from_floor < 2.0);
+  }
+}

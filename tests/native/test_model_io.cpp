@@ -300,3 +300,46 @@ TEST_CASE("the ground truth through model_input and apply_model_output scores ~0
     }
   }
 }
+
+TEST_CASE("window_lift: 0 on the floor, onto the floor from a platform, easing in between, a static root ignored") {
+  const Motion m = load(test::unpacked_data(kBandai));
+  const Skeleton& s = m.clip.skeleton;
+  const double floor = 4.2;  // a Bandai Namco toe standing
+  int windows = 0;
+  for (int first : window_starts(m.clip.frames(), kShape.frames(), 5)) {
+    CHECK(window_lift(m.clip.local.slice(first, kShape.frames()), s, m.profile, kShape, floor) == 0.0);
+    ++windows;
+  }
+  REQUIRE(windows > 10);
+
+  // The take on a platform: the hips carry the body (joint_Root stays at the origin, as
+  // Bandai Namco's does), and the lowest known joint is brought down onto the floor.
+  const int hip = m.profile.hip;
+  REQUIRE(s.joints[hip].parent == 0);
+  const auto raised = [&](double height) {
+    Poses w = m.clip.local.slice(40, kShape.frames());
+    for (int f = 0; f < w.frames; ++f) w.position(f, hip).y += height;
+    return w;
+  };
+  const Poses g = forward_kinematics(s, m.clip.local.slice(40, kShape.frames()));
+  double lowest = 1e9;
+  for (int f = 0; f < g.frames; ++f)
+    if (f < kShape.context || f >= kShape.target())
+      for (int j = 0; j < s.size(); ++j)
+        if (s.is_ancestor(hip, j)) lowest = std::min(lowest, g.position(f, j).y);
+  const auto lift_at = [&](double above) { return window_lift(raised(floor + above - lowest), s, m.profile, kShape, floor); };
+  CHECK(lift_at(80.0) == Approx(80.0).margin(1e-9));
+  CHECK(lift_at(2 * kFloorClearance) == Approx(2 * kFloorClearance).margin(1e-9));
+  CHECK(lift_at(1.5 * kFloorClearance) == Approx(0.75 * kFloorClearance).margin(1e-9));
+  CHECK(lift_at(kFloorClearance + 1e-9) < 1e-6);
+  CHECK(lift_at(kFloorClearance - 1e-3) == 0.0);
+
+  // The gap is not read: a body that dips to the floor between the keys is still lowered.
+  Poses dipped = raised(80.0);
+  poison(dipped, kShape.context, kShape.target());
+  CHECK(window_lift(dipped, s, m.profile, kShape, floor) == window_lift(raised(80.0), s, m.profile, kShape, floor));
+  // One known frame on the floor, and there is no lift.
+  Poses landing = raised(80.0);
+  for (int j = 0; j < s.size(); ++j) landing.position(kShape.target() + 1, j) = m.clip.local.position(40 + kShape.target() + 1, j);
+  CHECK(window_lift(landing, s, m.profile, kShape, floor) == 0.0);
+}

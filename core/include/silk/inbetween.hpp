@@ -167,6 +167,10 @@ class InbetweenSteps {
                  Setup setup, bool skip_long_gaps);
   void prepare();  // the window and tokens of gap next_
   void take_retargeted_gap();  // the clip's gap frames from the model's window
+  // A window standing above the floor (window_lift) is lowered onto it for the network and
+  // the IK, and raised back before its gap is taken.
+  void lower_window(const Skeleton& skeleton, const WindowShape& shape);
+  void raise_window(const Skeleton& skeleton, const WindowShape& shape);
 
   const SilkModel& model_;
   const Clip& input_;
@@ -181,6 +185,9 @@ class InbetweenSteps {
   InbetweenResult result_;
   std::size_t next_ = 0;
   Poses window_;
+  double floor_ = 0.0;              // the model's floor_height
+  double lift_ = 0.0;               // window_lift of window_: how far it is lowered for the network
+  std::vector<dvec3> hip_position_;  // window_'s hip local positions before it was lowered
   std::vector<float> tokens_;
   WindowFeatures features_;  // what the tokens measured on window_, for its reconstruction
   std::vector<dvec3> predicted_;  // the network's global positions of the gap, for IK

@@ -41,6 +41,10 @@ struct SilkModel {
 
   /// The profile the model's features were computed with, resolved for its own skeleton.
   SkeletonProfile profile() const;
+  /// Where its training motion stands: the median over the reference poses (else the mean
+  /// pose) of the lowest joint of the hip and below, in model units (Bandai Namco: a standing
+  /// toe, 4.2 cm). window_lift lowers a body standing higher onto it.
+  double floor_height() const;
 };
 
 /// Parses and checks a model file's bytes completely before anything uses it: the container

@@ -60,6 +60,22 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         std::vector<dvec3>* predicted_positions = nullptr,
                         const WindowFeatures* measured = nullptr);
 
+/// How far to lower the window's body so that it stands where the network learnt bodies stand:
+/// its lowest joint of the hip and below over the frames the tokens read ([0, C), the target and
+/// the frame after it), `floor` (SilkModel::floor_height) the training motion's. 0 while that
+/// joint is within kFloorClearance of `floor`; from there the body is brought down, onto
+/// `floor` once it stands another kFloorClearance higher (continuous: keys moved a little move
+/// the in-between a little). A character on a box, a platform or a climbing frame is then
+/// in-betweened as on the floor (InbetweenSteps lowers it and raises the result back): the
+/// network's positions are heights above the world's floor (features.hpp), and no training
+/// window stands that high.
+double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
+                   const WindowShape& shape, double floor);
+/// Model units (cm). Some joint of a standing, walking or running body comes lower within a
+/// third of a second: on every window of the Bandai Namco takes, one is within 2.5 cm of the
+/// standing toe (4.2 cm).
+constexpr double kFloorClearance = 4.0;
+
 /// Re-expresses `count` static rows relative to the trajectory of row `reference_row`, in
 /// place: the same numbers window_statics gives a window whose last context frame is that
 /// row. Only the root's four numbers change; the joints are in root space already. A training
