@@ -74,17 +74,20 @@ double SilkModel::floor_height() const {
   const std::vector<std::vector<double>> mean_only = {stats.output_mean};
   const std::vector<std::vector<double>>& rows = reference_poses.empty() ? mean_only : reference_poses;
   std::vector<int> body;  // the hip and the joints below it (parents come first)
-  std::vector<bool> below(joints.size(), false);
-  for (std::size_t j = 0; j < joints.size(); ++j) {
-    below[j] = static_cast<int>(j) == hip || (parents[j] >= 0 && below[static_cast<std::size_t>(parents[j])]);
+  std::vector<bool> below(parents.size(), false);
+  for (std::size_t j = 0; j < parents.size(); ++j) {
+    const int p = parents[j];
+    below[j] = static_cast<int>(j) == hip || (p >= 0 && p < static_cast<int>(j) && below[static_cast<std::size_t>(p)]);
     if (below[j]) body.push_back(static_cast<int>(j));
   }
   std::vector<double> lowest;
   for (const std::vector<double>& row : rows) {
+    if (row.size() != static_cast<std::size_t>(FeatureLayout{static_cast<int>(parents.size())}.static_size())) continue;
     double low = std::numeric_limits<double>::infinity();
     for (int j : body) low = std::min(low, row[static_cast<std::size_t>(4 + 3 * j + 1)]);  // root-space y
-    lowest.push_back(low);
+    if (std::isfinite(low)) lowest.push_back(low);
   }
+  if (lowest.empty()) return std::numeric_limits<double>::infinity();  // made by hand: nothing is lowered
   std::nth_element(lowest.begin(), lowest.begin() + static_cast<std::ptrdiff_t>(lowest.size() / 2), lowest.end());
   return lowest[lowest.size() / 2];
 }

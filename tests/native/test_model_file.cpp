@@ -173,3 +173,17 @@ TEST_CASE("a model refuses a clip whose skeleton it was not trained on") {
   CHECK_THROWS_WITH(silk::check_skeleton_fits(model, lafan.skeleton, "run1.bvh"),
                     Catch::Contains("run1.bvh") && Catch::Contains("--method interp"));
 }
+
+TEST_CASE("floor_height: where the training motion's lowest joint stands, from the reference poses or the mean pose") {
+  silk::SilkModel model = silk::read_model_file(silk::test::source_path("models/silk-small-bandai.safetensors"));
+  REQUIRE(!model.reference_poses.empty());
+  // Bandai Namco's standing toes are 4.2 cm above the floor; joint_Root, above the hips, at 0.
+  const double floor = model.floor_height();
+  CHECK(floor > 3.0);
+  CHECK(floor < 6.0);
+  model.reference_poses.clear();  // an older file: its mean pose stands in
+  CHECK(std::isfinite(model.floor_height()));
+  CHECK(model.floor_height() >= floor);  // a mean of poses lifts the lowest toe
+  model.stats = {};
+  CHECK(model.floor_height() == std::numeric_limits<double>::infinity());
+}

@@ -43,7 +43,8 @@ struct SilkModel {
   SkeletonProfile profile() const;
   /// Where its training motion stands: the median over the reference poses (else the mean
   /// pose) of the lowest joint of the hip and below, in model units (Bandai Namco: a standing
-  /// toe, 4.2 cm). window_lift lowers a body standing higher onto it.
+  /// toe, 4.2 cm); infinity for a model made without either. window_lift lowers a body
+  /// standing higher onto it.
   double floor_height() const;
 };
 
