@@ -272,12 +272,16 @@ TEST_CASE("SILK on a rig with forearm twist joints equals SILK on the Bandai Nam
   }
 }
 
-TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1") {
+TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1, and on Debian's CMU clips") {
   InbetweenOptions options;
   options.model = shipped_model();
   std::vector<std::string> files = test::list_files(test::shared_data("cmu"), ".bvh");
   for (const std::string& f : test::list_files(test::shared_data("lafan1-excerpts"), ".bvh")) files.push_back(f);
-  REQUIRE(files.size() >= 9);
+  // The cgspeed conversion of CMU subject 1 (LeftUpLeg, LeftToeBase: another convention than
+  // subject 131's LeftHip, LeftToe), 120 fps: a jump and a climb on a playground frame
+  // (Debian's assimp-testmodels, which scripts/install-deps installs).
+  for (const char* name : {"01_01.bvh", "01_03.bvh"}) files.push_back(std::string("/usr/share/assimp/models/BVH/") + name);
+  REQUIRE(files.size() >= 11);
   int ran = 0;
   for (const std::string& file : files) {
     INFO(file);
