@@ -430,6 +430,62 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
   }
 }
 
+// The root's turn, (cos θ, sin θ) relative to the start key: |(cos, sin)|, 1 for a turn, is how
+// sure a row is. In a half turn the gap's blend of the keys' rows passes near zero, and an
+// unsure network's small residual then decides from frame to frame which way the body faces: a
+// mirrored network, which weighs a left and a right turn alike, spun the hips 57 degrees in a
+// frame that way on a CMU take. A run of lost rows (and an unsure row stepped into or out of
+// by more than kTurnRate) keeps the network's own turn from the sure row before it to the one
+// after it, unwrapped frame by frame, spread evenly over the run: which way and how far the
+// body turns stay the network's, the spin goes. Each run widens until it turns within
+// kTurnRate a frame.
+void limit_root_turn(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                     const WindowShape& shape) {
+  const int O = layout.output_size(), M = shape.missing;
+  if (M < 1) return;
+  std::vector<double> theta(static_cast<std::size_t>(M + 2)), span(static_cast<std::size_t>(M + 2), 1.0);
+  bool any = false;
+  for (int i = 0; i < M + 2; ++i) {
+    const double* row = i == 0       ? statics.data() + at(shape.context - 1, O)
+                        : i == M + 1 ? statics.data() + at(shape.target(), O)
+                                     : rows.data() + at(i - 1, O);
+    theta[i] = std::atan2(row[3], row[2]);
+    if (i > 0 && i <= M) span[i] = std::hypot(row[2], row[3]);
+    any = any || span[i] < kDegenerate;
+  }
+  if (!any) return;  // nearly every gap
+  const double pi = 3.14159265358979323846;
+  const auto step = [&](int k) { return std::remainder(theta[k + 1] - theta[k], 2.0 * pi); };
+  const auto bridge = [&](int a, int b) {
+    const auto turn = [&](int x, int y) {
+      double sum = 0.0;
+      for (int k = x; k < y; ++k) sum += step(k);
+      return sum;
+    };
+    while (std::abs(turn(a, b)) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
+      const bool left = a > 0 && (b == M + 1 || std::abs(turn(a - 1, b)) <= std::abs(turn(a, b + 1)));
+      left ? --a : ++b;
+    }
+    const double total = turn(a, b), from = theta[a];
+    for (int k = a + 1; k < b; ++k) {
+      theta[k] = from + total * double(k - a) / double(b - a);
+      double* row = rows.data() + at(k - 1, O);
+      row[2] = std::cos(theta[k]), row[3] = std::sin(theta[k]);
+    }
+    return b;
+  };
+  for (int i = 1; i <= M; ++i) {
+    if (!(span[i] < kLost)) continue;
+    int last = i;
+    while (last + 1 <= M && span[last + 1] < kLost) ++last;
+    i = bridge(i - 1, last + 1);
+  }
+  for (int i = 1; i <= M + 1; ++i) {
+    if (!(span[i - 1] < kDegenerate || span[i] < kDegenerate) || std::abs(step(i - 1)) <= kTurnRate) continue;
+    i = bridge(i - 1, i);
+  }
+}
+
 }  // namespace
 
 std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
@@ -443,6 +499,7 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
     for (int k = 0; k < O; ++k) out[at(t, O) + k] += static_cast<double>(missing_rows[at(t, O) + k]) * stats.output_std[k];
   limit_twist_rate(out, statics, layout, shape);
   limit_turn_rate(out, statics, layout, shape);
+  limit_root_turn(out, statics, layout, shape);
   return out;
 }
 

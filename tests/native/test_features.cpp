@@ -515,6 +515,41 @@ TEST_CASE("decoding bridges rotations whose 6D collapsed; confident fast turns a
   CHECK(largest_step(decoded(fast, std::vector<double>(8, 0.45))) <= 45.0 + 1e-6);
 }
 
+TEST_CASE("decoding spreads the root's unsure turn evenly, the way the network turned; a sure turn is kept") {
+  // The decoded root turns by the angles given, each row's (cos, sin) scaled by `span`; the
+  // keys face the same way, so the gap's blend is (1, 0) throughout.
+  const OneJointGap gap;
+  const auto& [layout, shape, O, stats, statics] = gap;
+  const auto decoded = [&](const std::vector<double>& degrees, const std::vector<double>& span) {
+    std::vector<float> residual(static_cast<std::size_t>(shape.missing * O), 0.0f);
+    for (int i = 0; i < shape.missing; ++i) {
+      const double a = degrees[i] * 3.14159265358979 / 180.0;
+      residual[i * O + 2] = static_cast<float>(span[i] * std::cos(a) - 1.0);
+      residual[i * O + 3] = static_cast<float>(span[i] * std::sin(a));
+    }
+    const std::vector<double> rows = decode_gap(residual.data(), statics, layout, shape, stats, OutputMode::InterpolationResidual);
+    std::vector<double> out;  // the decoded yaw, degrees
+    for (int i = 0; i < shape.missing; ++i) out.push_back(std::atan2(rows[i * O + 3], rows[i * O + 2]) * 180.0 / 3.14159265358979);
+    return out;
+  };
+  // Unsure in the middle (span 0.1), the network spins on by 70, 70, 30 degrees, then comes
+  // back: from 30 to 40 it turned +10 in all. The run is bridged with those 10 degrees, evenly.
+  const std::vector<double> spun = decoded({10, 20, 30, 100, 170, -160, 40, 20}, {1, 1, 1, 0.1, 0.1, 0.1, 1, 1});
+  const std::vector<double> expected = {10, 20, 30, 32.5, 35, 37.5, 40, 20};
+  for (int i = 0; i < 8; ++i) CHECK(spun[i] == Approx(expected[i]).margin(1e-4));
+  // A confident turn of 60 degrees a frame is kept.
+  const std::vector<double> fast = {60, 120, 180 - 1e-3, -120, -60, -30, -20, -10};
+  const std::vector<double> kept = decoded(fast, std::vector<double>(8, 1.0));
+  for (int i = 0; i < 8; ++i) CHECK(kept[i] == Approx(fast[i]).margin(1e-4));
+  // The same turn half sure: its 60-degree steps are spread within 45 degrees a frame, still
+  // turning the network's way (through 180, not back through 0).
+  const std::vector<double> spread = decoded(fast, std::vector<double>(8, 0.45));
+  double largest = std::abs(spread.front());
+  for (int i = 1; i < 8; ++i) largest = std::max(largest, std::abs(std::remainder(spread[i] - spread[i - 1], 360.0)));
+  CHECK(largest <= 45.0 + 1e-6);
+  CHECK(std::abs(spread[3]) > 90.0);
+}
+
 TEST_CASE("velocity mode names and argument errors") {
   CHECK(to_string(VelocityMode::Paper) == "paper");
   CHECK(to_string(VelocityMode::Causal) == "causal");
