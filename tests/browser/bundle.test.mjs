@@ -34,7 +34,7 @@ before(() => {
   app = path.join(dir, 'app');
   fs.cpSync(fixtures, app, { recursive: true });
   fs.writeFileSync(path.join(app, 'package.json'), JSON.stringify({ name: 'consumer', private: true, type: 'module' }));
-  npm(['install', '--offline', path.join(dir, packed.filename)], app);
+  npm(['install', '--prefer-offline', path.join(dir, packed.filename)], app);  // as package.test.mjs does
   fs.mkdirSync(path.join(app, 'public'));
   fs.copyFileSync(path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh'), path.join(app, 'public/walk.bvh'));
 });

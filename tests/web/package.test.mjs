@@ -57,7 +57,7 @@ console.log(JSON.stringify({
 }));
 `;
 
-test('npm pack gives a tarball that installs offline into an empty folder and runs from plain Node', async (t) => {
+test('npm pack gives a tarball that installs into an empty folder and runs from plain Node', async (t) => {
   const dir = tempDir();
   t.after(() => fs.rmSync(dir, { recursive: true, force: true }));  // onnxruntime-web is 145 MB
   const [packed] = JSON.parse(npm(['pack', '--json', '--pack-destination', dir], root));
@@ -72,7 +72,9 @@ test('npm pack gives a tarball that installs offline into an empty folder and ru
   const app = path.join(dir, 'app');
   fs.mkdirSync(app);
   fs.writeFileSync(path.join(app, 'package.json'), JSON.stringify({ name: 'app', private: true, type: 'module' }));
-  npm(['install', '--offline', path.join(dir, packed.filename)], app);
+  // From npm's cache where it can: `npm ci` left the dependencies' tarballs there, but npm 11
+  // resolves a package without a lockfile from full packuments, which `npm ci` never fetches.
+  npm(['install', '--prefer-offline', path.join(dir, packed.filename)], app);
   fs.writeFileSync(path.join(app, 'use.mjs'), program);
   // A rig of its own at 120 fps goes through the mapping and the resampling.
   const args = [path.join(root, 'samples/bandai/dataset-2_walk_normal_001.bvh'), path.join(sharedData, 'cmu/131_01.bvh'),
