@@ -498,29 +498,55 @@ void InbetweenSteps::apply(const float* output_rows) {
 void InbetweenSteps::take_retargeted_gap() {
   const Gap& gap = result_.gaps[next_];
   Poses& out = result_.clip.local;
-  const int J = out.joints, MJ = window_.joints, C = model_.context;
+  const int J = out.joints, MJ = window_.joints, C = model_.context, span = gap.target - gap.start_key;
   std::vector<dquat> mr(static_cast<std::size_t>(MJ));
   std::vector<dvec3> mp(static_cast<std::size_t>(MJ));
-  for (int f = gap.start_key + 1; f < gap.target; ++f) {
-    // The model's pose at the frame's time, between model frames C − 1 + k and C + k.
-    const double u = (f - gap.start_key) / step_;
+  // The clip's pose `t` clip frames after the start key, into r and p (which hold a pose of the
+  // clip's skeleton): the model's pose at that time, between model frames C − 1 + k and C + k,
+  // taken back from the interpolation baseline between the keys, the pose from_model starts
+  // from (what the mapping does not cover keeps it, or its share of the model's turn beyond it).
+  const auto clip_pose = [&](double t, dquat* r, dvec3* p) {
+    const double u = t / step_;
     const int k = std::min(static_cast<int>(std::floor(u)), missing_);
     const double w = u - k;
     for (int j = 0; j < MJ; ++j) {
       mr[j] = slerp_shorter_arc(window_.rotation(C - 1 + k, j), window_.rotation(C + k, j), w);
       mp[j] = window_.position(C - 1 + k, j) + w * (window_.position(C + k, j) - window_.position(C - 1 + k, j));
     }
-    // The interpolation baseline between the keys, the pose from_model starts from: what the
-    // mapping does not cover keeps it, or its share of the model's turn beyond it.
-    const double wf = double(f - gap.start_key) / double(gap.target - gap.start_key);
+    const double wf = t / double(span);
     for (int j = 0; j < J; ++j) {
       if (retarget_->reads_start(j))
-        out.rotation(f, j) = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
-      out.position(f, j) = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
+        r[j] = slerp_shorter_arc(out.rotation(gap.start_key, j), out.rotation(gap.target, j), wf);
+      p[j] = out.position(gap.start_key, j) + wf * (out.position(gap.target, j) - out.position(gap.start_key, j));
     }
-    retarget_->from_model(mr.data(), mp.data(), &out.rotation(f, 0), &out.position(f, 0));
-    result_.filled[static_cast<std::size_t>(f)] = true;
+    retarget_->from_model(mr.data(), mp.data(), r, p);
+  };
+  if (step_ <= 1.0) {  // no more clip frames than model frames: each is taken back itself
+    for (int f = gap.start_key + 1; f < gap.target; ++f) clip_pose(f - gap.start_key, &out.rotation(f, 0), &out.position(f, 0));
+  } else {
+    // A clip faster than 30 fps: the way back once per model frame (31 for a 30-frame gap, where
+    // a 120 fps clip has 120 frames), and the clip's frames between them by slerp. The keys are
+    // model frames C − 1 and C + M, the clip's own.
+    Poses back(missing_ + 2, J);
+    for (int j = 0; j < J; ++j) {
+      back.rotation(0, j) = out.rotation(gap.start_key, j), back.position(0, j) = out.position(gap.start_key, j);
+      back.rotation(missing_ + 1, j) = out.rotation(gap.target, j), back.position(missing_ + 1, j) = out.position(gap.target, j);
+    }
+    for (int k = 1; k <= missing_; ++k) {
+      std::copy_n(&back.rotation(0, 0), J, &back.rotation(k, 0));
+      clip_pose(k * step_, &back.rotation(k, 0), &back.position(k, 0));
+    }
+    for (int f = gap.start_key + 1; f < gap.target; ++f) {
+      const double u = (f - gap.start_key) / step_;
+      const int k = std::min(static_cast<int>(std::floor(u)), missing_);
+      const double w = u - k;
+      for (int j = 0; j < J; ++j) {
+        out.rotation(f, j) = slerp_shorter_arc(back.rotation(k, j), back.rotation(k + 1, j), w);
+        out.position(f, j) = back.position(k, j) + w * (back.position(k + 1, j) - back.position(k, j));
+      }
+    }
   }
+  for (int f = gap.start_key + 1; f < gap.target; ++f) result_.filled[static_cast<std::size_t>(f)] = true;
   for (int j = 0; j < J; ++j)
     make_continuous(&out.rotation(gap.start_key + 1, j), gap.length(), J, out.rotation(gap.start_key, j));
 }
