@@ -384,49 +384,59 @@ constexpr double kTurnRate = 45.0 * 3.14159265358979323846 / 180.0;
 constexpr double kDegenerate = 0.5;
 constexpr double kLost = 0.3;
 
+// The bridging both limits share, over a path of M + 2 rows (the start key, the gap, the
+// target; span[i] how sure row i is, the keys 1): runs of lost rows are bridged from the sure
+// rows around them, then every step of more than kTurnRate into or out of an unsure row.
+// turn(a, b) is how far the path turns from row a to row b (≥ 0), fill(a, b) rewrites the rows
+// between them. Each bridge widens a row at a time on the side that joins slower, until it
+// turns within kTurnRate a row.
+template <class Turn, class Fill>
+void bridge_unsure(int M, const std::vector<double>& span, const Turn& turn, const Fill& fill) {
+  const auto bridge = [&](int a, int b) {
+    while (turn(a, b) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
+      const bool left = a > 0 && (b == M + 1 || turn(a - 1, b) <= turn(a, b + 1));
+      left ? --a : ++b;
+    }
+    fill(a, b);
+    return b;
+  };
+  for (int i = 1; i <= M; ++i) {
+    if (!(span[i] < kLost)) continue;
+    int last = i;
+    while (last + 1 <= M && span[last + 1] < kLost) ++last;
+    i = bridge(i - 1, last + 1);
+  }
+  for (int i = 1; i <= M + 1; ++i) {
+    if (!(span[i - 1] < kDegenerate || span[i] < kDegenerate) || turn(i - 1, i) <= kTurnRate) continue;
+    i = bridge(i - 1, i);
+  }
+}
+
 void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                      const WindowShape& shape) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
   std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
-  std::vector<bool> unsure(static_cast<std::size_t>(M + 2), false), lost(static_cast<std::size_t>(M + 2), false);
+  std::vector<double> span(static_cast<std::size_t>(M + 2));
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
     const std::vector<const double*> path = key_to_key(rows, statics, layout, shape, j);
     bool any = false;
     for (int i = 0; i < M + 2; ++i) {
       const double* r = path[static_cast<std::size_t>(i)];
-      const double span = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));
-      unsure[i] = span < kDegenerate;  // the keys span 1
-      lost[i] = span < kLost;          // lost frames are unsure too
-      any = any || unsure[i];
+      span[i] = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));  // the keys span 1
+      any = any || span[i] < kDegenerate;
     }
     if (!any) continue;  // a sure joint (nearly every one) keeps every row: no rotations to build
     for (int i = 0; i < M + 2; ++i) q[i] = mat_to_quat(mat_from_6d(path[static_cast<std::size_t>(i)]));
-    // Widen [a, b] a frame at a time on the side that joins slower, until the slerp from a to
-    // b turns within the limit per frame, and put that slerp in between.
-    const auto bridge = [&](int a, int b) {
-      while (turn_angle(q[a], q[b]) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
-        const bool left = a > 0 && (b == M + 1 || turn_angle(q[a - 1], q[b]) <= turn_angle(q[a], q[b + 1]));
-        left ? --a : ++b;
-      }
+    // The slerp from a to b in between.
+    bridge_unsure(M, span, [&](int a, int b) { return turn_angle(q[a], q[b]); }, [&](int a, int b) {
       for (int k = a + 1; k < b; ++k) {
         q[k] = slerp_shorter_arc(q[a], q[b], double(k - a) / double(b - a));
         const auto m = mat_to_6d(quat_to_mat(q[k]));
         std::copy(m.begin(), m.end(), six + at(k - 1, O));
       }
-      return b;
-    };
-    for (int i = 1; i <= M; ++i) {  // runs of lost frames: bridged from the sure frames around them
-      if (!lost[i]) continue;
-      int last = i;
-      while (last + 1 <= M && lost[last + 1]) ++last;
-      i = bridge(i - 1, last + 1);
-    }
-    for (int i = 1; i <= M + 1; ++i) {
-      if (!(unsure[i - 1] || unsure[i]) || turn_angle(q[i - 1], q[i]) <= kTurnRate) continue;
-      i = bridge(i - 1, i);
-    }
+    });
   }
 }
 
@@ -436,9 +446,8 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
 // mirrored network, which weighs a left and a right turn alike, spun the hips 57 degrees in a
 // frame that way on a CMU take. A run of lost rows (and an unsure row stepped into or out of
 // by more than kTurnRate) keeps the network's own turn from the sure row before it to the one
-// after it, unwrapped frame by frame, spread evenly over the run: which way and how far the
-// body turns stay the network's, the spin goes. Each run widens until it turns within
-// kTurnRate a frame.
+// after it, unwrapped frame by frame, spread evenly over the run (bridge_unsure): which way and
+// how far the body turns stay the network's, the spin goes.
 void limit_root_turn(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                      const WindowShape& shape) {
   const int O = layout.output_size(), M = shape.missing;
@@ -456,34 +465,19 @@ void limit_root_turn(std::vector<double>& rows, const std::vector<double>& stati
   if (!any) return;  // nearly every gap
   const double pi = 3.14159265358979323846;
   const auto step = [&](int k) { return std::remainder(theta[k + 1] - theta[k], 2.0 * pi); };
-  const auto bridge = [&](int a, int b) {
-    const auto turn = [&](int x, int y) {
-      double sum = 0.0;
-      for (int k = x; k < y; ++k) sum += step(k);
-      return sum;
-    };
-    while (std::abs(turn(a, b)) > kTurnRate * (b - a) && (a > 0 || b < M + 1)) {
-      const bool left = a > 0 && (b == M + 1 || std::abs(turn(a - 1, b)) <= std::abs(turn(a, b + 1)));
-      left ? --a : ++b;
-    }
+  const auto turn = [&](int a, int b) {  // the network's own turn from a to b, unwrapped
+    double sum = 0.0;
+    for (int k = a; k < b; ++k) sum += step(k);
+    return sum;
+  };
+  bridge_unsure(M, span, [&](int a, int b) { return std::abs(turn(a, b)); }, [&](int a, int b) {
     const double total = turn(a, b), from = theta[a];
     for (int k = a + 1; k < b; ++k) {
       theta[k] = from + total * double(k - a) / double(b - a);
       double* row = rows.data() + at(k - 1, O);
       row[2] = std::cos(theta[k]), row[3] = std::sin(theta[k]);
     }
-    return b;
-  };
-  for (int i = 1; i <= M; ++i) {
-    if (!(span[i] < kLost)) continue;
-    int last = i;
-    while (last + 1 <= M && span[last + 1] < kLost) ++last;
-    i = bridge(i - 1, last + 1);
-  }
-  for (int i = 1; i <= M + 1; ++i) {
-    if (!(span[i - 1] < kDegenerate || span[i] < kDegenerate) || std::abs(step(i - 1)) <= kTurnRate) continue;
-    i = bridge(i - 1, i);
-  }
+  });
 }
 
 }  // namespace

@@ -502,13 +502,16 @@ void InbetweenSteps::take_retargeted_gap() {
   std::vector<dquat> mr(static_cast<std::size_t>(MJ));
   std::vector<dvec3> mp(static_cast<std::size_t>(MJ));
   // The clip's pose `t` clip frames after the start key, into r and p (which hold a pose of the
-  // clip's skeleton): the model's pose at that time, between model frames C − 1 + k and C + k,
-  // taken back from the interpolation baseline between the keys, the pose from_model starts
+  // clip's skeleton): the model's pose at that time, taken back from the interpolation baseline between the keys, the pose from_model starts
   // from (what the mapping does not cover keeps it, or its share of the model's turn beyond it).
-  const auto clip_pose = [&](double t, dquat* r, dvec3* p) {
+  // `t` clip frames after the start key lies between model frames C − 1 + k and C + k, at w.
+  const auto model_time = [&](double t) {
     const double u = t / step_;
     const int k = std::min(static_cast<int>(std::floor(u)), missing_);
-    const double w = u - k;
+    return std::pair<int, double>{k, u - k};
+  };
+  const auto clip_pose = [&](double t, dquat* r, dvec3* p) {
+    const auto [k, w] = model_time(t);
     for (int j = 0; j < MJ; ++j) {
       mr[j] = slerp_shorter_arc(window_.rotation(C - 1 + k, j), window_.rotation(C + k, j), w);
       mp[j] = window_.position(C - 1 + k, j) + w * (window_.position(C + k, j) - window_.position(C - 1 + k, j));
@@ -537,9 +540,7 @@ void InbetweenSteps::take_retargeted_gap() {
       clip_pose(k * step_, &back.rotation(k, 0), &back.position(k, 0));
     }
     for (int f = gap.start_key + 1; f < gap.target; ++f) {
-      const double u = (f - gap.start_key) / step_;
-      const int k = std::min(static_cast<int>(std::floor(u)), missing_);
-      const double w = u - k;
+      const auto [k, w] = model_time(f - gap.start_key);
       for (int j = 0; j < J; ++j) {
         out.rotation(f, j) = slerp_shorter_arc(back.rotation(k, j), back.rotation(k + 1, j), w);
         out.position(f, j) = back.position(k, j) + w * (back.position(k + 1, j) - back.position(k, j));
