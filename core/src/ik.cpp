@@ -334,16 +334,19 @@ dvec3 limb_hinge(const Poses& global, const Limb& limb) {
 
 namespace {
 
-// Foot contacts (detect_contacts). A foot joint j (ankle or toe) enters contact in frame f
-// when it is low and slow:
-//   h_j(f) < settings.contact_height   and   s_j(f) < limit(h_j(f)),
+// Foot contacts (foot_touches). How surely a foot joint j (ankle or toe) touches the ground
+// in frame f is a number in [0, 1], the product of two soft thresholds, one on its height and
+// one on its speed:
+//   touch_j(f) = ramp((contact_height − h) / (σ contact_height)) · ramp((limit(h) − s) / (σ limit(h))),
 //   limit(h) = contact_speed + (1 − clamp(h / contact_height, 0, 1)) (contact_speed_low − contact_speed),
-// with h_j(f) = P_j,y(f) − g_j its height above its standing height g_j (standing_height of
-// the clip; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco and LaFAN1)
-// and s_j(f) its horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1). It
-// stays in contact while h_j < release_height and s_j < release_speed (hysteresis). The
-// foot's contact is Both, Ankle, Toe or None. Contacts are detected on the window after the
-// limbs' IK: the keys and context as they are, the gap as predicted.
+//   ramp(x) = smoothstep of x from −1 to 1 (0 below −1, ½ at 0, 1 above 1), σ = contact_softness,
+// with h = P_j,y(f) − g_j its height above its standing height g_j (standing_height of the
+// clip; the ground is y = 0, Y up, in the clip's units: cm for Bandai Namco) and s its
+// horizontal speed |P_xz(f) − P_xz(f − 1)| (frame 0: that of frame 1). A joint on the
+// thresholds touches by ½. A yes/no contact made the foot placement a step function of the
+// prediction: a foot 0.01 cm either side of contact_height was held or left free, and the
+// in-between moved by centimetres when a key moved by less than a millimetre. Touches are read
+// on the window after the limbs' IK: the keys and context as they are, the gap as predicted.
 
 // Horizontal speed of a joint in frame f (frame 0: that of frame 1).
 double joint_speed(const Poses& global, int joint, int f) {
@@ -353,42 +356,39 @@ double joint_speed(const Poses& global, int joint, int f) {
                 : horizontal_distance(global.position(f, joint), global.position(f - 1, joint));
 }
 
-// Per frame: does the joint touch (contacts with hysteresis, above)?
-std::vector<bool> joint_contacts(const Poses& global, int joint, double ground, const IkSettings& settings) {
-  std::vector<bool> on(static_cast<std::size_t>(global.frames), false);
-  bool was = false;
-  for (int f = 0; f < global.frames; ++f) {
-    const double h = global.position(f, joint).y - ground, v = joint_speed(global, joint, f);
-    // The speed limit rises from contact_speed at contact_height to contact_speed_low at the
-    // standing height and below: a foot on the ground may slide faster and still be planted.
-    const double lowness = 1.0 - std::clamp(h / settings.contact_height, 0.0, 1.0);
-    const double limit = settings.contact_speed + lowness * (settings.contact_speed_low - settings.contact_speed);
-    const bool enters = h < settings.contact_height && v < limit;
-    const bool stays = was && h < settings.release_height && v < settings.release_speed;
-    on[static_cast<std::size_t>(f)] = was = enters || stays;
-  }
-  return on;
+// 0 for x ≤ −1, 1 for x ≥ 1, smooth (C¹) between.
+double ramp(double x) {
+  const double u = std::clamp(0.5 * (x + 1.0), 0.0, 1.0);
+  return u * u * (3.0 - 2.0 * u);
+}
+
+// touch_j(f) above. A softness of 0 is the hard threshold (a touch of 0 or 1).
+double joint_touch(const Poses& global, int joint, double ground, int f, const IkSettings& settings) {
+  const double h = global.position(f, joint).y - ground, v = joint_speed(global, joint, f);
+  // The speed limit rises from contact_speed at contact_height to contact_speed_low at the
+  // standing height and below: a foot on the ground may slide faster and still be planted.
+  const double lowness = 1.0 - std::clamp(h / settings.contact_height, 0.0, 1.0);
+  const double limit = settings.contact_speed + lowness * (settings.contact_speed_low - settings.contact_speed);
+  const auto soft = [&](double margin, double scale) {
+    const double width = settings.contact_softness * scale;
+    return width > 0.0 ? ramp(margin / width) : margin > 0.0 ? 1.0 : 0.0;
+  };
+  return soft(settings.contact_height - h, settings.contact_height) * soft(limit - v, limit);
 }
 
 }  // namespace
 
-std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, const IkSettings& settings) {
+std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const IkSettings& settings) {
   const int F = global.frames, N = static_cast<int>(rig.feet.size());
-  std::vector<FootContact> contacts(static_cast<std::size_t>(F) * N, FootContact::None);
-  for (int i = 0; i < N; ++i) {
-    const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-    const std::vector<bool> ankle = joint_contacts(global, foot.ankle, foot.ankle_ground, settings);
-    const std::vector<bool> toe =
-        foot.toe >= 0 ? joint_contacts(global, foot.toe, foot.toe_ground, settings) : std::vector<bool>(F, false);
-    for (int f = 0; f < F; ++f) {
-      const std::size_t k = static_cast<std::size_t>(f);
-      contacts[k * N + i] = ankle[k] && toe[k] ? FootContact::Both
-                            : ankle[k]         ? FootContact::Ankle
-                            : toe[k]           ? FootContact::Toe
-                                               : FootContact::None;
+  std::vector<FootTouch> touches(static_cast<std::size_t>(F) * N);
+  for (int f = 0; f < F; ++f)
+    for (int i = 0; i < N; ++i) {
+      const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
+      FootTouch& t = touches[static_cast<std::size_t>(f) * N + i];
+      t.ankle = joint_touch(global, foot.ankle, foot.ankle_ground, f, settings);
+      if (foot.toe >= 0) t.toe = joint_touch(global, foot.toe, foot.toe_ground, f, settings);
     }
-  }
-  return contacts;
+  return touches;
 }
 
 namespace {
@@ -396,10 +396,10 @@ namespace {
 // Foot placement (apply_ik with IkMode::LimbsFeet). Inside the gap each foot is moved
 // horizontally by a correction Δ(f) (x, z; its height stays the prediction's) that trades its
 // skating against its distance from the prediction. With d_j(t) = P_j,xz(t) − P_j,xz(t − 1)
-// the step of joint j (ankle, toe) into frame t and
-//   w_j(t) = contact_weight                                  when j touches in frame t,
-//            skate_weight (2 − 2^(h_j(t)/skate_height))     when it is lower than skate_height,
-//            0                                               in the air,
+// the step of joint j (ankle, toe) into frame t, τ_j(t) how surely it touches (foot_touches)
+// and
+//   w_j(t) = contact_weight τ_j(t) + skate_weight k(h_j(t)) (1 − τ_j(t)),
+//   k(h) = 2 − 2^(h/skate_height) below skate_height, 0 above (the skating measure's weight),
 // W(t) = Σ_j w_j(t) and m(t) = Σ_j w_j(t) d_j(t) / W(t), Δ minimises
 //   E(Δ) = Σ_{t = first}^{end} [W(t) |m(t) + Δ(t) − Δ(t − 1)|² + smoothness |Δ(t) − Δ(t − 1)|²]
 //          + Σ_{f = first}^{end − 1} λ_f |Δ(f)|²
@@ -412,9 +412,11 @@ namespace {
 // context or the target): the prediction is surest next to the keys and least sure mid-gap,
 // where it drifts most. E is quadratic, so Δ solves a tridiagonal system (foot_correction) and
 // is smooth: a foot eases into and out of a hold with no pop. A foot is held only while the leg
-// reaches it: a touching frame whose ankle + Δ lies further from the hip than the leg reaches
-// (bent by 0.1 %, or as bent as the prediction) is released, weighted as a free foot, and Δ
-// solved again until no frame is (at most 8 rounds). The ankle is moved to its position + Δ
+// reaches it: in a touching frame whose ankle + Δ lies about as far from the hip as the leg
+// reaches (bent by 0.1 %, or as bent as the prediction) or further, the touch is scaled down by
+// a hold factor, from 1 at kReleaseWidth of the leg inside the reach to 0 at as much beyond it,
+// and Δ solved again until no factor falls (at most 8 rounds; each round's factors are never
+// above the last's). Every step is continuous, so Δ is a continuous function of the motion. The ankle is moved to its position + Δ
 // by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe moves with
 // it; a target still beyond the reach is pulled toward the hip at its height. Frames outside
 // the gap are never touched, and only rotations change: bone lengths stay exact.
@@ -427,21 +429,22 @@ struct FootSteps {
   std::vector<dvec2> step;
 };
 
-FootSteps foot_steps(const Poses& global, const std::vector<FootContact>& contacts, int feet, int i,
-                     const Foot& foot, int first, int end, const std::vector<bool>& released,
+FootSteps foot_steps(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i,
+                     const Foot& foot, int first, int end, const std::vector<double>& hold,
                      const IkSettings& settings) {
   FootSteps out{std::vector<double>(static_cast<std::size_t>(end - first + 1), 0.0),
                 std::vector<dvec2>(static_cast<std::size_t>(end - first + 1), dvec2(0.0))};
   for (int t = first; t <= end && t < global.frames; ++t) {
     if (t == 0) continue;
-    const FootContact c = contacts[static_cast<std::size_t>(t) * feet + i];
+    const FootTouch& touch = touches[static_cast<std::size_t>(t) * feet + i];
     const std::size_t k = static_cast<std::size_t>(t - first);
     for (const bool toe : {false, true}) {
       const int joint = toe ? foot.toe : foot.ankle;
       if (joint < 0) continue;
-      const bool on = !released[k] && (c == FootContact::Both || c == (toe ? FootContact::Toe : FootContact::Ankle));
+      const double on = hold[k] * (toe ? touch.toe : touch.ankle);
       const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
-      const double w = on ? settings.contact_weight : settings.skate_weight * skating_weight(h, settings.skate_height);
+      const double w = settings.contact_weight * on +
+                       settings.skate_weight * skating_weight(h, settings.skate_height) * (1.0 - on);
       const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
       out.weight[k] += w;
       out.step[k] += w * dvec2(d.x, d.z);
@@ -501,16 +504,16 @@ dvec3 soft_target(const dvec3& a, const dvec3& fk, const dvec3& target, double l
   return reach < d ? a + (target - a) * (reach / d) : target;
 }
 
-// Rounds of releasing the frames a leg cannot hold (apply_ik); each round releases at least
-// one frame or ends, and a few suffice in practice.
+// Rounds of releasing the frames a leg cannot hold (apply_ik); each round lowers a hold factor
+// or ends, and a few suffice in practice.
 constexpr int kReleaseRounds = 8;
 
-
-// A held foot is released where the leg would have to be straighter than kStraightLeg of its
-// length (or than the prediction's) to reach it.
-constexpr double kStraightLeg = 0.999;
-double leg_reach(const dvec3& hip, const dvec3& ankle, double length) {
-  return std::max(kStraightLeg * length, glm::length(ankle - hip));
+// A held foot is half released where the leg would have to be straighter than kStraightLeg of
+// its length (or than the prediction's) to reach it, fully kReleaseWidth of the leg beyond.
+constexpr double kStraightLeg = 0.999, kReleaseWidth = 0.02;
+double hold_factor(const dvec3& hip, const dvec3& ankle, const dvec3& held, double length) {
+  const double reach = std::max(kStraightLeg * length, glm::length(ankle - hip));
+  return ramp((reach - glm::length(held - hip)) / (kReleaseWidth * length));
 }
 // The ankle's target moved horizontally toward the hip (it keeps its height) to soft_reach's
 // distance.
@@ -565,27 +568,32 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   }
 
   if (feet) {
-    const std::vector<FootContact> contacts = detect_contacts(global, rig, settings);
+    const std::vector<FootTouch> touches = foot_touches(global, rig, settings);
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
       const Limb& leg = rig.limbs[static_cast<std::size_t>(foot.limb)];
-      // A foot is held only while the leg reaches it: a frame whose held ankle lies beyond the
-      // leg's reach is released (weighted as a free foot) and Δ solved again, until none is.
+      // A foot is held only while the leg reaches it: a frame whose held ankle lies near or
+      // beyond the leg's reach is released (hold_factor) and Δ solved again, until none is.
       // Clamped to the reach instead, such a hold straightened the leg for frames and let go
       // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
-      std::vector<bool> released(static_cast<std::size_t>(end - first + 1), false);
+      std::vector<double> hold(static_cast<std::size_t>(end - first + 1), 1.0);
       std::vector<dvec2> delta;
       for (int round = 0; round < kReleaseRounds; ++round) {
-        delta = foot_correction(foot_steps(global, contacts, N, i, foot, first, end, released, settings),
+        delta = foot_correction(foot_steps(global, touches, N, i, foot, first, end, hold, settings),
                                 settings.fidelity);
         bool more = false;
         for (int f = first; f < end; ++f) {
           const std::size_t k = static_cast<std::size_t>(f - first);
-          if (released[k] || contacts[static_cast<std::size_t>(f) * N + i] == FootContact::None) continue;
+          const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
+          if (hold[k] == 0.0 || (touch.ankle == 0.0 && touch.toe == 0.0)) continue;
           const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
           const dvec3 held = ankle + dvec3(delta[k].x, 0.0, delta[k].y);
-          if (glm::length(held - hip) > leg_reach(hip, ankle, limb_length(global, f, leg))) released[k] = more = true;
+          const double factor = hold_factor(hip, ankle, held, limb_length(global, f, leg));
+          if (factor < hold[k]) {
+            hold[k] = factor;
+            more = true;
+          }
         }
         if (!more) break;
       }

@@ -300,39 +300,104 @@ TEST_CASE("IK modes parse by name; the rig comes from the mapping, its feet's he
   CHECK(ik_rig(clip.skeleton, broken, sampled_global(clip, 64)).limbs.size() == 3);
 }
 
-TEST_CASE("contacts on a real Bandai Namco walk alternate between the feet") {
+TEST_CASE("touches on a real Bandai Namco walk alternate between the feet and are soft thresholds") {
   const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
   const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const Poses global = forward_kinematics(clip.skeleton, clip.local);
-  const std::vector<FootContact> contacts = detect_contacts(global, rig);
+  const std::vector<FootTouch> touches = foot_touches(global, rig);
+  const auto down = [](const FootTouch& t) { return std::max(t.ankle, t.toe) > 0.5; };
   // Count the changes of "which foot alone is down": walking swaps it at every step.
-  int swaps = 0, left_only = 0, right_only = 0, none = 0;
+  int swaps = 0, left_only = 0, right_only = 0, none = 0, both = 0, between = 0;
   int last = -1;
   for (int f = 0; f < global.frames; ++f) {
-    const bool l = contacts[2 * f] != FootContact::None, r = contacts[2 * f + 1] != FootContact::None;
+    const bool l = down(touches[2 * f]), r = down(touches[2 * f + 1]);
     if (l && !r) ++left_only;
     if (r && !l) ++right_only;
     if (!l && !r) ++none;
     const int alone = l && !r ? 0 : r && !l ? 1 : -1;
     if (alone >= 0 && last >= 0 && alone != last) ++swaps;
     if (alone >= 0) last = alone;
+    for (const FootTouch& t : {touches[2 * f], touches[2 * f + 1]}) {
+      CHECK(t.ankle >= 0.0);
+      CHECK(t.ankle <= 1.0);
+      CHECK(t.toe >= 0.0);
+      CHECK(t.toe <= 1.0);
+      both += t.ankle > 0.5 && t.toe > 0.5;  // flat-foot frames: heel and toe down together
+      between += t.ankle > 0.05 && t.ankle < 0.95;
+    }
   }
   INFO("frames " << global.frames << ", left only " << left_only << ", right only " << right_only << ", none "
-                 << none << ", swaps " << swaps);
+                 << none << ", swaps " << swaps << ", flat " << both << ", ankle partly down " << between);
   CHECK(swaps >= 6);
   CHECK(left_only > global.frames / 10);
   CHECK(right_only > global.frames / 10);
   CHECK(none < global.frames / 4);  // walking: a foot is nearly always down
-  // Flat-foot frames (heel and toe down together) exist, and hysteresis only adds contacts.
-  int both = 0;
-  for (const FootContact c : contacts) both += c == FootContact::Both;
   CHECK(both > global.frames / 10);
-  IkSettings sticky;
-  sticky.release_height = 4.0;
-  sticky.release_speed = 4.0;
-  const std::vector<FootContact> held = detect_contacts(global, rig, sticky);
-  for (std::size_t k = 0; k < contacts.size(); ++k)
-    if (contacts[k] != FootContact::None) CHECK(held[k] != FootContact::None);
+  CHECK(between > global.frames / 20);  // a foot lands and lifts through partial touches
+  // No softness is the hard threshold; softness only spreads it: a joint surely down (or up)
+  // with it is down (or up) without it, and one on the threshold touches by about a half.
+  IkSettings hard;
+  hard.contact_softness = 0.0;
+  const std::vector<FootTouch> sharp = foot_touches(global, rig, hard);
+  for (std::size_t k = 0; k < touches.size(); ++k) {
+    CHECK((sharp[k].ankle == 0.0 || sharp[k].ankle == 1.0));
+    if (touches[k].ankle > 0.5) CHECK(sharp[k].ankle == 1.0);
+    if (touches[k].ankle < 0.5) CHECK(sharp[k].ankle == 0.0);
+  }
+}
+
+// The foot placement as a function of the body's height: windows of a real walk whose gap is
+// the interpolation baseline (it skates, so the placement works), raised by h from −3 to 3 cm
+// in steps of 0.02 cm. Returns the largest change of a placed ankle or toe (the raise taken
+// off) between neighbouring steps, per cm of raise.
+double placement_gain(const Clip& clip, const IkRig& rig, int hips, const IkSettings& settings) {
+  constexpr int kContext = 10, kGap = 30;
+  constexpr double kStep = 0.02;
+  std::vector<int> keys;
+  for (int b = 0; b + kContext + kGap < clip.frames() && b < 400; b += kContext + kGap)
+    for (int k = b; k < b + kContext; ++k) keys.push_back(k);
+  keys.push_back(keys.back() + kGap + 1);
+  InbetweenOptions interp;
+  interp.method = InbetweenMethod::Interp;
+  const InbetweenResult filled = inbetween(clip, keys, interp);
+  double gain = 0.0;
+  for (const Gap& g : filled.gaps) {
+    const int first = g.start_key - (kContext - 1), span = kContext + g.length() + 1;
+    std::vector<dvec3> last;
+    for (int s = -150; s <= 150; ++s) {
+      const double h = s * kStep;
+      Poses window = filled.clip.local.slice(first, span);
+      for (int f = 0; f < span; ++f) window.position(f, hips).y += h;
+      const Poses before = forward_kinematics(clip.skeleton, window);
+      std::vector<dvec3> predicted;
+      for (int f = kContext; f < kContext + g.length(); ++f)
+        for (int j = 0; j < clip.skeleton.size(); ++j) predicted.push_back(before.position(f, j));
+      apply_ik(window, clip.skeleton, rig, kContext, kContext + g.length(), predicted, IkMode::LimbsFeet, settings);
+      const Poses after = forward_kinematics(clip.skeleton, window);
+      std::vector<dvec3> feet;
+      for (int f = kContext; f < kContext + g.length(); ++f)
+        for (const Foot& foot : rig.feet)
+          for (const int j : {foot.ankle, foot.toe}) feet.push_back(after.position(f, j) - dvec3(0.0, h, 0.0));
+      for (std::size_t k = 0; k < last.size(); ++k) gain = std::max(gain, glm::length(feet[k] - last[k]) / kStep);
+      last = feet;
+    }
+  }
+  return gain;
+}
+
+TEST_CASE("foot placement moves little when the body moves a little: touches are soft thresholds") {
+  const Clip clip = read_bvh_file(sample("dataset-2_walk_normal_001.bvh"));
+  const BodyMapping mapping = map_skeleton(clip);
+  const IkRig rig = ik_rig(clip.skeleton, mapping, sampled_global(clip, 1 << 20));
+  IkSettings hard;
+  hard.contact_softness = 0.0;
+  const double soft_gain = placement_gain(clip, rig, mapping.hips, {}), hard_gain = placement_gain(clip, rig, mapping.hips, hard);
+  INFO("largest change of a placed foot per cm the body is raised: " << soft_gain << " with soft touches, " << hard_gain
+                                                                      << " with yes/no contacts");
+  // Yes/no contacts hold a foot or let it go as it crosses contact_height: centimetres at once
+  // (873 cm per cm when written, 14 with soft touches).
+  CHECK(hard_gain > 100.0);
+  CHECK(soft_gain < 20.0);
 }
 
 TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet skate less") {
@@ -386,7 +451,7 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
   // inside a gap much harder than the prediction's or the captured walk's own ankles do.
   const Poses limbs = forward_kinematics(clip.skeleton, results[IkMode::Limbs].clip.local);
   const Poses placed = forward_kinematics(clip.skeleton, results[IkMode::LimbsFeet].clip.local);
-  const std::vector<FootContact> contacts = detect_contacts(limbs, rig);
+  const std::vector<FootTouch> touches = foot_touches(limbs, rig);
   const auto xz = [](const dvec3& p) { return dvec3(p.x, 0.0, p.z); };
   double speed_before = 0, speed_after = 0, accel_before = 0, accel_after = 0;
   int flat = 0;
@@ -402,7 +467,8 @@ TEST_CASE("IK on real in-betweens: outside frames untouched, bones exact, feet s
           accel_before = std::max(accel_before, accel(limbs));
           accel_after = std::max(accel_after, accel(placed));
         }
-        if (contacts[static_cast<std::size_t>(f) * rig.feet.size() + i] != FootContact::Both) continue;
+        const FootTouch& touch = touches[static_cast<std::size_t>(f) * rig.feet.size() + i];
+        if (std::min(touch.ankle, touch.toe) < 0.9) continue;
         speed_before += glm::length(xz(limbs.position(f, foot.toe) - limbs.position(f - 1, foot.toe)));
         speed_after += glm::length(xz(placed.position(f, foot.toe) - placed.position(f - 1, foot.toe)));
         ++flat;

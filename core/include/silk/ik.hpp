@@ -52,14 +52,13 @@ double standing_height(const Poses& global, int joint);
 struct IkSettings {
   // Each limb's end moves this far from its FK position toward the network's predicted one.
   double limb_blend = 0.25;
-  // Contact detection (detect_contacts): enter below contact_height above the standing height
-  // and slower than contact_speed (contact_speed_low at the standing height); stay while
-  // below release_height and slower than release_speed.
+  // Foot contacts (foot_touches): a foot joint touches below contact_height above its
+  // standing height and slower than contact_speed (contact_speed_low at the standing height),
+  // each threshold softened over ± contact_softness of itself.
   double contact_height = 2.5;
   double contact_speed = 3.0;
   double contact_speed_low = 4.0;
-  double release_height = 2.5;
-  double release_speed = 3.0;
+  double contact_softness = 0.5;
   // Foot placement: the weights of a touching joint's speed and of a low free joint's (below
   // skate_height), of the distance from the prediction and of a change of the correction.
   double contact_weight = 100.0;
@@ -84,9 +83,13 @@ void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& l
 /// vector, or zero when no frame bends the limb.
 dvec3 limb_hinge(const Poses& global, const Limb& limb);
 
-enum class FootContact { None, Ankle, Toe, Both };
-/// Contacts of every frame of `global` (frames × feet, frame-major): low and slow, with hysteresis.
-std::vector<FootContact> detect_contacts(const Poses& global, const IkRig& rig, const IkSettings& settings = {});
+/// How surely each joint of a foot touches the ground in a frame: 0 (in the air or moving) to 1.
+struct FootTouch {
+  double ankle = 0.0, toe = 0.0;
+};
+/// The touches of every frame of `global` (frames × feet, frame-major): low and slow, each
+/// threshold a smooth ramp, so a touch changes little when the motion does.
+std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const IkSettings& settings = {});
 
 /// IK over frames [first, end) of a window of local poses, toward `predicted`, the network's
 /// global positions of every joint there ((end − first) × joints, frame-major). Limbs reach;
