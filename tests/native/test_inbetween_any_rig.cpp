@@ -157,13 +157,14 @@ std::string keys_line(const Take& take) {
 
 }  // namespace
 
-// Fails today on one rig of 24: at 24 fps on the run, 1.10 cm (the resampling alone costs
+// Fails today on one rig of 24: at 24 fps on the run, 1.26 cm (the resampling alone costs
 // 0.46 cm there). Retargeting the model's own skeleton onto itself is not the identity: the
 // anatomical frames measured on this clip's motion and on the model's reference poses (64
 // frames of all its training motion) disagree about the turn about the bone where motion
 // decides it (the hands' and clavicles' secondary, 4-10 degrees), and the network answers a
-// little differently: 0.61 cm mean on the walk, 1.00 cm on the run with the shipped network
-// (0.52 and 0.86 with the one before it, trained on gaps up to 30 frames only; 0.82 and 1.16
+// little differently: 0.57 cm mean on the walk, 0.98 cm on the run with the shipped network
+// (0.61 and 1.00 with the one before it; 0.52 and 0.86 with stage 4, trained on gaps up to 30
+// frames only; 0.82 and 1.16
 // with the frames measured on the model's mean pose, whose elbows bend in a plane of their own).
 TEST_CASE("SILK on every synthetic rig equals SILK on the Bandai Namco clip within 1 cm", "[!mayfail]") {
   std::string table;
