@@ -216,6 +216,14 @@ FeatureStats FeatureStatsAccumulator::finish() const {
   return stats;
 }
 
+namespace {
+// Did a feature vary in the training motion? One that never did (std at the kMinStd floor:
+// Bandai Namco's joint_Root stands at height 0 in every frame) told the network nothing, and
+// a value off its constant, divided by the floor, is hundreds of standard deviations: raising
+// joint_Root by 0.01 cm moved the in-between by up to 3.8 cm. It is read as its mean.
+bool varied(double std) { return std > FeatureStats::kMinStd * (1.0 + 1e-9); }
+}  // namespace
+
 std::vector<float> normalised_input(const std::vector<double>& statics, const FeatureLayout& layout,
                                     const WindowShape& shape, VelocityMode mode,
                                     const FeatureStats& stats) {
@@ -228,7 +236,8 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   for (int t = 0; t < shape.tokens(); ++t) {
     if (t >= shape.context && t < shape.target()) continue;
     input_row(statics.data(), S, shape, mode, t, x.data());
-    for (int k = 0; k < I; ++k) out[at(t, I) + k] = normalise(x[static_cast<std::size_t>(k)], stats.input_mean[k], stats.input_std[k]);
+    for (int k = 0; k < I; ++k)
+      if (varied(stats.input_std[k])) out[at(t, I) + k] = normalise(x[static_cast<std::size_t>(k)], stats.input_mean[k], stats.input_std[k]);
   }
   return out;
 }

@@ -10,6 +10,7 @@
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
+#include "silk/kinematics.hpp"
 #include "silk/model_file.hpp"
 #include "test_support.hpp"
 
@@ -312,4 +313,30 @@ TEST_CASE("a take on a platform gets the same in-between at any height, raised, 
     // 11-13 cm and strayed 8 cm forward).
     CHECK(hip_from_floor < 2.0);
   }
+}
+
+TEST_CASE("a feature the training never varied is read as its mean: a raised joint_Root moves the in-between as much") {
+  // Bandai Namco's joint_Root stands at height 0 in every training frame, so its height's
+  // statistics hold no spread; divided by the floor kMinStd, 0.01 cm off it was 10 standard
+  // deviations and moved the in-between by up to 3.8 cm.
+  const Clip clip = bandai_test_clip();
+  const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
+  const int top = clip.skeleton.find("joint_Root");
+  REQUIRE(top == 0);
+  constexpr double kRaise = 0.01;
+  Clip raised = clip;
+  for (int f = 0; f < raised.frames(); ++f) raised.local.position(f, top).y += kRaise;
+  InbetweenOptions options;
+  options.model = model;
+  options.ik = IkMode::Off;
+  const std::vector<int> keys = parse_keys("0-9,40,80", clip.frames());
+  const InbetweenResult a = inbetween(clip, keys, options), b = inbetween(raised, keys, options);
+  const Poses ga = forward_kinematics(clip.skeleton, a.clip.local), gb = forward_kinematics(clip.skeleton, b.clip.local);
+  double worst = 0.0;
+  for (int f = 0; f < clip.frames(); ++f)
+    if (a.filled[f])
+      for (int j = 0; j < clip.skeleton.size(); ++j)
+        worst = std::max(worst, glm::length(gb.position(f, j) - dvec3(0.0, kRaise, 0.0) - ga.position(f, j)));
+  INFO("largest change of a joint in the gaps, the raise taken off: " << worst << " cm");
+  CHECK(worst < 5 * kRaise);
 }

@@ -65,8 +65,9 @@ std::vector<double> input_features(const std::vector<double>& statics, const Fea
                                    const WindowShape& shape, VelocityMode mode);
 
 /// z-score statistics of the input and output features. std is epsilon-guarded: a feature
-/// whose std is below kMinStd is divided by kMinStd (the hips' own root-space x and z are
-/// identically 0, LaFAN1's toes never move).
+/// whose std is below kMinStd is stored as kMinStd (the hips' own root-space x and z are
+/// identically 0, LaFAN1's toes never move). normalised_input reads such an input as its mean:
+/// the training never showed the network another value.
 struct FeatureStats {
   static constexpr double kMinStd = 1e-3;
   std::vector<double> input_mean, input_std, output_mean, output_std;
