@@ -480,8 +480,15 @@ void read_motion(Parser& in, Clip& clip, std::size_t max_poses) {
   // The poses are allocated for the non-blank lines that are there, not for the claim, which
   // lines of white space alone can make pass the bound above (at 56 bytes per joint and
   // frame, joints without channels included). A claim the lines do not meet fails below.
-  const int held = static_cast<int>(
-      std::min<long long>(frames, count_nonblank_lines(text.data() + pos, text.data() + text.size())));
+  // Lines beyond the claim are frames too, as Blender reads them: some exporters count one
+  // frame short (assimp's own test file Boxing_Toes.bvh says 3069 and holds 3070), and
+  // reading every line loses nothing; each must still be a whole motion line.
+  const long long lines = count_nonblank_lines(text.data() + pos, text.data() + text.size());
+  if (lines > frames && static_cast<unsigned long long>(lines) * joints > max_poses)
+    in.fail_at(h.frames_line, "expected at most " + std::to_string(max_poses) +
+                                  " poses (frames x joints, BvhReadOptions::max_poses), found " +
+                                  std::to_string(lines) + " motion lines of " + std::to_string(joints) + " joints");
+  const int held = static_cast<int>(std::min<long long>(lines, INT_MAX));
   try {
     clip.local = Poses(held, skeleton.size());
   } catch (const std::bad_alloc&) {
@@ -498,9 +505,6 @@ void read_motion(Parser& in, Clip& clip, std::size_t max_poses) {
     const auto* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
     const char* eol = nl ? nl : end;
     if (read_motion_line(in, p, eol, values.data(), count, f, line, skeleton) != 0) {
-      if (f == frames)
-        in.fail_at(line, "expected only " + motion_lines(frames) + " as Frames: says (line " +
-                             std::to_string(h.frames_line) + "), found more");
       for (int j = 0; j < skeleton.size(); ++j) {
         const Layout& l = layouts[static_cast<std::size_t>(j)];
         const double* v = values.data() + l.first;

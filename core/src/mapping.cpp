@@ -70,7 +70,7 @@ const std::map<std::string, std::vector<std::string>>& usual_names() {
   static const std::map<std::string, std::vector<std::string>> names = {
       {"hips", {"hips", "hip", "pelvis"}},
       {"spine", {"spine", "chest", "upperchest", "abdomen", "abdomenlower", "abdomenupper", "chestlower",
-                 "chestupper", "lowerback", "upperback", "torso", "waist", "stomach"}},
+                 "chestupper", "lowerback", "upperback", "torso", "waist", "stomach", "ab"}},
       {"neck", {"neck", "lowerneck", "upperneck", "neckup", "necklower", "neckupper"}},
       {"head", {"head"}},
       {"clavicle", {"shoulder", "clavicle", "collar", "collarbone"}},
@@ -210,8 +210,9 @@ struct LongBones {
 
 // Joints whose bone never bends against the previous one (twist joints: in line in every
 // sampled frame) join that bone when `merge_twists`, and zero-length bones (CMU's LHipJoint)
-// are skipped. The lower bone is the last long one (what follows, a foot or a hand and its
-// toes or fingers, is short): then a long clavicle that starts at the sternum is no arm.
+// are skipped. The lower bone is the last long one that ends at a joint (what follows, a foot
+// or a hand and its toes or fingers, is short): then a long clavicle that starts at the
+// sternum is no arm.
 LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, bool merge_twists) {
   const int n = static_cast<int>(chain.size());
   std::vector<double> len(static_cast<std::size_t>(n), 0.0);
@@ -241,13 +242,14 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
   }
   double longest = 0.0;
   for (const Segment& sg : seg) longest = std::max(longest, sg.length);
+  // The lower bone must end at a joint (the hand, the foot): the leaf's End Site is no
+  // candidate, however long (the 15 cm hands of assimp's Boxing_Toes.bvh, whose arm chain
+  // LeftCollar, LeftShoulder, LeftElbow, LeftWrist has four long bones).
   int best = -1;
   for (std::size_t k = 1; k < seg.size(); ++k)
-    if (seg[k].length >= 0.5 * longest) best = static_cast<int>(k) - 1;
+    if (seg[k].length >= 0.5 * longest && seg[k].last + 1 < n) best = static_cast<int>(k) - 1;
   if (best < 0) return {};
-  const int end = seg[best + 1].last + 1;  // the joint at the lower bone's end
-  if (end >= n) return {};                 // it ends at the leaf's End Site: no joint there
-  return {seg[best].first, seg[best + 1].first, end};
+  return {seg[best].first, seg[best + 1].first, seg[best + 1].last + 1};
 }
 
 // Twist joints merged where that leaves two long bones; a limb that never bends in the clip

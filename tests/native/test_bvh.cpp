@@ -366,6 +366,27 @@ TEST_CASE("a UTF-8 byte order mark and lower-case channel names are accepted") {
   CHECK(clip.skeleton.joints[0].channels[1] == Channel{Channel::Kind::Rotation, Axis::X});
 }
 
+TEST_CASE("motion lines beyond the Frames: count are frames too (fewer lines than it: frames_more_than_lines.bvh)") {
+  // Some exporters count one frame short: assimp's test file Boxing_Toes.bvh says 3069 and
+  // holds 3070. Every whole line is a frame, and writing over the text keeps its bytes.
+  const std::string text =
+      "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\n"
+      "MOTION\nFrames: 2\nFrame Time: 0.1\n1 2 3\n4 5 6\n7 8 9\n";
+  const Clip clip = silk::parse_bvh(text, "short_count.bvh");
+  REQUIRE(clip.frames() == 3);
+  CHECK(clip.local.position(2, 0) == dvec3(7, 8, 9));
+  CHECK(silk::write_bvh_over(text, clip, std::vector<bool>(3, false)) == text);
+  Clip moved = clip;
+  moved.local.position(2, 0) = dvec3(1, 1, 1);
+  const std::string over = silk::write_bvh_over(text, moved, {false, false, true});
+  const std::size_t kept = text.find("7 8 9");
+  CHECK(over.substr(0, kept) == text.substr(0, kept));  // the header, its count included, and frames 1-2
+  CHECK(silk::parse_bvh(over, "over.bvh").local.position(2, 0) == dvec3(1, 1, 1));
+  // A line past the count must still be a whole motion line.
+  CHECK_THAT(parse_error(text + "1 2\n", "short_count.bvh"),
+             Catch::Contains("short_count.bvh:13:") && Catch::Contains("expected 3 values in frame 4, found 2"));
+}
+
 TEST_CASE("a chain of 1024 joints parses, 1025 are refused") {
   const Clip clip = silk::parse_bvh(chain(1024), "chain.bvh");
   REQUIRE(clip.skeleton.size() == 1024);

@@ -280,9 +280,11 @@ TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1, and 
   for (const std::string& f : test::list_files(test::shared_data("lafan1-excerpts"), ".bvh")) files.push_back(f);
   // The cgspeed conversion of CMU subject 1 (LeftUpLeg, LeftToeBase: another convention than
   // subject 131's LeftHip, LeftToe), 120 fps: a jump and a climb on a playground frame
-  // (Debian's assimp-testmodels, which scripts/install-deps installs).
-  for (const char* name : {"01_01.bvh", "01_03.bvh"}) files.push_back(std::string("/usr/share/assimp/models/BVH/") + name);
-  REQUIRE(files.size() >= 11);
+  // (Debian's assimp-testmodels, which scripts/install-deps installs), and a boxing take at
+  // 100 fps whose Frames: line counts one frame short and whose LeftShoulder is the upper arm.
+  for (const char* name : {"01_01.bvh", "01_03.bvh", "Boxing_Toes.bvh"})
+    files.push_back(std::string("/usr/share/assimp/models/BVH/") + name);
+  REQUIRE(files.size() >= 12);
   int ran = 0;
   for (const std::string& file : files) {
     INFO(file);

@@ -247,6 +247,26 @@ TEST_CASE("CMU 131 maps LeftHip, LeftKnee, LeftAnkle, LeftCollar, LeftShoulder, 
   }
 }
 
+TEST_CASE("assimp's Boxing_Toes maps its LeftShoulder as the upper arm and its End-Site-tipped wrists as hands") {
+  // Debian's assimp-testmodels (scripts/install-deps): Ab, Chest, LeftCollar, LeftShoulder,
+  // LeftElbow, LeftWrist, the wrist a leaf whose End Site is as long as a hand (15 cm), so the
+  // arm's chain has four long bones and the last of them ends at no joint.
+  const std::map<std::string, std::string> expected = {
+      {"hips", "Hips"}, {"spine 1", "Ab"}, {"spine 2", "Chest"}, {"neck", "Neck"}, {"head", "Head"},
+      {"left clavicle", "LeftCollar"}, {"left upper arm", "LeftShoulder"}, {"left forearm", "LeftElbow"},
+      {"left hand", "LeftWrist"}, {"left thigh", "LeftHip"}, {"left shin", "LeftKnee"}, {"left foot", "LeftAnkle"},
+      {"left toe", "LeftToes"}, {"right clavicle", "RightCollar"}, {"right upper arm", "RightShoulder"},
+      {"right forearm", "RightElbow"}, {"right hand", "RightWrist"}, {"right thigh", "RightHip"},
+      {"right shin", "RightKnee"}, {"right foot", "RightAnkle"}, {"right toe", "RightToes"}};
+  const Clip clip = read_bvh_file("/usr/share/assimp/models/BVH/Boxing_Toes.bvh");
+  CHECK(clip.frames() == 3070);  // its Frames: line says 3069
+  const BodyMapping m = map_skeleton(clip);
+  CHECK(differences(test::parts_by_name(m, clip.skeleton), expected) == "");
+  CHECK(m.up == dvec3(0, 1, 0));
+  for (const BodyMapping::Part& part : m.parts)
+    if (part.name == "spine 1") CHECK_THAT(part.reason, Catch::Contains("its name is a usual one for it"));
+}
+
 TEST_CASE("a mapping written as JSON reads back as the same joints") {
   std::vector<Clip> clips = {bandai_walk(), read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh")),
                              read_bvh_file(test::shared_data("cmu/131_02.bvh"))};

@@ -30,7 +30,8 @@ std::string channel_names(const Joint& joint);
 /// Accepts any rotation order, 3 or 6 channels on any joint, End Sites, tabs or spaces, CRLF,
 /// exponents and trailing blank lines. Throws silk::Error naming the line and what was
 /// expected for: a truncated header, an unknown channel, a non-numeric value, a motion line
-/// with the wrong number of values, a Frames: count that disagrees with the motion lines, a
+/// with the wrong number of values, a Frames: count above the motion lines (lines beyond it
+/// are frames too, as Blender reads them: some exporters count one short), a
 /// frame time that is not positive, duplicate joint names, too many joints, a non-finite
 /// value, more poses (Frames: × joints) than options.max_poses, and text longer than
 /// options.max_bytes.
