@@ -136,6 +136,14 @@ Rig rig_of(const Clip& clip) {
 
 // --- Added joints ------------------------------------------------------------------------------
 
+// Each hand's End Site 18 cm on along its bone (Bandai Namco's are at the joint): the arm's
+// chain then ends in a bone as long as half its forearm, which the mapping must not take for it.
+void extend_hands(Rig& rig, const Skeleton& bandai) {
+  for (RigJoint& j : rig.joints)
+    if (j.source >= 0 && (j.name == "Hand_L" || j.name == "Hand_R"))
+      j.end_site = 18.0 * glm::normalize(bandai.joints[static_cast<std::size_t>(j.source)].offset);
+}
+
 // A new last child of `parent` at `offset` in its axes, turned by local(f) in frame f.
 int add_child(Rig& rig, int parent, const std::string& name, const dvec3& offset, const std::function<dquat(int)>& local,
               const dvec3& end_site) {
@@ -497,6 +505,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("twist", [](RigSpec& s) { s.twist = true; });
   add("second-spine", [](RigSpec& s) { s.extra_spine = 1; });
   add("z-up", [](RigSpec& s) { s.z_up = true; });
+  add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
   add("everything", [](RigSpec& s) {
     s.names = RigNames::Mixamo, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Mixed, s.six_channels = true;
     s.unit = 0.01, s.fps = 60.0, s.fingers = s.twist = s.z_up = true, s.extra_spine = 1;
@@ -506,6 +515,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
 
 SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   Rig rig = rig_of(resample(bandai, spec.fps));
+  if (spec.long_end_sites) extend_hands(rig, bandai.skeleton);
   add_convention_joints(rig, bandai.skeleton, spec.names);
   if (spec.extra_spine > 0) add_spine_joints(rig, bandai.skeleton, spec.names, spec.extra_spine);
   if (spec.twist) add_forearm_twist(rig, bandai.skeleton, spec.names);

@@ -157,7 +157,7 @@ std::string keys_line(const Take& take) {
 
 }  // namespace
 
-// Fails today on one rig of 24: at 24 fps on the run, 1.26 cm (the resampling alone costs
+// Fails today on one rig of 25: at 24 fps on the run, 1.26 cm (the resampling alone costs
 // 0.46 cm there). Retargeting the model's own skeleton onto itself is not the identity: the
 // anatomical frames measured on this clip's motion and on the model's reference poses (64
 // frames of all its training motion) disagree about the turn about the bone where motion
