@@ -350,7 +350,7 @@ InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip
   if (!retarget && (mapping || !fits_directly(model, clip))) retarget = retarget_for(model, clip, mapping);
   // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
   // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
-  Setup setup{std::move(retarget), {}};
+  Setup setup{std::move(retarget), {}, model.floor_height()};
   if (ik != IkMode::Off)
     setup.rig = setup.retarget ? ik_rig(setup.retarget->model().skeleton, setup.retarget->model().mapping,
                                         setup.retarget->model_samples())
@@ -372,7 +372,7 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
                                IkMode ik, Setup setup, bool skip_long_gaps)
     : model_(model), input_(clip), retarget_(std::move(setup.retarget)), ik_(ik), rig_(std::move(setup.rig)) {
   profile_ = model.profile();
-  floor_ = model.floor_height();
+  floor_ = setup.floor;
   result_ = empty_result(clip, keys);
   const double rate = model_rate(clip);
   if (retarget_) {

@@ -159,6 +159,7 @@ class InbetweenSteps {
   struct Setup {
     std::shared_ptr<const Retarget> retarget;
     IkRig rig;
+    double floor = 0.0;  // the model's floor_height
   };
   static Setup measure(const SilkModel& model, const Clip& clip, IkMode ik, const BodyMapping* mapping,
                        std::shared_ptr<const Retarget> retarget);
