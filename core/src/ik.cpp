@@ -416,10 +416,11 @@ namespace {
 // reaches (bent by 0.1 %, or as bent as the prediction) or further, the touch is scaled down by
 // a hold factor, from 1 at kReleaseWidth of the leg inside the reach to 0 at as much beyond it,
 // and Δ solved again until no factor falls (at most 8 rounds; each round's factors are never
-// above the last's). Every step is continuous, so Δ is a continuous function of the motion. The ankle is moved to its position + Δ
-// by two-bone IK of the leg, which keeps the ankle's global rotation, so the toe moves with
-// it; a target still beyond the reach is pulled toward the hip at its height. Frames outside
-// the gap are never touched, and only rotations change: bone lengths stay exact.
+// above the last's). Every step is continuous, so Δ is a continuous function of the motion.
+// The ankle is moved to its position + Δ by two-bone IK of the leg, which keeps the ankle's
+// global rotation, so the toe moves with it; a target still beyond the reach is pulled toward
+// the hip at its height. Frames outside the gap are never touched, and only rotations change:
+// bone lengths stay exact.
 
 // Per transition t (frame t − 1 → t) of frames [first, end]: the weight W(t) of the foot's
 // horizontal speed and the weighted mean step m(t) of its joints (foot placement, above),
