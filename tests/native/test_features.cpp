@@ -448,6 +448,16 @@ struct OneJointGap {
   }
 };
 
+namespace {
+// The largest step, in degrees, of a gap's decoded angles from the start key (at 0) through
+// them to the target (at 0).
+double largest_step(const std::vector<double>& degrees) {
+  double step = std::abs(degrees.front());
+  for (std::size_t i = 1; i < degrees.size(); ++i) step = std::max(step, std::abs(degrees[i] - degrees[i - 1]));
+  return std::max(step, std::abs(degrees.back()));
+}
+}  // namespace
+
 TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twists are kept") {
   // Decoded rotations twist about the bone (the first column, +X) by the angles given: a flip
   // of 170 degrees within a frame, and back.
@@ -467,10 +477,7 @@ TEST_CASE("decoding limits how fast a rotation twists about its bone; slow twist
     return out;
   };
   const std::vector<double> flip = decoded_twists({0, 0, 0, 170, 170, 170, 0, 0});
-  double step = std::abs(flip[0]);
-  for (int i = 1; i < 8; ++i) step = std::max(step, std::abs(flip[i] - flip[i - 1]));
-  step = std::max(step, std::abs(flip[7]));
-  CHECK(step <= 30.0 + 1e-6);  // kTwistRate
+  CHECK(largest_step(flip) <= 30.0 + 1e-6);  // kTwistRate
   CHECK(flip[4] > 30.0);  // it still turns toward the network's twist
   const std::vector<double> slow = {10, 20, 30, 40, 40, 30, 20, 10};
   const std::vector<double> kept = decoded_twists(slow);
@@ -494,11 +501,6 @@ TEST_CASE("decoding bridges rotations whose 6D collapsed; confident fast turns a
     std::vector<double> out;  // the decoded turn about +Z, degrees
     for (int i = 0; i < shape.missing; ++i) out.push_back(std::atan2(rows[i * O + 7 + 2], rows[i * O + 7]) * 180.0 / 3.14159265358979);
     return out;
-  };
-  const auto largest_step = [](const std::vector<double>& a) {
-    double step = std::abs(a.front());
-    for (std::size_t i = 1; i < a.size(); ++i) step = std::max(step, std::abs(a[i] - a[i - 1]));
-    return std::max(step, std::abs(a.back()));
   };
   // A collapse in the middle (span 0.1): the network's noise there flips the bone by 120 and
   // -100 degrees. It is bridged from the sure frames around it, which keep their own turn.
