@@ -566,13 +566,15 @@ class EngineHandle {
 };
 
 /// `model` may be null for interp and zero. `ik`: "off", "limbs" or "limbs+feet" (silk only).
-val create_engine(const val& model, const std::string& method, int max_gap, const std::string& ik, bool skip_long_gaps) {
+val create_engine(const val& model, const std::string& method, int max_gap, const std::string& ik, bool skip_long_gaps,
+                  bool mirror) {
   return guarded([&] {
     silk::InbetweenOptions options;
     options.method = silk::parse_inbetween_method(method);
     options.max_gap = max_gap;
     options.skip_long_gaps = skip_long_gaps;
     options.ik = silk::parse_ik_mode(ik);
+    options.mirror = mirror;
     if (!model.isNull() && !model.isUndefined()) options.model = model.as<const ModelHandle&>().model;
     return val(EngineHandle(options));
   });
@@ -582,9 +584,9 @@ val create_engine(const val& model, const std::string& method, int max_gap, cons
 class StepsHandle {
  public:
   StepsHandle(std::shared_ptr<const silk::SilkModel> model, const ClipHandle& clip, const std::vector<int>& keys,
-              int max_gap, silk::IkMode ik, std::shared_ptr<const silk::Retarget> retarget, bool skip_long_gaps)
+              const silk::InbetweenOptions& options)
       : model_(std::move(model)), input_(std::make_shared<const ClipHandle>(clip)),
-        steps_(*model_, input_->clip(), keys, max_gap, ik, nullptr, std::move(retarget), skip_long_gaps),
+        steps_(*model_, input_->clip(), keys, options),
         started_(std::chrono::steady_clock::now()) {}
 
   bool done() const { return steps_.done(); }
@@ -616,12 +618,16 @@ class StepsHandle {
 
 /// `mapping_json`: the run's own mapping (empty: the clip's); its errors name `mapping_source`.
 val create_steps(const ModelHandle& model, const ClipHandle& clip, const val& keys, int max_gap, bool skip_long_gaps,
-                 const std::string& ik, const std::string& mapping_json, const std::string& mapping_source) {
+                 const std::string& ik, bool mirror, const std::string& mapping_json, const std::string& mapping_source) {
   return guarded([&] {
-    const silk::IkMode mode = silk::parse_ik_mode(ik);
+    silk::InbetweenOptions options;
+    options.max_gap = max_gap;
+    options.skip_long_gaps = skip_long_gaps;
+    options.ik = silk::parse_ik_mode(ik);
+    options.mirror = mirror;
     const std::vector<int> list = keys_from(keys);
-    return val(StepsHandle(model.model, clip, list, max_gap, mode, clip.retarget(model.model, mapping_json, mapping_source),
-                           skip_long_gaps));
+    options.retarget = clip.retarget(model.model, mapping_json, mapping_source);
+    return val(StepsHandle(model.model, clip, list, options));
   });
 }
 
@@ -659,6 +665,7 @@ val defaults() {
   out.set("modelFps", silk::kModelFps);
   out.set("context", silk::WindowShape{}.context);
   out.set("maxGap", silk::kDefaultMaxGap);
+  out.set("mirror", silk::kDefaultMirror);
   return out;
 }
 

@@ -267,6 +267,11 @@ export interface InbetweenOptions {
   /** Default: silk.defaultIk ('limbs+feet', as `silk inbetween`). Ignored by interp and zero. */
   ik?: IkMode;
   /**
+   * SILK only: also in-between each gap mirrored left for right, and average the two (two
+   * network passes). Default: silk.defaultMirror, as `silk inbetween`.
+   */
+  mirror?: boolean;
+  /**
    * SILK only: this run's mapping of the clip's skeleton (JSON text or an object) instead of
    * clip.mapping; errors name "options.mapping" and the field.
    */
@@ -383,6 +388,8 @@ export class Silk {
   readonly ikModes: readonly IkMode[];
   /** The IK setting used when options.ik is not given: 'limbs+feet'. */
   readonly defaultIk: IkMode;
+  /** Whether SILK averages each gap with its mirror's when options.mirror is not given. */
+  readonly defaultMirror: boolean;
   /** Parses BVH text; throws an Error with the reader's message ("name:line: expected ..."). */
   parseBvh(text: string, name?: string): Clip;
   /** Keys such as "0-9,40,80" as frame numbers; throws naming the bad item. */

@@ -171,6 +171,8 @@ export class Silk {
     this.ikModes = Object.freeze([...core.ikModes()]);
     /** The IK setting used when options.ik is not given (the CLI's default). */
     this.defaultIk = core.defaultIkMode();
+    /** Whether SILK averages each gap with its mirror's when options.mirror is not given (the CLI's default). */
+    this.defaultMirror = core.defaults().mirror;
     /** The LaFAN1 benchmark metrics on global poses of S windows × L frames (window-major). */
     this.metrics = Object.freeze({
       /** Mean per-frame L2 distance of the global quaternions (Float64Array F·J·4 each). */
@@ -263,7 +265,9 @@ export class Silk {
    * ("retargeted onto the model's skeleton (scale 0.932), resampled from 120 fps to 30"; ''
    * for the model's own skeleton at 30 fps). options.method: 'silk' (default), 'interp' or
    * 'zero'. options.ik (silk only): one of silk.ikModes, 'off', 'limbs' or 'limbs+feet'
-   * (default silk.defaultIk, 'limbs+feet', as silk inbetween). options.mapping (silk only):
+   * (default silk.defaultIk, 'limbs+feet', as silk inbetween). options.mirror (silk only):
+   * in-between each gap also mirrored left for right and average the two, two network passes
+   * (default silk.defaultMirror, as silk inbetween). options.mapping (silk only):
    * this run's mapping of the skeleton (JSON text or an object, as clip.setMapping takes) in
    * place of clip.mapping. options.skipLongGaps (silk only): leave a gap longer than SILK
    * fills as it is, listed in skipped ({ startKey, target, length }), instead of refusing the
@@ -281,11 +285,11 @@ export class Silk {
     const method = options.method ?? 'silk';
     if (method !== 'silk' || !this.#network) return this.inbetweenSync(clip, keys, options);
     const core = this.#live(), handle = Clip.handleOf(clip, core);
-    const ik = this.#ik(options);
+    const ik = this.#ik(options), mirror = this.#mirror(options);
     const started = performance.now();
     const network = this.#network;
     const steps = check(core, core.createSteps(this.#requireModel(), handle, this.#keys(handle, keys), this.#maxGap,
-      skipLongGaps(options), ik, mappingText(options.mapping), MAPPING_SOURCE));
+      skipLongGaps(options), ik, mirror, mappingText(options.mapping), MAPPING_SOURCE));
     this.#running += 1;
     try {
       while (!steps.done()) check(core, steps.apply(await network.run(steps.tokens(), steps.tokenCount())));
@@ -302,10 +306,10 @@ export class Silk {
     const core = this.#live(), handle = Clip.handleOf(clip, core);
     const method = this.#method(options);
     if (method === 'silk' && this.#network) throw new Error(`the '${this.backend}' backend runs its network asynchronously: use inbetween()`);
-    const ik = this.#ik(options);
+    const ik = this.#ik(options), mirror = this.#mirror(options);
     const started = performance.now();
     const mapping = method === 'silk' ? mappingText(options.mapping) : '';
-    const engine = this.#engine(method, ik, skipLongGaps(options));
+    const engine = this.#engine(method, ik, skipLongGaps(options), mirror);
     const result = check(core, engine.run(handle, this.#keys(handle, keys), mapping, MAPPING_SOURCE));
     return this.#result(result, started);
   }
@@ -372,12 +376,19 @@ export class Silk {
     return ik;
   }
 
-  #engine(method, ik, skip) {
-    const key = method === 'silk' ? `silk ${ik}${skip ? ' skip' : ''}` : method;  // IK and skipping are SILK's only
+  #mirror(options) {
+    const mirror = options.mirror ?? this.defaultMirror;
+    if (typeof mirror !== 'boolean') throw new TypeError(`options.mirror is true or false, not ${describe(mirror)}`);
+    return mirror;
+  }
+
+  #engine(method, ik, skip, mirror) {
+    // IK, skipping and mirroring are SILK's only
+    const key = method === 'silk' ? `silk ${ik}${skip ? ' skip' : ''}${mirror ? ' mirror' : ''}` : method;
     let engine = this.#engines.get(key);
     if (!engine) {
       if (method === 'silk') this.#requireModel();
-      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap, ik, skip)));
+      engine = own(this, check(this.#core, this.#core.createEngine(this.#model, method, this.#maxGap, ik, skip, mirror)));
       this.#engines.set(key, engine);
     }
     return engine;

@@ -418,7 +418,7 @@ BenchmarkResult evaluate(const Dataset& test, const std::vector<Poses>& windows,
   // The row a user gets by default: SILK with the default IK where it was scored.
   result.default_method = "interp";
   for (const MethodScores& m : result.methods)
-    if (m.method == "silk+" + to_string(kDefaultIkMode)) result.default_method = m.method;
+    if (m.method == default_silk_method()) result.default_method = m.method;
   return result;
 }
 
@@ -434,18 +434,27 @@ std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const S
                                                          int max_gap, int threads, std::shared_ptr<const Retarget> retarget,
                                                          double frame_time) {
   std::vector<std::pair<std::string, Method>> methods;
-  for (IkMode ik : {IkMode::Off, IkMode::Limbs, IkMode::LimbsFeet}) {
+  const std::pair<IkMode, bool> rows[] = {{IkMode::Off, false}, {IkMode::Off, true}, {IkMode::Limbs, kDefaultMirror},
+                                          {IkMode::LimbsFeet, kDefaultMirror}};
+  for (const auto& [ik, mirror] : rows) {
     InbetweenOptions options;
     options.model = model;
     options.max_gap = max_gap;
     options.threads = threads;
     options.ik = ik;
+    options.mirror = mirror;
     options.retarget = retarget;
-    methods.emplace_back(ik == IkMode::Off ? "silk" : "silk+" + to_string(ik),
+    methods.emplace_back(silk_method_name(ik, mirror),
                          inbetweener_method(std::make_shared<Inbetweener>(options), skeleton, frame_time));
   }
   return methods;
 }
+
+std::string silk_method_name(IkMode ik, bool mirror) {
+  return std::string("silk") + (mirror ? "+mirror" : "") + (ik == IkMode::Off ? "" : "+" + to_string(ik));
+}
+
+std::string default_silk_method() { return silk_method_name(kDefaultIkMode, kDefaultMirror); }
 
 Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton, double frame_time) {
   return [inbetweener, clip = Clip{skeleton, frame_time, {}}](Poses& window, int context, int target) mutable {

@@ -63,7 +63,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, std::shar
   const Protocol bandai;  // the Bandai Namco protocol, in 30 fps frames
   BenchmarkResult merged;
   merged.protocol = "clips";
-  merged.default_method = model ? "silk+" + to_string(kDefaultIkMode) : "interp";
+  merged.default_method = model ? default_silk_method() : "interp";
   std::map<std::string, std::map<int, Scores>> sums;  // method -> L -> window-weighted sums
   std::vector<std::string> order;
   std::map<int, double> truth_fs, truth_ka, truth_rs;

@@ -27,6 +27,7 @@
 
 #include "common.hpp"
 #include "silk/error.hpp"
+#include "silk/mirror.hpp"
 #include "silk/rotation.hpp"
 
 namespace silk {
@@ -500,10 +501,54 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   std::vector<double> out = interpolated_gap(statics, layout, shape);
   for (int t = 0; t < shape.missing; ++t)
     for (int k = 0; k < O; ++k) out[at(t, O) + k] += static_cast<double>(missing_rows[at(t, O) + k]) * stats.output_std[k];
-  limit_twist_rate(out, statics, layout, shape);
-  limit_turn_rate(out, statics, layout, shape);
-  limit_root_turn(out, statics, layout, shape);
+  bridge_unsure_rows(out, statics, layout, shape);
   return out;
+}
+
+void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                        const WindowShape& shape) {
+  require(rows.size() == at(shape.missing, layout.output_size()), "the gap's rows are not of the window's shape");
+  limit_twist_rate(rows, statics, layout, shape);
+  limit_turn_rate(rows, statics, layout, shape);
+  limit_root_turn(rows, statics, layout, shape);
+}
+
+void mirror_static_rows(double* rows, int count, const FeatureLayout& layout, const MirrorRig& rig) {
+  const int J = layout.joints, O = layout.output_size();
+  require(static_cast<int>(rig.partner.size()) == J && static_cast<int>(rig.axes.size()) == J,
+          "the mirror rig was measured on another skeleton");
+  const dmat3 P(dvec3(1, 0, 0), dvec3(0, 1, 0), dvec3(0, 0, -1));
+  std::vector<double> row(static_cast<std::size_t>(O));
+  for (int t = 0; t < count; ++t) {
+    double* r = rows + at(t, O);
+    std::copy(r, r + O, row.begin());
+    r[1] = -row[1], r[3] = -row[3];  // x, z, cos θ, sin θ
+    for (int j = 0; j < J; ++j) {
+      const int s = rig.partner[static_cast<std::size_t>(j)];
+      const double* p = row.data() + kRoot + 3 * j;
+      double* q = r + kRoot + 3 * s;
+      q[0] = p[0], q[1] = p[1], q[2] = -p[2];
+      const auto six = mat_to_6d(P * mat_from_6d(row.data() + kRoot + 3 * J + 6 * j) * rig.axes[static_cast<std::size_t>(j)]);
+      std::copy(six.begin(), six.end(), r + kRoot + 3 * J + 6 * s);
+    }
+  }
+}
+
+void average_rows(std::vector<double>& a, const std::vector<double>& b, const FeatureLayout& layout) {
+  require(a.size() == b.size() && a.size() % static_cast<std::size_t>(layout.output_size()) == 0,
+          "rows to average must be of one shape");
+  const int J = layout.joints, O = layout.output_size();
+  for (std::size_t t = 0; t < a.size() / static_cast<std::size_t>(O); ++t) {
+    double* x = a.data() + at(static_cast<int>(t), O);
+    const double* y = b.data() + at(static_cast<int>(t), O);
+    for (int k = 0; k < kRoot + 3 * J; ++k) x[k] = 0.5 * (x[k] + y[k]);
+    for (int j = 0; j < J; ++j) {
+      double* six = x + kRoot + 3 * J + 6 * j;
+      const dmat3 mean = 0.5 * (mat_from_6d(six) + mat_from_6d(y + kRoot + 3 * J + 6 * j));
+      for (int c = 0; c < 2; ++c)
+        for (int k = 0; k < 3; ++k) six[2 * k + c] = mean[c][k];
+    }
+  }
 }
 
 namespace {

@@ -159,6 +159,13 @@ IkRig direct_ik_rig(const Clip& clip) {
   return ik_rig(clip.skeleton, own, global);
 }
 
+// The mirror of the model's skeleton, measured on its reference poses: the one its trainer
+// mirrored the training takes with (the same skeleton, measured on their motion).
+std::shared_ptr<const MirrorRig> model_mirror(const ModelRig& rig) {
+  const Clip poses{rig.skeleton, 1.0 / kModelFps, global_to_local(rig.skeleton, rig.poses)};
+  return std::make_shared<const MirrorRig>(mirror_rig({poses}, rig.mapping));
+}
+
 }  // namespace
 
 std::string to_string(InbetweenMethod method) {
@@ -258,9 +265,9 @@ InbetweenResult Inbetweener::run(const Clip& clip, const std::vector<int>& keys,
     // behind its pointer, so a run given one measures its clip each time.
     const bool measured = !mapping && measured_ && measured_->given == retarget && same_clip(measured_->clip, clip);
     InbetweenSteps::Setup setup =
-        measured ? measured_->setup : InbetweenSteps::measure(model, clip, options_.ik, mapping, retarget);
+        measured ? measured_->setup : InbetweenSteps::measure(model, clip, options_, mapping, retarget);
     if (!measured && !mapping) measured_ = std::make_unique<Measured>(Measured{clip, retarget, setup});
-    InbetweenSteps steps(model, clip, keys, options_.max_gap, options_.ik, std::move(setup), options_.skip_long_gaps);
+    InbetweenSteps steps(model, clip, keys, options_, std::move(setup));
     std::vector<float>& prediction = network_->prediction;
     while (!steps.done()) {
       prediction.resize(static_cast<std::size_t>(steps.token_count() * options_.model->network.d_out));
@@ -342,7 +349,7 @@ std::shared_ptr<const Retarget> retarget_for(const SilkModel& model, const Clip&
   return std::make_shared<const Retarget>(clip, mapping ? *mapping : found, std::make_shared<const ModelRig>(model_rig(model)));
 }
 
-InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip& clip, IkMode ik,
+InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip& clip, const InbetweenOptions& options,
                                               const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget) {
   if (retarget && (retarget->clip_skeleton().names() != clip.skeleton.names() ||
                    retarget->clip_skeleton().parents() != clip.skeleton.parents()))
@@ -350,27 +357,27 @@ InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip
   if (!retarget && (mapping || !fits_directly(model, clip))) retarget = retarget_for(model, clip, mapping);
   // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
   // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
-  Setup setup{std::move(retarget), {}, model.floor_height()};
-  if (ik != IkMode::Off)
+  Setup setup{std::move(retarget), {}, model.floor_height(), nullptr};
+  if (options.mirror) setup.mirror = setup.retarget ? model_mirror(setup.retarget->model()) : model_mirror(model_rig(model));
+  if (options.ik != IkMode::Off)
     setup.rig = setup.retarget ? ik_rig(setup.retarget->model().skeleton, setup.retarget->model().mapping,
                                         setup.retarget->model_samples())
                                : direct_ik_rig(clip);
   return setup;
 }
 
-InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
-                               IkMode ik, const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget,
-                               bool skip_long_gaps)
-    : InbetweenSteps(model, clip, keys, max_gap, ik,
-                     [&] {
-                       check_run(model, clip, keys, max_gap);  // bad keys are named before the clip is measured
-                       return measure(model, clip, ik, mapping, std::move(retarget));
-                     }(),
-                     skip_long_gaps) {}
+InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
+                               const InbetweenOptions& options)
+    : InbetweenSteps(model, clip, keys, options, [&] {
+        check_run(model, clip, keys, options.max_gap);  // bad keys are named before the clip is measured
+        return measure(model, clip, options, options.mapping, options.retarget);
+      }()) {}
 
-InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap,
-                               IkMode ik, Setup setup, bool skip_long_gaps)
-    : model_(model), input_(clip), retarget_(std::move(setup.retarget)), ik_(ik), rig_(std::move(setup.rig)) {
+InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
+                               const InbetweenOptions& options, Setup setup)
+    : model_(model), input_(clip), retarget_(std::move(setup.retarget)), ik_(options.ik), rig_(std::move(setup.rig)),
+      mirror_(std::move(setup.mirror)) {
+  const int max_gap = options.max_gap;
   profile_ = model.profile();
   floor_ = setup.floor;
   result_ = empty_result(clip, keys);
@@ -389,7 +396,7 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
   for (const Gap& g : result_.gaps) {
     if (model_gap_length(g, clip.frame_time) <= max_gap) {
       gaps.push_back(g);
-    } else if (skip_long_gaps) {
+    } else if (options.skip_long_gaps) {
       result_.skipped.push_back(g);  // its frames stay the clip's
     } else {
       char limit[200];
@@ -419,6 +426,7 @@ void InbetweenSteps::prepare() {
     window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
     lower_window(input_.skeleton, shape);
     tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+    prepare_mirrored(input_.skeleton, shape);
     return;
   }
   // The window on the model's time (docs/retargeting.md, "Frame rates"): key a and key b on
@@ -445,6 +453,14 @@ void InbetweenSteps::prepare() {
   make_rotations_continuous(window_);
   lower_window(ms, shape);
   tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+  prepare_mirrored(ms, shape);
+}
+
+void InbetweenSteps::prepare_mirrored(const Skeleton& skeleton, const WindowShape& shape) {
+  mirrored_pass_ = false;
+  if (!mirror_) return;
+  mirrored_ = mirror_poses(skeleton, window_, *mirror_);
+  mirrored_tokens_ = model_input(mirrored_, skeleton, profile_, shape, model_.velocity_mode, model_.stats, &mirrored_features_);
 }
 
 // The hip carries the body; the joints above it (Bandai Namco's static joint_Root) stay where
@@ -485,8 +501,19 @@ void InbetweenSteps::apply(const float* output_rows) {
   const Gap& gap = result_.gaps[next_];
   const WindowShape shape{model_.context, retarget_ ? missing_ : gap.length()};
   const Skeleton& skeleton = retarget_ ? retarget_->model().skeleton : input_.skeleton;
-  apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode,
-                     ik_ == IkMode::Off ? nullptr : &predicted_, &features_);
+  std::vector<dvec3>* predicted = ik_ == IkMode::Off ? nullptr : &predicted_;
+  if (mirror_ && !mirrored_pass_) {  // the gap's second pass is the mirrored window's
+    first_output_.assign(output_rows, output_rows + static_cast<std::size_t>(token_count()) * model_.network.d_out);
+    tokens_.swap(mirrored_tokens_);
+    mirrored_pass_ = true;
+    return;
+  }
+  if (mirror_)
+    apply_mirrored_model_output(window_, mirrored_, skeleton, profile_, shape, first_output_.data(), output_rows,
+                                model_.stats, model_.output_mode, *mirror_, predicted, &features_, &mirrored_features_);
+  else
+    apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode, predicted,
+                       &features_);
   if (ik_ != IkMode::Off) apply_ik(window_, skeleton, rig_, shape.context, shape.target(), predicted_, ik_);
   raise_window(skeleton, shape);
   if (retarget_) take_retargeted_gap();

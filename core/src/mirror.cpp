@@ -229,29 +229,31 @@ MirrorRig mirror_rig(const std::vector<Clip>& clips, const BodyMapping& mapping)
   return rig;
 }
 
-Clip mirror_clip(const Clip& clip, const MirrorRig& rig) {
-  const Skeleton& skeleton = clip.skeleton;
+Poses mirror_poses(const Skeleton& skeleton, const Poses& local, const MirrorRig& rig) {
   const int J = skeleton.size();
   require(static_cast<int>(rig.partner.size()) == J && static_cast<int>(rig.axes.size()) == J,
           "the mirror rig was measured on another skeleton");
   const dmat3 P = reflection(rig.normal);
-  const Poses global = forward_kinematics(skeleton, clip.local);
-  Poses mirrored(clip.frames(), J);
-  for (int f = 0; f < clip.frames(); ++f)
+  const Poses global = forward_kinematics(skeleton, local);
+  Poses mirrored(local.frames, J);
+  for (int f = 0; f < local.frames; ++f)
     for (int j = 0; j < J; ++j) {
       const int s = rig.partner[static_cast<std::size_t>(j)];
       mirrored.rotation(f, s) = mat_to_quat(P * quat_to_mat(global.rotation(f, j)) * rig.axes[static_cast<std::size_t>(j)]);
       mirrored.position(f, s) = P * global.position(f, j);
     }
-  Clip out = clip;
-  out.local = global_to_local(skeleton, mirrored);
+  Poses out = global_to_local(skeleton, mirrored);
   // Bone offsets stay the skeleton's own (a captured skeleton is not exactly symmetric); only
   // the joints that carry the hips' translation take the reflected one.
-  for (int f = 0; f < clip.frames(); ++f)
+  for (int f = 0; f < local.frames; ++f)
     for (int j = 0; j < J; ++j)
-      if (!skeleton.is_ancestor(j, rig.hips)) out.local.position(f, j) = clip.local.position(f, j);
-  make_rotations_continuous(out.local);
+      if (!skeleton.is_ancestor(j, rig.hips)) out.position(f, j) = local.position(f, j);
+  make_rotations_continuous(out);
   return out;
+}
+
+Clip mirror_clip(const Clip& clip, const MirrorRig& rig) {
+  return Clip{clip.skeleton, clip.frame_time, mirror_poses(clip.skeleton, clip.local, rig)};
 }
 
 }  // namespace silk

@@ -160,20 +160,21 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 // (make_continuous), as the clips the windows come from do. Throws silk::Error when the window
 // is shorter than shape.frames() or an ancestor of the hip has a non-finite position in the gap.
 // The predicted positions are the rows' own (row_positions), placed as the hip is.
-void apply_model_output(Poses& local_window, const Skeleton& skeleton,
-                        const SkeletonProfile& profile, const WindowShape& shape,
-                        const float* output_rows, const FeatureStats& stats, OutputMode mode,
-                        std::vector<dvec3>* predicted_positions, const WindowFeatures* measured) {
+namespace {
+
+// The network's output for the window's gap, checked and decoded: shape.missing rows relative
+// to `reference` (the window's, from `measured` when given). Nothing is written.
+std::vector<double> decoded_gap(const Poses& local_window, const Skeleton& skeleton, const SkeletonProfile& profile,
+                                const WindowShape& shape, const float* output_rows, const FeatureStats& stats,
+                                OutputMode mode, const WindowFeatures* measured, Trajectory& reference) {
   check_window(local_window, skeleton, shape);
   const int J = skeleton.size();
-  const int hip = profile.hip;
-  require(hip >= 0 && hip < J, "the skeleton profile has no valid hip joint");
+  require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
   const FeatureLayout layout{J};
   const int C = shape.context, M = shape.missing;
   require(!measured || measured->statics.size() == at(shape.frames(), layout.static_size()),
           "the window's measured features are not of this window's shape");
-  Trajectory own_reference = measured ? Trajectory{} : window_reference(local_window, skeleton, profile, shape);
-  const Trajectory& reference = measured ? measured->reference : own_reference;
+  reference = measured ? measured->reference : window_reference(local_window, skeleton, profile, shape);
   require(std::isfinite(reference.x) && std::isfinite(reference.z) && std::isfinite(reference.yaw), [&] {
     return "the window's last context frame (frame " + std::to_string(C - 1) +
            ") is not finite: the prediction is placed relative to it";
@@ -186,7 +187,7 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
   // The residual mode's blend reads the rows of the start key and the target alone.
   std::vector<double> own_keys;
   if (mode != OutputMode::Absolute && !measured)
-    own_keys = statics_of(local_window, skeleton, profile, shape, {C - 1, shape.target()}, own_reference);
+    own_keys = statics_of(local_window, skeleton, profile, shape, {C - 1, shape.target()}, reference);
   const std::vector<double>& keys = measured && mode != OutputMode::Absolute ? measured->statics : own_keys;
   if (mode == OutputMode::InterpolationResidual)
     for (int f : {C - 1, shape.target()})
@@ -194,8 +195,13 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
         return "frame " + std::to_string(f) + " of the window is not finite: the network's output is a correction to the blend of frames " +
                std::to_string(C - 1) + " and " + std::to_string(shape.target());
       });
-  const std::vector<double> rows = decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
+  return decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
+}
 
+// The gap's rows into the window's missing frames (see apply_model_output).
+void write_gap(Poses& local_window, const Skeleton& skeleton, const SkeletonProfile& profile, const WindowShape& shape,
+               const std::vector<double>& rows, const Trajectory& reference, std::vector<dvec3>* predicted_positions) {
+  const int J = skeleton.size(), hip = profile.hip, C = shape.context, M = shape.missing;
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;
   // giving it the frame's own positions keeps the hip's ancestors (Bandai's joint_Root, which
   // carries the benchmark window's normalisation) exactly where FK of the window will put them.
@@ -212,6 +218,39 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
     for (int j = 0; j < J; ++j)
       make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));
   if (predicted_positions) *predicted_positions = row_positions(rows.data(), M, J, reference);
+}
+
+}  // namespace
+
+void apply_model_output(Poses& local_window, const Skeleton& skeleton,
+                        const SkeletonProfile& profile, const WindowShape& shape,
+                        const float* output_rows, const FeatureStats& stats, OutputMode mode,
+                        std::vector<dvec3>* predicted_positions, const WindowFeatures* measured) {
+  Trajectory reference;
+  const std::vector<double> rows =
+      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, measured, reference);
+  write_gap(local_window, skeleton, profile, shape, rows, reference, predicted_positions);
+}
+
+void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_window, const Skeleton& skeleton,
+                                 const SkeletonProfile& profile, const WindowShape& shape, const float* output_rows,
+                                 const float* mirrored_output_rows, const FeatureStats& stats, OutputMode mode,
+                                 const MirrorRig& rig, std::vector<dvec3>* predicted_positions,
+                                 const WindowFeatures* measured, const WindowFeatures* mirrored_measured) {
+  Trajectory reference, mirrored_reference;
+  std::vector<double> rows =
+      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, measured, reference);
+  std::vector<double> back = decoded_gap(mirrored_window, skeleton, profile, shape, mirrored_output_rows, stats, mode,
+                                         mirrored_measured, mirrored_reference);
+  const FeatureLayout layout{skeleton.size()};
+  mirror_static_rows(back.data(), shape.missing, layout, rig);
+  average_rows(rows, back, layout);
+  // The keys' rows for the bridges: the window's own (the start key's and the target's).
+  const std::vector<double> own_keys =
+      measured ? std::vector<double>{}
+               : statics_of(local_window, skeleton, profile, shape, {shape.context - 1, shape.target()}, reference);
+  bridge_unsure_rows(rows, measured ? measured->statics : own_keys, layout, shape);
+  write_gap(local_window, skeleton, profile, shape, rows, reference, predicted_positions);
 }
 
 double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,

@@ -34,13 +34,15 @@ usage:
   silk info FILE.bvh
       joints, frames, frame time and the skeleton profile of a clip
   silk inbetween IN.bvh --keys 0-9,40,80 [--method silk|interp|zero] [--model FILE]
-                 [--ik off|limbs|limbs+feet] -o OUT.bvh [--force] [--max-gap N] [--threads N]
+                 [--ik off|limbs|limbs+feet] [--mirror on|off] -o OUT.bvh [--force] [--max-gap N]
+                 [--threads N]
       fills every gap between consecutive keys (frames from 0; ranges inclusive) and writes
       the clip; frames outside the gaps keep their lines of IN.bvh byte for byte. The
       default model is the shipped one (SILK_MODEL overrides it). --ik (silk only, default
       limbs+feet): IK after the network, each arm and leg reaching the network's predicted
-      positions (limbs) and feet held still while they touch the ground (limbs+feet). Never
-      replaces an existing OUT.bvh without --force.
+      positions (limbs) and feet held still while they touch the ground (limbs+feet).
+      --mirror (silk only, default off): each gap also in-betweened mirrored left for
+      right, and the two averaged. Never replaces an existing OUT.bvh without --force.
   silk forward --model FILE --tokens FILE.json
       runs the network alone on normalised tokens ({"tokens": [[d_in floats], ...]}) and
       prints {"output": [[d_out floats], ...]}: for parity checks against other engines
@@ -173,7 +175,7 @@ bool same_file(const std::string& a, const std::string& b) {
 
 int cmd_inbetween(const std::vector<std::string>& args) {
   std::string in, out, keys_text, model_path = default_model(), method_text = "silk", mapping_path;
-  std::string ik_text = silk::to_string(silk::kDefaultIkMode);
+  std::string ik_text = silk::to_string(silk::kDefaultIkMode), mirror_text = silk::kDefaultMirror ? "on" : "off";
   bool force = false, model_given = false;
   int max_gap = silk::InbetweenOptions{}.max_gap, threads = 1;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -185,6 +187,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
     if (a == "--keys") keys_text = value();
     else if (a == "--method") method_text = value();
     else if (a == "--ik") ik_text = value();
+    else if (a == "--mirror") mirror_text = value();
     else if (a == "--model") model_path = value(), model_given = true;
     else if (a == "-o" || a == "--output") out = value();
     else if (a == "--force") force = true;
@@ -207,6 +210,8 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   } catch (const silk::Error& e) {
     throw UsageError(e.what());
   }
+  if (mirror_text != "on" && mirror_text != "off") throw UsageError("--mirror is on or off, not '" + mirror_text + "'");
+  options.mirror = mirror_text == "on";
   options.max_gap = max_gap;
   options.threads = threads;
   const std::string source = silk::read_bvh_text(in);
@@ -233,7 +238,7 @@ int cmd_inbetween(const std::vector<std::string>& args) {
   std::printf("%s: %d frames, %d joints\n", in.c_str(), clip.frames(), clip.skeleton.size());
   std::printf("method %s%s%s\n", method_text.c_str(),
               options.model ? (" (" + model_path + ", preset " + options.model->preset + ")").c_str() : "",
-              options.model ? (", IK " + ik_text).c_str() : "");
+              options.model ? (", IK " + ik_text + (options.mirror ? ", mirror averaged" : "")).c_str() : "");
   if (!result.retargeting.empty())
     std::printf("%s%s\n", result.retargeting.c_str(), mapping_path.empty() ? " (mapping: silk info)" : (", mapping " + mapping_path).c_str());
   int filled = 0;

@@ -11,6 +11,8 @@
 #include "silk/error.hpp"
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/mapping.hpp"
+#include "silk/mirror.hpp"
 #include "silk/model_file.hpp"
 #include "test_support.hpp"
 
@@ -60,7 +62,10 @@ void copy_frame(const Poses& from, int source, Poses& to, int target) {
 
 // The network's input for the first gap (InbetweenSteps' window, IK off).
 std::vector<float> first_window_tokens(const SilkModel& model, const Clip& clip, const std::vector<int>& keys) {
-  return InbetweenSteps(model, clip, keys, kDefaultMaxGap, IkMode::Off).tokens();
+  InbetweenOptions options;
+  options.ik = IkMode::Off;
+  options.mirror = false;
+  return InbetweenSteps(model, clip, keys, options).tokens();
 }
 
 // The largest difference of two clips' frames a_first.. and b_first.. over `frames` frames:
@@ -231,7 +236,7 @@ TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames
     for (int f = 0; f < clip.frames(); ++f)
       if (!r.filled[f]) CHECK(frame_equal(r.clip.local, clip.local, f));
     // The async path gives the same clip.
-    InbetweenSteps steps(*model, clip, keys, options.max_gap, ik);
+    InbetweenSteps steps(*model, clip, keys, options);
     Transformer network(model->network, model->tensors, WindowShape{model->context, options.max_gap}.tokens());
     std::vector<float> out;
     while (!steps.done()) {
@@ -243,6 +248,50 @@ TEST_CASE("IK settings: limbs+feet by default, each changing only the gap frames
   }
   CHECK(results[0].clip.local.rotations != results[1].clip.local.rotations);
   CHECK(results[1].clip.local.rotations != results[2].clip.local.rotations);
+}
+
+// Averaging a gap with its mirror's makes the result mirror-symmetric: the mirrored clip's
+// in-between is the clip's in-between mirrored, which no one network pass gives (a network
+// weighs left and right apart). Through the steps it takes two passes per gap.
+TEST_CASE("mirror averaging: the mirrored clip gets the clip's in-between mirrored, in two passes per gap") {
+  const Clip clip = bandai_test_clip();
+  const auto model = tiny_model();
+  const MirrorRig rig = mirror_rig({clip}, map_skeleton(clip));
+  const Clip mirrored = mirror_clip(clip, rig);
+  const std::vector<int> keys = parse_keys("0-9,40,70", clip.frames());
+  InbetweenOptions options;
+  options.model = model;
+  options.ik = IkMode::Off;
+  const auto asymmetry = [&](bool mirror) {
+    options.mirror = mirror;
+    const Clip a = inbetween(clip, keys, options).clip;
+    const Clip b = mirror_clip(inbetween(mirrored, keys, options).clip, rig);
+    return largest_difference(a.local, 10, b.local, 10, 60);
+  };
+  const double one_pass = asymmetry(false), averaged = asymmetry(true);
+  CHECK(one_pass > 1e-3);
+  CHECK(averaged < 1e-6);
+
+  for (IkMode ik : {IkMode::Off, IkMode::LimbsFeet}) {
+    options.ik = ik;
+    options.mirror = true;
+    const InbetweenResult r = inbetween(clip, keys, options);
+    options.mirror = false;
+    CHECK(r.clip.local.rotations != inbetween(clip, keys, options).clip.local.rotations);
+    options.mirror = true;
+    InbetweenSteps steps(*model, clip, keys, options);
+    Transformer network(model->network, model->tensors, WindowShape{model->context, options.max_gap}.tokens());
+    std::vector<float> out;
+    int passes = 0;
+    while (!steps.done()) {
+      out.resize(static_cast<std::size_t>(steps.token_count()) * model->network.d_out);
+      network.forward(steps.tokens().data(), steps.token_count(), out.data());
+      steps.apply(out.data());
+      ++passes;
+    }
+    CHECK(passes == 4);
+    CHECK(steps.result().clip.local.rotations == r.clip.local.rotations);
+  }
 }
 
 TEST_CASE("an Inbetweener measures a clip once: a run on the same clip or on another gives what a fresh one gives") {

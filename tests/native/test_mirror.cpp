@@ -13,6 +13,8 @@
 #include "silk/kinematics.hpp"
 #include "silk/mapping.hpp"
 #include "silk/mirror.hpp"
+#include "silk/model_io.hpp"
+#include "silk/profile.hpp"
 #include "test_support.hpp"
 
 using namespace silk;
@@ -104,4 +106,37 @@ TEST_CASE("a rig whose sides do not match is refused by name", "[mirror]") {
   clip.local = local;
   CHECK_THROWS_WITH(mirror_rig({clip}, mapping), Catch::Contains("'Hand_L' has 1 unmapped children") &&
                                                       Catch::Contains("'Hand_R' has 0"));
+}
+
+// Mirror averaging (inbetween.hpp) mirrors the network's rows of a mirrored window back into
+// the window's own: they must be the rows the window's mirror has.
+TEST_CASE("a window's static rows mirror into the rows of the mirrored window", "[mirror]") {
+  const Clip clip = read_bvh_file(test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh"));
+  const MirrorRig rig = mirror_rig({clip}, map_skeleton(clip));
+  const SkeletonProfile profile = match_profile(clip.skeleton);
+  const WindowShape shape{10, 30};
+  const FeatureLayout layout{clip.skeleton.size()};
+  const int S = layout.static_size(), J = clip.skeleton.size();
+  for (int start : {0, 37, 90}) {
+    const Poses window = clip.local.slice(start, shape.frames());
+    std::vector<double> rows = window_statics(window, clip.skeleton, profile, shape);
+    const std::vector<double> original = rows;
+    const std::vector<double> theirs = window_statics(mirror_poses(clip.skeleton, window, rig), clip.skeleton, profile, shape);
+    mirror_static_rows(rows.data(), shape.frames(), layout, rig);
+    double root = 0, position = 0, rotation = 0, twice = 0;
+    for (int f = 0; f < shape.frames(); ++f) {
+      const double* a = rows.data() + f * S;
+      const double* b = theirs.data() + f * S;
+      for (int k = 0; k < 4; ++k) root = std::max(root, std::abs(a[k] - b[k]));
+      for (int k = 4; k < 4 + 3 * J; ++k) position = std::max(position, std::abs(a[k] - b[k]));
+      for (int k = 4 + 3 * J; k < S; ++k) rotation = std::max(rotation, std::abs(a[k] - b[k]));
+    }
+    mirror_static_rows(rows.data(), shape.frames(), layout, rig);
+    for (std::size_t k = 0; k < rows.size(); ++k) twice = std::max(twice, std::abs(rows[k] - original[k]));
+    INFO("window at " << start);
+    CHECK(root < 0.1);       // cm and (cos, sin): the captured skeleton's own asymmetry
+    CHECK(position < 0.2);   // cm
+    CHECK(rotation < 1e-6);
+    CHECK(twice < 1e-9);
+  }
 }

@@ -115,7 +115,8 @@ TEST_CASE("SILK skips the gaps the plan calls unusable when asked, and fills the
   CHECK(frames_equal(r.clip.local, after.clip.local, 121, 150));
 
   // The steps (the ONNX Runtime path) skip the same gap.
-  InbetweenSteps steps(*model, clip, keys, options.max_gap, IkMode::Off, nullptr, nullptr, true);
+  options.skip_long_gaps = true;
+  InbetweenSteps steps(*model, clip, keys, options);
   CHECK(steps.result().gaps.size() == 2);
   CHECK(steps.result().skipped.size() == 1);
 }

@@ -629,8 +629,8 @@ def test_cli_benchmark_with_the_model_equals_the_python_evaluation(model=FIXTURE
     cpp = json.loads(cli.stdout)
     assert cpp["windows"] == py["windows"]
     assert set(py["methods"]) == {"zerov", "interp", "silk"}
-    # The CLI adds the core's IK settings on top of the network's output.
-    assert set(cpp["methods"]) == set(py["methods"]) | {"silk+limbs", "silk+limbs+feet"}
+    # The CLI adds mirror averaging and the core's IK settings on top of the network's output.
+    assert set(cpp["methods"]) == set(py["methods"]) | {"silk+mirror", "silk+limbs", "silk+limbs+feet"}
     for method, metrics in py["methods"].items():
         for metric, by_length in metrics.items():
             for L, value in by_length.items():

@@ -209,3 +209,22 @@ test('a skeleton that is not a humanoid: no mapping, SILK refused with the reaso
   assert.throws(() => clip.setMapping({ hips: 'Base', spine: ['Middle'], neck: 'Tip', head: 'Tip', left: {}, right: {} }),
     /mapping: "left.upper_arm" is missing: expected the name of a joint/);
 });
+
+test('mirror averaging: options.mirror on both backends gives the CLI\'s --mirror on, and a bad value is refused', async () => {
+  const text = fs.readFileSync(lafanFile, 'utf8');
+  const clip = wasm.parseBvh(text, 'walk1.bvh');
+  const keys = [...range(300, 309), 340, 385];
+  assert.equal(typeof wasm.defaultMirror, 'boolean');
+  const out = path.join(tempDir(), 'walk1-mirror.bvh');
+  cli('inbetween', lafanFile, '--keys', '300-309,340,385', '--mirror', 'on', '-o', out);
+  const native = wasm.parseBvh(fs.readFileSync(out, 'utf8'), 'native.bvh');
+  for (const [name, silk] of backends()) {
+    const averaged = await silk.inbetween(clip, keys, { mirror: true });
+    const once = await silk.inbetween(clip, keys, { mirror: false });
+    checkFilled(clip, text, averaged, keys);
+    const printed = wasm.parseBvh(averaged.clip.toBvh(), 'ours.bvh');
+    assert.ok(maxRelativeDifference(printed.globalPositions(), native.globalPositions()) <= 1e-4, `${name}: the CLI's`);
+    assert.ok(maxRelativeDifference(averaged.clip.globalPositions(), once.clip.globalPositions()) > 1e-3, `${name}: two passes differ from one`);
+    await assert.rejects(silk.inbetween(clip, keys, { mirror: 'yes' }), { message: "options.mirror is true or false, not the string 'yes'" });
+  }
+});

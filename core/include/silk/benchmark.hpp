@@ -123,10 +123,15 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
 Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton,
                           double frame_time = 1.0 / 30.0);
 
-/// The model's rows: one per IK setting, "silk" (IK off: the network alone, as the Python
-/// evaluation scores it), "silk+limbs" and "silk+limbs+feet", each in-betweened as
-/// `silk inbetween --ik ...` does. `max_gap`: the protocol's longest L.
+/// The model's rows, each in-betweened as `silk inbetween --ik ... --mirror ...` does: "silk"
+/// (IK off, one pass: the network alone, as the Python evaluation scores it), "silk+mirror"
+/// (IK off, mirror averaged), then one per IK setting on the default mirroring, named as
+/// silk_method_name says ("silk+limbs", "silk+limbs+feet" or "silk+mirror+limbs", ...).
+/// `max_gap`: the protocol's longest L.
 /// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
+std::string silk_method_name(IkMode ik, bool mirror);
+/// The row a user gets by default: silk_method_name(kDefaultIkMode, kDefaultMirror).
+std::string default_silk_method();
 std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const SilkModel> model, const Skeleton& skeleton,
                                                          int max_gap, int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
                                                          double frame_time = 1.0 / 30.0);

@@ -13,6 +13,8 @@
 
 namespace silk {
 
+struct MirrorRig;
+
 enum class VelocityMode { Paper, Causal };
 std::string to_string(VelocityMode mode);
 VelocityMode parse_velocity_mode(const std::string& text);  // "paper" | "causal"
@@ -110,9 +112,28 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
 /// The missing frames' static rows from the network's output rows for them (shape.missing
 /// rows of 9J + 4 floats): the inverse of normalised_output. `statics` are the window's rows;
 /// the residual mode reads rows C − 1 and T of them, the absolute mode nothing.
+/// Unsure rotations are bridged (bridge_unsure_rows).
 std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
                                const FeatureLayout& layout, const WindowShape& shape,
                                const FeatureStats& stats, OutputMode mode);
+
+/// Where a gap's rows (shape.missing, decoded) are unsure, a rotation or the root's turn
+/// collapsing toward zero, bridges them from the sure rows or keys around them, so that no
+/// joint flips in a frame (docs/features.md, "Rotations near degenerate"). `statics`: the
+/// window's rows, of which the start key's and the target's are read.
+void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                        const WindowShape& shape);
+
+/// Static rows of a window mirrored (mirror.hpp) into those of the mirrored window, in place:
+/// the reference faces +X in both, so the reflection is z → −z, and joint s(j) takes joint j's
+/// position P p and rotation P G Q_j (each 6D made a rotation first). Twice gives the rows back.
+void mirror_static_rows(double* rows, int count, const FeatureLayout& layout, const MirrorRig& rig);
+
+/// The mean of two windows' rows of one gap, into `a`: positions and the root's (x, z, cos θ,
+/// sin θ) by their mean, rotations by the mean of the two rotation matrices (each 6D made a
+/// rotation first), kept unnormalised: where the two disagree the mean's columns shrink, and
+/// bridge_unsure_rows then treats the row as unsure, as it does a network's unsure output.
+void average_rows(std::vector<double>& a, const std::vector<double>& b, const FeatureLayout& layout);
 
 /// Static rows (denormalised, relative to `reference`) back to local poses: every joint's
 /// rotation and the hip's position from the rows, every other local position from `offsets`

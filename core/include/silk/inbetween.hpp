@@ -14,6 +14,7 @@
 #include "silk/clip.hpp"
 #include "silk/ik.hpp"
 #include "silk/mapping.hpp"
+#include "silk/mirror.hpp"
 #include "silk/model_file.hpp"
 #include "silk/model_io.hpp"
 #include "silk/retarget.hpp"
@@ -39,6 +40,8 @@ struct Gap {
 constexpr double kModelFps = 30.0;
 /// The longest gap SILK fills unless told otherwise, in model frames (4 s).
 constexpr int kDefaultMaxGap = 120;
+/// Whether SILK averages each gap with its mirror's unless told otherwise (InbetweenOptions).
+constexpr bool kDefaultMirror = false;
 
 /// The gap's length on the model's time, for a clip of `frame_time` seconds per frame: keys a
 /// and b are round((b − a) · 30 · frame_time) model frames apart. The limit on gaps is in these.
@@ -66,6 +69,10 @@ struct InbetweenOptions {
   // IK after the network (ik.hpp), for Silk only: off, limbs (each limb's end toward the
   // network's predicted position) or limbs+feet (and feet locked during contacts).
   IkMode ik = kDefaultIkMode;
+  // Mirror averaging, for Silk only: each gap in-betweened twice, as given and mirrored left
+  // for right (mirror.hpp, on the model's skeleton), the second mirrored back and the two
+  // averaged before the IK. Two network passes; the average errs less than either (model card).
+  bool mirror = kDefaultMirror;
   // The clip's mapping onto the body parts, for SILK on a skeleton other than the model's:
   // null to find it (map_skeleton); a given mapping also sends the model's own skeleton
   // through the retargeting.
@@ -126,27 +133,26 @@ class Inbetweener {
 
 /// One SILK run split at the network, for a network that runs outside the core (the npm
 /// package's ONNX Runtime backend, whose runs are asynchronous): the checks, windows and
-/// reconstruction of Inbetweener::run, one gap at a time.
-///   InbetweenSteps steps(model, clip, keys);
+/// reconstruction of Inbetweener::run, one network pass at a time.
+///   InbetweenSteps steps(model, clip, keys, options);
 ///   while (!steps.done()) { output = network(steps.tokens()); steps.apply(output); }
 ///   InbetweenResult result = steps.take_result();
-/// `model` and `clip` must outlive it. Each gap gets the IK of `ik` right after the network,
-/// as in Inbetweener::run.
+/// `model` and `clip` must outlive it. Of `options` it reads max_gap, skip_long_gaps, ik,
+/// mirror, mapping and retarget (not method, model or threads). Each gap takes one pass, two
+/// with options.mirror, then the IK, as in Inbetweener::run.
 class InbetweenSteps {
  public:
   /// Throws silk::Error as Inbetweener's constructor and run() do for the Silk method.
   InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
-                 int max_gap = kDefaultMaxGap, IkMode ik = kDefaultIkMode,
-                 const BodyMapping* mapping = nullptr, std::shared_ptr<const Retarget> retarget = nullptr,
-                 bool skip_long_gaps = false);
+                 const InbetweenOptions& options = {});
   ~InbetweenSteps();
 
   bool done() const { return next_ >= result_.gaps.size(); }
-  /// The current gap's network input: token_count() rows of the model's d_in floats.
+  /// The current pass's network input: token_count() rows of the model's d_in floats.
   const std::vector<float>& tokens() const { return tokens_; }
   int token_count() const;
-  /// Fills the current gap from the network's output for tokens() (token_count() rows of the
-  /// model's d_out floats) and moves on to the next gap.
+  /// Takes the network's output for tokens() (token_count() rows of the model's d_out floats):
+  /// the current gap is filled after its last pass, and the next gap's first pass comes up.
   void apply(const float* output_rows);
   /// The clip as filled so far: every gap once done().
   const InbetweenResult& result() const { return result_; }
@@ -155,18 +161,21 @@ class InbetweenSteps {
  private:
   friend class Inbetweener;
   // What a run measures on its clip before the first gap, from the clip alone: how it reaches
-  // the model (retarget, null when it fits directly) and the IK's limbs and feet on it.
+  // the model (retarget, null when it fits directly), the IK's limbs and feet on it, and the
+  // mirror of the model's skeleton (null without mirror averaging).
   struct Setup {
     std::shared_ptr<const Retarget> retarget;
     IkRig rig;
     double floor = 0.0;  // the model's floor_height
+    std::shared_ptr<const MirrorRig> mirror;
   };
-  static Setup measure(const SilkModel& model, const Clip& clip, IkMode ik, const BodyMapping* mapping,
-                       std::shared_ptr<const Retarget> retarget);
+  static Setup measure(const SilkModel& model, const Clip& clip, const InbetweenOptions& options,
+                       const BodyMapping* mapping, std::shared_ptr<const Retarget> retarget);
   // The run on a clip measured already, its keys and max_gap checked.
-  InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap, IkMode ik,
-                 Setup setup, bool skip_long_gaps);
+  InbetweenSteps(const SilkModel& model, const Clip& clip, const std::vector<int>& keys,
+                 const InbetweenOptions& options, Setup setup);
   void prepare();  // the window and tokens of gap next_
+  void prepare_mirrored(const Skeleton& skeleton, const WindowShape& shape);  // and its mirror's
   void take_retargeted_gap();  // the clip's gap frames from the model's window
   // A window standing above the floor (window_lift) is lowered onto it for the network and
   // the IK, and raised back before its gap is taken.
@@ -192,6 +201,14 @@ class InbetweenSteps {
   std::vector<float> tokens_;
   WindowFeatures features_;  // what the tokens measured on window_, for its reconstruction
   std::vector<dvec3> predicted_;  // the network's global positions of the gap, for IK
+  // Mirror averaging: the mirror of window_ and what its tokens measured, whether the current
+  // pass is its (tokens_ then holds its tokens), and the network's output of the first pass.
+  std::shared_ptr<const MirrorRig> mirror_;
+  Poses mirrored_;
+  std::vector<float> mirrored_tokens_;
+  WindowFeatures mirrored_features_;
+  bool mirrored_pass_ = false;
+  std::vector<float> first_output_;
 };
 
 /// Inbetweener(options).run(clip, keys).

@@ -23,8 +23,11 @@ struct MirrorRig {
 /// naming the joint when the two sides do not match.
 MirrorRig mirror_rig(const std::vector<Clip>& clips, const BodyMapping& mapping);
 
-/// The clip mirrored: the same skeleton, frame time and channels. Joints keep their own bone
-/// offsets; the joints from the root to the hips take the reflected translation.
+/// Local poses of the skeleton mirrored. Joints keep their own bone offsets; the joints from
+/// the root to the hips take the reflected translation. Mirroring twice gives the poses back.
+Poses mirror_poses(const Skeleton& skeleton, const Poses& local, const MirrorRig& rig);
+
+/// The clip mirrored (mirror_poses): the same skeleton, frame time and channels.
 Clip mirror_clip(const Clip& clip, const MirrorRig& rig);
 
 }  // namespace silk
