@@ -1,5 +1,6 @@
 // Latency of one in-between with the C++ engine: features + network + reconstruction + the
-// default IK (limbs+feet), the same with the IK off, and the network alone, single thread, at
+// default IK (limbs+feet), the same with the IK off, the default IK with mirror averaging (two
+// network passes), and the network alone, single thread, at
 // L = 5, 15, 30, 45. Prints one JSON object; the driver bench/engine-speed runs it beside ONNX
 // Runtime and PyTorch and prints the ratios.
 //
@@ -57,11 +58,15 @@ int main(int argc, char** argv) {
     const silk::Clip clip = silk::read_bvh_file(clip_path);
     silk::InbetweenOptions options;
     options.model = shared;
+    options.mirror = false;
     silk::Inbetweener inbetweener(options);
+    options.mirror = true;
+    silk::Inbetweener mirrored(options);
+    options.mirror = false;
     options.ik = silk::IkMode::Off;
     silk::Inbetweener without_ik(options);
     silk::Transformer network(model.network, model.tensors, 10 + 45 + 1);
-    nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"full_ik_off_ms", {}}, {"network_ms", {}}};
+    nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"full_ik_off_ms", {}}, {"full_mirror_ms", {}}, {"network_ms", {}}};
     for (int L : {5, 15, 30, 45}) {
       // One gap at the start of the clip, on a clip cut to the window: exactly one in-between.
       silk::Clip window = clip;
@@ -71,6 +76,7 @@ int main(int argc, char** argv) {
       keys.push_back(10 + L);
       out["full_ms"][std::to_string(L)] = median_ms(runs, [&] { inbetweener.run(window, keys); });
       out["full_ik_off_ms"][std::to_string(L)] = median_ms(runs, [&] { without_ik.run(window, keys); });
+      out["full_mirror_ms"][std::to_string(L)] = median_ms(runs, [&] { mirrored.run(window, keys); });
 
       const silk::WindowShape shape{10, L};
       const std::vector<float> tokens =
