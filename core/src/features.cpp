@@ -422,6 +422,9 @@ void bridge_unsure(int M, const std::vector<double>& span, const Turn& turn, con
   }
 }
 
+// How sure a 6D row is: |c1 × c2|, 1 for a rotation, toward 0 as the output collapses.
+double span_6d(const double* r) { return glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))); }
+
 void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                      const WindowShape& shape) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
@@ -434,7 +437,7 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
     bool any = false;
     for (int i = 0; i < M + 2; ++i) {
       const double* r = path[static_cast<std::size_t>(i)];
-      span[i] = glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5])));  // the keys span 1
+      span[i] = span_6d(r);  // the keys span 1
       any = any || span[i] < kDegenerate;
     }
     if (!any) continue;  // a sure joint (nearly every one) keeps every row: no rotations to build
@@ -544,9 +547,14 @@ void average_rows(std::vector<double>& a, const std::vector<double>& b, const Fe
     for (int k = 0; k < kRoot + 3 * J; ++k) x[k] = 0.5 * (x[k] + y[k]);
     for (int j = 0; j < J; ++j) {
       double* six = x + kRoot + 3 * J + 6 * j;
-      const dmat3 mean = 0.5 * (mat_from_6d(six) + mat_from_6d(y + kRoot + 3 * J + 6 * j));
-      for (int c = 0; c < 2; ++c)
-        for (int k = 0; k < 3; ++k) six[2 * k + c] = mean[c][k];
+      const double* other = y + kRoot + 3 * J + 6 * j;
+      const dmat3 p = mat_from_6d(six), q = mat_from_6d(other);
+      // The turn halfway from one to the other, as sure as the two rows are on average, times
+      // how far they agree: det((P + Q) / 2) = cos²(θ/2) for rotations θ apart, about any axis
+      // (the mean matrix's own |c1 × c2| would depend on the axis).
+      const double sure = 0.5 * (span_6d(six) + span_6d(other)) * glm::determinant(0.5 * (p + q));
+      const auto halfway = mat_to_6d(quat_to_mat(slerp_shorter_arc(mat_to_quat(p), mat_to_quat(q), 0.5)));
+      for (int k = 0; k < 6; ++k) six[k] = std::sqrt(std::max(sure, 0.0)) * halfway[static_cast<std::size_t>(k)];
     }
   }
 }

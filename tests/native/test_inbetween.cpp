@@ -269,8 +269,11 @@ TEST_CASE("mirror averaging: the mirrored clip gets the clip's in-between mirror
     return largest_difference(a.local, 10, b.local, 10, 60);
   };
   const double one_pass = asymmetry(false), averaged = asymmetry(true);
-  CHECK(one_pass > 1e-3);
-  CHECK(averaged < 1e-6);
+  INFO("one pass " << one_pass << ", averaged " << averaged);
+  CHECK(one_pass > 1.0);
+  // Not to the last bit: the captured skeleton's left and right bones differ by up to 0.04 cm,
+  // which the bridges of unsure rows read (the tiny network is unsure nearly everywhere).
+  CHECK(averaged < 1e-4);
 
   for (IkMode ik : {IkMode::Off, IkMode::LimbsFeet}) {
     options.ik = ik;

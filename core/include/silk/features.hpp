@@ -130,9 +130,10 @@ void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& st
 void mirror_static_rows(double* rows, int count, const FeatureLayout& layout, const MirrorRig& rig);
 
 /// The mean of two windows' rows of one gap, into `a`: positions and the root's (x, z, cos θ,
-/// sin θ) by their mean, rotations by the mean of the two rotation matrices (each 6D made a
-/// rotation first), kept unnormalised: where the two disagree the mean's columns shrink, and
-/// bridge_unsure_rows then treats the row as unsure, as it does a network's unsure output.
+/// sin θ) by their mean, each rotation the turn halfway between the two, its 6D scaled so that
+/// |c1 × c2| is the rows' mean |c1 × c2| times cos²(θ/2), θ the angle between them: where the
+/// two disagree the row reads as unsure, and bridge_unsure_rows treats it as it treats a
+/// network's unsure output.
 void average_rows(std::vector<double>& a, const std::vector<double>& b, const FeatureLayout& layout);
 
 /// Static rows (denormalised, relative to `reference`) back to local poses: every joint's
