@@ -27,8 +27,8 @@ STYLE = {
     "zerov": ("zero velocity", "#7a828e", ":"),
     "interp": ("interpolation", "#4aa3ff", "-"),
     "silk": ("SILK, network alone (silk)", "#ff9f43", "--"),
-    "silk+limbs": ("SILK + limbs", "#d9822b", "-."),
-    "silk+limbs+feet": ("SILK + limbs + feet (default)", "#b85a10", "-"),
+    "silk+mirror": ("SILK, mirror averaged", "#e8913a", "-."),
+    "silk+mirror+limbs+feet": ("SILK, mirror averaged + limbs + feet (default)", "#b85a10", "-"),
 }
 
 

@@ -487,7 +487,7 @@ std::string format_table(const BenchmarkResult& result) {
                  {"POP", &Scores::pop_rate, "%.3f"}};
   for (const auto& metric : metrics) {
     char cell[64];
-    std::snprintf(cell, sizeof cell, "\n%-16s", metric.name);
+    std::snprintf(cell, sizeof cell, "\n%-23s", metric.name);
     out << cell;
     if (!result.methods.empty())
       for (const auto& [L, s] : result.methods.front().by_length) {
@@ -496,7 +496,7 @@ std::string format_table(const BenchmarkResult& result) {
       }
     out << "\n";
     for (const auto& m : result.methods) {
-      std::snprintf(cell, sizeof cell, "%-16s", m.method.c_str());
+      std::snprintf(cell, sizeof cell, "%-23s", m.method.c_str());
       out << cell;
       for (const auto& [L, s] : m.by_length) {
         char value[32], ratio[32] = "";
@@ -515,7 +515,7 @@ std::string format_table(const BenchmarkResult& result) {
                                          : metric.field == &Scores::rotation_step    ? &result.truth_rotation_step
                                                                                      : nullptr;
     if (truth && !truth->empty()) {
-      std::snprintf(cell, sizeof cell, "%-16s", "ground truth");
+      std::snprintf(cell, sizeof cell, "%-23s", "ground truth");
       out << cell;
       for (const auto& [L, own] : *truth) {
         char value[32];

@@ -41,7 +41,7 @@ usage:
       default model is the shipped one (SILK_MODEL overrides it). --ik (silk only, default
       limbs+feet): IK after the network, each arm and leg reaching the network's predicted
       positions (limbs) and feet held still while they touch the ground (limbs+feet).
-      --mirror (silk only, default off): each gap also in-betweened mirrored left for
+      --mirror (silk only, default on): each gap also in-betweened mirrored left for
       right, and the two averaged. Never replaces an existing OUT.bvh without --force.
   silk forward --model FILE --tokens FILE.json
       runs the network alone on normalised tokens ({"tokens": [[d_in floats], ...]}) and
@@ -53,10 +53,11 @@ usage:
   silk benchmark bandai --data DIR [--split test-takes|test-styles] [--test-files F...]
                         [--model FILE] [--json]
       the same protocol on Bandai Namco (BVH files found below DIR); --test-files scores
-      other clips with the statistics of the train split; --model adds the model's rows, one
-      per IK setting ("silk" with --ik off, "silk+limbs", "silk+limbs+feet"), in-betweened
-      exactly as silk inbetween does; FS (foot skating) is printed for every row and for the
-      ground truth
+      other clips with the statistics of the train split; --model adds the model's rows:
+      "silk" (--ik off --mirror off: the network alone), "silk+mirror" (--ik off), then one
+      per IK setting, "silk+mirror+limbs" and "silk+mirror+limbs+feet" (the default), each
+      in-betweened exactly as silk inbetween does; FS (foot skating) is printed for every
+      row and for the ground truth
   silk benchmark clips FILE... [--model FILE] [--json]
       the Bandai Namco protocol on clips of any humanoid rig and frame rate (windows of 65
       frames at 40, context 10, L = 5/15/30/45, in 30 fps frames converted to each clip's),

@@ -215,12 +215,13 @@ TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot sk
   const std::string model = quoted(silk::test::source_path("models/silk-small-bandai.safetensors"));
   const Run table = run("benchmark bandai --data " + data + " --model " + model, false);
   REQUIRE(table.status == 0);
-  CHECK_THAT(table.out, Catch::Contains("silk+limbs+feet") && Catch::Contains("silk+limbs ") &&
+  CHECK_THAT(table.out, Catch::Contains("silk+mirror+limbs+feet") && Catch::Contains("silk+mirror+limbs ") &&
+                            Catch::Contains("silk+mirror ") &&
                             Catch::Contains("\nFS ") && Catch::Contains("\nKA ") && Catch::Contains("ground truth"));
   const Run json = run("benchmark bandai --data " + data + " --model " + model + " --json", false);
   REQUIRE(json.status == 0);
   const nlohmann::json j = nlohmann::json::parse(json.out);
-  for (const char* method : {"zerov", "interp", "silk", "silk+limbs", "silk+limbs+feet"})
+  for (const char* method : {"zerov", "interp", "silk", "silk+mirror", "silk+mirror+limbs", "silk+mirror+limbs+feet"})
     for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "POP", "bone_length_error"})
       for (const char* L : {"5", "15", "30", "45"}) CHECK(j["methods"][method][metric][L].is_number());
   for (const char* L : {"5", "15", "30", "45"}) {
@@ -228,8 +229,8 @@ TEST_CASE("silk benchmark bandai --model prints a row per IK setting and foot sk
     CHECK(j["ground_truth"]["KA"][L].get<double>() > 0);
     CHECK(j["ground_truth"]["RS"][L].get<double>() > 0);
     CHECK(j["methods"]["zerov"]["FS"][L].get<double>() == 0);  // a still foot does not skate
-    CHECK(j["methods"]["silk+limbs+feet"]["bone_length_error"][L].get<double>() < 1e-6);
-    CHECK(j["methods"]["silk+limbs+feet"]["FS"][L].get<double>() < j["methods"]["silk"]["FS"][L].get<double>());
+    CHECK(j["methods"]["silk+mirror+limbs+feet"]["bone_length_error"][L].get<double>() < 1e-6);
+    CHECK(j["methods"]["silk+mirror+limbs+feet"]["FS"][L].get<double>() < j["methods"]["silk+mirror"]["FS"][L].get<double>());
   }
 }
 

@@ -630,7 +630,7 @@ def test_cli_benchmark_with_the_model_equals_the_python_evaluation(model=FIXTURE
     assert cpp["windows"] == py["windows"]
     assert set(py["methods"]) == {"zerov", "interp", "silk"}
     # The CLI adds mirror averaging and the core's IK settings on top of the network's output.
-    assert set(cpp["methods"]) == set(py["methods"]) | {"silk+mirror", "silk+limbs", "silk+limbs+feet"}
+    assert set(cpp["methods"]) == set(py["methods"]) | {"silk+mirror", "silk+mirror+limbs", "silk+mirror+limbs+feet"}
     for method, metrics in py["methods"].items():
         for metric, by_length in metrics.items():
             for L, value in by_length.items():

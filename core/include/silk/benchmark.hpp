@@ -106,7 +106,7 @@ struct BenchmarkResult {
   std::map<int, double> truth_foot_skating;       // the ground truth's own, per L
   std::map<int, double> truth_key_acceleration;  // likewise
   std::map<int, double> truth_rotation_step;     // likewise
-  std::string default_method;  // the row a user gets by default: "silk+limbs+feet" when scored, else "interp"
+  std::string default_method;  // the row a user gets by default (default_silk_method) when scored, else "interp"
 };
 
 /// Scores every method at every length of the protocol.
@@ -126,7 +126,8 @@ Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skelet
 /// The model's rows, each in-betweened as `silk inbetween --ik ... --mirror ...` does: "silk"
 /// (IK off, one pass: the network alone, as the Python evaluation scores it), "silk+mirror"
 /// (IK off, mirror averaged), then one per IK setting on the default mirroring, named as
-/// silk_method_name says ("silk+limbs", "silk+limbs+feet" or "silk+mirror+limbs", ...).
+/// silk_method_name says ("silk+mirror+limbs", "silk+mirror+limbs+feet"; without mirror
+/// averaging "silk+limbs", ...).
 /// `max_gap`: the protocol's longest L.
 /// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
 std::string silk_method_name(IkMode ik, bool mirror);

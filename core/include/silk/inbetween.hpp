@@ -41,7 +41,7 @@ constexpr double kModelFps = 30.0;
 /// The longest gap SILK fills unless told otherwise, in model frames (4 s).
 constexpr int kDefaultMaxGap = 120;
 /// Whether SILK averages each gap with its mirror's unless told otherwise (InbetweenOptions).
-constexpr bool kDefaultMirror = false;
+constexpr bool kDefaultMirror = true;
 
 /// The gap's length on the model's time, for a clip of `frame_time` seconds per frame: keys a
 /// and b are round((b − a) · 30 · frame_time) model frames apart. The limit on gaps is in these.
@@ -71,7 +71,8 @@ struct InbetweenOptions {
   IkMode ik = kDefaultIkMode;
   // Mirror averaging, for Silk only: each gap in-betweened twice, as given and mirrored left
   // for right (mirror.hpp, on the model's skeleton), the second mirrored back and the two
-  // averaged before the IK. Two network passes; the average errs less than either (model card).
+  // averaged before the IK. Two network passes; the average errs less than one pass on every
+  // data set scored (the model card's "mirror averaging" row).
   bool mirror = kDefaultMirror;
   // The clip's mapping onto the body parts, for SILK on a skeleton other than the model's:
   // null to find it (map_skeleton); a given mapping also sends the model's own skeleton
