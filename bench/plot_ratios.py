@@ -28,6 +28,7 @@ STYLE = {
     "interp": ("interpolation", "#4aa3ff", "-"),
     "silk": ("SILK, network alone (silk)", "#ff9f43", "--"),
     "silk+mirror": ("SILK, mirror averaged", "#e8913a", "-."),
+    "silk+mirror+limbs": ("SILK, mirror averaged + limbs", "#cf7422", ":"),
     "silk+mirror+limbs+feet": ("SILK, mirror averaged + limbs + feet (default)", "#b85a10", "-"),
 }
 
@@ -72,8 +73,9 @@ def main():
             if c == 0:
                 ax.set_ylabel("ratio to interpolation")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False, fontsize=9)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    columns = min(len(labels), 3)  # three a row: six labels do not fit one
+    fig.legend(handles, labels, loc="lower center", ncol=columns, frameon=False, fontsize=9)
+    fig.tight_layout(rect=(0, 0.035 * -(-len(labels) // columns), 1, 1))
     fig.savefig(args.out, dpi=110)
     print(f"{args.out}: {', '.join(label for label, _ in runs)}")
 
