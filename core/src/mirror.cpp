@@ -234,12 +234,17 @@ Poses mirror_poses(const Skeleton& skeleton, const Poses& local, const MirrorRig
   require(static_cast<int>(rig.partner.size()) == J && static_cast<int>(rig.axes.size()) == J,
           "the mirror rig was measured on another skeleton");
   const dmat3 P = reflection(rig.normal);
+  // P G Q_j with both improper: (−P) G (−Q_j), two proper turns, so in quaternions p g q_j with
+  // p the half turn about the plane's normal.
+  const dquat p(0.0, rig.normal.x, rig.normal.y, rig.normal.z);
+  std::vector<dquat> q(static_cast<std::size_t>(J));
+  for (int j = 0; j < J; ++j) q[static_cast<std::size_t>(j)] = mat_to_quat(-rig.axes[static_cast<std::size_t>(j)]);
   const Poses global = forward_kinematics(skeleton, local);
   Poses mirrored(local.frames, J);
   for (int f = 0; f < local.frames; ++f)
     for (int j = 0; j < J; ++j) {
       const int s = rig.partner[static_cast<std::size_t>(j)];
-      mirrored.rotation(f, s) = mat_to_quat(P * quat_to_mat(global.rotation(f, j)) * rig.axes[static_cast<std::size_t>(j)]);
+      mirrored.rotation(f, s) = p * global.rotation(f, j) * q[static_cast<std::size_t>(j)];
       mirrored.position(f, s) = P * global.position(f, j);
     }
   Poses out = global_to_local(skeleton, mirrored);
