@@ -36,6 +36,7 @@ export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uin
   const limits: Limits = silk.limits;
   const ik: readonly IkMode[] = silk.ikModes;
   const defaultIk: IkMode = silk.defaultIk;
+  const defaultMirror: boolean = silk.defaultMirror;
 
   const clip: Clip = silk.parseBvh(text, 'walk.bvh');
   const clipLimits: ClipLimits = silk.limitsFor(clip);
@@ -65,7 +66,7 @@ export async function everything(text: string, modelBytes: Bytes, onnxBytes: Uin
   const seconds: number = clip.duration + clip.frameTime;
 
   const method: Method = 'silk';
-  const run: InbetweenOptions = { method, ik: 'limbs', mapping: spec, skipLongGaps: true };
+  const run: InbetweenOptions = { method, ik: 'limbs', mirror: !defaultMirror, mapping: spec, skipLongGaps: true };
   const plan: Plan = silk.plan(clip, keys, run);
   const first: PlannedGap = plan.gaps[0];
   console.log(plan.limits.maxGap, plan.filled, plan.unusable, first.modelFrames, first.usable, first.reason,
