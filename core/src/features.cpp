@@ -548,13 +548,17 @@ void average_rows(std::vector<double>& a, const std::vector<double>& b, const Fe
     for (int j = 0; j < J; ++j) {
       double* six = x + kRoot + 3 * J + 6 * j;
       const double* other = y + kRoot + 3 * J + 6 * j;
-      const dmat3 p = mat_from_6d(six), q = mat_from_6d(other);
-      // The turn halfway from one to the other, as sure as the two rows are on average, times
-      // how far they agree: det((P + Q) / 2) = cos²(θ/2) for rotations θ apart, about any axis
+      const dquat p = mat_to_quat(mat_from_6d(six));
+      dquat q = mat_to_quat(mat_from_6d(other));
+      // The turn halfway from one to the other (the slerp at ½ of unit quaternions on one side
+      // is their normalised sum), as sure as the two rows are on average, times how far they
+      // agree: cos²(θ/2) = (p · q)² = det((P + Q) / 2) for rotations θ apart, about any axis
       // (the mean matrix's own |c1 × c2| would depend on the axis).
-      const double sure = 0.5 * (span_6d(six) + span_6d(other)) * glm::determinant(0.5 * (p + q));
-      const auto halfway = mat_to_6d(quat_to_mat(slerp_shorter_arc(mat_to_quat(p), mat_to_quat(q), 0.5)));
-      for (int k = 0; k < 6; ++k) six[k] = std::sqrt(std::max(sure, 0.0)) * halfway[static_cast<std::size_t>(k)];
+      double agree = glm::dot(p, q);
+      if (agree < 0.0) q = -q, agree = -agree;
+      const double sure = 0.5 * (span_6d(six) + span_6d(other)) * agree * agree;
+      const auto halfway = mat_to_6d(quat_to_mat(glm::normalize(p + q)));
+      for (int k = 0; k < 6; ++k) six[k] = std::sqrt(sure) * halfway[static_cast<std::size_t>(k)];
     }
   }
 }
