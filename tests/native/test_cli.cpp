@@ -282,3 +282,26 @@ TEST_CASE("the shipped model beats interpolation on Bandai Namco test-takes at e
         CHECK(methods.at(row).at(metric).at(L).get<double>() < methods.at("interp").at(metric).at(L).get<double>());
       }
 }
+
+// The retargeting issue's first measure: the Bandai Namco model, through the retargeting, on
+// another rig's benchmark (the README's LaFAN1 table). Mirror averaging is what makes the
+// default beat interpolation in L2Q at L = 45 there (one pass ties it), so both are pinned.
+TEST_CASE("on the six LaFAN1 excerpts the shipped model's default beats interpolation at every L, and mirror averaging beats one pass") {
+  const Run json = run("benchmark lafan1 --data " + quoted(silk::test::shared_data("lafan1-excerpts")) + " --model " +
+                           quoted(silk::test::source_path("models/silk-small-bandai.safetensors")) + " --json",
+                       false);
+  REQUIRE(json.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  const nlohmann::json& methods = j["methods"];
+  const std::string default_row = j["default_method"].get<std::string>();
+  CHECK(default_row == "silk+mirror+limbs+feet");
+  const auto value = [&](const std::string& row, const char* metric, const char* L) {
+    return methods.at(row).at(metric).at(L).get<double>();
+  };
+  for (const char* metric : {"L2P", "L2Q", "NPSS"})
+    for (const char* L : {"5", "15", "30", "45"}) {
+      INFO(metric << " at L = " << L);
+      CHECK(value(default_row, metric, L) < value("interp", metric, L));
+      CHECK(value("silk+mirror", metric, L) < value("silk", metric, L));
+    }
+}
