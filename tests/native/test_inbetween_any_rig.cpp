@@ -157,16 +157,17 @@ std::string keys_line(const Take& take) {
 
 }  // namespace
 
-// Fails today on one rig of 25: at 24 fps on the run, 1.26 cm (the resampling alone costs
-// 0.46 cm there). Retargeting the model's own skeleton onto itself is not the identity: the
-// anatomical frames measured on this clip's motion and on the model's reference poses (64
-// frames of all its training motion) disagree about the turn about the bone where motion
-// decides it (the hands' and clavicles' secondary, 4-10 degrees), and the network answers a
-// little differently: 0.57 cm mean on the walk, 0.98 cm on the run with the shipped network
-// (0.61 and 1.00 with the one before it; 0.52 and 0.86 with stage 4, trained on gaps up to 30
-// frames only; 0.82 and 1.16
-// with the frames measured on the model's mean pose, whose elbows bend in a plane of their own).
-TEST_CASE("SILK on every synthetic rig equals SILK on the Bandai Namco clip within 1 cm", "[!mayfail]") {
+// Retargeting the model's own skeleton onto itself is not the identity: the anatomical frames
+// measured on this clip's motion and on the model's reference poses (64 frames of all its
+// training motion) disagree about the turn about the bone where motion decides it (the hands'
+// and clavicles' secondary, 4-10 degrees), and the network answers a little differently. With
+// mirror averaging (the default) that is 0.46 cm mean on the walk and 0.67 cm on the run, the
+// largest 0.96 cm at 24 fps on the run (the resampling alone costs 0.46 cm there). One pass of
+// the shipped network gave 0.57 and 0.98 cm, and 1.26 cm at 24 fps, so this case was marked
+// may-fail until mirror averaging (0.61 and 1.00 with the network before it; 0.52 and 0.86
+// with stage 4, trained on gaps up to 30 frames only; 0.82 and 1.16 with the frames measured
+// on the model's mean pose, whose elbows bend in a plane of their own).
+TEST_CASE("SILK on every synthetic rig equals SILK on the Bandai Namco clip within 1 cm") {
   std::string table;
   for (const Take& take : takes()) {
     for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
@@ -232,9 +233,9 @@ TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's 
 
 // A clip with the model's names in a T-pose zero pose, along +X, arms up, in metres or inches,
 // or Z up is retargeted (fits_directly also compares the bones and the up axis: comparing
-// names alone sent them to the network as they were, 12.6 cm to 17 m off). The run lands at
-// the floor above (0.997 cm), so a build whose rounding differs may cross 1 cm: may fail.
-TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted", "[!mayfail]") {
+// names alone sent them to the network as they were, 12.6 cm to 17 m off). The run lands
+// 0.67 cm off with mirror averaging (one pass: 0.997 cm, so it was marked may-fail then).
+TEST_CASE("a clip with the model's joint names but another zero pose, unit or up axis is retargeted") {
   for (const Take& take : takes()) {
     for (const char* kind : {"t-pose", "along-x", "arms-up", "metres", "inches", "z-up"}) {
       INFO("rig " << kind << ", " << keys_line(take));
@@ -247,7 +248,9 @@ TEST_CASE("a clip with the model's joint names but another zero pose, unit or up
   }
 }
 
-// Fails today on the walk: 0.109 cm mean (4.7 cm at most, the left knee at frame 67), where the other rigs at 30 fps give the same in-between to
+// Fails today on the walk: 0.076 cm mean with mirror averaging, 0.52 cm at most (the right hand
+// at frame 37; one pass: 0.109 and 4.7 cm, the left knee at frame 67), where the other rigs at
+// 30 fps give the same in-between to
 // the printed digits; the run gives 0.007 cm. The CMU-like rig's spine starts at the
 // zero-length LowerBack (test_retarget.cpp: to_model puts the right clavicle 0.62 cm off).
 TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
