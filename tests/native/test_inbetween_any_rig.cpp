@@ -250,9 +250,8 @@ TEST_CASE("a clip with the model's joint names but another zero pose, unit or up
 
 // Fails today on the walk: 0.076 cm mean with mirror averaging, 0.52 cm at most (the right hand
 // at frame 37; one pass: 0.109 and 4.7 cm, the left knee at frame 67), where the other rigs at
-// 30 fps give the same in-between to
-// the printed digits; the run gives 0.007 cm. The CMU-like rig's spine starts at the
-// zero-length LowerBack (test_retarget.cpp: to_model puts the right clavicle 0.62 cm off).
+// 30 fps give the same in-between to the printed digits; the run gives 0.005 cm (one pass
+// 0.007). The CMU-like rig's spine starts at the zero-length LowerBack (test_retarget.cpp: to_model puts the right clavicle 0.62 cm off).
 TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
   for (const Take& take : takes()) {
     INFO(keys_line(take));
