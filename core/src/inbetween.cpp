@@ -358,7 +358,14 @@ InbetweenSteps::Setup InbetweenSteps::measure(const SilkModel& model, const Clip
   // The IK's limbs and feet from the mapping, the feet's standing heights measured on the
   // clip (on the model's skeleton, on the clip's samples, when it is retargeted there).
   Setup setup{std::move(retarget), {}, model.floor_height(), nullptr};
-  if (options.mirror) setup.mirror = setup.retarget ? model_mirror(setup.retarget->model()) : model_mirror(model_rig(model));
+  if (options.mirror) {
+    try {
+      setup.mirror = setup.retarget ? model_mirror(setup.retarget->model()) : model_mirror(model_rig(model));
+    } catch (const Error&) {
+      // A model of an asymmetric rig (a trainer's choice, not the user's clip) has no mirror:
+      // its in-betweens are its one pass, as with mirror averaging off.
+    }
+  }
   if (options.ik != IkMode::Off)
     setup.rig = setup.retarget ? ik_rig(setup.retarget->model().skeleton, setup.retarget->model().mapping,
                                         setup.retarget->model_samples())

@@ -123,16 +123,17 @@ std::vector<std::pair<std::string, Method>> baseline_methods(const SkeletonProfi
 Method inbetweener_method(std::shared_ptr<Inbetweener> inbetweener, const Skeleton& skeleton,
                           double frame_time = 1.0 / 30.0);
 
-/// The model's rows, each in-betweened as `silk inbetween --ik ... --mirror ...` does: "silk"
-/// (IK off, one pass: the network alone, as the Python evaluation scores it), "silk+mirror"
-/// (IK off, mirror averaged), then one per IK setting on the default mirroring, named as
-/// silk_method_name says ("silk+mirror+limbs", "silk+mirror+limbs+feet"; without mirror
-/// averaging "silk+limbs", ...).
-/// `max_gap`: the protocol's longest L.
-/// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
+/// A SILK row's name: "silk", then "+mirror" with mirror averaging and "+" the IK setting
+/// unless it is off ("silk+mirror+limbs+feet").
 std::string silk_method_name(IkMode ik, bool mirror);
 /// The row a user gets by default: silk_method_name(kDefaultIkMode, kDefaultMirror).
 std::string default_silk_method();
+
+/// The model's rows, each in-betweened as `silk inbetween --ik ... --mirror ...` does: "silk"
+/// (IK off, one pass: the network alone, as the Python evaluation scores it), "silk+mirror"
+/// (IK off, mirror averaged), then one per IK setting on the default mirroring
+/// ("silk+mirror+limbs", "silk+mirror+limbs+feet"). `max_gap`: the protocol's longest L.
+/// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
 std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const SilkModel> model, const Skeleton& skeleton,
                                                          int max_gap, int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
                                                          double frame_time = 1.0 / 30.0);

@@ -71,8 +71,9 @@ struct InbetweenOptions {
   IkMode ik = kDefaultIkMode;
   // Mirror averaging, for Silk only: each gap in-betweened twice, as given and mirrored left
   // for right (mirror.hpp, on the model's skeleton), the second mirrored back and the two
-  // averaged before the IK. Two network passes; the average errs less than one pass on every
-  // data set scored (the model card's "mirror averaging" row).
+  // averaged before the IK. Two network passes; the average errs less than one pass in nearly
+  // every cell of every data set scored (the model card's "mirror averaging" row). A model
+  // whose skeleton has no mirror (its sides do not pair) runs one pass.
   bool mirror = kDefaultMirror;
   // The clip's mapping onto the body parts, for SILK on a skeleton other than the model's:
   // null to find it (map_skeleton); a given mapping also sends the model's own skeleton
