@@ -517,7 +517,7 @@ void InbetweenSteps::apply(const float* output_rows) {
   }
   if (mirror_)
     apply_mirrored_model_output(window_, mirrored_, skeleton, profile_, shape, first_output_.data(), output_rows,
-                                model_.stats, model_.output_mode, *mirror_, predicted, &features_, &mirrored_features_);
+                                model_.stats, model_.output_mode, *mirror_, features_, mirrored_features_, predicted);
   else
     apply_model_output(window_, skeleton, profile_, shape, output_rows, model_.stats, model_.output_mode, predicted,
                        &features_);

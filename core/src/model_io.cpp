@@ -235,21 +235,17 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
 void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_window, const Skeleton& skeleton,
                                  const SkeletonProfile& profile, const WindowShape& shape, const float* output_rows,
                                  const float* mirrored_output_rows, const FeatureStats& stats, OutputMode mode,
-                                 const MirrorRig& rig, std::vector<dvec3>* predicted_positions,
-                                 const WindowFeatures* measured, const WindowFeatures* mirrored_measured) {
+                                 const MirrorRig& rig, const WindowFeatures& measured,
+                                 const WindowFeatures& mirrored_measured, std::vector<dvec3>* predicted_positions) {
   Trajectory reference, mirrored_reference;
   std::vector<double> rows =
-      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, measured, reference);
+      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, &measured, reference);
   std::vector<double> back = decoded_gap(mirrored_window, skeleton, profile, shape, mirrored_output_rows, stats, mode,
-                                         mirrored_measured, mirrored_reference);
+                                         &mirrored_measured, mirrored_reference);
   const FeatureLayout layout{skeleton.size()};
   mirror_static_rows(back.data(), shape.missing, layout, rig);
   average_rows(rows, back, layout);
-  // The keys' rows for the bridges: the window's own (the start key's and the target's).
-  const std::vector<double> own_keys =
-      measured ? std::vector<double>{}
-               : statics_of(local_window, skeleton, profile, shape, {shape.context - 1, shape.target()}, reference);
-  bridge_unsure_rows(rows, measured ? measured->statics : own_keys, layout, shape);
+  bridge_unsure_rows(rows, measured.statics, layout, shape);  // from the window's own keys
   write_gap(local_window, skeleton, profile, shape, rows, reference, predicted_positions);
 }
 

@@ -62,15 +62,16 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
 
 /// apply_model_output with mirror averaging: `output_rows` are the network's output for the
 /// window, `mirrored_output_rows` its output for `mirrored_window` (mirror_poses of it with
-/// `rig`; `mirrored_measured` model_input's of that). The mirrored gap is mirrored back
-/// (mirror_static_rows), the two averaged (average_rows) and what they disagree on bridged
-/// as an unsure output is (bridge_unsure_rows), then written as apply_model_output writes.
+/// `rig`); `measured` and `mirrored_measured` are model_input's of the two. The mirrored gap
+/// is mirrored back (mirror_static_rows), the two averaged (average_rows) and what they
+/// disagree on bridged as an unsure output is (bridge_unsure_rows), then written as
+/// apply_model_output writes.
 void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_window, const Skeleton& skeleton,
                                  const SkeletonProfile& profile, const WindowShape& shape, const float* output_rows,
                                  const float* mirrored_output_rows, const FeatureStats& stats, OutputMode mode,
-                                 const MirrorRig& rig, std::vector<dvec3>* predicted_positions = nullptr,
-                                 const WindowFeatures* measured = nullptr,
-                                 const WindowFeatures* mirrored_measured = nullptr);
+                                 const MirrorRig& rig, const WindowFeatures& measured,
+                                 const WindowFeatures& mirrored_measured,
+                                 std::vector<dvec3>* predicted_positions = nullptr);
 
 /// How far to lower the window's body so that it stands where the network learnt bodies stand:
 /// its lowest joint of the hip and below over the frames the tokens read ([0, C), the target and
