@@ -145,6 +145,13 @@ struct Tree {
     return out;
   }
   bool leaf(int j) const { return children[j].empty(); }
+  // The deepest joint that every chain end of j's subtree hangs from (j's only leaf, if one).
+  int lca_of_leaves(int j) const {
+    int out = -1;
+    for (int d = 0; d < s.size(); ++d)
+      if (leaf(d) && s.is_ancestor(j, d)) out = out < 0 ? d : lca(out, d);
+    return out;
+  }
 };
 
 // Global positions averaged over the samples, and the tips of leaves (their End Site).
@@ -379,7 +386,18 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   std::vector<int> neck = tree.path(chest, head_leaf);
   if (neck.size() >= 2 && is_end_marker(s.joints[neck.back()].name)) neck.pop_back();
   m.neck = neck.front();
-  m.head = neck.back();
+  // The head: where the neck's chain reaches every chain end above the neck (a face's eyes and
+  // jaw, Daz's and Character Creator's, hang from it; the highest of them is no head), or the
+  // joint on the way there named as the head (Character Creator's face bones hang from a
+  // CC_Base_FacialBone inside the head).
+  std::size_t head_at = neck.size() - 1;
+  bool head_named = false;
+  const int above = tree.lca_of_leaves(m.neck);
+  for (std::size_t i = 1; i < neck.size(); ++i)
+    if (neck[i] == above) head_at = i;
+  for (std::size_t i = 1; i <= head_at; ++i)
+    if (is_usual_name("head", s.joints[neck[i]].name)) m.head = neck[i], head_named = true;
+  if (!head_named) m.head = neck[head_at];
 
   // Legs and arms: the two longest consecutive bones of each chain.
   std::array<LimbJoints, 2> limb;
@@ -459,7 +477,7 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     add("spine " + std::to_string(i + 1), "spine", m.spine[i],
         i + 1 == m.spine.size() ? "the chest: the joint both arms branch from" : "between the hips and the chest");
   add("neck", "neck", m.neck, "first joint from the chest toward the highest chain end");
-  add("head", "head", m.head, "the top of the neck's chain");
+  add("head", "head", m.head, head_named ? "on the neck's chain toward the top" : "where the neck's chain reaches the chain ends above it");
   for (int k = 0; k < 2; ++k) {
     const LimbJoints& l = m.side(k);
     const std::string sd = side_name(k) + " ";

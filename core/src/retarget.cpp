@@ -38,7 +38,12 @@ struct Role {
   // When set: the secondary is the hinge of the chain hinge[0] → hinge[1] → hinge[2] (the
   // normal of its bend, weighted by how far it bends), fixed in the bones of an elbow.
   int hinge[3] = {-1, -1, -1};
+  // Added to `to`, in its axes: a foot without a toe joint points to its End Site.
+  dvec3 tip{0.0};
 };
+
+// Where a role's primary ends in frame f: joint `to`, or the point `tip` past it.
+dvec3 primary_end(const Role& role, const Poses& g, int f) { return g.position(f, role.to) + g.rotation(f, role.to) * role.tip; }
 
 struct Roles {
   std::vector<Role> spine;  // hips first, then the spine chain
@@ -95,7 +100,7 @@ dmat3 anatomical_frame(const Role& role, const BodyMapping& m, const Poses& g) {
   dvec3 p(0.0), s(0.0);
   for (int f = 0; f < g.frames; ++f) {
     const dquat inv = glm::conjugate(g.rotation(f, role.joint));
-    p += inv * (g.position(f, role.to) - g.position(f, role.from));
+    p += inv * (primary_end(role, g, f) - g.position(f, role.from));
     dvec3 lat = g.position(f, m.left.thigh) - g.position(f, m.right.thigh);
     lat -= glm::dot(lat, m.up) * m.up;
     if (!(glm::length(lat) > kTiny)) continue;
@@ -131,7 +136,7 @@ double build_elevation(const Role& role, const Poses& g) {
   }
   std::vector<double> e;
   for (int f : frames) {
-    const dvec3 bone = g.position(f, role.to) - g.position(f, role.from);
+    const dvec3 bone = primary_end(role, g, f) - g.position(f, role.from);
     if (glm::length(bone) > kTiny) e.push_back(std::asin(std::clamp(glm::normalize(bone).y, -1.0, 1.0)));
   }
   if (e.empty()) return 0.0;
@@ -144,7 +149,7 @@ dvec3 raising_axis(const Role& role, const Poses& g) {
   dvec3 k(0.0);
   for (int f = 0; f < g.frames; ++f)
     k += glm::conjugate(g.rotation(f, role.joint)) *
-         glm::cross(g.position(f, role.to) - g.position(f, role.from), dvec3(0.0, 1.0, 0.0));
+         glm::cross(primary_end(role, g, f) - g.position(f, role.from), dvec3(0.0, 1.0, 0.0));
   return glm::length(k) > kTiny ? glm::normalize(k) : dvec3(0.0);
 }
 
@@ -264,7 +269,7 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   scale_ = model_leg / clip_leg;
 
   // Pair the roles of both skeletons; the spine chains pair first with first, chest with chest.
-  const Roles mr = roles_of(model.mapping), cr = roles_of(up_mapping);
+  Roles mr = roles_of(model.mapping), cr = roles_of(up_mapping);
   std::vector<std::pair<Role, Role>> pairs;
   // A spine joint that sits on the one before it (CMU's zero-length lowerback on the hips)
   // bends nothing the model's spine joints see: it is left to the interpolation.
@@ -286,9 +291,26 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   }
   pairs.push_back({mr.neck, cr.neck});
   pairs.push_back({mr.head, cr.head});
-  for (int s = 0; s < 2; ++s)
+  for (int s = 0; s < 2; ++s) {
+    // A foot without a toe joint (Perception Neuron's) points to its End Site, the toes' place,
+    // and is raised as a foot with toes is; without one either, both feet are framed by the
+    // shin, so that like is matched with like (the model's toe direction against the clip's
+    // shin put its feet a quarter turn down).
+    const LimbJoints& cl = up_mapping.side(s);
+    if (cl.toe < 0) {
+      const Joint& foot = cs.joints[cl.foot];
+      if (foot.has_end_site && glm::length(foot.end_site) > 1e-3 * clip_leg_rest(cs, mapping)) {
+        cr.limb[s][6] = Role{cl.foot, cl.foot, cl.foot, true, -1};
+        cr.limb[s][6].tip = foot.end_site;
+        cr.limb[s][6].build = Role::Build::Foot;
+      } else {
+        const LimbJoints& ml = model.mapping.side(s);
+        mr.limb[s][6] = Role{ml.foot, ml.shin, ml.foot, true, -1};
+      }
+    }
     for (int k = 0; k < 8; ++k)
       if (mr.limb[s][k].joint >= 0 && cr.limb[s][k].joint >= 0) pairs.push_back({mr.limb[s][k], cr.limb[s][k]});
+  }
 
   link_of_clip_.assign(cs.joints.size(), -1);
   link_of_model_.assign(ms.joints.size(), -1);

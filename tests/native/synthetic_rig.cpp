@@ -220,6 +220,32 @@ std::vector<std::string> convention_names(RigNames names) {
               "clavicle_l",  "upperarm_l", "lowerarm_l", "hand_l",   "clavicle_r",  "upperarm_r",
               "lowerarm_r",  "hand_r",     "thigh_l",    "calf_l",   "foot_l",      "ball_l",
               "thigh_r",     "calf_r",     "foot_r",     "ball_r"};
+    case RigNames::Daz:  // Genesis: the side glued to the word; the twist joints are added
+      return {"",           "hip",          "abdomenLower", "chestUpper", "neckLower",    "head",
+              "lCollar",    "lShldrBend",   "lForearmBend", "lHand",      "rCollar",      "rShldrBend",
+              "rForearmBend", "rHand",      "lThighBend",   "lShin",      "lFoot",        "lMetatarsals",
+              "rThighBend", "rShin",        "rFoot",        "rMetatarsals"};
+    case RigNames::CharacterCreator:
+      return {"CC_Base_BoneRoot",  "CC_Base_Hip",        "CC_Base_Waist",      "CC_Base_Spine02",   "CC_Base_NeckTwist01",
+              "CC_Base_Head",      "CC_Base_L_Clavicle", "CC_Base_L_Upperarm", "CC_Base_L_Forearm", "CC_Base_L_Hand",
+              "CC_Base_R_Clavicle", "CC_Base_R_Upperarm", "CC_Base_R_Forearm", "CC_Base_R_Hand",   "CC_Base_L_Thigh",
+              "CC_Base_L_Calf",    "CC_Base_L_Foot",     "CC_Base_L_ToeBase",  "CC_Base_R_Thigh",   "CC_Base_R_Calf",
+              "CC_Base_R_Foot",    "CC_Base_R_ToeBase"};
+    case RigNames::Rigify:  // the deform bones alone, each limb bone in two segments
+      return {"",               "DEF-spine",       "DEF-spine.001",   "DEF-spine.003", "DEF-spine.004",  "DEF-spine.006",
+              "DEF-shoulder.L", "DEF-upper_arm.L", "DEF-forearm.L",   "DEF-hand.L",    "DEF-shoulder.R", "DEF-upper_arm.R",
+              "DEF-forearm.R",  "DEF-hand.R",      "DEF-thigh.L",     "DEF-shin.L",    "DEF-foot.L",     "DEF-toe.L",
+              "DEF-thigh.R",    "DEF-shin.R",      "DEF-foot.R",      "DEF-toe.R"};
+    case RigNames::Xsens:  // MVN's segments: the clavicle is "Shoulder", the spine its vertebrae
+      return {"",              "Pelvis",        "L5",           "T8",           "Neck",          "Head",
+              "LeftShoulder",  "LeftUpperArm",  "LeftForeArm",  "LeftHand",     "RightShoulder", "RightUpperArm",
+              "RightForeArm",  "RightHand",     "LeftUpperLeg", "LeftLowerLeg", "LeftFoot",      "LeftToe",
+              "RightUpperLeg", "RightLowerLeg", "RightFoot",    "RightToe"};
+    case RigNames::Neuron:  // Perception Neuron: no toes, fingers from InHand joints
+      return {"",              "Hips",       "Spine",        "Spine2",      "Neck",          "Head",
+              "LeftShoulder",  "LeftArm",    "LeftForeArm",  "LeftHand",    "RightShoulder", "RightArm",
+              "RightForeArm",  "RightHand",  "LeftUpLeg",    "LeftLeg",     "LeftFoot",      "",
+              "RightUpLeg",    "RightLeg",   "RightFoot",    ""};
     case RigNames::Misleading:  // each name a usual one for another part
       return {"Hips",         "Spine",        "Chest",       "Neck",         "Head",      "Jaw",
               "LeftChest",    "LeftShoulder", "LeftArm",     "LeftForeArm",  "RightChest", "RightShoulder",
@@ -248,7 +274,12 @@ std::string added_name(RigNames names, const std::string& base, int side) {
   switch (names) {
     case RigNames::Mixamo: return "mixamorig:" + word + base;
     case RigNames::Cmu:
+    case RigNames::Xsens:
+    case RigNames::Neuron:
     case RigNames::Misleading: return word + base;
+    case RigNames::Daz: return (side > 0 ? "l" : side < 0 ? "r" : "") + base;
+    case RigNames::CharacterCreator: return "CC_Base_" + std::string(side > 0 ? "L_" : side < 0 ? "R_" : "") + base;
+    case RigNames::Rigify: return "DEF-" + snake_case(base) + (side > 0 ? ".L" : side < 0 ? ".R" : "");
     case RigNames::Unreal: return snake_case(base) + (side > 0 ? "_l" : side < 0 ? "_r" : "");
     case RigNames::Bandai:
     case RigNames::Numbered: return base + (side > 0 ? "_L" : side < 0 ? "_R" : "");
@@ -256,10 +287,134 @@ std::string added_name(RigNames names, const std::string& base, int side) {
   return base;
 }
 
+// A joint that holds still under `parent`, `offset` and its End Site `end_site` given in the
+// world at frame 0, relative to the parent.
+int add_still(Rig& rig, int parent, const std::string& name, const dvec3& offset, const dvec3& end_site) {
+  const dquat inv = glm::conjugate(rig.joints[parent].rotation[0]);
+  return add_child(rig, parent, name, inv * offset, [](int) { return dquat(1, 0, 0, 0); }, inv * end_site);
+}
+
+// A helper joint under `parent` that moves as `followed` does in the world (Unreal's IK bones).
+int add_following(Rig& rig, int parent, const std::string& name, int followed) {
+  RigJoint r;
+  r.name = name;
+  r.parent = parent;
+  r.region = rig.joints[followed].region;
+  r.order = 1000.0 + static_cast<double>(rig.joints.size());
+  r.rotation = rig.joints[followed].rotation;
+  r.position = rig.joints[followed].position;
+  rig.joints.push_back(std::move(r));
+  return static_cast<int>(rig.joints.size()) - 1;
+}
+
+// A zero-length joint under the hips that both thighs hang from (Daz's and Character
+// Creator's pelvis, apart from the hip the spine rises from).
+void add_pelvis(Rig& rig, const Skeleton& bandai, const std::string& name) {
+  const int pelvis = add_zero_length(rig, rig.find_source("UpperLeg_L", bandai), name);
+  rig.joints[rig.find_source("UpperLeg_R", bandai)].parent = pelvis;
+}
+
+// Still leaves about the head: eyes to each side above it and a jaw below (no End Site on the
+// head then: its chain ends in the face).
+void add_face(Rig& rig, const Skeleton& bandai, int head, const std::string& eye_l, const std::string& eye_r,
+              const std::string& jaw) {
+  const dvec3 lateral = glm::normalize(rig.joints[rig.find_source("Shoulder_L", bandai)].position[0] -
+                                       rig.joints[rig.find_source("Shoulder_R", bandai)].position[0]);
+  const dvec3 up(0, 1, 0);
+  add_still(rig, head, eye_l, 7.0 * up + 3.0 * lateral, 1.0 * lateral);
+  add_still(rig, head, eye_r, 7.0 * up - 3.0 * lateral, -1.0 * lateral);
+  add_still(rig, head, jaw, -1.0 * up, -4.0 * up);
+}
+
+// A still leaf halfway along the bone from `joint` to `child` (Unreal's and Character
+// Creator's twist bones, which hang beside the limb rather than in it).
+void add_twist_leaf(Rig& rig, int joint, int child, const std::string& name) {
+  const dvec3 half = 0.5 * (rig.joints[child].position[0] - rig.joints[joint].position[0]);
+  add_still(rig, joint, name, half, 0.2 * half);
+}
+
 // Joints a convention has that Bandai Namco does not: Mixamo's end joints; CMU's zero-length
-// hip and lower-back joints, second neck joint and still fingers.
+// hip and lower-back joints, second neck joint and still fingers; Unreal's IK helper bones,
+// which follow the feet and hands from the root, and its twist leaves; Daz's pelvis, twist
+// joints inside each limb bone, toes and face; Character Creator's pelvis, twist leaves and
+// face; Rigify's limb bones in two segments and its pelvis and breast leaves; the extra spine
+// and neck joints of each.
 void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
   const auto still = [](int) { return dquat(1, 0, 0, 0); };
+  const auto source = [&](const char* name) { return rig.find_source(name, bandai); };
+  const auto sided = [](int side, const char* left, const char* right) { return side > 0 ? left : right; };
+  const auto split_spine = [&](const std::vector<std::string>& added) {  // between Spine and Chest, from Spine up
+    for (std::size_t k = 0; k < added.size(); ++k)
+      split_bone(rig, source("Chest"), added[k], 1.0 / static_cast<double>(added.size() + 1 - k), 0.5);
+  };
+  if (names == RigNames::Unreal) {
+    const int root = source("joint_Root");
+    const int feet = add_still(rig, root, "ik_foot_root", dvec3(0.0), dvec3(0.0));
+    add_following(rig, feet, "ik_foot_l", source("Foot_L"));
+    add_following(rig, feet, "ik_foot_r", source("Foot_R"));
+    const int hands = add_still(rig, root, "ik_hand_root", dvec3(0.0), dvec3(0.0));
+    const int gun = add_following(rig, hands, "ik_hand_gun", source("Hand_R"));
+    add_following(rig, gun, "ik_hand_l", source("Hand_L"));
+    add_following(rig, gun, "ik_hand_r", source("Hand_R"));
+    for (int side : {1, -1}) {
+      const std::string s = side > 0 ? "_l" : "_r";
+      add_twist_leaf(rig, source(sided(side, "UpperArm_L", "UpperArm_R")), source(sided(side, "LowerArm_L", "LowerArm_R")), "upperarm_twist_01" + s);
+      add_twist_leaf(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), source(sided(side, "Hand_L", "Hand_R")), "lowerarm_twist_01" + s);
+      add_twist_leaf(rig, source(sided(side, "UpperLeg_L", "UpperLeg_R")), source(sided(side, "LowerLeg_L", "LowerLeg_R")), "thigh_twist_01" + s);
+      add_twist_leaf(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), source(sided(side, "Foot_L", "Foot_R")), "calf_twist_01" + s);
+    }
+  }
+  if (names == RigNames::Daz) {
+    add_pelvis(rig, bandai, "pelvis");
+    split_spine({"abdomenUpper", "chestLower"});
+    split_bone(rig, source("Head"), "neckUpper", 0.5, 0.5);
+    add_face(rig, bandai, source("Head"), "lEye", "rEye", "lowerJaw");
+    for (int side : {1, -1}) {
+      const std::string s = side > 0 ? "l" : "r";
+      split_bone(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), s + "ShldrTwist", 0.5, 0.5);
+      split_bone(rig, source(sided(side, "Hand_L", "Hand_R")), s + "ForearmTwist", 0.5, 0.5);
+      split_bone(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), s + "ThighTwist", 0.5, 0.5);
+      const int toes = source(sided(side, "Toes_L", "Toes_R")), foot = source(sided(side, "Foot_L", "Foot_R"));
+      const dvec3 along = rig.joints[toes].position[0] - rig.joints[foot].position[0];
+      add_still(rig, toes, s + "Toe", 0.4 * along, 0.2 * along);
+    }
+  }
+  if (names == RigNames::CharacterCreator) {
+    add_pelvis(rig, bandai, "CC_Base_Pelvis");
+    split_spine({"CC_Base_Spine01"});
+    split_bone(rig, source("Head"), "CC_Base_NeckTwist02", 0.5, 0.5);
+    const int face = add_still(rig, source("Head"), "CC_Base_FacialBone", dvec3(0.0, 3.0, 0.0), dvec3(0.0));
+    add_face(rig, bandai, face, "CC_Base_L_Eye", "CC_Base_R_Eye", "CC_Base_JawRoot");
+    for (int side : {1, -1}) {
+      const std::string s = side > 0 ? "CC_Base_L_" : "CC_Base_R_";
+      add_twist_leaf(rig, source(sided(side, "UpperArm_L", "UpperArm_R")), source(sided(side, "LowerArm_L", "LowerArm_R")), s + "UpperarmTwist01");
+      add_twist_leaf(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), source(sided(side, "Hand_L", "Hand_R")), s + "ForearmTwist01");
+      add_twist_leaf(rig, source(sided(side, "UpperLeg_L", "UpperLeg_R")), source(sided(side, "LowerLeg_L", "LowerLeg_R")), s + "ThighTwist01");
+      add_twist_leaf(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), source(sided(side, "Foot_L", "Foot_R")), s + "CalfTwist01");
+    }
+  }
+  if (names == RigNames::Rigify) {
+    split_spine({"DEF-spine.002"});
+    split_bone(rig, source("Head"), "DEF-spine.005", 0.5, 0.5);
+    for (int side : {1, -1}) {
+      const std::string s = side > 0 ? ".L" : ".R";
+      split_bone(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), "DEF-upper_arm" + s + ".001", 0.5, 0.5);
+      split_bone(rig, source(sided(side, "Hand_L", "Hand_R")), "DEF-forearm" + s + ".001", 0.5, 0.5);
+      split_bone(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), "DEF-thigh" + s + ".001", 0.5, 0.5);
+      split_bone(rig, source(sided(side, "Foot_L", "Foot_R")), "DEF-shin" + s + ".001", 0.5, 0.5);
+      const int thigh = source(sided(side, "UpperLeg_L", "UpperLeg_R")), hips = source("Hips");
+      const dvec3 out = rig.joints[thigh].position[0] - rig.joints[hips].position[0];
+      add_still(rig, hips, "DEF-pelvis" + s, 0.5 * out, dvec3(0.0, -6.0, 0.0) + 0.3 * out);
+      const int shoulder = source(sided(side, "Shoulder_L", "Shoulder_R")), chest = source("Chest");
+      add_still(rig, chest, "DEF-breast" + s, 0.5 * (rig.joints[shoulder].position[0] - rig.joints[chest].position[0]) - dvec3(0.0, 8.0, 0.0),
+                dvec3(0.0, 0.0, 0.0));
+    }
+  }
+  if (names == RigNames::Xsens) split_spine({"L3", "T12"});
+  if (names == RigNames::Neuron) {
+    split_spine({"Spine1"});
+    split_bone(rig, source("Head"), "Neck1", 0.5, 0.5);
+  }
   if (names == RigNames::Mixamo) {
     add_child(rig, rig.find_source("Head", bandai), "mixamorig:HeadTop_End", {15.0, 0.0, 0.0}, still, dvec3(0.0));
     for (int side : {1, -1}) {
@@ -330,9 +485,14 @@ void rename(Rig& rig, const Skeleton& bandai, RigNames names) {
     for (std::size_t k = 0; k < table.size(); ++k)
       if (bandai_name == kBandaiJoints[k]) j.name = table[k];
   }
-  // A dropped joint's children hang from its parent (their globals do not change).
+  // A dropped joint's children hang from its parent (their globals do not change); a dropped
+  // leaf leaves its parent an End Site where it was (Neuron's feet end where the toes were).
   for (std::size_t d = 0; d < rig.joints.size(); ++d) {
     if (!rig.joints[d].name.empty()) continue;
+    const int parent = rig.joints[d].parent;
+    if (rig.children(static_cast<int>(d)).empty() && parent >= 0 && rig.children(parent).size() == 1)
+      rig.joints[parent].end_site = glm::conjugate(rig.joints[parent].rotation[0]) *
+                                    (rig.joints[d].position[0] - rig.joints[parent].position[0]);
     for (RigJoint& j : rig.joints) {
       if (j.parent == static_cast<int>(d)) j.parent = rig.joints[d].parent;
       if (j.parent > static_cast<int>(d)) --j.parent;
@@ -489,6 +649,14 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("mixamo", [](RigSpec& s) { s.names = RigNames::Mixamo; });
   add("cmu", [](RigSpec& s) { s.names = RigNames::Cmu; });
   add("unreal", [](RigSpec& s) { s.names = RigNames::Unreal, s.orders = RigOrders::Xyz; });
+  add("daz", [](RigSpec& s) { s.names = RigNames::Daz, s.zero_pose = ZeroPose::TPose, s.fingers = true; });
+  add("character-creator", [](RigSpec& s) { s.names = RigNames::CharacterCreator, s.zero_pose = ZeroPose::TPose; });
+  add("rigify", [](RigSpec& s) { s.names = RigNames::Rigify, s.zero_pose = ZeroPose::AlongX, s.unit = 0.01; });
+  add("xsens", [](RigSpec& s) { s.names = RigNames::Xsens, s.zero_pose = ZeroPose::TPose, s.long_end_sites = true; });
+  add("neuron", [](RigSpec& s) {
+    s.names = RigNames::Neuron, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Yxz, s.six_channels = true;
+    s.fingers = true;
+  });
   add("misleading", [](RigSpec& s) { s.names = RigNames::Misleading; });
   add("numbered", [](RigSpec& s) { s.names = RigNames::Numbered; });
   add("t-pose", [](RigSpec& s) { s.zero_pose = ZeroPose::TPose; });
@@ -562,6 +730,8 @@ std::map<std::string, std::string> expected_parts(const SyntheticRig& rig, const
   for (const BodyMapping::Part& part : bandai_mapping.parts) {
     if (part.name.rfind("spine ", 0) == 0) continue;
     const int j = rig.joint_for(part.joint);
+    const bool optional = part.name.find("toe") != std::string::npos || part.name.find("clavicle") != std::string::npos;
+    if (j < 0 && optional) continue;  // a convention without it (Neuron's toes)
     if (j < 0) throw std::logic_error("synthetic rig: no joint stands for the part " + part.name);
     out[part.name] = s.joints[j].name;
   }

@@ -2,7 +2,10 @@
 // clip (the model's own skeleton) written onto another skeleton that moves exactly as it
 // does. Each transformation changes one thing a real rig may do differently, and none moves a
 // joint that stands for a Bandai Namco joint:
-//   names       Mixamo, CMU, Unreal mannequin, misleading ones, or none (j0, j1, ...);
+//   names       Mixamo, CMU, Unreal mannequin, Daz, Character Creator, Rigify, Xsens MVN,
+//               Perception Neuron, misleading ones, or none (j0, j1, ...), each with the joints
+//               its convention adds (helper and twist bones, a pelvis apart from the hip, face
+//               bones, fingers) and without those it lacks (Neuron's toes);
 //   zero pose   each joint's axes turned by a constant C_j: the globals become G_j C_j and the
 //               offsets C_parent⁻¹ offset (a T-pose, every bone along +X, arms up);
 //   layout      rotation orders, position channels on every joint, metres or inches;
@@ -22,7 +25,7 @@
 
 namespace silk::test {
 
-enum class RigNames { Bandai, Mixamo, Cmu, Unreal, Misleading, Numbered };
+enum class RigNames { Bandai, Mixamo, Cmu, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, Misleading, Numbered };
 enum class ZeroPose { Bandai, TPose, AlongX, ArmsUp };
 // Bandai: Bandai Namco's Z X Y; Mixed: each joint another of the six orders.
 enum class RigOrders { Bandai, Zyx, Xyz, Yxz, Mixed };

@@ -122,6 +122,7 @@ Difference silk_difference(const test::SyntheticRig& rig, const Take& take, cons
     if (f < 0 || !result.filled[static_cast<std::size_t>(f)] || !reference.filled[static_cast<std::size_t>(k)]) continue;
     for (const BodyMapping::Part& part : original.parts) {
       const int j = rig.joint_for(part.joint);
+      if (j < 0) continue;  // a part the rig lacks (Neuron's toes)
       const double e = glm::length(rig.to_bandai_world(global.position(f, j)) - expected.position(k, part.joint));
       d.sum += e, ++d.count;
       if (e > d.max) d.max = e, d.worst = take.clip.skeleton.joints[part.joint].name + " at frame " + std::to_string(k);
@@ -144,11 +145,14 @@ double same_through_retargeting_cm(const test::RigSpec& spec) {
 // Rigs the user's path does not send through the retargeting as it should today: Z up (read
 // as -Z up: test_mapping.cpp), the model's joint names with another zero pose, unit or up axis
 // (fed to the network as they are: below), a twist joint (taken for the hand:
-// test_mapping.cpp) and the CMU-like rig (its zero-length LowerBack: test_retarget.cpp).
+// test_mapping.cpp) and the CMU-like rig (its zero-length LowerBack: test_retarget.cpp). A rig
+// without toes (Perception Neuron's) cannot give the same in-between: the model's toes keep
+// their mean pose where the original's move (0.11-0.15 cm mean, 1.0 cm at most, on a foot).
 bool known_to_differ(const test::RigSpec& spec) {
   const bool model_names = spec.names == test::RigNames::Bandai && !spec.fingers && !spec.twist && spec.extra_spine == 0;
   const bool model_layout = spec.zero_pose == test::ZeroPose::Bandai && spec.unit == 1.0 && !spec.z_up;
-  return spec.z_up || (model_names && spec.fps == 30.0 && !model_layout) || spec.twist || spec.names == test::RigNames::Cmu;
+  return spec.z_up || (model_names && spec.fps == 30.0 && !model_layout) || spec.twist || spec.names == test::RigNames::Cmu ||
+         spec.names == test::RigNames::Neuron;
 }
 
 std::string keys_line(const Take& take) {
@@ -215,7 +219,8 @@ TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's 
   for (const Take& take : takes()) {
     const BodyMapping original = map_skeleton(take.clip);
     for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
-      if (spec.names == test::RigNames::Cmu) continue;  // its own test case
+      // The CMU-like rig has its own test case; Neuron's has no toes (known_to_differ).
+      if (spec.names == test::RigNames::Cmu || spec.names == test::RigNames::Neuron) continue;
       INFO("rig " << spec.kind << ", " << keys_line(take));
       const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
       const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, original), spec.kind, rig.clip);

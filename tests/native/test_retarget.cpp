@@ -167,7 +167,8 @@ TEST_CASE("to_model puts every mapped joint where the Bandai Namco clip has it, 
       INFO("rig " << spec.kind);
       const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
       const auto retarget = known_retarget(rig, original);
-      CHECK(retarget->scale() == Approx(1.0 / spec.unit).epsilon(1e-6));
+      // The file holds 6 significant digits: a leg of four bones in metres (Rigify's) sums their rounding.
+      CHECK(retarget->scale() == Approx(1.0 / spec.unit).epsilon(1e-5));
       const Error3 e = to_model_error(rig, bandai, *retarget);
       INFO(summary("to_model", e, "cm"));
       CHECK(e.count >= 21 * 10);
