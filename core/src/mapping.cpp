@@ -226,7 +226,12 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
   for (int i = 0; i + 1 < n; ++i) len[i] = glm::length(s.joints[chain[i + 1]].offset);
   if (n > 0) len[n - 1] = glm::length(s.joints[chain[n - 1]].end_site);
   const auto in_line = [&](int i, int previous) {  // bone i continues bone `previous` in every frame
-    if (!merge_twists || g.frames < 10 || i + 1 >= n) return false;
+    if (!merge_twists || i + 1 >= n) return false;
+    // A joint named a twist (Daz's lShldrTwist, lForearmTwist) joins its bone in a clip too
+    // short or too still to show that it only twists.
+    const std::vector<std::string> words = name_words(s.joints[chain[i]].name);
+    if (std::find(words.begin(), words.end(), "twist") != words.end()) return true;
+    if (g.frames < 10) return false;
     for (int f = 0; f < g.frames; ++f) {
       const dvec3 a = glm::normalize(g.position(f, chain[previous + 1]) - g.position(f, chain[previous]));
       const dvec3 b = glm::normalize(g.position(f, chain[i + 1]) - g.position(f, chain[i]));
@@ -347,6 +352,11 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     }
     if (most >= 3) hips = a, upper = best;
   }
+  // A body with one leg takes a hand for the other (fingers are chain ends enough); the legs
+  // then meet in the chest, and what is missing is the leg, not the spine.
+  if (hips < 0 && height(mean.tip[foot2]) - height(mean.tip[foot1]) > 0.25 * tall)
+    throw Error("no legs: one chain runs down to the lowest point of the body ('" + s.joints[foot1].name +
+                "'); the next lowest chain end, '" + s.joints[foot2].name + "', is far above it");
   if (hips < 0) throw Error("no spine: no chain with a head and two arms rises from where the legs meet");
   m.hips = hips;
 

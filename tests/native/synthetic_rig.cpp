@@ -192,6 +192,23 @@ int split_bone(Rig& rig, int child, const std::string& name, double fraction, do
 // A joint at the parent's place with the parent's rotation, above `child` (CMU's LHipJoint).
 int add_zero_length(Rig& rig, int child, const std::string& name) { return split_bone(rig, child, name, 0.0, 0.0); }
 
+// The root above the hips (Bandai Namco's joint_Root, still on the floor) carries the hips'
+// place on the ground and their heading, as a game engine's root motion does: the hips' own
+// channels then move only against it. It no longer stands for the still joint_Root.
+void carry_root_motion(Rig& rig, const Skeleton& bandai) {
+  RigJoint& root = rig.joints[rig.find_source("joint_Root", bandai)];
+  root.source = -1;
+  root.name = "root";
+  const RigJoint& hips = rig.joints[rig.find_source("Hips", bandai)];
+  const dvec3 forward0 = hips.rotation[0] * dvec3(0, 0, 1);
+  const double yaw0 = std::atan2(forward0.x, forward0.z);
+  for (int f = 0; f < rig.frames(); ++f) {
+    const dvec3 forward = hips.rotation[f] * dvec3(0, 0, 1);
+    root.rotation[f] = glm::angleAxis(std::atan2(forward.x, forward.z) - yaw0, dvec3(0, 1, 0));
+    root.position[f] = dvec3(hips.position[f].x, 0.0, hips.position[f].z);
+  }
+}
+
 // --- Names -------------------------------------------------------------------------------------
 
 const char* const kBandaiJoints[] = {"joint_Root", "Hips",       "Spine",      "Chest",      "Neck",       "Head",
@@ -674,6 +691,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("second-spine", [](RigSpec& s) { s.extra_spine = 1; });
   add("z-up", [](RigSpec& s) { s.z_up = true; });
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
+  add("root-motion", [](RigSpec& s) { s.names = RigNames::Unreal, s.root_motion = true; });
   add("everything", [](RigSpec& s) {
     s.names = RigNames::Mixamo, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Mixed, s.six_channels = true;
     s.unit = 0.01, s.fps = 60.0, s.fingers = s.twist = s.z_up = true, s.extra_spine = 1;
@@ -685,6 +703,7 @@ SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   Rig rig = rig_of(resample(bandai, spec.fps));
   if (spec.long_end_sites) extend_hands(rig, bandai.skeleton);
   add_convention_joints(rig, bandai.skeleton, spec.names);
+  if (spec.root_motion) carry_root_motion(rig, bandai.skeleton);
   if (spec.extra_spine > 0) add_spine_joints(rig, bandai.skeleton, spec.names, spec.extra_spine);
   if (spec.twist) add_forearm_twist(rig, bandai.skeleton, spec.names);
   if (spec.fingers) add_fingers(rig, bandai.skeleton, spec.names);

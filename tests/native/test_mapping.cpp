@@ -211,6 +211,34 @@ TEST_CASE("a rig standing still in a T-pose with straight knees and elbows maps"
   CHECK_NOTHROW(map_skeleton(still));
 }
 
+// Standing still, a twist joint inside a limb bone cannot show that it only twists: Daz's
+// lShldrTwist, lForearmTwist and lThighTwist are known by their names. Read as bones of their
+// own, they once made the forearm the upper arm and a finger the hand.
+TEST_CASE("a Daz rig standing still in its T-pose maps its limbs past the twist joints") {
+  const Clip bandai = bandai_walk();
+  test::RigSpec spec;
+  spec.kind = "still-daz";
+  spec.names = test::RigNames::Daz;
+  spec.zero_pose = test::ZeroPose::TPose;
+  spec.fingers = true;
+  const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+  Clip still = rig.clip;
+  still.local = rig.clip.local.slice(0, 3);
+  for (int f = 0; f < still.frames(); ++f)
+    for (int j = 0; j < still.skeleton.size(); ++j) {
+      still.local.rotation(f, j) = dquat(1, 0, 0, 0);
+      if (j > 0) still.local.position(f, j) = still.skeleton.joints[j].offset;
+    }
+  const auto parts = test::parts_by_name(map_skeleton(still), still.skeleton);
+  for (const auto& [part, joint] : std::map<std::string, std::string>{
+           {"left clavicle", "lCollar"}, {"left upper arm", "lShldrBend"}, {"left forearm", "lForearmBend"},
+           {"left hand", "lHand"}, {"left thigh", "lThighBend"}, {"left shin", "lShin"}, {"right upper arm", "rShldrBend"},
+           {"right forearm", "rForearmBend"}, {"right hand", "rHand"}, {"right thigh", "rThighBend"}, {"head", "head"}}) {
+    INFO(part);
+    CHECK(parts.at(part) == joint);
+  }
+}
+
 TEST_CASE("LaFAN1 excerpts map onto their usual joints") {
   const std::map<std::string, std::string> expected = {
       {"hips", "Hips"},         {"spine 1", "Spine"},          {"spine 2", "Spine1"},         {"spine 3", "Spine2"},
@@ -377,11 +405,10 @@ TEST_CASE("a skeleton that is no humanoid is refused in one sentence naming what
   CHECK_THAT(refusal(empty), Catch::Contains("no frames"));
 }
 
-// Fails today: with fingers the one-legged body has chain ends enough, the lowest other chain
-// end whose chain meets the foot well above it is a fingertip, and the refusal blames the
-// spine ("no spine: no chain with a head and two arms rises from where the legs meet") for
-// what is a missing leg.
-TEST_CASE("a one-legged skeleton with fingers is refused for its missing leg", "[!mayfail]") {
+// With fingers the one-legged body has chain ends enough: the lowest other chain end whose
+// chain meets the foot well above it is a fingertip, and the refusal once blamed the spine
+// ("no spine: no chain with a head and two arms rises from where the legs meet").
+TEST_CASE("a one-legged skeleton with fingers is refused for its missing leg") {
   const Clip bandai = bandai_walk();
   test::RigSpec fingers;
   fingers.kind = "fingers";
