@@ -194,8 +194,9 @@ int add_zero_length(Rig& rig, int child, const std::string& name) { return split
 
 // The root above the hips (Bandai Namco's joint_Root, still on the floor) carries the hips'
 // place on the ground and their heading, as a game engine's root motion does: the hips' own
-// channels then move only against it. It no longer stands for the still joint_Root.
-void carry_root_motion(Rig& rig, const Skeleton& bandai) {
+// channels then move only against it. With `all`, it carries the hips' whole translation, 5 cm
+// below them. It no longer stands for the still joint_Root.
+void carry_root_motion(Rig& rig, const Skeleton& bandai, bool all) {
   RigJoint& root = rig.joints[rig.find_source("joint_Root", bandai)];
   root.source = -1;
   root.name = "root";
@@ -205,7 +206,7 @@ void carry_root_motion(Rig& rig, const Skeleton& bandai) {
   for (int f = 0; f < rig.frames(); ++f) {
     const dvec3 forward = hips.rotation[f] * dvec3(0, 0, 1);
     root.rotation[f] = glm::angleAxis(std::atan2(forward.x, forward.z) - yaw0, dvec3(0, 1, 0));
-    root.position[f] = dvec3(hips.position[f].x, 0.0, hips.position[f].z);
+    root.position[f] = all ? hips.position[f] - dvec3(0.0, 5.0, 0.0) : dvec3(hips.position[f].x, 0.0, hips.position[f].z);
   }
 }
 
@@ -692,6 +693,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("z-up", [](RigSpec& s) { s.z_up = true; });
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
   add("root-motion", [](RigSpec& s) { s.names = RigNames::Unreal, s.root_motion = true; });
+  add("hips-on-root", [](RigSpec& s) { s.names = RigNames::Mixamo, s.root_motion = s.hips_on_root = true; });
   add("everything", [](RigSpec& s) {
     s.names = RigNames::Mixamo, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Mixed, s.six_channels = true;
     s.unit = 0.01, s.fps = 60.0, s.fingers = s.twist = s.z_up = true, s.extra_spine = 1;
@@ -703,7 +705,7 @@ SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   Rig rig = rig_of(resample(bandai, spec.fps));
   if (spec.long_end_sites) extend_hands(rig, bandai.skeleton);
   add_convention_joints(rig, bandai.skeleton, spec.names);
-  if (spec.root_motion) carry_root_motion(rig, bandai.skeleton);
+  if (spec.root_motion) carry_root_motion(rig, bandai.skeleton, spec.hips_on_root);
   if (spec.extra_spine > 0) add_spine_joints(rig, bandai.skeleton, spec.names, spec.extra_spine);
   if (spec.twist) add_forearm_twist(rig, bandai.skeleton, spec.names);
   if (spec.fingers) add_fingers(rig, bandai.skeleton, spec.names);

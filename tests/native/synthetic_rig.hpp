@@ -43,7 +43,10 @@ struct RigSpec {
   int extra_spine = 0;        // joints splitting the bone from Spine to Chest in equal parts
   bool z_up = false;          // the whole world turned so that up is +Z
   bool long_end_sites = false;  // the hands' End Sites as long as a hand (Xsens's, assimp's Boxing_Toes)
-  bool root_motion = false;     // the root joint carries the hips' ground track and heading (a game export's root motion)
+  // The root joint carries the hips' ground track and heading (a game export's root motion),
+  // or, with hips_on_root, all of their translation: the hips then have no position channels.
+  bool root_motion = false;
+  bool hips_on_root = false;
 };
 
 /// The Bandai Namco clip itself (6 channels, Z X Y, cm, 30 fps), then one rig per
