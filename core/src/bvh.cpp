@@ -211,6 +211,15 @@ class Parser {
     return last_ = text_.substr(start, pos_ - start);
   }
 
+  // Whether another token follows on the current line.
+  bool more_on_line() const {
+    for (std::size_t p = pos_; p < text_.size(); ++p) {
+      if (text_[p] == '\n') return false;
+      if (!is_space(text_[p])) return true;
+    }
+    return false;
+  }
+
   std::string_view peek() {
     const std::size_t pos = pos_;
     const int line = line_, token_line = token_line_;
@@ -302,10 +311,15 @@ void read_hierarchy(Parser& in, Skeleton& skeleton, int max_joints) {
   std::vector<std::pair<int, int>> open;               // (joint, line of its name) until '}'
 
   auto open_joint = [&](int parent) {
-    const std::string_view name = in.next();
+    std::string_view name = in.next();
     const char* keyword = parent < 0 ? "ROOT" : "JOINT";
     if (name.empty() || name == "{" || name == "}")
       in.fail(std::string("expected a joint name after ") + keyword + ", found " + quoted(name));
+    // A name may hold spaces (3ds Max's "Bip01 L Thigh"): the rest of its line, up to a brace.
+    while (in.more_on_line() && in.peek() != "{") {
+      const std::string_view more = in.next();
+      name = std::string_view(name.data(), static_cast<std::size_t>(more.data() + more.size() - name.data()));
+    }
     if (const auto it = declared.find(name); it != declared.end())
       in.fail("expected a new joint name, found " + quoted(name) + " again (first at line " +
               std::to_string(it->second) + ")");
@@ -574,6 +588,23 @@ bool all_finite(std::initializer_list<double> values) {
   return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
 }
 
+// Whether the reader takes `name` back as it is: it reads a name to the end of its line or to
+// a brace there, and trims the white space around it.
+bool name_reads_back(const std::string& name) {
+  if (name.empty() || is_space(name.front()) || is_space(name.back()) || name.find_first_of("\r\n") != std::string::npos)
+    return false;
+  std::size_t start = 0;
+  while (start < name.size()) {
+    std::size_t end = start;
+    while (end < name.size() && !is_space(name[end])) ++end;
+    const std::string_view word(name.data() + start, end - start);
+    if (word == "{" || (start == 0 && word == "}")) return false;
+    start = end;
+    while (start < name.size() && is_space(name[start])) ++start;
+  }
+  return true;
+}
+
 // A clip the reader would take back: one root, parents before children in depth-first
 // order, names it can tell apart, channels it can lay out, poses of the right size.
 void check_writable(const Clip& clip) {
@@ -593,8 +624,9 @@ void check_writable(const Clip& clip) {
   std::size_t channels = 0;
   for (const Joint& j : s.joints) {
     channels += j.channels.size();
-    if (j.name.empty() || std::any_of(j.name.begin(), j.name.end(), is_space))
-      refuse("expected joint names without spaces, found '" + j.name + "'");
+    if (!name_reads_back(j.name))
+      refuse("expected joint names that read back (no line break, no space at either end, no word '{'), found '" +
+             j.name + "'");
     if (!names.insert(j.name).second) refuse("expected distinct joint names, found '" + j.name + "' twice");
     const std::string problem = check_channels(j.channels);
     if (!problem.empty()) refuse(joint_label(j) + ": " + problem);

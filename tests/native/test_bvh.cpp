@@ -326,6 +326,36 @@ TEST_CASE("tabs, CRLF, exponents, signs, an odd channel order, End Site, trailin
   check_round_trip(clip);
 }
 
+// 3ds Max's Biped writes names with spaces ("Bip01 L Thigh"); a name then runs to the end of
+// its line, or to a brace on it.
+TEST_CASE("joint names with spaces read to the end of their line, and write back") {
+  const std::string text =
+      "HIERARCHY\nROOT Bip01\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      " JOINT Bip01 L  Thigh \t\n {\n  OFFSET 9 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+      "  JOINT Bip01 L Calf {\n   OFFSET 0 -40 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n"
+      "   End Site\n   {\n    OFFSET 0 -40 0\n   }\n  }\n }\n}\n"
+      "MOTION\nFrames: 1\nFrame Time: 0.0333333\n0 90 0 0 0 0 10 0 0 20 0 0\n";
+  const Clip clip = silk::parse_bvh(text, "biped.bvh");
+  CHECK(clip.skeleton.names() == std::vector<std::string>{"Bip01", "Bip01 L  Thigh", "Bip01 L Calf"});
+  CHECK(clip.skeleton.parents() == std::vector<int>{-1, 0, 1});
+  check_round_trip(clip);
+  const std::string said = [&] {
+    try {
+      silk::parse_bvh("HIERARCHY\nROOT Bip01\n{\n OFFSET 0 0 0\n JOINT Bip01 Pelvis\n {\n OFFSET 0 0 0\n }\n"
+                      " JOINT Bip01 Pelvis\n {\n OFFSET 0 0 0\n }\n}\nMOTION\nFrames: 0\nFrame Time: 0.1\n", "twice.bvh");
+    } catch (const silk::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  CHECK_THAT(said, Catch::Contains("twice.bvh:9") && Catch::Contains("'Bip01 Pelvis' again (first at line 5)"));
+  for (const char* bad : {"Bip01 L\nThigh", "Thigh ", " Thigh", "Thigh { x"}) {
+    Clip written = clip;
+    written.skeleton.joints[1].name = bad;
+    CHECK_THROWS_WITH(silk::write_bvh(written), Catch::Contains("names that read back"));
+  }
+}
+
 TEST_CASE("numbers read exactly as strtod reads them, short decimals and long ones alike") {
   // The reader has a fast path for plain decimals; every form must give strtod's double.
   std::mt19937_64 random(7);
