@@ -277,6 +277,10 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   for (std::size_t k = 1; k < cr.spine.size(); ++k)
     if (k + 1 == cr.spine.size() || glm::length(cs.joints[cr.spine[k].joint].offset) > 1e-3 * clip_leg_rest(cs, mapping))
       clip_spine.push_back(cr.spine[k]);
+  // The hips' rigid child is then the first spine joint with a bone: the direction to CMU's
+  // LowerBack, which sits on the hips, is none, and the torso's average stood in for it.
+  if (clip_spine.size() > 1 && !(glm::length(cs.joints[clip_spine.front().rigid_to].offset) > kTiny))
+    clip_spine.front().rigid_to = clip_spine[1].joint;
   // Hips with hips, chest with chest, the joints between spread evenly; a model joint left
   // over (the clip's spine is shorter) keeps its mean local rotation.
   const std::size_t mn = mr.spine.size(), cn = clip_spine.size();

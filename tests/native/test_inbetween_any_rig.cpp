@@ -142,18 +142,12 @@ double same_through_retargeting_cm(const test::RigSpec& spec) {
   return spec.fps == 30.0 ? 0.01 : std::fmod(spec.fps, 30.0) == 0.0 ? 0.1 : 1.0;
 }
 
-// Rigs the user's path does not send through the retargeting as it should today: Z up (read
-// as -Z up: test_mapping.cpp), the model's joint names with another zero pose, unit or up axis
-// (fed to the network as they are: below), a twist joint (taken for the hand:
-// test_mapping.cpp) and the CMU-like rig (its zero-length LowerBack: test_retarget.cpp). A rig
-// without toes (Perception Neuron's) cannot give the same in-between: the model's toes keep
-// their mean pose where the original's move (0.11-0.15 cm mean, 1.0 cm at most, on a foot).
-bool known_to_differ(const test::RigSpec& spec) {
-  const bool model_names = spec.names == test::RigNames::Bandai && !spec.fingers && !spec.twist && spec.extra_spine == 0;
-  const bool model_layout = spec.zero_pose == test::ZeroPose::Bandai && spec.unit == 1.0 && !spec.z_up;
-  return spec.z_up || (model_names && spec.fps == 30.0 && !model_layout) || spec.twist || spec.names == test::RigNames::Cmu ||
-         spec.names == test::RigNames::Neuron;
-}
+// A rig without toes (Perception Neuron's) cannot give the same in-between: the model's toes
+// keep their mean pose where the original's move (0.11-0.15 cm mean, 1.0 cm at most, on a
+// foot). Every other rig does, to 1e-5 cm at 30 fps: Z up, the model's names in another zero
+// pose or unit, twist joints, and CMU's zero-length LowerBack (whose hips once took the
+// torso's average direction for their rigid child's, 0.076 cm off).
+bool known_to_differ(const test::RigSpec& spec) { return spec.names == test::RigNames::Neuron; }
 
 std::string keys_line(const Take& take) {
   return "keys 0-" + std::to_string(take.keys[0]) + "," + std::to_string(take.keys[1]) + "," + std::to_string(take.keys[2]);
@@ -219,8 +213,7 @@ TEST_CASE("with the mapping it was built with, every synthetic rig gives SILK's 
   for (const Take& take : takes()) {
     const BodyMapping original = map_skeleton(take.clip);
     for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
-      // The CMU-like rig has its own test case; Neuron's has no toes (known_to_differ).
-      if (spec.names == test::RigNames::Cmu || spec.names == test::RigNames::Neuron) continue;
+      if (known_to_differ(spec)) continue;
       INFO("rig " << spec.kind << ", " << keys_line(take));
       const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, spec);
       const BodyMapping mapping = mapping_from_json(test::expected_mapping_json(rig, original), spec.kind, rig.clip);
@@ -250,20 +243,6 @@ TEST_CASE("a clip with the model's joint names but another zero pose, unit or up
       CHECK_FALSE(d.retargeting.empty());
       CHECK(d.mean() < kSameInbetweenCm);
     }
-  }
-}
-
-// Fails today on the walk: 0.076 cm mean with mirror averaging, 0.52 cm at most (the right hand
-// at frame 37; one pass: 0.109 and 4.7 cm, the left knee at frame 67), where the other rigs at
-// 30 fps give the same in-between to the printed digits; the run gives 0.005 cm (one pass
-// 0.007). The CMU-like rig's spine starts at the zero-length LowerBack (test_retarget.cpp: to_model puts the right clavicle 0.62 cm off).
-TEST_CASE("SILK on a CMU-like rig equals SILK on the Bandai Namco clip through the retargeting", "[!mayfail]") {
-  for (const Take& take : takes()) {
-    INFO(keys_line(take));
-    const test::SyntheticRig rig = test::make_synthetic_rig(take.clip, rig_kind("cmu"));
-    const Difference d = silk_difference(rig, take, {}, true);
-    INFO(d.line());
-    CHECK(d.mean() < same_through_retargeting_cm(rig.spec));
   }
 }
 

@@ -117,9 +117,6 @@ std::string summary(const char* what, const Error3& e, const char* unit) {
   return line;
 }
 
-// The rigs whose to_model misses the 0.5 cm today (their own test case below).
-bool known_to_miss(const test::RigSpec& spec) { return spec.names == test::RigNames::Cmu; }
-
 constexpr double kToModelCm = 0.5;
 
 }  // namespace
@@ -163,7 +160,6 @@ TEST_CASE("to_model puts every mapped joint where the Bandai Namco clip has it, 
   for (const Clip& bandai : bandai_clips()) {
     const BodyMapping original = map_skeleton(bandai);
     for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
-      if (known_to_miss(spec)) continue;
       INFO("rig " << spec.kind);
       const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
       const auto retarget = known_retarget(rig, original);
@@ -177,18 +173,6 @@ TEST_CASE("to_model puts every mapped joint where the Bandai Namco clip has it, 
     }
   }
   WARN("to_model against the Bandai Namco clips' own positions (walk, then run):\n" << table);
-}
-
-// CMU's zero-length LowerBack sits at the hips: paired with the model's Spine (first with
-// first), it put the chest and everything on it 0.62 cm off on the walk, 0.69 cm on the run;
-// a spine joint on the one before it is now left to the interpolation.
-TEST_CASE("to_model on a CMU-like rig puts every mapped joint within 0.5 cm") {
-  for (const Clip& bandai : bandai_clips()) {
-    const test::SyntheticRig rig = test::make_synthetic_rig(bandai, rig_kind("cmu"));
-    const Error3 e = to_model_error(rig, bandai, *known_retarget(rig, map_skeleton(bandai)));
-    WARN("cmu: " << summary("to_model", e, "cm"));
-    CHECK(e.max < kToModelCm);
-  }
 }
 
 TEST_CASE("the model's skeleton is measured on the reference poses its file holds") {
