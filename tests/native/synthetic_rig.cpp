@@ -694,6 +694,14 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
   add("root-motion", [](RigSpec& s) { s.names = RigNames::Unreal, s.root_motion = true; });
   add("hips-on-root", [](RigSpec& s) { s.names = RigNames::Mixamo, s.root_motion = s.hips_on_root = true; });
+  add("everything-daz", [](RigSpec& s) {
+    s.names = RigNames::Daz, s.zero_pose = ZeroPose::ArmsUp, s.orders = RigOrders::Mixed, s.unit = 1.0 / 2.54;
+    s.fps = 120.0, s.fingers = s.z_up = true;
+  });
+  add("everything-neuron", [](RigSpec& s) {
+    s.names = RigNames::Neuron, s.zero_pose = ZeroPose::AlongX, s.orders = RigOrders::Yxz, s.six_channels = true;
+    s.unit = 0.01, s.fps = 60.0, s.fingers = s.root_motion = true;
+  });
   add("everything", [](RigSpec& s) {
     s.names = RigNames::Mixamo, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Mixed, s.six_channels = true;
     s.unit = 0.01, s.fps = 60.0, s.fingers = s.twist = s.z_up = true, s.extra_spine = 1;
