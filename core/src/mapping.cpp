@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 
 #include <nlohmann/json.hpp>
@@ -213,14 +214,20 @@ dvec3 find_up(const MeanPose& m, const Skeleton& s) {
 // foot, the hand). Bone i runs from chain[i] to chain[i + 1] (the last to the leaf's End Site).
 struct LongBones {
   int upper = -1, lower = -1, end = -1;
+  double upper_length = 0.0, lower_length = 0.0;
+  bool like_other = false;  // read as the bones nearest the other side's
+  // A human upper arm and forearm, or thigh and shin, are within a factor of two of each other.
+  bool plausible() const { return end >= 0 && lower_length <= 2.0 * upper_length && upper_length <= 2.0 * lower_length; }
 };
 
 // Joints whose bone never bends against the previous one (twist joints: in line in every
 // sampled frame) join that bone when `merge_twists`, and zero-length bones (CMU's LHipJoint)
 // are skipped. The lower bone is the last long one that ends at a joint (what follows, a foot
 // or a hand and its toes or fingers, is short): then a long clavicle that starts at the
-// sternum is no arm.
-LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, bool merge_twists) {
+// sternum is no arm. With `like` (the other side's limb), the two consecutive bones nearest
+// its lengths instead: a prop held in one hand (a sword's bones past the hand) is no forearm.
+LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, bool merge_twists,
+                     const LongBones* like = nullptr) {
   const int n = static_cast<int>(chain.size());
   std::vector<double> len(static_cast<std::size_t>(n), 0.0);
   for (int i = 0; i + 1 < n; ++i) len[i] = glm::length(s.joints[chain[i + 1]].offset);
@@ -258,17 +265,38 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
   // candidate, however long (the 15 cm hands of assimp's Boxing_Toes.bvh, whose arm chain
   // LeftCollar, LeftShoulder, LeftElbow, LeftWrist has four long bones).
   int best = -1;
-  for (std::size_t k = 1; k < seg.size(); ++k)
-    if (seg[k].length >= 0.5 * longest && seg[k].last + 1 < n) best = static_cast<int>(k) - 1;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k < seg.size(); ++k) {
+    if (seg[k].last + 1 >= n) continue;
+    if (like) {
+      const double off = std::abs(std::log(seg[k - 1].length / like->upper_length)) +
+                         std::abs(std::log(seg[k].length / like->lower_length));
+      if (off < nearest) nearest = off, best = static_cast<int>(k) - 1;
+    } else if (seg[k].length >= 0.5 * longest) {
+      best = static_cast<int>(k) - 1;
+    }
+  }
   if (best < 0) return {};
-  return {seg[best].first, seg[best + 1].first, seg[best + 1].last + 1};
+  return {seg[best].first, seg[best + 1].first, seg[best + 1].last + 1, seg[best].length, seg[best + 1].length};
 }
 
 // Twist joints merged where that leaves two long bones; a limb that never bends in the clip
 // (a still T-pose) looks like one long twisted bone, so it is read again unmerged.
-LongBones limb_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g) {
-  const LongBones merged = long_bones(chain, s, g, true);
-  return merged.end >= 0 ? merged : long_bones(chain, s, g, false);
+LongBones limb_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, const LongBones* like = nullptr) {
+  const LongBones merged = long_bones(chain, s, g, true, like);
+  return merged.end >= 0 ? merged : long_bones(chain, s, g, false, like);
+}
+
+// Both limbs of a pair: a limb whose two bones are no human's (a prop's bones past a hand)
+// while the other's are is read again as the bones nearest the other's.
+std::array<LongBones, 2> limb_pair(const std::array<std::vector<int>, 2>& chains, const Skeleton& s, const Poses& g) {
+  std::array<LongBones, 2> out = {limb_bones(chains[0], s, g), limb_bones(chains[1], s, g)};
+  for (int k = 0; k < 2; ++k)
+    if (!out[k].plausible() && out[1 - k].plausible()) {
+      out[k] = limb_bones(chains[k], s, g, &out[1 - k]);
+      out[k].like_other = true;
+    }
+  return out;
 }
 
 std::string side_name(int s) { return s == 0 ? "left" : "right"; }
@@ -412,9 +440,12 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   // Legs and arms: the two longest consecutive bones of each chain.
   std::array<LimbJoints, 2> limb;
   const std::array<int, 2> feet = {foot1, foot2}, hands = {hand1, hand2};
+  const std::array<std::vector<int>, 2> legs_of = {tree.path(hips, feet[0]), tree.path(hips, feet[1])};
+  const std::array<std::vector<int>, 2> arms_of = {tree.path(chest, hands[0]), tree.path(chest, hands[1])};
+  const std::array<LongBones, 2> leg_bones = limb_pair(legs_of, s, g), arm_bones = limb_pair(arms_of, s, g);
   for (int k = 0; k < 2; ++k) {
-    const std::vector<int> leg = tree.path(hips, feet[k]);
-    const LongBones lb = limb_bones(leg, s, g);
+    const std::vector<int>& leg = legs_of[k];
+    const LongBones& lb = leg_bones[k];
     if (lb.end < 0) throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
     limb[k].thigh = leg[lb.upper];
     limb[k].shin = leg[lb.lower];
@@ -423,8 +454,8 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     for (int t = lb.end + 1; t < static_cast<int>(leg.size()) && limb[k].toe < 0; ++t)
       if (glm::length(s.joints[leg[t]].offset) > 0.0) limb[k].toe = leg[t];
 
-    const std::vector<int> arm = tree.path(chest, hands[k]);
-    const LongBones ab = limb_bones(arm, s, g);
+    const std::vector<int>& arm = arms_of[k];
+    const LongBones& ab = arm_bones[k];
     if (ab.end < 0) throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
     limb[k].upper_arm = arm[ab.upper];
     limb[k].forearm = arm[ab.lower];
@@ -492,8 +523,11 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     const LimbJoints& l = m.side(k);
     const std::string sd = side_name(k) + " ";
     add(sd + "clavicle", "clavicle", l.clavicle, "between the chest and the upper arm; " + side_reason);
-    add(sd + "upper arm", "upper arm", l.upper_arm, "first of the arm's two longest bones");
-    add(sd + "forearm", "forearm", l.forearm, "second of the arm's two longest bones (the elbow is their bend)");
+    bool like_other = false;  // this side's arm, wherever the sides put it
+    for (int a = 0; a < 2; ++a) like_other = like_other || (arm_bones[a].like_other && arms_of[a][arm_bones[a].upper] == l.upper_arm);
+    const std::string arm_bones_are = like_other ? "two bones nearest in length to the other arm's" : "two longest bones";
+    add(sd + "upper arm", "upper arm", l.upper_arm, "first of the arm's " + arm_bones_are);
+    add(sd + "forearm", "forearm", l.forearm, "second of the arm's " + arm_bones_are + " (the elbow is their bend)");
     add(sd + "hand", "hand", l.hand, "where the forearm ends");
     add(sd + "thigh", "thigh", l.thigh, "first of the leg's two longest bones; " + side_reason);
     add(sd + "shin", "shin", l.shin, "second of the leg's two longest bones (the knee is their bend)");

@@ -482,6 +482,20 @@ void add_fingers(Rig& rig, const Skeleton& bandai, RigNames names) {
   }
 }
 
+// A sword in the right hand, held out forward and down: a grip 4 cm past the hand and a blade
+// of 80 cm, both moving with the hand.
+void add_prop(Rig& rig, const Skeleton& bandai, RigNames names) {
+  const int hand = rig.find_source("Hand_R", bandai);
+  const RigJoint& h = rig.joints[hand];
+  const dvec3 along = glm::normalize(h.position[0] - rig.joints[h.parent].position[0]);
+  const dvec3 lateral = glm::normalize(rig.joints[rig.find_source("Shoulder_L", bandai)].position[0] -
+                                       rig.joints[rig.find_source("Shoulder_R", bandai)].position[0]);
+  const dvec3 forward = glm::normalize(glm::cross(lateral, dvec3(0, 1, 0)));
+  const int grip = add_still(rig, hand, added_name(names, "HandProp", -1), 4.0 * along, dvec3(0.0));
+  const int blade = add_still(rig, grip, added_name(names, "Sword", 0), 10.0 * forward, dvec3(0.0));
+  add_still(rig, blade, added_name(names, "SwordTip", 0), 70.0 * forward - 30.0 * dvec3(0, 1, 0), 5.0 * forward);
+}
+
 void add_forearm_twist(Rig& rig, const Skeleton& bandai, RigNames names) {
   for (int side : {1, -1})
     split_bone(rig, rig.find_source(side > 0 ? "Hand_L" : "Hand_R", bandai), added_name(names, "ForeArmTwist", side), 0.5, 0.5);
@@ -689,6 +703,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
     add(std::to_string(static_cast<int>(fps)) + "fps", [fps](RigSpec& s) { s.fps = fps; });
   add("fingers", [](RigSpec& s) { s.fingers = true; });
   add("twist", [](RigSpec& s) { s.twist = true; });
+  add("prop", [](RigSpec& s) { s.names = RigNames::Xsens, s.prop = s.fingers = true; });
   add("second-spine", [](RigSpec& s) { s.extra_spine = 1; });
   add("z-up", [](RigSpec& s) { s.z_up = true; });
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
@@ -717,6 +732,7 @@ SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   if (spec.extra_spine > 0) add_spine_joints(rig, bandai.skeleton, spec.names, spec.extra_spine);
   if (spec.twist) add_forearm_twist(rig, bandai.skeleton, spec.names);
   if (spec.fingers) add_fingers(rig, bandai.skeleton, spec.names);
+  if (spec.prop) add_prop(rig, bandai.skeleton, spec.names);
   rename(rig, bandai.skeleton, spec.names);
   set_zero_pose(rig, spec.zero_pose);
   turn_world(rig, world_turn(spec));

@@ -42,6 +42,7 @@ struct RigSpec {
   bool twist = false;         // a joint halfway along each forearm, turning about the bone
   int extra_spine = 0;        // joints splitting the bone from Spine to Chest in equal parts
   bool z_up = false;          // the whole world turned so that up is +Z
+  bool prop = false;          // a sword held in the right hand: two bones past it, 80 cm on
   bool long_end_sites = false;  // the hands' End Sites as long as a hand (Xsens's, assimp's Boxing_Toes)
   // The root joint carries the hips' ground track and heading (a game export's root motion),
   // or, with hips_on_root, all of their translation: the hips then have no position channels.
