@@ -353,15 +353,23 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   for (int j : leaves) top = std::max(top, height(mean.tip[j])), bottom = std::min(bottom, height(mean.tip[j]));
   const double tall = top - bottom;
 
-  // Feet: the lowest leaf, and the lowest other leaf whose chains meet well above it.
-  const int foot1 = leaves[0];
-  int foot2 = -1;
-  for (std::size_t i = 1; i < leaves.size() && foot2 < 0; ++i) {
-    const int a = tree.lca(foot1, leaves[i]);
-    if (a >= 0 && a != leaves[i] && height(mean.joint[a]) - height(mean.tip[foot1]) > 0.3 * tall) foot2 = leaves[i];
-  }
+  // Feet: the lowest pair of leaves whose chains meet well above them and are about as long
+  // (legs are alike): two toes of one foot meet at the foot, and a staff held to the ground is
+  // longer than a leg.
+  const auto chain_length = [&](int from, int leaf) {
+    return tree.length_from_root[leaf] - tree.length_from_root[from] + glm::length(s.joints[leaf].end_site);
+  };
+  int foot1 = -1, foot2 = -1;
+  for (std::size_t i = 0; i < leaves.size() && foot2 < 0; ++i)
+    for (std::size_t k = i + 1; k < leaves.size() && foot2 < 0; ++k) {
+      const int a = tree.lca(leaves[i], leaves[k]);
+      if (a < 0 || a == leaves[i] || a == leaves[k] || !(height(mean.joint[a]) - height(mean.tip[leaves[i]]) > 0.3 * tall))
+        continue;
+      const double l1 = chain_length(a, leaves[i]), l2 = chain_length(a, leaves[k]);
+      if (std::abs(l1 - l2) <= 0.2 * std::max(l1, l2)) foot1 = leaves[i], foot2 = leaves[k];
+    }
   if (foot2 < 0)
-    throw Error("no legs: no two chains run down from a common joint to the lowest points of the body");
+    throw Error("no legs: no two chains of about one length run down from a common joint to the lowest points of the body");
   const int legs = tree.lca(foot1, foot2);
 
   // Hips: from where the legs meet, up to the first joint another long subtree hangs from.
@@ -380,12 +388,21 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     }
     if (most >= 3) hips = a, upper = best;
   }
-  // A body with one leg takes a hand for the other (fingers are chain ends enough); the legs
-  // then meet in the chest, and what is missing is the leg, not the spine.
-  if (hips < 0 && height(mean.tip[foot2]) - height(mean.tip[foot1]) > 0.25 * tall)
-    throw Error("no legs: one chain runs down to the lowest point of the body ('" + s.joints[foot1].name +
-                "'); the next lowest chain end, '" + s.joints[foot2].name + "', is far above it");
-  if (hips < 0) throw Error("no spine: no chain with a head and two arms rises from where the legs meet");
+  if (hips < 0) {
+    // A body with one leg pairs its hands instead (fingers are chain ends enough): what is
+    // missing then is a leg, not the spine. Legs reach the ground; hands, even hanging, do not.
+    std::vector<int> grounded;
+    for (int j : leaves)
+      if (height(mean.tip[j]) - bottom < 0.25 * tall) grounded.push_back(j);
+    bool one_foot = true;  // every chain end on the ground meets the lowest near the ground
+    for (int j : grounded) {
+      const int a = tree.lca(grounded.front(), j);
+      one_foot = one_foot && a >= 0 && height(mean.joint[a]) - bottom < 0.3 * tall;
+    }
+    if (one_foot)
+      throw Error("no legs: one chain alone reaches the ground ('" + s.joints[grounded.front()].name + "'); a body stands on two");
+    throw Error("no spine: no chain with a head and two arms rises from where the legs meet");
+  }
   m.hips = hips;
 
   // Hands: the two leaves of the upper body furthest along the bones from the hips whose
