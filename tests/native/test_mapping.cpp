@@ -10,6 +10,7 @@
 
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
+#include "silk/kinematics.hpp"
 #include "silk/mapping.hpp"
 #include "synthetic_rig.hpp"
 #include "test_support.hpp"
@@ -237,6 +238,24 @@ TEST_CASE("a Daz rig standing still in its T-pose maps its limbs past the twist 
     INFO(part);
     CHECK(parts.at(part) == joint);
   }
+}
+
+// A staff held down to the ground: its tip is the body's lowest chain end, and it meets each
+// foot at the hips; once the lowest end was a foot by fiat, and the staff was a leg.
+TEST_CASE("a staff held down past the feet is no leg") {
+  const Clip bandai = bandai_walk();
+  test::RigSpec spec;
+  spec.kind = "staff";
+  spec.names = test::RigNames::Xsens;
+  spec.prop = true;
+  test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+  const int tip = rig.clip.skeleton.find("SwordTip");
+  REQUIRE(tip >= 0);
+  rig.clip.skeleton.joints[tip].offset *= 4.0;  // 280 cm on and 120 cm down from the grip
+  for (int f = 0; f < rig.clip.frames(); ++f) rig.clip.local.position(f, tip) = rig.clip.skeleton.joints[tip].offset;
+  const Poses g = forward_kinematics(rig.clip.skeleton, rig.clip.local);
+  CHECK(g.position(0, tip).y < g.position(0, rig.clip.skeleton.find("LeftToe")).y);
+  CHECK(mapping_problem(rig, map_skeleton(bandai)) == "");
 }
 
 TEST_CASE("LaFAN1 excerpts map onto their usual joints") {
