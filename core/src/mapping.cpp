@@ -535,7 +535,7 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     add("spine " + std::to_string(i + 1), "spine", m.spine[i],
         i + 1 == m.spine.size() ? "the chest: the joint both arms branch from" : "between the hips and the chest");
   add("neck", "neck", m.neck, "first joint from the chest toward the highest chain end");
-  add("head", "head", m.head, head_named ? "on the neck's chain toward the top" : "where the neck's chain reaches the chain ends above it");
+  add("head", "head", m.head, head_named ? "named as the head, on the neck's chain" : "where the neck's chain reaches the chain ends above it");
   for (int k = 0; k < 2; ++k) {
     const LimbJoints& l = m.side(k);
     const std::string sd = side_name(k) + " ";
