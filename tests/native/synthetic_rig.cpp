@@ -264,6 +264,11 @@ std::vector<std::string> convention_names(RigNames names) {
               "LeftShoulder",  "LeftArm",    "LeftForeArm",  "LeftHand",    "RightShoulder", "RightArm",
               "RightForeArm",  "RightHand",  "LeftUpLeg",    "LeftLeg",     "LeftFoot",      "",
               "RightUpLeg",    "RightLeg",   "RightFoot",    ""};
+    case RigNames::Biped:  // 3ds Max: names with spaces
+      return {"Bip01",            "Bip01 Pelvis",     "Bip01 Spine",      "Bip01 Spine1",   "Bip01 Neck",       "Bip01 Head",
+              "Bip01 L Clavicle", "Bip01 L UpperArm", "Bip01 L Forearm",  "Bip01 L Hand",   "Bip01 R Clavicle", "Bip01 R UpperArm",
+              "Bip01 R Forearm",  "Bip01 R Hand",     "Bip01 L Thigh",    "Bip01 L Calf",   "Bip01 L Foot",     "Bip01 L Toe0",
+              "Bip01 R Thigh",    "Bip01 R Calf",     "Bip01 R Foot",     "Bip01 R Toe0"};
     case RigNames::Misleading:  // each name a usual one for another part
       return {"Hips",         "Spine",        "Chest",       "Neck",         "Head",      "Jaw",
               "LeftChest",    "LeftShoulder", "LeftArm",     "LeftForeArm",  "RightChest", "RightShoulder",
@@ -296,6 +301,7 @@ std::string added_name(RigNames names, const std::string& base, int side) {
     case RigNames::Neuron:
     case RigNames::Misleading: return word + base;
     case RigNames::Daz: return (side > 0 ? "l" : side < 0 ? "r" : "") + base;
+    case RigNames::Biped: return "Bip01 " + std::string(side > 0 ? "L " : side < 0 ? "R " : "") + base;
     case RigNames::CharacterCreator: return "CC_Base_" + std::string(side > 0 ? "L_" : side < 0 ? "R_" : "") + base;
     case RigNames::Rigify: return "DEF-" + snake_case(base) + (side > 0 ? ".L" : side < 0 ? ".R" : "");
     case RigNames::Unreal: return snake_case(base) + (side > 0 ? "_l" : side < 0 ? "_r" : "");
@@ -429,6 +435,14 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
     }
   }
   if (names == RigNames::Xsens) split_spine({"L3", "T12"});
+  if (names == RigNames::Biped) {
+    const int head = source("Head");
+    add_still(rig, head, "Bip01 HeadNub", dvec3(0.0, 15.0, 0.0), dvec3(0.0));
+    for (int side : {1, -1}) {
+      const int toe = source(sided(side, "Toes_L", "Toes_R"));
+      add_still(rig, toe, side > 0 ? "Bip01 L Toe0Nub" : "Bip01 R Toe0Nub", 0.3 * (rig.joints[toe].position[0] - rig.joints[source(sided(side, "Foot_L", "Foot_R"))].position[0]), dvec3(0.0));
+    }
+  }
   if (names == RigNames::Neuron) {
     split_spine({"Spine1"});
     split_bone(rig, source("Head"), "Neck1", 0.5, 0.5);
@@ -689,6 +703,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
     s.names = RigNames::Neuron, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Yxz, s.six_channels = true;
     s.fingers = true;
   });
+  add("biped", [](RigSpec& s) { s.names = RigNames::Biped, s.zero_pose = ZeroPose::TPose, s.fingers = true; });
   add("misleading", [](RigSpec& s) { s.names = RigNames::Misleading; });
   add("numbered", [](RigSpec& s) { s.names = RigNames::Numbered; });
   add("t-pose", [](RigSpec& s) { s.zero_pose = ZeroPose::TPose; });

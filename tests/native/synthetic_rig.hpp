@@ -3,7 +3,8 @@
 // does. Each transformation changes one thing a real rig may do differently, and none moves a
 // joint that stands for a Bandai Namco joint:
 //   names       Mixamo, CMU, Unreal mannequin, Daz, Character Creator, Rigify, Xsens MVN,
-//               Perception Neuron, misleading ones, or none (j0, j1, ...), each with the joints
+//               Perception Neuron, 3ds Max Biped (names with spaces), misleading ones, or none
+//               (j0, j1, ...), each with the joints
 //               its convention adds (helper and twist bones, a pelvis apart from the hip, face
 //               bones, fingers) and without those it lacks (Neuron's toes);
 //   zero pose   each joint's axes turned by a constant C_j: the globals become G_j C_j and the
@@ -25,7 +26,7 @@
 
 namespace silk::test {
 
-enum class RigNames { Bandai, Mixamo, Cmu, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, Misleading, Numbered };
+enum class RigNames { Bandai, Mixamo, Cmu, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, Biped, Misleading, Numbered };
 enum class ZeroPose { Bandai, TPose, AlongX, ArmsUp };
 // Bandai: Bandai Namco's Z X Y; Mixed: each joint another of the six orders.
 enum class RigOrders { Bandai, Zyx, Xyz, Yxz, Mixed };
