@@ -211,10 +211,10 @@ class Parser {
     return last_ = text_.substr(start, pos_ - start);
   }
 
-  // Whether another token follows on the current line.
+  // Whether another token follows on the current line (which a CR ends too).
   bool more_on_line() const {
     for (std::size_t p = pos_; p < text_.size(); ++p) {
-      if (text_[p] == '\n') return false;
+      if (text_[p] == '\n' || text_[p] == '\r') return false;
       if (!is_space(text_[p])) return true;
     }
     return false;

@@ -394,12 +394,12 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     std::vector<int> grounded;
     for (int j : leaves)
       if (height(mean.tip[j]) - bottom < 0.25 * tall) grounded.push_back(j);
-    bool one_foot = true;  // every chain end on the ground meets the lowest near the ground
+    bool one_foot = true;  // every chain end on the ground meets the first near the ground
     for (int j : grounded) {
       const int a = tree.lca(grounded.front(), j);
       one_foot = one_foot && a >= 0 && height(mean.joint[a]) - bottom < 0.3 * tall;
     }
-    if (one_foot)
+    if (one_foot && !grounded.empty())  // none when the heights are not finite
       throw Error("no legs: one chain alone reaches the ground ('" + s.joints[grounded.front()].name + "'); a body stands on two");
     throw Error("no spine: no chain with a head and two arms rises from where the legs meet");
   }
