@@ -51,15 +51,30 @@ struct Roles {
   Role limb[2][8];  // clavicle, upper arm, forearm, hand, thigh, shin, foot, toe
 };
 
-Roles roles_of(const BodyMapping& m) {
+// The legs' length from the skeleton's offsets (thigh to shin to foot, through any joints
+// between), for scale-free thresholds.
+double leg_rest(const Skeleton& s, const BodyMapping& m) {
+  double sum = 0.0;
+  for (int j = m.left.foot; j >= 0 && j != m.left.thigh; j = s.joints[j].parent) sum += glm::length(s.joints[j].offset);
+  return sum;
+}
+
+// The roles of mapping m's parts on its skeleton sk (whose offsets say which joints have a bone).
+Roles roles_of(const BodyMapping& m, const Skeleton& sk) {
   Roles r;
   const int neck = m.neck, head = m.head, chest = m.chest();
+  const double bone = 1e-3 * leg_rest(sk, m);  // an offset no longer is no bone
+  // The hips' rigid child: the first spine joint with a bone (CMU's LowerBack sits on the hips,
+  // and the direction to it is none: the torso's average stood in for it).
+  int rigid = chest;
+  for (auto j = m.spine.rbegin(); j != m.spine.rend(); ++j)
+    if (glm::length(sk.joints[*j].offset) > bone) rigid = *j;
   // The hips and the chest carry rigid pairs of children (the thighs, the clavicles): their
   // frames take the line between them as the primary, so those children land exactly, and
   // the direction of the torso above them (to the neck, to the head) as the secondary: how
   // the torso rises from the pelvis is the body's, not the rig's (a rig's first spine joint
   // may sit straight above the hips or behind them).
-  r.spine.push_back({m.hips, m.right.thigh, m.left.thigh, false, -1, m.hips, neck, m.hips, m.spine.front()});
+  r.spine.push_back({m.hips, m.right.thigh, m.left.thigh, false, -1, m.hips, neck, m.hips, rigid});
   for (std::size_t i = 0; i < m.spine.size(); ++i) {
     const int j = m.spine[i];
     const bool is_chest = i + 1 == m.spine.size();
@@ -86,8 +101,19 @@ Roles roles_of(const BodyMapping& m) {
     for (int k = 1; k <= 3; ++k) L[k].hinge[0] = l.upper_arm, L[k].hinge[1] = l.forearm, L[k].hinge[2] = l.hand;
     L[4] = {l.thigh, l.thigh, l.shin, false, l.shin};
     L[5] = {l.shin, l.shin, l.foot, false, l.foot};
-    L[6] = l.toe >= 0 ? Role{l.foot, l.foot, l.toe, true, l.toe} : Role{l.foot, l.shin, l.foot, true, -1};
-    if (l.toe >= 0) L[6].build = Role::Build::Foot;
+    // A foot points to its toe or, without one (Perception Neuron's), to its End Site, the
+    // toes' place; with neither, its shin frames it.
+    const Joint& foot = sk.joints[l.foot];
+    if (l.toe >= 0) {
+      L[6] = Role{l.foot, l.foot, l.toe, true, l.toe};
+      L[6].build = Role::Build::Foot;
+    } else if (foot.has_end_site && glm::length(foot.end_site) > bone) {
+      L[6] = Role{l.foot, l.foot, l.foot, true, -1};
+      L[6].tip = foot.end_site;
+      L[6].build = Role::Build::Foot;
+    } else {
+      L[6] = Role{l.foot, l.shin, l.foot, true, -1};
+    }
     L[7] = {l.toe, l.foot, l.toe, true, -1};
     if (l.clavicle < 0) L[0] = Role{};
     if (l.toe < 0) L[7] = Role{};
@@ -188,14 +214,6 @@ double leg_length(const BodyMapping& m, const Poses& g, int f) {
 }
 
 
-// The legs' length from the skeleton's offsets (thigh to shin to foot, through any joints
-// between), for scale-free thresholds.
-double clip_leg_rest(const Skeleton& s, const BodyMapping& m) {
-  double sum = 0.0;
-  for (int j = m.left.foot; j >= 0 && j != m.left.thigh; j = s.joints[j].parent) sum += glm::length(s.joints[j].offset);
-  return sum;
-}
-
 bool moves(const Joint& j) {
   for (const Channel& c : j.channels)
     if (c.kind == Channel::Kind::Position) return true;
@@ -269,18 +287,15 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   scale_ = model_leg / clip_leg;
 
   // Pair the roles of both skeletons; the spine chains pair first with first, chest with chest.
-  Roles mr = roles_of(model.mapping), cr = roles_of(up_mapping);
+  Roles mr = roles_of(model.mapping, ms);
+  const Roles cr = roles_of(up_mapping, cs);
   std::vector<std::pair<Role, Role>> pairs;
   // A spine joint that sits on the one before it (CMU's zero-length lowerback on the hips)
   // bends nothing the model's spine joints see: it is left to the interpolation.
   std::vector<Role> clip_spine = {cr.spine.front()};
   for (std::size_t k = 1; k < cr.spine.size(); ++k)
-    if (k + 1 == cr.spine.size() || glm::length(cs.joints[cr.spine[k].joint].offset) > 1e-3 * clip_leg_rest(cs, mapping))
+    if (k + 1 == cr.spine.size() || glm::length(cs.joints[cr.spine[k].joint].offset) > 1e-3 * leg_rest(cs, mapping))
       clip_spine.push_back(cr.spine[k]);
-  // The hips' rigid child is then the first spine joint with a bone: the direction to CMU's
-  // LowerBack, which sits on the hips, is none, and the torso's average stood in for it.
-  if (clip_spine.size() > 1 && !(glm::length(cs.joints[clip_spine.front().rigid_to].offset) > kTiny))
-    clip_spine.front().rigid_to = clip_spine[1].joint;
   // Hips with hips, chest with chest, the joints between spread evenly; a model joint left
   // over (the clip's spine is shorter) keeps its mean local rotation.
   const std::size_t mn = mr.spine.size(), cn = clip_spine.size();
@@ -296,21 +311,11 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   pairs.push_back({mr.neck, cr.neck});
   pairs.push_back({mr.head, cr.head});
   for (int s = 0; s < 2; ++s) {
-    // A foot without a toe joint (Perception Neuron's) points to its End Site, the toes' place,
-    // and is raised as a foot with toes is; without one either, both feet are framed by the
-    // shin, so that like is matched with like (the model's toe direction against the clip's
-    // shin put its feet a quarter turn down).
-    const LimbJoints& cl = up_mapping.side(s);
-    if (cl.toe < 0) {
-      const Joint& foot = cs.joints[cl.foot];
-      if (foot.has_end_site && glm::length(foot.end_site) > 1e-3 * clip_leg_rest(cs, mapping)) {
-        cr.limb[s][6] = Role{cl.foot, cl.foot, cl.foot, true, -1};
-        cr.limb[s][6].tip = foot.end_site;
-        cr.limb[s][6].build = Role::Build::Foot;
-      } else {
-        const LimbJoints& ml = model.mapping.side(s);
-        mr.limb[s][6] = Role{ml.foot, ml.shin, ml.foot, true, -1};
-      }
+    // A clip's foot framed by its shin is matched with the model's framed the same way: the
+    // model's toe direction against the clip's shin put its feet a quarter turn down.
+    if (const Role& foot = cr.limb[s][6]; foot.joint >= 0 && foot.from != foot.joint) {
+      const LimbJoints& ml = model.mapping.side(s);
+      mr.limb[s][6] = Role{ml.foot, ml.shin, ml.foot, true, -1};
     }
     for (int k = 0; k < 8; ++k)
       if (mr.limb[s][k].joint >= 0 && cr.limb[s][k].joint >= 0) pairs.push_back({mr.limb[s][k], cr.limb[s][k]});
