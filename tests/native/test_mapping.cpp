@@ -193,19 +193,30 @@ TEST_CASE("a rig with five spine joints: its mapping reads back from its JSON") 
 // frames or more: with the knee straight in every frame, the thigh and the shin are in line
 // like a bone and its twist joint, which left the leg one long bone and refused the clip
 // ("no foot: ..."); such a limb is read again without joining. Found by fuzz_mapping.
+namespace {
+
+// `frames` frames of the clip's zero pose: every rotation zero, every bone at its offset, the
+// root where the clip's first frame has it.
+Clip standing_still(const Clip& clip, int frames) {
+  Clip still = clip;
+  still.local = clip.local.slice(0, frames);
+  for (int f = 0; f < still.frames(); ++f)
+    for (int j = 0; j < still.skeleton.size(); ++j) {
+      still.local.rotation(f, j) = dquat(1, 0, 0, 0);
+      if (j > 0) still.local.position(f, j) = still.skeleton.joints[j].offset;
+    }
+  return still;
+}
+
+}  // namespace
+
 TEST_CASE("a rig standing still in a T-pose with straight knees and elbows maps") {
   const Clip bandai = bandai_walk();
   test::RigSpec spec;
   spec.kind = "still-t-pose";
   spec.zero_pose = test::ZeroPose::TPose;
   const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
-  Clip still = rig.clip;
-  still.local = rig.clip.local.slice(0, 20);
-  for (int f = 0; f < still.frames(); ++f)
-    for (int j = 0; j < still.skeleton.size(); ++j) {
-      still.local.rotation(f, j) = dquat(1, 0, 0, 0);
-      if (j > 0) still.local.position(f, j) = still.skeleton.joints[j].offset;
-    }
+  const Clip still = standing_still(rig.clip, 20);
   Clip one = still;
   one.local = still.local.slice(0, 1);
   CHECK_NOTHROW(map_skeleton(one));
@@ -223,13 +234,7 @@ TEST_CASE("a Daz rig standing still in its T-pose maps its limbs past the twist 
   spec.zero_pose = test::ZeroPose::TPose;
   spec.fingers = true;
   const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
-  Clip still = rig.clip;
-  still.local = rig.clip.local.slice(0, 3);
-  for (int f = 0; f < still.frames(); ++f)
-    for (int j = 0; j < still.skeleton.size(); ++j) {
-      still.local.rotation(f, j) = dquat(1, 0, 0, 0);
-      if (j > 0) still.local.position(f, j) = still.skeleton.joints[j].offset;
-    }
+  const Clip still = standing_still(rig.clip, 3);
   const auto parts = test::parts_by_name(map_skeleton(still), still.skeleton);
   for (const auto& [part, joint] : std::map<std::string, std::string>{
            {"left clavicle", "lCollar"}, {"left upper arm", "lShldrBend"}, {"left forearm", "lForearmBend"},
