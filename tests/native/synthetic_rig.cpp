@@ -350,11 +350,18 @@ void add_face(Rig& rig, const Skeleton& bandai, int head, const std::string& eye
   add_still(rig, head, jaw, -1.0 * up, -4.0 * up);
 }
 
-// A still leaf halfway along the bone from `joint` to `child` (Unreal's and Character
-// Creator's twist bones, which hang beside the limb rather than in it).
-void add_twist_leaf(Rig& rig, int joint, int child, const std::string& name) {
-  const dvec3 half = 0.5 * (rig.joints[child].position[0] - rig.joints[joint].position[0]);
-  add_still(rig, joint, name, half, 0.2 * half);
+// Still leaves halfway along each upper arm, forearm, thigh and shin (Unreal's and Character
+// Creator's twist bones, which hang beside the limb rather than in it), named name(k, side)
+// for those four bones in that order.
+void add_twist_leaves(Rig& rig, const Skeleton& bandai, const std::function<std::string(int, int)>& name) {
+  static const char* const bones[4][2] = {{"UpperArm", "LowerArm"}, {"LowerArm", "Hand"}, {"UpperLeg", "LowerLeg"}, {"LowerLeg", "Foot"}};
+  for (int side : {1, -1})
+    for (int k = 0; k < 4; ++k) {
+      const std::string mark = side > 0 ? "_L" : "_R";
+      const int joint = rig.find_source(bones[k][0] + mark, bandai), child = rig.find_source(bones[k][1] + mark, bandai);
+      const dvec3 half = 0.5 * (rig.joints[child].position[0] - rig.joints[joint].position[0]);
+      add_still(rig, joint, name(k, side), half, 0.2 * half);
+    }
 }
 
 // Joints a convention has that Bandai Namco does not: Mixamo's end joints; CMU's zero-length
@@ -380,13 +387,10 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
     const int gun = add_following(rig, hands, "ik_hand_gun", source("Hand_R"));
     add_following(rig, gun, "ik_hand_l", source("Hand_L"));
     add_following(rig, gun, "ik_hand_r", source("Hand_R"));
-    for (int side : {1, -1}) {
-      const std::string s = side > 0 ? "_l" : "_r";
-      add_twist_leaf(rig, source(sided(side, "UpperArm_L", "UpperArm_R")), source(sided(side, "LowerArm_L", "LowerArm_R")), "upperarm_twist_01" + s);
-      add_twist_leaf(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), source(sided(side, "Hand_L", "Hand_R")), "lowerarm_twist_01" + s);
-      add_twist_leaf(rig, source(sided(side, "UpperLeg_L", "UpperLeg_R")), source(sided(side, "LowerLeg_L", "LowerLeg_R")), "thigh_twist_01" + s);
-      add_twist_leaf(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), source(sided(side, "Foot_L", "Foot_R")), "calf_twist_01" + s);
-    }
+    add_twist_leaves(rig, bandai, [](int k, int side) {
+      static const char* const names[] = {"upperarm", "lowerarm", "thigh", "calf"};
+      return std::string(names[k]) + "_twist_01" + (side > 0 ? "_l" : "_r");
+    });
   }
   if (names == RigNames::Daz) {
     add_pelvis(rig, bandai, "pelvis");
@@ -409,13 +413,10 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
     split_bone(rig, source("Head"), "CC_Base_NeckTwist02", 0.5, 0.5);
     const int face = add_still(rig, source("Head"), "CC_Base_FacialBone", dvec3(0.0, 3.0, 0.0), dvec3(0.0));
     add_face(rig, bandai, face, "CC_Base_L_Eye", "CC_Base_R_Eye", "CC_Base_JawRoot");
-    for (int side : {1, -1}) {
-      const std::string s = side > 0 ? "CC_Base_L_" : "CC_Base_R_";
-      add_twist_leaf(rig, source(sided(side, "UpperArm_L", "UpperArm_R")), source(sided(side, "LowerArm_L", "LowerArm_R")), s + "UpperarmTwist01");
-      add_twist_leaf(rig, source(sided(side, "LowerArm_L", "LowerArm_R")), source(sided(side, "Hand_L", "Hand_R")), s + "ForearmTwist01");
-      add_twist_leaf(rig, source(sided(side, "UpperLeg_L", "UpperLeg_R")), source(sided(side, "LowerLeg_L", "LowerLeg_R")), s + "ThighTwist01");
-      add_twist_leaf(rig, source(sided(side, "LowerLeg_L", "LowerLeg_R")), source(sided(side, "Foot_L", "Foot_R")), s + "CalfTwist01");
-    }
+    add_twist_leaves(rig, bandai, [](int k, int side) {
+      static const char* const names[] = {"Upperarm", "Forearm", "Thigh", "Calf"};
+      return std::string(side > 0 ? "CC_Base_L_" : "CC_Base_R_") + names[k] + "Twist01";
+    });
   }
   if (names == RigNames::Rigify) {
     split_spine({"DEF-spine.002"});
