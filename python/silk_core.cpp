@@ -12,9 +12,11 @@
 //   static_size(J) = 9J+4 = output_size(J),  input_size(J) = 18J+8
 //
 //   FeatureStats(input_mean, input_std, output_mean, output_std)   .to_dict()  .from_dict(d)
-//   TrainingSet(paths, window=42, offset=5, context=10, dtype="float32", mirror=False, progress=None)
+//   TrainingSet(paths, window=42, offset=5, context=10, dtype="float32", mirror=False, arm_turns=0,
+//               seed=0, progress=None)
 //       .statics (N, window, 9J+4) relative to each window's frame context-1
-//       .files  .window_file (N,)  .window_start (N,)  .names .parents .offsets .profile
+//       .files  .window_file (N,)  .window_start (N,)  .window_mirrored  .window_arms_turned
+//       .names .parents .offsets .profile
 //       .feature_stats(mode, indices=None) -> FeatureStats
 //   feature_stats(statics, mode, context=10, indices=None) -> FeatureStats
 //   model_inputs(statics, missing, mode, stats, start=0, context=10) -> (B, C+M+1, 18J+8) float32
@@ -48,6 +50,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -287,7 +290,7 @@ struct TrainingSet {
   int window = 0, offset = 0, context = 0;
   py::array statics;
   py::array_t<int> window_file, window_start;
-  py::array_t<bool> window_mirrored;
+  py::array_t<bool> window_mirrored, window_arms_turned;
 };
 
 // The files' shared mirror, measured on up to kMirrorSample of them spread over the list: Q_j
@@ -301,16 +304,42 @@ silk::MirrorRig training_mirror(const std::vector<std::string>& paths) {
   return silk::mirror_rig(sample, silk::map_skeleton(sample.front()));
 }
 
+// Arm turns: takes whose arms are held as the captures never hold them (CMU's subject 131
+// gestures at chest height, elbows bent; the shipped network's arm rotations there err 1.1-1.6
+// times as much as interpolation's, and on validation takes whose upper arms are turned by 20 and 40
+// degrees they rise from 0.27 to 0.40 and 0.68 times). Each upper arm of the take turns by one
+// constant rotation in its parent's axes, about an axis uniform on the sphere by an angle
+// uniform in [0, max_degrees]: the arm moves as a whole about the shoulder, the elbow and the
+// hand move as captured. The turn is drawn from the seed and the file's index alone, so a run
+// that resumes reads the same takes.
+silk::Clip arms_turned(const silk::Clip& clip, const silk::BodyMapping& mapping, double max_degrees,
+                       std::uint64_t seed) {
+  std::mt19937_64 draw(seed);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, max_degrees * std::acos(-1.0) / 180.0);
+  silk::Clip turned = clip;
+  for (int side = 0; side < 2; ++side) {
+    silk::dvec3 axis;
+    do axis = silk::dvec3(normal(draw), normal(draw), normal(draw));
+    while (glm::length(axis) < 1e-6);
+    const silk::dquat turn = glm::angleAxis(uniform(draw), glm::normalize(axis));
+    const int arm = mapping.side(side).upper_arm;
+    for (int f = 0; f < turned.frames(); ++f) turned.local.rotation(f, arm) = turn * turned.local.rotation(f, arm);
+  }
+  return turned;
+}
+
 bool same_skeleton(const silk::Skeleton& a, const silk::Skeleton& b) {
   return a.names() == b.names() && a.parents() == b.parents();
 }
 
 template <class T>
 TrainingSet read_training_set(const std::vector<std::string>& paths, int window, int offset, int context,
-                              bool mirror, const py::object& progress) {
+                              bool mirror, double arm_turns, std::uint64_t seed, const py::object& progress) {
   require(!paths.empty(), "a training set needs at least one file");
   require(context >= 1 && window >= context + 2,
           "a training window needs its " + std::to_string(context) + " context frames, a target and one more frame");
+  require(arm_turns >= 0.0 && arm_turns <= 180.0, "arm_turns is an angle in degrees from 0 to 180");
   TrainingSet set;
   set.files = paths;
   set.window = window;
@@ -319,23 +348,27 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
   const silk::WindowShape shape{context, window - context - 2};
   std::vector<T> statics;
   std::vector<int> file_of, start_of;
-  std::vector<char> mirrored_of;
+  std::vector<char> mirrored_of, turned_of;
   {
     py::gil_scoped_release released;
     const silk::MirrorRig rig = mirror ? training_mirror(paths) : silk::MirrorRig{};
+    silk::BodyMapping mapping;
     for (std::size_t i = 0; i < paths.size(); ++i) {
       silk::Clip clip = silk::read_bvh_file(paths[i]);
       silk::make_rotations_continuous(clip.local);
       if (i == 0) {
         set.skeleton = clip.skeleton;
         set.profile = silk::match_profile(clip.skeleton);
+        if (arm_turns > 0.0) mapping = silk::map_skeleton(clip);
       } else {
         require(same_skeleton(set.skeleton, clip.skeleton),
                 paths[i] + ": its skeleton differs from " + paths[0] + "'s; a training set needs one skeleton");
       }
       const silk::Clip mirrored = mirror ? silk::mirror_clip(clip, rig) : silk::Clip{};
-      const std::vector<const silk::Clip*> takes = mirror ? std::vector<const silk::Clip*>{&clip, &mirrored}
-                                                          : std::vector<const silk::Clip*>{&clip};
+      const silk::Clip turned = arm_turns > 0.0 ? arms_turned(clip, mapping, arm_turns, seed * 1000003 + i) : silk::Clip{};
+      std::vector<const silk::Clip*> takes{&clip};
+      if (mirror) takes.push_back(&mirrored);
+      if (arm_turns > 0.0) takes.push_back(&turned);
       for (const silk::Clip* take : takes) {
         for (int start : silk::window_starts(take->frames(), window, offset)) {
           const std::vector<double> rows =
@@ -344,6 +377,7 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
           file_of.push_back(static_cast<int>(i));
           start_of.push_back(start);
           mirrored_of.push_back(take == &mirrored);
+          turned_of.push_back(take == &turned);
         }
       }
       if (!progress.is_none()) {
@@ -359,6 +393,8 @@ TrainingSet read_training_set(const std::vector<std::string>& paths, int window,
   set.window_start = owned_array(std::move(start_of), {n});
   set.window_mirrored = py::array_t<bool>(n);
   std::copy(mirrored_of.begin(), mirrored_of.end(), set.window_mirrored.mutable_data());
+  set.window_arms_turned = py::array_t<bool>(n);
+  std::copy(turned_of.begin(), turned_of.end(), set.window_arms_turned.mutable_data());
   return set;
 }
 
@@ -601,19 +637,22 @@ PYBIND11_MODULE(silk_core, m) {
   py::class_<TrainingSet>(m, "TrainingSet",
                           "Every training window of some clips as static features, computed in C++.")
       .def(py::init([](const std::vector<std::string>& paths, int window, int offset, int context,
-                       const py::object& dtype, bool mirror, const py::object& progress) {
+                       const py::object& dtype, bool mirror, double arm_turns, std::uint64_t seed,
+                       const py::object& progress) {
              const py::dtype dt = py::dtype::from_args(dtype);
              if (dt.equal(py::dtype::of<float>()))
-               return read_training_set<float>(paths, window, offset, context, mirror, progress);
+               return read_training_set<float>(paths, window, offset, context, mirror, arm_turns, seed, progress);
              require(dt.equal(py::dtype::of<double>()), "dtype must be float32 or float64");
-             return read_training_set<double>(paths, window, offset, context, mirror, progress);
+             return read_training_set<double>(paths, window, offset, context, mirror, arm_turns, seed, progress);
            }),
            "paths"_a, "window"_a = 42, "offset"_a = 5, "context"_a = silk::kPaperContext, "dtype"_a = "float32",
-           "mirror"_a = false, "progress"_a = py::none(),
+           "mirror"_a = false, "arm_turns"_a = 0.0, "seed"_a = 0, "progress"_a = py::none(),
            "Reads the files in the given order (rotations made continuous; one skeleton for all) and "
            "takes windows of `window` frames at starts 0, offset, ... (start + window < frames). "
            "mirror: also every file's left/right mirror (mirror.hpp; the rig measured on up to 64 of the "
-           "files), its windows after the file's own. progress: None or a callable(done, total) called after "
+           "files), its windows after the file's own. arm_turns: also every file with each upper arm turned "
+           "by a constant rotation of up to this many degrees about a random axis (drawn from seed and the "
+           "file's index), its windows last. progress: None or a callable(done, total) called after "
            "each file.")
       .def_readonly("statics", &TrainingSet::statics,
                     "(N, window, 9J+4): static features of each window relative to its frame context-1")
@@ -621,6 +660,8 @@ PYBIND11_MODULE(silk_core, m) {
       .def_readonly("window_file", &TrainingSet::window_file, "(N,) index into files of each window")
       .def_readonly("window_start", &TrainingSet::window_start, "(N,) first frame of each window in its file")
       .def_readonly("window_mirrored", &TrainingSet::window_mirrored, "(N,) whether the window is of the file's mirror")
+      .def_readonly("window_arms_turned", &TrainingSet::window_arms_turned,
+                    "(N,) whether the window is of the file with its arms turned")
       .def_readonly("window", &TrainingSet::window)
       .def_readonly("offset", &TrainingSet::offset)
       .def_readonly("context", &TrainingSet::context)

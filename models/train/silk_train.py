@@ -17,6 +17,7 @@ moves arrays, trains and writes files. Choices and their reasons: models/train/R
 Training, in short (paper §3.2, §4; docs/features.md, docs/benchmarks.md):
   data      Bandai Namco train split minus the validation files (dataset-2, ID ≡ 5 mod 10),
             with --mirror also each file's left/right mirror (docs/features.md, "Mirroring"),
+            with --arm-turns also each file with its upper arms turned (docs/features.md, "Arm turns"),
             windows of 42 frames at offset 5 (10 context + up to 30 missing + target + 1).
   batch     64 windows; one transition length L uniform in 5..30 per batch (--long-gaps: 31..45
             for a share of them, windows of 57 frames); the first
@@ -161,10 +162,12 @@ def batch_plan(seed, step, windows, batch, long_gaps=0.0):
 REFERENCE_POSES = 64
 
 
-def reference_poses(statics):
+def reference_poses(statics, arms_turned):
     """The model file's reference poses (the retargeting measures its skeleton on them): the last
-    context frame of REFERENCE_POSES training windows evenly spread over all of them."""
-    picks = np.linspace(0, len(statics) - 1, min(REFERENCE_POSES, len(statics))).round().astype(int)
+    context frame of REFERENCE_POSES training windows evenly spread over those of the takes as
+    captured or mirrored (arms turned at random would move the arms' measured frames)."""
+    kept = np.flatnonzero(~np.asarray(arms_turned))
+    picks = kept[np.linspace(0, len(kept) - 1, min(REFERENCE_POSES, len(kept))).round().astype(int)]
     return np.asarray(statics[picks, CONTEXT - 1], dtype=np.float32)
 
 
@@ -321,7 +324,7 @@ def train(args):
             args.stages = saved.get("stages", []) + [{"from": os.path.basename(path), "step": resume["step"],
                                                        "dataset1_repeat": args.dataset1_repeat,
                                                        "output": args.output, "long_gaps": args.long_gaps,
-                                                       **{k: getattr(args, k) for k in ("unit_6d", "mirror", "hold_out_styles")
+                                                       **{k: getattr(args, k) for k in ("unit_6d", "mirror", "arm_turns", "hold_out_styles")
                                                           if getattr(args, k)}}]
             say(f"new stage from {path} at step {resume['step']}")
         else:
@@ -329,6 +332,7 @@ def train(args):
             args.output = saved.get("output", "absolute")  # checkpoints older than --output
             args.long_gaps, args.fresh_from = saved.get("long_gaps", 0.0), saved.get("fresh_from")
             args.unit_6d, args.mirror = saved.get("unit_6d", 0.0), saved.get("mirror", False)
+            args.arm_turns = saved.get("arm_turns", 0.0)
             args.hold_out_styles = saved.get("hold_out_styles")
             say(f"resuming {path} at step {resume['step']}")
 
@@ -349,7 +353,8 @@ def train(args):
         + (f", and {len(styles_files)} of the styles {args.hold_out_styles})" if styles_files else ")"))
     t0 = time.time()
     window = window_frames(args.long_gaps)
-    data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT, mirror=args.mirror)
+    data = core.TrainingSet(train_files, window=window, offset=args.offset, context=CONTEXT, mirror=args.mirror,
+                            arm_turns=args.arm_turns, seed=args.seed)
     statics = data.statics
     windows = len(data)
     pool = epoch_pool(names, data.window_file, args.dataset1_repeat)
@@ -395,7 +400,7 @@ def train(args):
         f"{cfg.n_head} heads, d_model {cfg.d_model}, d_ff {cfg.d_ff}; {world} process(es) on {device}")
 
     skeleton = export.skeleton_config(data.profile, data.names, data.parents, data.offsets)
-    reference = reference_poses(statics)
+    reference = reference_poses(statics, data.window_arms_turned)
     benches = {}  # name -> validation benchmark; the selection score is the sum of theirs
     if lead and val_files and args.val_every:
         t0 = time.time()
@@ -546,6 +551,8 @@ def export_checkpoint(path, out, onnx=None):
         training["dataset1_repeat"] = a["dataset1_repeat"]
     if a.get("mirror"):
         training["mirror"] = True
+    if a.get("arm_turns", 0) > 0:
+        training["arm_turns_degrees"] = a["arm_turns"]
     if a.get("long_gaps", 0) > 0:
         training["long_transition"] = {"share": a["long_gaps"], "range": list(LONG_TRANSITIONS)}
     config = export.model_config(cfg, a["preset"], a["mode"], ckpt["skeleton"], ckpt["stats"], training,
@@ -591,7 +598,7 @@ def cmd_export(args):
             train_files, _ = split_files(core, bvh_files(args.data), args.dataset)
             data = core.TrainingSet(train_files, window=window_frames(0.0), offset=config["training"].get("offset", 5),
                                     context=CONTEXT)
-            config["retarget"] = export.retarget_config(reference_poses(data.statics))
+            config["retarget"] = export.retarget_config(reference_poses(data.statics, data.window_arms_turned))
             export.save_model(args.out, model, config)
             log(f"wrote {args.out}: {len(config['retarget']['reference_poses'])} reference poses from {len(train_files)} files")
     else:
@@ -669,6 +676,9 @@ def main(argv=None):
                    help="validate also on these dataset-1 styles of the train split, trained on none of their takes")
     t.add_argument("--mirror", action="store_true",
                    help="also train on every file's left/right mirror (the core's mirror_clip)")
+    t.add_argument("--arm-turns", type=float, default=0.0, metavar="DEG",
+                   help="also train on every file with each upper arm turned by a constant rotation of up to "
+                        "DEG degrees about a random axis (arm poses the takes never hold); 0: off")
     t.add_argument("--unit-6d", type=float, default=0.0, metavar="W",
                    help="weight of the rotations' distance from orthonormal 6D (rotation_degeneracy); 0: off")
     t.add_argument("--long-gaps", type=float, default=0.0, metavar="SHARE",

@@ -185,6 +185,65 @@ def test_a_mirrored_training_set_is_the_reflection_with_left_and_right_swapped(t
     np.testing.assert_allclose(np.abs(Q[0, 0]).sum(axis=-1), 1, atol=1e-6)  # Bandai Namco: axis permutations
 
 
+def test_arms_turned_takes_turn_each_upper_arm_as_a_whole_by_one_rotation_per_file(training_set):
+    files = training_set.files[:2]
+    plain = sc.TrainingSet(files, window=42, offset=5, dtype="float64")
+    both = sc.TrainingSet(files, window=42, offset=5, dtype="float64", arm_turns=40, seed=3)
+    turned_mask = both.window_arms_turned
+    assert len(both) == 2 * len(plain) and turned_mask.sum() == len(plain) and not both.window_mirrored.any()
+    np.testing.assert_array_equal(both.statics[~turned_mask], plain.statics)
+    own, turned = plain.statics, both.statics[turned_mask]
+    file_of = both.window_file[turned_mask]
+    positions = lambda s: s[..., 4:4 + 3 * J].reshape(*s.shape[:2], J, 3)
+    rotations = lambda s: s[..., 4 + 3 * J:].reshape(*s.shape[:2], J, 3, 2)
+    def matrices(six):
+        a = six[..., 0] / np.linalg.norm(six[..., 0], axis=-1, keepdims=True)
+        b = six[..., 1] - (a * six[..., 1]).sum(-1, keepdims=True) * a
+        b /= np.linalg.norm(b, axis=-1, keepdims=True)
+        return np.stack([a, b, np.cross(a, b)], axis=-1)
+    R, Rt = matrices(rotations(own)), matrices(rotations(turned))
+    names, parents = plain.names, plain.parents
+    def ancestry(k):  # k and every joint above it
+        while k >= 0:
+            yield k
+            k = parents[k]
+    arms = set()
+    turns = {}
+    for side in "LR":
+        upper = names.index(f"UpperArm_{side}")
+        arm = [k for k in range(J) if upper in ancestry(k)]
+        arms.update(arm)
+        clavicle = parents[upper]
+        # The turn in the clavicle's axes: T = Rc^T R'_j R_j^T Rc, the same for every joint of
+        # the arm, every frame and every window of a file.
+        Rc = R[:, :, clavicle]
+        for j in arm:
+            T = np.einsum("...ji,...jk,...lk,...lm->...im", Rc, Rt[:, :, j], R[:, :, j], Rc)
+            for f in range(len(files)):
+                Tf = T[file_of == f]
+                np.testing.assert_allclose(Tf, np.broadcast_to(Tf[:1, :1], Tf.shape), atol=1e-6)
+                turns.setdefault((side, f), Tf[0, 0])
+        # Bones keep their lengths.
+        forearm = names.index(f"LowerArm_{side}")
+        length = lambda s: np.linalg.norm(positions(s)[:, :, forearm] - positions(s)[:, :, upper], axis=-1)
+        np.testing.assert_allclose(length(turned), length(own), atol=1e-6)
+    angles = {k: np.degrees(np.arccos(np.clip((np.trace(T) - 1) / 2, -1, 1))) for k, T in turns.items()}
+    assert all(0 < a <= 40 + 1e-6 for a in angles.values()), angles
+    assert len({round(a, 3) for a in angles.values()}) == 4, angles  # per side and per file
+    assert np.abs(positions(turned)[:, :, sorted(arms)] - positions(own)[:, :, sorted(arms)]).max() > 1.0  # cm
+    rest = [k for k in range(J) if k not in arms]
+    np.testing.assert_allclose(turned[..., :4], own[..., :4], atol=1e-9)
+    np.testing.assert_allclose(positions(turned)[:, :, rest], positions(own)[:, :, rest], atol=1e-9)
+    np.testing.assert_allclose(rotations(turned)[:, :, rest], rotations(own)[:, :, rest], atol=1e-9)
+    # The seed decides the turns.
+    again = sc.TrainingSet(files, window=42, offset=5, dtype="float64", arm_turns=40, seed=3)
+    other = sc.TrainingSet(files, window=42, offset=5, dtype="float64", arm_turns=40, seed=4)
+    np.testing.assert_array_equal(again.statics, both.statics)
+    assert np.abs(other.statics[turned_mask] - turned).max() > 1.0
+    with pytest.raises(ValueError, match="arm_turns"):
+        sc.TrainingSet(files, window=42, offset=5, arm_turns=-1)
+
+
 def test_crops_are_rereferenced_to_their_own_last_context_frame(training_set):
     # A 50-frame window cropped at frame 5 is the 42-frame window that starts 5 frames later.
     files = training_set.files[:1]
