@@ -562,22 +562,32 @@ void InbetweenSteps::take_retargeted_gap() {
     for (int f = gap.start_key + 1; f < gap.target; ++f) clip_pose(f - gap.start_key, &out.rotation(f, 0), &out.position(f, 0));
   } else {
     // A clip faster than 30 fps: the way back once per model frame (31 for a 30-frame gap, where
-    // a 120 fps clip has 120 frames), and the clip's frames between them by slerp. The keys are
-    // model frames C − 1 and C + M, the clip's own.
-    Poses back(missing_ + 2, J);
+    // a 120 fps clip has 120 frames), and the clip's frames between them on a Catmull-Rom
+    // spline. Slerp would leave a kink at every model frame: a step in velocity every 4 frames
+    // at 120 fps, power at frequencies the capture lacks. The keys are model frames C − 1 and
+    // C + M, the clip's own; the spline's ends read the clip a model frame before the start key
+    // and after the target, so the in-between leaves each key at the clip's own rate.
+    Poses back(missing_ + 4, J);  // row k + 1: model frame C − 1 + k
+    sample_pose(out, gap.start_key - step_, &back.rotation(0, 0), &back.position(0, 0));
+    sample_pose(input_.local, gap.target + step_, &back.rotation(missing_ + 3, 0), &back.position(missing_ + 3, 0));
     for (int j = 0; j < J; ++j) {
-      back.rotation(0, j) = out.rotation(gap.start_key, j), back.position(0, j) = out.position(gap.start_key, j);
-      back.rotation(missing_ + 1, j) = out.rotation(gap.target, j), back.position(missing_ + 1, j) = out.position(gap.target, j);
+      back.rotation(1, j) = out.rotation(gap.start_key, j), back.position(1, j) = out.position(gap.start_key, j);
+      back.rotation(missing_ + 2, j) = out.rotation(gap.target, j), back.position(missing_ + 2, j) = out.position(gap.target, j);
     }
     for (int k = 1; k <= missing_; ++k) {
-      std::copy_n(&back.rotation(0, 0), J, &back.rotation(k, 0));
-      clip_pose(k * step_, &back.rotation(k, 0), &back.position(k, 0));
+      std::copy_n(&back.rotation(1, 0), J, &back.rotation(k + 1, 0));
+      clip_pose(k * step_, &back.rotation(k + 1, 0), &back.position(k + 1, 0));
     }
     for (int f = gap.start_key + 1; f < gap.target; ++f) {
       const auto [k, w] = model_time(f - gap.start_key);
+      const double w2 = w * w, w3 = w2 * w;
       for (int j = 0; j < J; ++j) {
-        out.rotation(f, j) = slerp_shorter_arc(back.rotation(k, j), back.rotation(k + 1, j), w);
-        out.position(f, j) = back.position(k, j) + w * (back.position(k + 1, j) - back.position(k, j));
+        out.rotation(f, j) = catmull_rom(back.rotation(k, j), back.rotation(k + 1, j), back.rotation(k + 2, j),
+                                         back.rotation(k + 3, j), w);
+        const dvec3 &p0 = back.position(k, j), &p1 = back.position(k + 1, j), &p2 = back.position(k + 2, j),
+                    &p3 = back.position(k + 3, j);
+        out.position(f, j) = p1 + 0.5 * ((p2 - p0) * w + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * w2 +
+                                         (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * w3);
       }
     }
   }

@@ -236,6 +236,20 @@ dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {
   return glm::normalize(wa * a + wb * b);
 }
 
+dquat catmull_rom(const dquat& a, const dquat& b, const dquat& c, const dquat& d, double t) {
+  // Each quaternion on the side of the one before (q and −q are one rotation), so the four lie
+  // along one arc of the unit sphere in R⁴.
+  const dquat q1 = b;
+  const dquat q0 = glm::dot(a, q1) < 0.0 ? -a : a;
+  const dquat q2 = glm::dot(c, q1) < 0.0 ? -c : c;
+  const dquat q3 = glm::dot(d, q2) < 0.0 ? -d : d;
+  // P(t) = ½ [2 q1 + (q2 − q0) t + (2 q0 − 5 q1 + 4 q2 − q3) t² + (−q0 + 3 q1 − 3 q2 + q3) t³]
+  const double t2 = t * t, t3 = t2 * t;
+  const double w0 = 0.5 * (-t + 2.0 * t2 - t3), w1 = 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3),
+               w2 = 0.5 * (t + 4.0 * t2 - 3.0 * t3), w3 = 0.5 * (-t2 + t3);
+  return unit_quat(w0 * q0 + w1 * q1 + w2 * q2 + w3 * q3);
+}
+
 void make_continuous(dquat* q, int count, int stride, dquat reference) {
   for (int i = 0; i < count; ++i) {
     dquat& cur = q[static_cast<std::ptrdiff_t>(i) * stride];

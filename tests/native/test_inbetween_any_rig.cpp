@@ -316,6 +316,32 @@ TEST_CASE("SILK runs on every real clip of the shared data, CMU and LaFAN1, and 
   CHECK(ran == static_cast<int>(files.size()) - 1);
 }
 
+TEST_CASE("at 120 fps the clip's frames between two model frames follow a curve without a kink at each") {
+  // A gap of 120 frames is 30 model frames, 4 clip frames apart. Slerp between them moved the
+  // joints in straight lines and turned their velocity at every model frame: the acceleration
+  // at the model frames was many times that between them.
+  const Clip clip = read_bvh_file(test::shared_data("cmu/131_01.bvh"));
+  std::vector<int> keys;
+  for (int f = 0; f < 120; ++f) keys.push_back(f);
+  keys.push_back(239);
+  InbetweenOptions options;
+  options.model = shipped_model();
+  const Clip out = inbetween(clip, keys, options).clip;
+  const Poses global = forward_kinematics(out.skeleton, out.local);
+  double at_model_frames = 0.0, between = 0.0;
+  int n_at = 0, n_between = 0;
+  for (int f = 120; f < 239; ++f)
+    for (int j = 0; j < global.joints; ++j) {
+      const double a = glm::length(global.position(f + 1, j) - 2.0 * global.position(f, j) + global.position(f - 1, j));
+      if ((f - 119) % 4 == 0) at_model_frames += a, ++n_at;
+      else between += a, ++n_between;
+    }
+  at_model_frames /= n_at, between /= n_between;
+  INFO("mean acceleration at model frames " << at_model_frames << ", between them " << between);
+  CHECK(between > 0.0);
+  CHECK(at_model_frames < 2.0 * between);
+}
+
 TEST_CASE("a LaFAN1 excerpt of 10 frames: a short gap is filled, no context before the clip needed") {
   const std::string text = test::read_text(test::shared_data("lafan1-excerpts/dance1_subject2__frames0-9.bvh"));
   const Clip clip = parse_bvh(text, "dance1_subject2__frames0-9.bvh");

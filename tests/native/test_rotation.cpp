@@ -200,6 +200,42 @@ TEST_CASE("yaw turns +X to (cos, 0, -sin) about +Y") {
   }
 }
 
+TEST_CASE("catmull_rom passes through its middle rotations and joins segments without a kink") {
+  SECTION("even steps about one axis: about that axis, at constant speed within a hundredth of a step") {
+    for (double t : {0.0, 0.25, 0.5, 0.9, 1.0}) {
+      const dquat q = catmull_rom(axis_quat(Axis::X, 0.0), axis_quat(Axis::X, 40.0), -axis_quat(Axis::X, 80.0),
+                                  axis_quat(Axis::X, 120.0), t);
+      CHECK(turn_angle(q, axis_quat(Axis::X, 40.0 + 40.0 * t)) * 180.0 / kPi < 0.4);
+      CHECK(std::abs(q.y) + std::abs(q.z) < 1e-12);
+    }
+  }
+  // Rotations about different axes, some given with the other sign.
+  const std::vector<dquat> knots{axis_quat(Axis::Y, -30.0), axis_quat(Axis::X, 20.0) * axis_quat(Axis::Z, 15.0),
+                                 -(axis_quat(Axis::Z, 50.0) * axis_quat(Axis::Y, 10.0)), axis_quat(Axis::X, 70.0),
+                                 axis_quat(Axis::Y, 60.0) * axis_quat(Axis::X, 40.0)};
+  SECTION("through b at 0 and c at 1") {
+    CHECK(turn_angle(catmull_rom(knots[0], knots[1], knots[2], knots[3], 0.0), knots[1]) < 1e-9);
+    CHECK(turn_angle(catmull_rom(knots[0], knots[1], knots[2], knots[3], 1.0), knots[2]) < 1e-9);
+  }
+  SECTION("the rate of turn at a knot is the same from either segment; slerp's is not") {
+    const double h = 1e-5;
+    // Angular velocity at knots[2]: leaving it on the segment (1, 2, 3, 4), arriving on (0, 1, 2, 3).
+    const auto rate = [](const dquat& from, const dquat& to, double dt) {
+      return turn_angle(from, to) / dt;
+    };
+    const dquat at = catmull_rom(knots[1], knots[2], knots[3], knots[4], 0.0);
+    const dquat after = catmull_rom(knots[1], knots[2], knots[3], knots[4], h);
+    const dquat before = catmull_rom(knots[0], knots[1], knots[2], knots[3], 1.0 - h);
+    // The two half-steps are one step of the curve: their rotations compose along one direction.
+    const double speed_after = rate(at, after, h), speed_before = rate(before, at, h);
+    CHECK(speed_after == Approx(speed_before).epsilon(1e-3));
+    CHECK(turn_angle(before * glm::conjugate(at), at * glm::conjugate(after)) < 1e-3 * turn_angle(before, at));
+    const double slerp_after = rate(knots[2], slerp_shorter_arc(knots[2], knots[3], h), h);
+    const double slerp_before = rate(slerp_shorter_arc(knots[1], knots[2], 1.0 - h), knots[2], h);
+    CHECK(std::abs(slerp_after - slerp_before) > 0.1 * slerp_before);
+  }
+}
+
 TEST_CASE("slerp_shorter_arc is LaFAN1's") {
   const dquat a = axis_quat(Axis::Y, 10.0);
   const dquat b = axis_quat(Axis::Y, 130.0);

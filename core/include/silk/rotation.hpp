@@ -67,6 +67,13 @@ dquat shortest_arc(const dvec3& v, const dvec3& w);
 /// the dot product is negative), LERP when 1 − dot < 0.01, result renormalised.
 dquat slerp_shorter_arc(const dquat& a, const dquat& b, double t);
 
+/// The uniform Catmull-Rom spline through rotations a, b, c, d (evenly spaced in time), between
+/// b (t = 0) and c (t = 1): the spline of the quaternions (signs chained) in R⁴, normalised. It
+/// passes through b and c, and its rate of turn at each is the same from either side, so
+/// consecutive segments join without the kink slerp leaves at every knot. Over even steps about
+/// one axis it turns at constant speed within a small fraction of a step.
+dquat catmull_rom(const dquat& a, const dquat& b, const dquat& c, const dquat& d, double t);
+
 /// The sign chain of LaFAN1's remove_quat_discontinuities: walking forward from `reference`
 /// (the previous, already fixed quaternion), negate each quaternion whose dot product with
 /// its predecessor is negative. `stride` steps through interleaved storage.
