@@ -367,6 +367,21 @@ def test_model_files_hold_reference_poses_of_the_training_motion(tmp_path):
     assert r.returncode != 0 and "another path than the source" in r.stderr  # never over the given file
 
 
+def test_arm_turns_are_recorded_and_leave_the_reference_poses_as_captured(tmp_path):
+    plain, turned = tmp_path / "plain", tmp_path / "turned"
+    train(plain, "--steps", "4")
+    train(turned, "--steps", "4", "--arm-turns", "40")
+    _, a = export.load_model(plain / "model.safetensors")
+    _, b = export.load_model(turned / "model.safetensors")
+    assert b["training"]["arm_turns_degrees"] == 40 and "arm_turns_degrees" not in a["training"]
+    assert b["training"]["windows"] == 2 * a["training"]["windows"]
+    # The retargeting measures the model's skeleton on the takes as captured.
+    np.testing.assert_array_equal(np.asarray(a["retarget"]["reference_poses"]),
+                                  np.asarray(b["retarget"]["reference_poses"]))
+    train(turned, "--steps", "6", "--resume")
+    assert torch.load(turned / "last.pt", weights_only=False)["args"]["arm_turns"] == 40
+
+
 def test_average_is_the_mean_of_the_networks(tmp_path):
     a, other = tmp_path / "a", tmp_path / "other"
     train(a, "--steps", "16", "--snapshot-every", "8")
