@@ -333,6 +333,8 @@ def train(args):
             args.long_gaps, args.fresh_from = saved.get("long_gaps", 0.0), saved.get("fresh_from")
             args.unit_6d, args.mirror = saved.get("unit_6d", 0.0), saved.get("mirror", False)
             args.arm_turns = saved.get("arm_turns", 0.0)
+            if args.snapshot_every is None:  # a resumed run keeps its snapshots unless told otherwise
+                args.snapshot_every = saved.get("snapshot_every") or 0
             args.hold_out_styles = saved.get("hold_out_styles")
             say(f"resuming {path} at step {resume['step']}")
 
@@ -668,7 +670,8 @@ def main(argv=None):
     t.add_argument("--log-every", type=int, default=50)
     t.add_argument("--val-every", type=int, default=1000, help="0: no validation")
     t.add_argument("--checkpoint-every", type=int, default=500)
-    t.add_argument("--snapshot-every", type=int, default=0, help="also keep RUN/step-N.pt every N steps")
+    t.add_argument("--snapshot-every", type=int, help="also keep RUN/step-N.pt every N steps (default 0: none; "
+                   "--resume: the run's own)")
     t.add_argument("--resume", nargs="?", const="auto", help="continue from CKPT (default RUN/last.pt)")
     t.add_argument("--init", metavar="CKPT", help="a new stage: start from CKPT's network, optimiser and step "
                    "(fine-tuning with another data plan); --out is a new run folder")

@@ -256,9 +256,10 @@ def test_loss_falls_on_real_windows(tmp_path):
 def test_resume_is_bit_for_bit(tmp_path):
     a, b = tmp_path / "straight", tmp_path / "resumed"
     train(a, "--steps", "16", "--checkpoint-every", "8")
-    train(b, "--steps", "8", "--checkpoint-every", "8")
+    train(b, "--steps", "8", "--checkpoint-every", "8", "--snapshot-every", "4")
     train(b, "--steps", "16", "--checkpoint-every", "8", "--resume")
     assert_same_state(a / "last.pt", b / "last.pt")
+    assert sorted(p.name for p in b.glob("step-*.pt")) == ["step-12.pt", "step-16.pt", "step-4.pt", "step-8.pt"]
     steps = [s for s, _ in losses(b)]
     assert steps == sorted(set(steps)) and steps[-1] == 16  # the log goes on, no duplicate rows
     assert losses(a)[-1] == losses(b)[-1]
