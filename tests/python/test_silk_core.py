@@ -157,6 +157,23 @@ def test_training_set_windows_and_statics(training_set):
     np.testing.assert_allclose(double.statics, ts.statics, rtol=1e-6, atol=1e-4)
 
 
+# Static rows (N, frames, 9J+4): the joints' root-space positions (N, frames, J, 3), their 6D
+# rotations (N, frames, J, 3, 2) and those decoded to matrices by Gram-Schmidt (..., 3, 3).
+def positions(statics):
+    return statics[..., 4:4 + 3 * J].reshape(*statics.shape[:2], J, 3)
+
+
+def rotations(statics):
+    return statics[..., 4 + 3 * J:].reshape(*statics.shape[:2], J, 3, 2)
+
+
+def matrices(six):
+    a = six[..., 0] / np.linalg.norm(six[..., 0], axis=-1, keepdims=True)
+    b = six[..., 1] - (a * six[..., 1]).sum(-1, keepdims=True) * a
+    b /= np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.stack([a, b, np.cross(a, b)], axis=-1)
+
+
 def test_a_mirrored_training_set_is_the_reflection_with_left_and_right_swapped(training_set):
     files = training_set.files
     plain = sc.TrainingSet(files, window=42, offset=5, dtype="float64")
@@ -170,15 +187,8 @@ def test_a_mirrored_training_set_is_the_reflection_with_left_and_right_swapped(t
     assert partner != list(range(J))
     # Root space: forward (x) and up (y) kept, the lateral z and the yaw's sine negated.
     np.testing.assert_allclose(mirror[..., :4], own[..., :4] * [1, -1, 1, -1], atol=1e-6)
-    positions = lambda s: s[..., 4:4 + 3 * J].reshape(*s.shape[:2], J, 3)
     np.testing.assert_allclose(positions(mirror)[:, :, partner], positions(own) * [1, 1, -1], atol=0.1)  # cm
     # Rotations: R'_s(j) = M R_j Q_j with one Q_j per joint for every frame of every window.
-    rotations = lambda s: s[..., 4 + 3 * J:].reshape(*s.shape[:2], J, 3, 2)
-    def matrices(six):
-        a = six[..., 0] / np.linalg.norm(six[..., 0], axis=-1, keepdims=True)
-        b = six[..., 1] - (a * six[..., 1]).sum(-1, keepdims=True) * a
-        b /= np.linalg.norm(b, axis=-1, keepdims=True)
-        return np.stack([a, b, np.cross(a, b)], axis=-1)
     R, Rm = matrices(rotations(own)), matrices(rotations(mirror)[:, :, partner])
     Q = np.einsum("...ji,jk,...kl->...il", R, np.diag([1.0, 1.0, -1.0]), Rm)
     np.testing.assert_allclose(Q, np.broadcast_to(Q[:1, :1], Q.shape), atol=1e-4)
@@ -194,13 +204,6 @@ def test_arms_turned_takes_turn_each_upper_arm_as_a_whole_by_one_rotation_per_fi
     np.testing.assert_array_equal(both.statics[~turned_mask], plain.statics)
     own, turned = plain.statics, both.statics[turned_mask]
     file_of = both.window_file[turned_mask]
-    positions = lambda s: s[..., 4:4 + 3 * J].reshape(*s.shape[:2], J, 3)
-    rotations = lambda s: s[..., 4 + 3 * J:].reshape(*s.shape[:2], J, 3, 2)
-    def matrices(six):
-        a = six[..., 0] / np.linalg.norm(six[..., 0], axis=-1, keepdims=True)
-        b = six[..., 1] - (a * six[..., 1]).sum(-1, keepdims=True) * a
-        b /= np.linalg.norm(b, axis=-1, keepdims=True)
-        return np.stack([a, b, np.cross(a, b)], axis=-1)
     R, Rt = matrices(rotations(own)), matrices(rotations(turned))
     names, parents = plain.names, plain.parents
     def ancestry(k):  # k and every joint above it
