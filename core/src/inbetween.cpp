@@ -564,7 +564,7 @@ void InbetweenSteps::take_retargeted_gap() {
     // A clip faster than 30 fps: the way back once per model frame (31 for a 30-frame gap, where
     // a 120 fps clip has 120 frames), and the clip's frames between them on a Catmull-Rom
     // spline. Slerp would leave a kink at every model frame: a step in velocity every 4 frames
-    // at 120 fps, power at frequencies the capture lacks. The keys are model frames C − 1 and
+    // at 120 fps (docs/retargeting.md, "Frame rates"). The keys are model frames C − 1 and
     // C + M, the clip's own; the spline's ends read the clip a model frame before the start key
     // and after the target, so the in-between leaves each key at the clip's own rate.
     Poses back(missing_ + 4, J);  // row k + 1: model frame C − 1 + k
@@ -580,14 +580,11 @@ void InbetweenSteps::take_retargeted_gap() {
     }
     for (int f = gap.start_key + 1; f < gap.target; ++f) {
       const auto [k, w] = model_time(f - gap.start_key);
-      const double w2 = w * w, w3 = w2 * w;
       for (int j = 0; j < J; ++j) {
         out.rotation(f, j) = catmull_rom(back.rotation(k, j), back.rotation(k + 1, j), back.rotation(k + 2, j),
                                          back.rotation(k + 3, j), w);
-        const dvec3 &p0 = back.position(k, j), &p1 = back.position(k + 1, j), &p2 = back.position(k + 2, j),
-                    &p3 = back.position(k + 3, j);
-        out.position(f, j) = p1 + 0.5 * ((p2 - p0) * w + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * w2 +
-                                         (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * w3);
+        out.position(f, j) = catmull_rom(back.position(k, j), back.position(k + 1, j), back.position(k + 2, j),
+                                         back.position(k + 3, j), w);
       }
     }
   }

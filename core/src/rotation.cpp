@@ -236,18 +236,31 @@ dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {
   return glm::normalize(wa * a + wb * b);
 }
 
+namespace {
+
+// The uniform Catmull-Rom weights of p0..p3 at t in [0, 1] (between p1 and p2):
+// P(t) = ½ [2 p1 + (p2 − p0) t + (2 p0 − 5 p1 + 4 p2 − p3) t² + (−p0 + 3 p1 − 3 p2 + p3) t³].
+std::array<double, 4> catmull_rom_weights(double t) {
+  const double t2 = t * t, t3 = t2 * t;
+  return {0.5 * (-t + 2.0 * t2 - t3), 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3), 0.5 * (t + 4.0 * t2 - 3.0 * t3),
+          0.5 * (-t2 + t3)};
+}
+
+}  // namespace
+
 dquat catmull_rom(const dquat& a, const dquat& b, const dquat& c, const dquat& d, double t) {
   // Each quaternion on the side of the one before (q and −q are one rotation), so the four lie
   // along one arc of the unit sphere in R⁴.
-  const dquat q1 = b;
-  const dquat q0 = glm::dot(a, q1) < 0.0 ? -a : a;
-  const dquat q2 = glm::dot(c, q1) < 0.0 ? -c : c;
+  const dquat q0 = glm::dot(a, b) < 0.0 ? -a : a;
+  const dquat q2 = glm::dot(c, b) < 0.0 ? -c : c;
   const dquat q3 = glm::dot(d, q2) < 0.0 ? -d : d;
-  // P(t) = ½ [2 q1 + (q2 − q0) t + (2 q0 − 5 q1 + 4 q2 − q3) t² + (−q0 + 3 q1 − 3 q2 + q3) t³]
-  const double t2 = t * t, t3 = t2 * t;
-  const double w0 = 0.5 * (-t + 2.0 * t2 - t3), w1 = 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3),
-               w2 = 0.5 * (t + 4.0 * t2 - 3.0 * t3), w3 = 0.5 * (-t2 + t3);
-  return unit_quat(w0 * q0 + w1 * q1 + w2 * q2 + w3 * q3);
+  const auto w = catmull_rom_weights(t);
+  return unit_quat(w[0] * q0 + w[1] * b + w[2] * q2 + w[3] * q3);
+}
+
+dvec3 catmull_rom(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& d, double t) {
+  const auto w = catmull_rom_weights(t);
+  return w[0] * a + w[1] * b + w[2] * c + w[3] * d;
 }
 
 void make_continuous(dquat* q, int count, int stride, dquat reference) {

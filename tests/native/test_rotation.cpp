@@ -213,6 +213,16 @@ TEST_CASE("catmull_rom passes through its middle rotations and joins segments wi
   const std::vector<dquat> knots{axis_quat(Axis::Y, -30.0), axis_quat(Axis::X, 20.0) * axis_quat(Axis::Z, 15.0),
                                  -(axis_quat(Axis::Z, 50.0) * axis_quat(Axis::Y, 10.0)), axis_quat(Axis::X, 70.0),
                                  axis_quat(Axis::Y, 60.0) * axis_quat(Axis::X, 40.0)};
+  SECTION("points: through the middle two, and evenly spaced points on a line give the line") {
+    const dvec3 a(0, 0, 0), b(1, 2, 0), c(3, 1, 1), d(4, 4, 2);
+    CHECK(glm::length(catmull_rom(a, b, c, d, 0.0) - b) < 1e-12);
+    CHECK(glm::length(catmull_rom(a, b, c, d, 1.0) - c) < 1e-12);
+    const dvec3 step(0.5, -1.0, 2.0);
+    CHECK(glm::length(catmull_rom(a, a + step, a + 2.0 * step, a + 3.0 * step, 0.3) - (a + 1.3 * step)) < 1e-12);
+    // Its velocity at b is the mean of the steps on either side.
+    const double h = 1e-6;
+    CHECK(glm::length((catmull_rom(a, b, c, d, h) - b) / h - 0.5 * (c - a)) < 1e-4);
+  }
   SECTION("through b at 0 and c at 1") {
     CHECK(turn_angle(catmull_rom(knots[0], knots[1], knots[2], knots[3], 0.0), knots[1]) < 1e-9);
     CHECK(turn_angle(catmull_rom(knots[0], knots[1], knots[2], knots[3], 1.0), knots[2]) < 1e-9);

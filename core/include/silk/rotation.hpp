@@ -73,6 +73,8 @@ dquat slerp_shorter_arc(const dquat& a, const dquat& b, double t);
 /// consecutive segments join without the kink slerp leaves at every knot. Over even steps about
 /// one axis it turns at constant speed within a small fraction of a step.
 dquat catmull_rom(const dquat& a, const dquat& b, const dquat& c, const dquat& d, double t);
+/// The same spline through four points.
+dvec3 catmull_rom(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& d, double t);
 
 /// The sign chain of LaFAN1's remove_quat_discontinuities: walking forward from `reference`
 /// (the previous, already fixed quaternion), negate each quaternion whose dot product with
