@@ -234,11 +234,17 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   const int S = layout.static_size(), I = layout.input_size();
   std::vector<float> out(at(shape.tokens(), I), 0.0f);  // missing tokens stay 0: the mean, in raw units
   std::vector<double> x(static_cast<std::size_t>(I));  // the rows of the tokens the network reads
+  std::vector<char> read(static_cast<std::size_t>(I));
+  for (int k = 0; k < I; ++k) read[static_cast<std::size_t>(k)] = varied(stats.input_std[k]);
+  const double *mean = stats.input_mean.data(), *std = stats.input_std.data();
   for (int t = 0; t < shape.tokens(); ++t) {
     if (t >= shape.context && t < shape.target()) continue;
     input_row(statics.data(), S, shape, mode, t, x.data());
-    for (int k = 0; k < I; ++k)
-      if (varied(stats.input_std[k])) out[at(t, I) + k] = normalise(x[static_cast<std::size_t>(k)], stats.input_mean[k], stats.input_std[k]);
+    float* row = out.data() + at(t, I);
+    for (int k = 0; k < I; ++k) {  // branch-free, so that it vectorises
+      const float v = normalise(x[static_cast<std::size_t>(k)], mean[k], std[k]);
+      row[k] = read[static_cast<std::size_t>(k)] ? v : 0.0f;
+    }
   }
   return out;
 }
@@ -254,7 +260,8 @@ std::vector<double> interpolated_gap(const std::vector<double>& statics, const F
   std::vector<double> out(at(shape.missing, O));
   for (int i = 0; i < shape.missing; ++i) {
     const double w = static_cast<double>(i + 1) / (shape.missing + 1);
-    for (int k = 0; k < O; ++k) out[at(i, O) + k] = start[k] + w * (end[k] - start[k]);
+    double* row = out.data() + at(i, O);
+    for (int k = 0; k < O; ++k) row[k] = start[k] + w * (end[k] - start[k]);
   }
   return out;
 }
@@ -314,16 +321,24 @@ dvec2 turn_about(const dvec3& axis, const dvec3& from, const dvec3& to) {
   return {glm::dot(glm::cross(f, t), axis), glm::dot(f, t)};
 }
 
-// Joint j's 6D rows from the start key through the gap to the target (M + 2 of them): the
-// key rows come from the window's statics, the gap's from the decoded rows.
-std::vector<const double*> key_to_key(const std::vector<double>& rows, const std::vector<double>& statics,
-                                      const FeatureLayout& layout, const WindowShape& shape, int j) {
-  const int O = layout.output_size(), M = shape.missing, six = kRoot + 3 * layout.joints + 6 * j;
-  std::vector<const double*> path{statics.data() + at(shape.context - 1, O) + six};
-  for (int i = 0; i < M; ++i) path.push_back(rows.data() + at(i, O) + six);
-  path.push_back(statics.data() + at(shape.target(), O) + six);
-  return path;
-}
+// Joint j's 6D rows from the start key through the gap to the target (M + 2 of them, row i
+// at path[i]): the key rows come from the window's statics, the gap's from the decoded rows.
+class KeyToKey {
+ public:
+  KeyToKey(const std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+           const WindowShape& shape, int j)
+      : O_(layout.output_size()), M_(shape.missing) {
+    const int six = kRoot + 3 * layout.joints + 6 * j;
+    start_ = statics.data() + at(shape.context - 1, O_) + six;
+    gap_ = rows.data() + six;
+    target_ = statics.data() + at(shape.target(), O_) + six;
+  }
+  const double* operator[](int i) const { return i == 0 ? start_ : i == M_ + 1 ? target_ : gap_ + at(i - 1, O_); }
+
+ private:
+  int O_, M_;
+  const double *start_, *gap_, *target_;
+};
 
 void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                       const WindowShape& shape) {
@@ -334,8 +349,8 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
   static const double tan_rate = std::tan(kTwistRate);
   for (int j = 0; j < J; ++j) {
-    const std::vector<const double*> sixes = key_to_key(rows, statics, layout, shape, j);
-    for (int i = 0; i < M + 2; ++i) R[i] = mat_from_6d(sixes[static_cast<std::size_t>(i)]);
+    const KeyToKey sixes(rows, statics, layout, shape, j);
+    for (int i = 0; i < M + 2; ++i) R[i] = mat_from_6d(sixes[i]);
     bool usable = true, fast = false;
     for (int i = 1; i <= M + 1 && usable; ++i) {
       const dvec3 a0 = R[i - 1][0], a1 = R[i][0];
@@ -433,15 +448,15 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
   std::vector<double> span(static_cast<std::size_t>(M + 2));
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
-    const std::vector<const double*> path = key_to_key(rows, statics, layout, shape, j);
+    const KeyToKey path(rows, statics, layout, shape, j);
     bool any = false;
     for (int i = 0; i < M + 2; ++i) {
-      const double* r = path[static_cast<std::size_t>(i)];
+      const double* r = path[i];
       span[i] = span_6d(r);  // the keys span 1
       any = any || span[i] < kDegenerate;
     }
     if (!any) continue;  // a sure joint (nearly every one) keeps every row: no rotations to build
-    for (int i = 0; i < M + 2; ++i) q[i] = mat_to_quat(mat_from_6d(path[static_cast<std::size_t>(i)]));
+    for (int i = 0; i < M + 2; ++i) q[i] = mat_to_quat(mat_from_6d(path[i]));
     // The slerp from a to b in between.
     bridge_unsure(M, span, [&](int a, int b) { return turn_angle(q[a], q[b]); }, [&](int a, int b) {
       for (int k = a + 1; k < b; ++k) {
@@ -502,8 +517,12 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   check_stats(stats, layout);
   const int O = layout.output_size();
   std::vector<double> out = interpolated_gap(statics, layout, shape);
-  for (int t = 0; t < shape.missing; ++t)
-    for (int k = 0; k < O; ++k) out[at(t, O) + k] += static_cast<double>(missing_rows[at(t, O) + k]) * stats.output_std[k];
+  const double* std = stats.output_std.data();
+  for (int t = 0; t < shape.missing; ++t) {
+    double* row = out.data() + at(t, O);
+    const float* residual = missing_rows + at(t, O);
+    for (int k = 0; k < O; ++k) row[k] += static_cast<double>(residual[k]) * std[k];
+  }
   bridge_unsure_rows(out, statics, layout, shape);
   return out;
 }

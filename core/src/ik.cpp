@@ -3,6 +3,7 @@
 #include "silk/ik.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string_view>
 
@@ -24,7 +25,7 @@ dvec3 perpendicular_part(const dvec3& v, const dvec3& u) { return v - glm::dot(v
 bool normalise(dvec3& v, double scale) {
   const double n = glm::length(v);
   if (!(n > kTiny * std::max(1.0, scale))) return false;
-  v /= n;
+  v *= 1.0 / n;  // one division, not three: the IK normalises a few hundred vectors a gap
   return true;
 }
 
@@ -142,7 +143,7 @@ constexpr double kClearBend = 0.3;  // about 17.5°
 
 // (b − a) × (c − b) / (l1 l2): along the hinge axis m = n_old × u_old, of length the bend.
 dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, double l2) {
-  return glm::cross(b - a, c - b) / (l1 * l2);
+  return glm::cross(b - a, c - b) * (1.0 / (l1 * l2));
 }
 
 }  // namespace
@@ -162,7 +163,7 @@ namespace {
 // passes near zero, which HingeTrack bounds in apply_ik.
 dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
-  const dvec3 x = (b - a) / l1;
+  const dvec3 x = (b - a) * (1.0 / l1);
   dvec3 u_old = c - a;
   if (!normalise(u_old, scale)) u_old = x;
   const dvec3 bent = bend_vector(a, b, c, l1, l2);
@@ -170,7 +171,7 @@ dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hi
   const bool has_own = normalise(own, 1.0);
   // The hint's part ⊥ u_old, scaled first so that no length overflows; none if not finite.
   const double largest = std::max({std::abs(hinge.x), std::abs(hinge.y), std::abs(hinge.z)});
-  dvec3 hint = std::isfinite(largest) && largest > 0.0 ? perpendicular_part(hinge / largest, u_old) : dvec3(0.0);
+  dvec3 hint = std::isfinite(largest) && largest > 0.0 ? perpendicular_part(hinge * (1.0 / largest), u_old) : dvec3(0.0);
   const bool has_hint = normalise(hint, 1.0);
   if (!has_own || !has_hint) return has_hint ? hint : has_own ? own : any_perpendicular(u_old);
   const double t = std::clamp(glm::length(bent) / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
@@ -183,7 +184,8 @@ void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& ta
                  dquat& upper_rotation, dquat& middle_rotation) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b);
   const double scale = std::max({l1, l2, 1.0});
-  const dvec3 x = (b - a) / l1;
+  const double inv_l1 = 1.0 / l1;
+  const dvec3 x = (b - a) * inv_l1;
   dvec3 u_old = c - a;
   if (!normalise(u_old, scale)) u_old = x;
   dvec3 m = perpendicular_part(hinge, u_old);
@@ -212,7 +214,7 @@ void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& ta
   // the turned lower bone to c' − b' (in the new plane: an arc about m').
   dvec3 mx = perpendicular_part(m, x);
   if (!normalise(mx, 1.0)) mx = any_perpendicular(x);
-  const dquat r1 = frame_rotation(x, mx, (b2 - a) / l1, m2);
+  const dquat r1 = frame_rotation(x, mx, (b2 - a) * inv_l1, m2);
   const dquat r2 = shortest_arc(r1 * (c - b), c2 - b2);
   upper_rotation = glm::normalize(r1 * upper_rotation);
   middle_rotation = glm::normalize(r2 * r1 * middle_rotation);
@@ -422,33 +424,58 @@ namespace {
 // the hip at its height. Frames outside the gap are never touched, and only rotations change:
 // bone lengths stay exact.
 
-// Per transition t (frame t − 1 → t) of frames [first, end]: the weight W(t) of the foot's
-// horizontal speed and the weighted mean step m(t) of its joints (foot placement, above),
-// the smoothness term folded in (a step of 0 with weight S).
+// What foot_steps reads of a foot that the hold rounds (apply_ik) leave as it is: per
+// transition t (frame t − 1 → t) of frames [first, end] and foot joint (ankle, toe), how surely
+// the joint touches τ_j(t), its skating weight k(h_j(t)) and its horizontal step d_j(t).
+struct FootMotion {
+  struct Joint {
+    bool present = false;
+    double touch = 0.0, skate = 0.0;
+    dvec2 step{0.0};
+  };
+  std::vector<char> read;  // a transition into frame 0 or past the window has none
+  std::vector<std::array<Joint, 2>> joints;  // ankle, toe
+};
+
+FootMotion foot_motion(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i, const Foot& foot,
+                       int first, int end, const IkSettings& settings) {
+  const std::size_t n = static_cast<std::size_t>(end - first + 1);
+  FootMotion out{std::vector<char>(n, 0), std::vector<std::array<FootMotion::Joint, 2>>(n)};
+  for (int t = first; t <= end && t < global.frames; ++t) {
+    if (t == 0) continue;
+    const FootTouch& touch = touches[static_cast<std::size_t>(t) * feet + i];
+    const std::size_t k = static_cast<std::size_t>(t - first);
+    out.read[k] = 1;
+    for (const bool toe : {false, true}) {
+      const int joint = toe ? foot.toe : foot.ankle;
+      if (joint < 0) continue;
+      const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
+      const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
+      out.joints[k][toe] = {true, toe ? touch.toe : touch.ankle, skating_weight(h, settings.skate_height), dvec2(d.x, d.z)};
+    }
+  }
+  return out;
+}
+
+// Per transition of the foot's motion: the weight W(t) of the foot's horizontal speed and the
+// weighted mean step m(t) of its joints (foot placement, above), each touch scaled by the
+// frame's hold factor, the smoothness term folded in (a step of 0 with weight S).
 struct FootSteps {
   std::vector<double> weight;
   std::vector<dvec2> step;
 };
 
-FootSteps foot_steps(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i,
-                     const Foot& foot, int first, int end, const std::vector<double>& hold,
-                     const IkSettings& settings) {
-  FootSteps out{std::vector<double>(static_cast<std::size_t>(end - first + 1), 0.0),
-                std::vector<dvec2>(static_cast<std::size_t>(end - first + 1), dvec2(0.0))};
-  for (int t = first; t <= end && t < global.frames; ++t) {
-    if (t == 0) continue;
-    const FootTouch& touch = touches[static_cast<std::size_t>(t) * feet + i];
-    const std::size_t k = static_cast<std::size_t>(t - first);
-    for (const bool toe : {false, true}) {
-      const int joint = toe ? foot.toe : foot.ankle;
-      if (joint < 0) continue;
-      const double on = hold[k] * (toe ? touch.toe : touch.ankle);
-      const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
-      const double w = settings.contact_weight * on +
-                       settings.skate_weight * skating_weight(h, settings.skate_height) * (1.0 - on);
-      const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
+FootSteps foot_steps(const FootMotion& motion, const std::vector<double>& hold, const IkSettings& settings) {
+  const std::size_t n = motion.read.size();
+  FootSteps out{std::vector<double>(n, 0.0), std::vector<dvec2>(n, dvec2(0.0))};
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!motion.read[k]) continue;
+    for (const FootMotion::Joint& joint : motion.joints[k]) {
+      if (!joint.present) continue;
+      const double on = hold[k] * joint.touch;
+      const double w = settings.contact_weight * on + settings.skate_weight * joint.skate * (1.0 - on);
       out.weight[k] += w;
-      out.step[k] += w * dvec2(d.x, d.z);
+      out.step[k] += w * joint.step;
     }
     out.weight[k] += settings.smoothness;  // a term with a step of 0: W m² + S 0² = (W + S) m'²
     if (out.weight[k] > 0.0) out.step[k] /= out.weight[k];
@@ -551,9 +578,12 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
   // the frame before the gap. A frame's limbs read its FK as it stands (the IK changes one
-  // frame at a time); the feet's stage below reads it after them, so a solved frame's FK is
-  // brought up to date when there are feet to place.
+  // frame at a time); the feet's stage below reads the legs after them, so a solved frame's
+  // legs are brought up to date when there are feet to place (the arms' FK is not read again).
   const bool feet = mode == IkMode::LimbsFeet && !rig.feet.empty();
+  std::vector<int> legs;  // the feet's stage reads the legs alone
+  for (const Foot& foot : rig.feet) legs.push_back(rig.limbs[static_cast<std::size_t>(foot.limb)].upper);
+  const std::vector<int> moved = feet ? subtree_joints(skeleton, legs) : std::vector<int>{};
   std::vector<HingeTrack> tracks(rig.limbs.size());
   if (first > 0)
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], global, first - 1);
@@ -565,7 +595,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(global, f, limb));
       solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], global, f);
     }
-    if (feet) forward_kinematics_frame(skeleton, local, f, global);
+    if (feet) forward_kinematics_frame(skeleton, local, f, global, moved);
   }
 
   if (feet) {
@@ -579,10 +609,12 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       // Clamped to the reach instead, such a hold straightened the leg for frames and let go
       // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
       std::vector<double> hold(static_cast<std::size_t>(end - first + 1), 1.0);
+      std::vector<double> leg_length(static_cast<std::size_t>(end - first));
+      for (int f = first; f < end; ++f) leg_length[static_cast<std::size_t>(f - first)] = limb_length(global, f, leg);
+      const FootMotion motion = foot_motion(global, touches, N, i, foot, first, end, settings);
       std::vector<dvec2> delta;
       for (int round = 0; round < kReleaseRounds; ++round) {
-        delta = foot_correction(foot_steps(global, touches, N, i, foot, first, end, hold, settings),
-                                settings.fidelity);
+        delta = foot_correction(foot_steps(motion, hold, settings), settings.fidelity);
         bool more = false;
         for (int f = first; f < end; ++f) {
           const std::size_t k = static_cast<std::size_t>(f - first);
@@ -590,7 +622,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
           if (hold[k] == 0.0 || (touch.ankle == 0.0 && touch.toe == 0.0)) continue;
           const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
           const dvec3 held = ankle + dvec3(delta[k].x, 0.0, delta[k].y);
-          const double factor = hold_factor(hip, ankle, held, limb_length(global, f, leg));
+          const double factor = hold_factor(hip, ankle, held, leg_length[k]);
           if (factor < hold[k]) {
             hold[k] = factor;
             more = true;
@@ -609,7 +641,8 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
           continue;
         }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
-        const dvec3 target = within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), limb_length(global, f, leg));
+        const dvec3 target =
+            within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length[static_cast<std::size_t>(f - first)]);
         solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track, global, f);
       }
     }

@@ -24,18 +24,21 @@ void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what)
 }
 
 // One frame: G_j = G_p · L_j,  P_j = P_p + G_p · o_j.
-void frame_fk(const Skeleton& skeleton, const Poses& local, int f, Poses& global) {
-  for (int j = 0; j < local.joints; ++j) {
-    const int p = skeleton.joints[j].parent;
-    if (p < 0) {
-      global.rotation(f, j) = local.rotation(f, j);
-      global.position(f, j) = local.position(f, j);
-    } else {
-      const dquat& gp = global.rotation(f, p);
-      global.rotation(f, j) = gp * local.rotation(f, j);
-      global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
-    }
+// Joint j of frame f: its parent's transform, already computed, times its local one.
+void joint_fk(const Skeleton& skeleton, const Poses& local, int f, int j, Poses& global) {
+  const int p = skeleton.joints[j].parent;
+  if (p < 0) {
+    global.rotation(f, j) = local.rotation(f, j);
+    global.position(f, j) = local.position(f, j);
+  } else {
+    const dquat& gp = global.rotation(f, p);
+    global.rotation(f, j) = gp * local.rotation(f, j);
+    global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
   }
+}
+
+void frame_fk(const Skeleton& skeleton, const Poses& local, int f, Poses& global) {
+  for (int j = 0; j < local.joints; ++j) joint_fk(skeleton, local, f, j, global);
 }
 
 }  // namespace
@@ -52,6 +55,28 @@ void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int 
   if (frame < 0 || frame >= local.frames || global.frames != local.frames || global.joints != local.joints)
     throw Error("forward_kinematics_frame: frame " + std::to_string(frame) + " or the global poses do not fit the local ones");
   frame_fk(skeleton, local, frame, global);
+}
+
+void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global,
+                              const std::vector<int>& joints) {
+  check_shape(skeleton, local, "forward_kinematics_frame");
+  if (frame < 0 || frame >= local.frames || global.frames != local.frames || global.joints != local.joints)
+    throw Error("forward_kinematics_frame: frame " + std::to_string(frame) + " or the global poses do not fit the local ones");
+  for (const int j : joints) {
+    if (j < 0 || j >= local.joints) throw Error("forward_kinematics_frame: joint " + std::to_string(j) + " is not in the skeleton");
+    joint_fk(skeleton, local, frame, j, global);
+  }
+}
+
+std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots) {
+  std::vector<int> joints;
+  for (int j = 0; j < skeleton.size(); ++j)
+    for (const int root : roots)
+      if (skeleton.is_ancestor(root, j)) {
+        joints.push_back(j);
+        break;
+      }
+  return joints;
 }
 
 Poses global_to_local(const Skeleton& skeleton, const Poses& global) {

@@ -126,28 +126,28 @@ dquat mat_to_quat(const dmat3& m) {
   const double trace = m00 + m11 + m22;
   double w, x, y, z;
   if (trace >= m00 && trace >= m11 && trace >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + trace));  // 4w
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + trace)), s = 1.0 / r;  // 4w
     w = 0.25 * r;
-    x = (at(m, 2, 1) - at(m, 1, 2)) / r;
-    y = (at(m, 0, 2) - at(m, 2, 0)) / r;
-    z = (at(m, 1, 0) - at(m, 0, 1)) / r;
+    x = (at(m, 2, 1) - at(m, 1, 2)) * s;
+    y = (at(m, 0, 2) - at(m, 2, 0)) * s;
+    z = (at(m, 1, 0) - at(m, 0, 1)) * s;
   } else if (m00 >= m11 && m00 >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + m00 - m11 - m22));  // 4x
-    w = (at(m, 2, 1) - at(m, 1, 2)) / r;
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + m00 - m11 - m22)), s = 1.0 / r;  // 4x
+    w = (at(m, 2, 1) - at(m, 1, 2)) * s;
     x = 0.25 * r;
-    y = (at(m, 0, 1) + at(m, 1, 0)) / r;
-    z = (at(m, 0, 2) + at(m, 2, 0)) / r;
+    y = (at(m, 0, 1) + at(m, 1, 0)) * s;
+    z = (at(m, 0, 2) + at(m, 2, 0)) * s;
   } else if (m11 >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 + m11 - m22));  // 4y
-    w = (at(m, 0, 2) - at(m, 2, 0)) / r;
-    x = (at(m, 0, 1) + at(m, 1, 0)) / r;
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 + m11 - m22)), s = 1.0 / r;  // 4y
+    w = (at(m, 0, 2) - at(m, 2, 0)) * s;
+    x = (at(m, 0, 1) + at(m, 1, 0)) * s;
     y = 0.25 * r;
-    z = (at(m, 1, 2) + at(m, 2, 1)) / r;
+    z = (at(m, 1, 2) + at(m, 2, 1)) * s;
   } else {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 - m11 + m22));  // 4z
-    w = (at(m, 1, 0) - at(m, 0, 1)) / r;
-    x = (at(m, 0, 2) + at(m, 2, 0)) / r;
-    y = (at(m, 1, 2) + at(m, 2, 1)) / r;
+    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 - m11 + m22)), s = 1.0 / r;  // 4z
+    w = (at(m, 1, 0) - at(m, 0, 1)) * s;
+    x = (at(m, 0, 2) + at(m, 2, 0)) * s;
+    y = (at(m, 1, 2) + at(m, 2, 1)) * s;
     z = 0.25 * r;
   }
   const dquat q = glm::normalize(dquat(w, x, y, z));
@@ -167,11 +167,11 @@ dmat3 mat_from_6d(const double* six) {
   if (const double m = max_abs(b); m > 1e150 && std::isfinite(m)) b /= m;
   const double a_len = glm::length(a);
   if (!(a_len > 1e-12)) return dmat3(1.0);
-  const dvec3 c0 = a / a_len;
+  const dvec3 c0 = a * (1.0 / a_len);
   const dvec3 b_perp = b - glm::dot(c0, b) * c0;
   const double b_len = glm::length(b_perp);
   if (!(b_len > 1e-12)) return dmat3(1.0);
-  const dvec3 c1 = b_perp / b_len;
+  const dvec3 c1 = b_perp * (1.0 / b_len);
   return dmat3(c0, c1, glm::cross(c0, c1));  // GLM's constructor takes columns
 }
 
