@@ -61,7 +61,8 @@ if(NOT EMSCRIPTEN)
     target_link_libraries(silk_core PUBLIC OpenMP::OpenMP_CXX)
   endif()
 endif()
-target_compile_options(silk_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+# No errno from the maths (nothing reads it), so that loops of square roots vectorise.
+target_compile_options(silk_core PRIVATE -fno-math-errno -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(EMSCRIPTEN)

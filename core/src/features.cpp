@@ -26,6 +26,7 @@
 #include <string>
 
 #include "common.hpp"
+#include "rotation_batch.hpp"
 #include "silk/error.hpp"
 #include "silk/mirror.hpp"
 #include "silk/rotation.hpp"
@@ -602,42 +603,83 @@ dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
 }
 
 // reconstruct's loop: rows to frames [first, first + count) of `local`, frame i's offsets at
-// offsets_of + i · stride (a stride of 0: the same offsets for every frame). The global
-// positions P are only needed for the hip's ancestors (the hip's own is predicted); no other
-// is computed.
+// offsets_of + i · stride (a stride of 0: the same offsets for every frame). Every rotation of
+// the rows is decoded at once (rotation_batch.hpp), joint by joint, so that a joint's parent
+// lies beside it in the batch. Taken in the frame the root's yaw turns to, Q_j = GS(6D̂_j), the
+// yaw cancels between a joint and its parent: L_j = (R_y Q_p)ᵀ R_y Q_j = Q_pᵀ Q_j, and only the
+// root's rotation, L = R_y Q, and the hip's ancestors' positions see it. The global positions
+// P are only needed for the hip's ancestors (the hip's own is predicted); no other is computed.
 void reconstruct_rows(const double* static_rows, int count, const Skeleton& skeleton, const SkeletonProfile& profile,
                       const Trajectory& reference, const dvec3* offsets_of, std::size_t stride, Poses& local, int first) {
   const int J = skeleton.size();
   const FeatureLayout layout{J};
   const int S = layout.static_size();
   const std::vector<int> parent = skeleton.parents();
-  std::vector<dmat3> G(static_cast<std::size_t>(J));  // global rotations of the frame
-  std::vector<dvec3> P(static_cast<std::size_t>(J));  // global positions of the hip's ancestors, by FK
+  const auto k_of = [count](int i, int j) { return static_cast<std::size_t>(j) * count + i;  };  // batch index
+  std::vector<const double*> six(static_cast<std::size_t>(J) * count);
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < count; ++i) six[k_of(i, j)] = static_rows + at(i, S) + kRoot + 3 * J + 6 * j;
+  MatrixBatch Q, L(J * count);
+  batch_from_6d(six.data(), J * count, Q);
+  std::vector<RootPlacement> roots;
+  std::vector<double> cos_yaw(static_cast<std::size_t>(count)), sin_yaw(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    roots.push_back(place_root(static_rows + at(i, S), reference));
+    cos_yaw[static_cast<std::size_t>(i)] = roots.back().rotation[0][0];  // GLM's m[column][row]
+    sin_yaw[static_cast<std::size_t>(i)] = roots.back().rotation[2][0];
+  }
+  for (int j = 0; j < J; ++j) {
+    const int p = parent[static_cast<std::size_t>(j)];
+    const std::size_t k0 = k_of(0, j), p0 = p < 0 ? 0 : k_of(0, p);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        double* out = L.entry(r, c) + k0;
+        const double *q0 = Q.entry(0, c) + k0, *q1 = Q.entry(1, c) + k0, *q2 = Q.entry(2, c) + k0;
+        if (p < 0) {  // R_y = [[cos, 0, sin], [0, 1, 0], [−sin, 0, cos]]
+          const double *cy = cos_yaw.data(), *sy = sin_yaw.data();
+          SILK_INDEPENDENT_ITERATIONS
+          for (int i = 0; i < count; ++i)
+            out[i] = r == 1 ? q1[i] : r == 0 ? cy[i] * q0[i] + sy[i] * q2[i] : cy[i] * q2[i] - sy[i] * q0[i];
+        } else {  // (Q_pᵀ Q_j)_rc = Σ_m (Q_p)_mr (Q_j)_mc
+          const double *p0r = Q.entry(0, r) + p0, *p1r = Q.entry(1, r) + p0, *p2r = Q.entry(2, r) + p0;
+          SILK_INDEPENDENT_ITERATIONS
+          for (int i = 0; i < count; ++i) out[i] = p0r[i] * q0[i] + p1r[i] * q1[i] + p2r[i] * q2[i];
+        }
+      }
+  }
+  std::vector<dquat> rotations(static_cast<std::size_t>(J) * count);
+  batch_to_quat(L, rotations.data());
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < count; ++i) local.rotation(first + i, j) = rotations[k_of(i, j)];
+
+  // Positions: every joint keeps its offset but the hip, placed where it was predicted,
+  // P̂_hip = R_y(θ̂) p̂_hip + r, its local position solved through its (static) ancestors:
+  // o = G_pᵀ (P̂_hip − P_p), with G = R_y Q and P by FK.
   std::vector<bool> above_hip(static_cast<std::size_t>(J), false);
   for (int a = parent[static_cast<std::size_t>(profile.hip)]; a >= 0; a = parent[static_cast<std::size_t>(a)])
     above_hip[static_cast<std::size_t>(a)] = true;
+  std::vector<dmat3> G(static_cast<std::size_t>(J));
+  std::vector<dvec3> P(static_cast<std::size_t>(J));
   for (int i = 0; i < count; ++i) {
     const int f = first + i;
     const dvec3* offsets = offsets_of + i * stride;
-    const double* row = static_rows + at(i, S);
-    const RootPlacement root = place_root(row, reference);
-    const double* rotation = row + kRoot + 3 * J;
+    const RootPlacement& root = roots[static_cast<std::size_t>(i)];
     for (int j = 0; j < J; ++j) {  // parents come first
       const int p = parent[static_cast<std::size_t>(j)];
+      if (j != profile.hip && !above_hip[static_cast<std::size_t>(j)]) {
+        local.position(f, j) = offsets[j];
+        continue;
+      }
       const dmat3 parent_inv = p < 0 ? dmat3(1.0) : glm::transpose(G[static_cast<std::size_t>(p)]);
       const dvec3 parent_position = p < 0 ? dvec3(0.0) : P[static_cast<std::size_t>(p)];
-      dmat3& g = G[static_cast<std::size_t>(j)];
+      G[static_cast<std::size_t>(j)] = root.rotation * Q.matrix(static_cast<int>(k_of(i, j)));
       dvec3& pos = P[static_cast<std::size_t>(j)];
-      g = root.rotation * mat_from_6d(rotation + 6 * j);  // R̂_j = R_y(θ̂) GS(6D̂_j)
-      local.rotation(f, j) = mat_to_quat(parent_inv * g);  // L_j = G_p(j)ᵀ G_j
       if (j == profile.hip) {
-        // The hip is placed where it was predicted, P̂_hip = R_y(θ̂) p̂_hip + r, and its local
-        // position solved through its (static) ancestors: o = G_pᵀ (P̂_hip − P_p).
-        pos = joint_position(root, row, j);
+        pos = joint_position(root, static_rows + at(i, S), j);
         local.position(f, j) = parent_inv * (pos - parent_position);
       } else {
         const dvec3& o = offsets[j];
-        if (above_hip[static_cast<std::size_t>(j)]) pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
+        pos = p < 0 ? o : parent_position + G[static_cast<std::size_t>(p)] * o;
         local.position(f, j) = o;
       }
     }
