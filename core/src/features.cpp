@@ -345,21 +345,53 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
                       const WindowShape& shape) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
-  std::vector<dmat3> R(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
+  const int P = M + 2, n = J * P;  // per joint: the start key, the gap, the target
+  // Every joint's rows decoded at once (rotation_batch.hpp), joint after joint: row i of joint
+  // j is entry k = j P + i.
+  std::vector<const double*> sixes(static_cast<std::size_t>(n));
+  for (int j = 0; j < J; ++j) {
+    const KeyToKey path(rows, statics, layout, shape, j);
+    for (int i = 0; i < P; ++i) sixes[static_cast<std::size_t>(j * P + i)] = path[i];
+  }
+  MatrixBatch R;
+  batch_from_6d(sixes.data(), n, R);
+  // Each row's step from the row before, for every row at once (a joint's first row has none):
+  // the bone's turn cos = a0 · a1, and the twist turn_about(a1, S b0, b1) as its sine and
+  // cosine, S the swing: the shortest arc from a0 to a1, normalised as glm::normalize does and
+  // turning b0 as GLM's q * v does.
+  std::vector<double> along(static_cast<std::size_t>(n)), sine(static_cast<std::size_t>(n)), cosine(static_cast<std::size_t>(n));
+  {
+    const double *ax = R.entry(0, 0), *ay = R.entry(1, 0), *az = R.entry(2, 0);
+    const double *bx = R.entry(0, 1), *by = R.entry(1, 1), *bz = R.entry(2, 1);
+    double *out_along = along.data(), *out_sine = sine.data(), *out_cosine = cosine.data();
+    SILK_INDEPENDENT_ITERATIONS
+    for (int k = 1; k < n; ++k) {
+      const dvec3 a0(ax[k - 1], ay[k - 1], az[k - 1]), a1(ax[k], ay[k], az[k]);
+      const dvec3 b0(bx[k - 1], by[k - 1], bz[k - 1]), b1(bx[k], by[k], bz[k]);
+      const double c = glm::dot(a0, a1);
+      dvec3 v = glm::cross(a0, a1);
+      double w = 1.0 + c;
+      const double len = std::sqrt(w * w + glm::dot(v, v)), il = 1.0 / len;
+      const bool zero = len <= 0.0;
+      w = zero ? 1.0 : w * il;
+      v = zero ? dvec3(0.0) : v * il;
+      const dvec3 uv = glm::cross(v, b0), uuv = glm::cross(v, uv);
+      const dvec3 swung = b0 + ((uv * w) + uuv) * 2.0;
+      const dvec2 sc = turn_about(a1, swung, b1);
+      out_along[k] = c;
+      out_sine[k] = sc.x;
+      out_cosine[k] = sc.y;
+    }
+  }
   std::vector<dvec2> steps(static_cast<std::size_t>(M + 1));
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
   static const double tan_rate = std::tan(kTwistRate);
   for (int j = 0; j < J; ++j) {
-    const KeyToKey sixes(rows, statics, layout, shape, j);
-    for (int i = 0; i < M + 2; ++i) R[i] = mat_from_6d(sixes[i]);
     bool usable = true, fast = false;
-    for (int i = 1; i <= M + 1 && usable; ++i) {
-      const dvec3 a0 = R[i - 1][0], a1 = R[i][0];
-      const double along = glm::dot(a0, a1);
-      if (along < -0.99) usable = false;  // the bone turned half round: no swing to take out
-      const dvec3 axis = glm::cross(a0, a1);
-      const dquat swing = glm::normalize(dquat(1.0 + along, axis.x, axis.y, axis.z));
-      const dvec2 sc = steps[i - 1] = turn_about(a1, swing * R[i - 1][1], R[i][1]);
+    for (int i = 1; i <= M + 1; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j * P + i);
+      if (along[k] < -0.99) usable = false;  // the bone turned half round: no swing to take out
+      const dvec2 sc = steps[i - 1] = dvec2(sine[k], cosine[k]);
       fast = fast || (!(sc.y > 0.0 && std::abs(sc.x) <= tan_rate * sc.y) && sc != dvec2(0.0));  // |atan2| > kTwistRate
     }
     // A joint whose every step is within the limit keeps its path: the passes below would
@@ -392,7 +424,8 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
       const double turn = path[i] - twist[i];
       if (std::abs(turn) < 1e-12) continue;
       double* six = rows.data() + at(i, O) + kRoot + 3 * J + 6 * j;
-      const dvec3 b = glm::angleAxis(turn, R[i + 1][0]) * dvec3(six[1], six[3], six[5]);
+      const dvec3 bone = R.matrix(j * P + i + 1)[0];
+      const dvec3 b = glm::angleAxis(turn, bone) * dvec3(six[1], six[3], six[5]);
       six[1] = b.x, six[3] = b.y, six[5] = b.z;
     }
   }
