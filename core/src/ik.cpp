@@ -5,11 +5,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <string_view>
 
 #include "silk/error.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/rotation.hpp"
+
+#include "rotation_batch.hpp"
 
 namespace silk {
 
@@ -20,7 +23,7 @@ using glm::dvec2;
 constexpr double kTiny = 1e-9;
 
 // v with its component along the unit vector u removed.
-dvec3 perpendicular_part(const dvec3& v, const dvec3& u) { return v - glm::dot(v, u) * u; }
+SILK_INLINE dvec3 perpendicular_part(const dvec3& v, const dvec3& u) { return v - glm::dot(v, u) * u; }
 
 bool normalise(dvec3& v, double scale) {
   const double n = glm::length(v);
@@ -29,8 +32,16 @@ bool normalise(dvec3& v, double scale) {
   return true;
 }
 
+// v / |v| where |v| > kTiny max(1, scale) (normalise's test), else `otherwise`: a select, so
+// that a loop of solves vectorises (LimbSolves).
+SILK_INLINE dvec3 unit_or(const dvec3& v, double scale, const dvec3& otherwise) {
+  const double n = glm::length(v);
+  const dvec3 u = v * (1.0 / n);
+  return n > kTiny * std::max(1.0, scale) ? u : otherwise;
+}
+
 // Some unit vector perpendicular to the unit vector u (the coordinate axis least along it).
-dvec3 any_perpendicular(const dvec3& u) {
+SILK_INLINE dvec3 any_perpendicular(const dvec3& u) {
   const dvec3 axis = std::abs(u.x) < 0.6 ? dvec3(1, 0, 0) : std::abs(u.y) < 0.6 ? dvec3(0, 1, 0) : dvec3(0, 0, 1);
   return glm::normalize(perpendicular_part(axis, u));
 }
@@ -39,8 +50,8 @@ dvec3 any_perpendicular(const dvec3& u) {
 // shortest arc from x to x', then the twist about x' from S m to m' (both ⊥ x'), as the
 // shortest arc between them: (1 + cos, sin x'), normalised; half a turn about x' when opposite.
 // The same rotation as F' Fᵀ with F = [x, m, x × m], for a third of the work.
-dquat frame_rotation(const dvec3& x, const dvec3& m, const dvec3& x2, const dvec3& m2) {
-  const dquat swing = shortest_arc(x, x2);
+SILK_INLINE dquat frame_rotation(const dvec3& x, const dvec3& m, const dvec3& x2, const dvec3& m2) {
+  const dquat swing = shortest_arc_select(x, x2);
   const dvec3 turned = swing * m;
   const double cosine = glm::dot(turned, m2);
   const dquat twist = cosine > -1.0 + 1e-12 ? glm::normalize(dquat(1.0 + cosine, glm::cross(turned, m2)))
@@ -142,7 +153,7 @@ namespace {
 constexpr double kClearBend = 0.3;  // about 17.5°
 
 // (b − a) × (c − b) / (l1 l2): along the hinge axis m = n_old × u_old, of length the bend.
-dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, double l2) {
+SILK_INLINE dvec3 bend_vector(const dvec3& a, const dvec3& b, const dvec3& c, double l1, double l2) {
   return glm::cross(b - a, c - b) * (1.0 / (l1 * l2));
 }
 
@@ -161,47 +172,44 @@ namespace {
 // turned past ⊥ the hint was turned about its line at once (the upper arm 86° in a frame on a
 // LaFAN1 sprint, 120° with no target to reach); a blend of a limb bent against the hint
 // passes near zero, which HingeTrack bounds in apply_ik.
-dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge) {
+SILK_INLINE dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
-  const dvec3 x = (b - a) * (1.0 / l1);
-  dvec3 u_old = c - a;
-  if (!normalise(u_old, scale)) u_old = x;
+  const dvec3 u_old = unit_or(c - a, scale, (b - a) * (1.0 / l1));
   const dvec3 bent = bend_vector(a, b, c, l1, l2);
-  dvec3 own = bent;
-  const bool has_own = normalise(own, 1.0);
+  const double bend = glm::length(bent);
+  const dvec3 own = bent * (1.0 / bend);
   // The hint's part ⊥ u_old, scaled first so that no length overflows; none if not finite.
   const double largest = std::max({std::abs(hinge.x), std::abs(hinge.y), std::abs(hinge.z)});
-  dvec3 hint = std::isfinite(largest) && largest > 0.0 ? perpendicular_part(hinge * (1.0 / largest), u_old) : dvec3(0.0);
-  const bool has_hint = normalise(hint, 1.0);
-  if (!has_own || !has_hint) return has_hint ? hint : has_own ? own : any_perpendicular(u_old);
-  const double t = std::clamp(glm::length(bent) / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
-  dvec3 m = w * own + (1.0 - w) * hint;
-  return normalise(m, 1.0) ? m : any_perpendicular(u_old);
+  const dvec3 across = perpendicular_part(hinge * (1.0 / largest), u_old);
+  const double across_length = glm::length(across);
+  const dvec3 hint = across * (1.0 / across_length);
+  const bool has_own = bend > kTiny;  // unit_or's test at scale 1
+  const bool has_hint = (largest <= std::numeric_limits<double>::max()) & (largest > 0.0) & (across_length > kTiny);
+  const double t = std::clamp(bend / kClearBend, 0.0, 1.0), w = t * t * (3.0 - 2.0 * t);
+  const dvec3 any = any_perpendicular(u_old);
+  const dvec3 m = unit_or(w * own + (1.0 - w) * hint, 1.0, any);
+  return has_own && has_hint ? m : has_hint ? hint : has_own ? own : any;
 }
 
 // Two-bone IK about the hinge m (any vector not along the limb's line; the swing above).
-void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
+SILK_INLINE void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
                  dquat& upper_rotation, dquat& middle_rotation) {
   const double l1 = glm::length(b - a), l2 = glm::length(c - b);
   const double scale = std::max({l1, l2, 1.0});
   const double inv_l1 = 1.0 / l1;
   const dvec3 x = (b - a) * inv_l1;
-  dvec3 u_old = c - a;
-  if (!normalise(u_old, scale)) u_old = x;
-  dvec3 m = perpendicular_part(hinge, u_old);
-  if (!normalise(m, 1.0)) m = any_perpendicular(u_old);
+  const dvec3 u_old = unit_or(c - a, scale, x);
+  const dvec3 m = unit_or(perpendicular_part(hinge, u_old), 1.0, any_perpendicular(u_old));
 
   // The target's direction u and clamped distance d; a target at a keeps the old direction.
-  dvec3 u = target - a;
-  double d = glm::length(u);
-  if (!normalise(u, scale)) u = u_old;
+  const dvec3 u = unit_or(target - a, scale, u_old);
+  double d = glm::length(target - a);
   d = std::clamp(d, std::abs(l1 - l2), l1 + l2);
   d = std::max(d, kTiny * scale);  // l1 = l2 and a target at a: the limb folds onto itself
 
   // Only the swing changes: the hinge is carried by the shortest arc from u_old to u, and the
   // middle joint bends to the side n = u × m' (n_old when u = u_old).
-  dvec3 m2 = perpendicular_part(shortest_arc(u_old, u) * m, u);
-  if (!normalise(m2, 1.0)) m2 = any_perpendicular(u);
+  const dvec3 m2 = unit_or(perpendicular_part(shortest_arc_select(u_old, u) * m, u), 1.0, any_perpendicular(u));
   const dvec3 n = glm::normalize(glm::cross(u, m2));
   // Law of cosines at a: cos α = (l1² + d² − l2²) / (2 l1 d).
   const double cos_a = std::clamp((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0);
@@ -212,10 +220,9 @@ void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& ta
   // R1 = F' Fᵀ takes the upper bone and the hinge (made ⊥ to the bone: a blended hinge of a
   // nearly straight limb is ⊥ to u_old, not quite to it) to theirs; R2 the shortest arc from
   // the turned lower bone to c' − b' (in the new plane: an arc about m').
-  dvec3 mx = perpendicular_part(m, x);
-  if (!normalise(mx, 1.0)) mx = any_perpendicular(x);
+  const dvec3 mx = unit_or(perpendicular_part(m, x), 1.0, any_perpendicular(x));
   const dquat r1 = frame_rotation(x, mx, (b2 - a) * inv_l1, m2);
-  const dquat r2 = shortest_arc(r1 * (c - b), c2 - b2);
+  const dquat r2 = shortest_arc_select(r1 * (c - b), c2 - b2);
   upper_rotation = glm::normalize(r1 * upper_rotation);
   middle_rotation = glm::normalize(r2 * r1 * middle_rotation);
 }
@@ -265,37 +272,78 @@ class HingeTrack {
   bool has_ = false;
 };
 
-// solve_limb on frame `frame` of local poses whose globals are frame gf of g, with the hinge
-// of `track` (none: limb_plane's alone). Limbs share no joint and none turns another's
-// parent, so one FK of a frame serves every limb of it.
-void solve_limb_tracked(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
-                        const dvec3& hinge, HingeTrack* track, const Poses& g, int gf) {
-  dquat gu = g.rotation(gf, limb.upper), gm = g.rotation(gf, limb.middle);
-  const dquat ge = g.rotation(gf, limb.end);
-  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
-  const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
-  if (!solve_degenerate(a, b, c, target, gu, gm)) {
-    dvec3 m = limb_plane(a, b, c, gu * hinge);
-    if (track) m = gp * track->next(glm::conjugate(gp) * m);
-    solve_about(a, b, c, target, m, gu, gm);
+// Two-bone solves of many (limb, frame) pairs, in the order their hinge tracks take them. Each
+// entry reads frame gf of global poses g (limbs share no joint and none turns another's
+// parent, so one FK of a frame serves every limb of it) and either solves toward a target,
+// writing frame `frame` of the local poses, or only follows: its hinge, as the pose stands,
+// carried on by the track. limb_plane and solve_about, chains of square roots and divisions,
+// run as loops over every entry at once, which vectorise; only the tracks walk entry by entry.
+class LimbSolves {
+ public:
+  void solve(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge,
+             const dvec3& target, HingeTrack* track, int frame) {
+    add(g, gf, skeleton, limb, hinge, target, {&limb, track, frame, true});
   }
-  // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
-  local.rotation(frame, limb.upper) = glm::normalize(glm::conjugate(gp) * gu);
-  local.rotation(frame, limb.middle) = glm::normalize(glm::conjugate(gu) * gm);
-  local.rotation(frame, limb.end) = glm::normalize(glm::conjugate(gm) * ge);
-}
+  void follow(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, HingeTrack& track) {
+    add(g, gf, skeleton, limb, hinge, dvec3(0.0), {&limb, &track, -1, false});
+  }
 
-// The hinge of frame gf of global poses g as the pose stands (limb_plane), carried on by the
-// track, unsolved.
-void follow(HingeTrack& track, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, const Poses& g, int gf) {
-  const dvec3 a = g.position(gf, limb.upper), b = g.position(gf, limb.middle), c = g.position(gf, limb.end);
-  const dquat gu = g.rotation(gf, limb.upper);
-  const int parent = skeleton.joints[limb.upper].parent;
-  const dquat gp = parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent);
-  if (glm::length(b - a) > kTiny && glm::length(c - b) > kTiny)
-    track.next(glm::conjugate(gp) * limb_plane(a, b, c, gu * hinge));
-}
+  void run(Poses& local) {
+    const std::size_t n = entries_.size();
+    std::vector<dvec3> m(n);
+    for (std::size_t k = 0; k < n; ++k) m[k] = limb_plane(a_[k], b_[k], c_[k], hint_[k]);
+    // The tracks, entry by entry. A limb with a bone of zero length is solved apart
+    // (solve_degenerate) and leaves its track as it is.
+    std::vector<char> degenerate(n, 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Entry& e = entries_[k];
+      const double l1 = glm::length(b_[k] - a_[k]), l2 = glm::length(c_[k] - b_[k]), scale = std::max({l1, l2, 1.0});
+      if (!e.solves) {
+        if (l1 > kTiny && l2 > kTiny) e.track->next(glm::conjugate(gp_[k]) * m[k]);
+        continue;
+      }
+      degenerate[k] = !(l1 > kTiny * scale) || !(l2 > kTiny * scale);
+      if (!degenerate[k] && e.track) m[k] = gp_[k] * e.track->next(glm::conjugate(gp_[k]) * m[k]);
+    }
+    std::vector<dquat> gu = gu_, gm = gm_;
+    for (std::size_t k = 0; k < n; ++k) solve_about(a_[k], b_[k], c_[k], target_[k], m[k], gu[k], gm[k]);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Entry& e = entries_[k];
+      if (!e.solves) continue;
+      if (degenerate[k]) {
+        gu[k] = gu_[k], gm[k] = gm_[k];
+        solve_degenerate(a_[k], b_[k], c_[k], target_[k], gu[k], gm[k]);
+      }
+      // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
+      local.rotation(e.frame, e.limb->upper) = glm::normalize(glm::conjugate(gp_[k]) * gu[k]);
+      local.rotation(e.frame, e.limb->middle) = glm::normalize(glm::conjugate(gu[k]) * gm[k]);
+      local.rotation(e.frame, e.limb->end) = glm::normalize(glm::conjugate(gm[k]) * ge_[k]);
+    }
+  }
+
+ private:
+  struct Entry {
+    const Limb* limb;
+    HingeTrack* track;
+    int frame;
+    bool solves;
+  };
+
+  void add(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, const dvec3& target,
+           const Entry& entry) {
+    const int parent = skeleton.joints[limb.upper].parent;
+    const dquat gu = g.rotation(gf, limb.upper);
+    entries_.push_back(entry);
+    a_.push_back(g.position(gf, limb.upper)), b_.push_back(g.position(gf, limb.middle)), c_.push_back(g.position(gf, limb.end));
+    target_.push_back(target), hint_.push_back(gu * hinge);
+    gu_.push_back(gu), gm_.push_back(g.rotation(gf, limb.middle)), ge_.push_back(g.rotation(gf, limb.end));
+    gp_.push_back(parent < 0 ? dquat(1, 0, 0, 0) : g.rotation(gf, parent));
+  }
+
+  std::vector<Entry> entries_;
+  std::vector<dvec3> a_, b_, c_, target_, hint_;
+  std::vector<dquat> gu_, gm_, ge_, gp_;
+};
 
 }  // namespace
 
@@ -307,7 +355,9 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
 
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
                 const dvec3& hinge) {
-  solve_limb_tracked(local, skeleton, frame, limb, target, hinge, nullptr, frame_global(local, skeleton, frame), 0);
+  LimbSolves one;
+  one.solve(frame_global(local, skeleton, frame), 0, skeleton, limb, hinge, target, nullptr, frame);
+  one.run(local);
 }
 
 // The hint: the limb's hinge in its upper joint's frame, the mean over every frame of the window
@@ -585,18 +635,21 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   for (const Foot& foot : rig.feet) legs.push_back(rig.limbs[static_cast<std::size_t>(foot.limb)].upper);
   const std::vector<int> moved = feet ? subtree_joints(skeleton, legs) : std::vector<int>{};
   std::vector<HingeTrack> tracks(rig.limbs.size());
+  LimbSolves reaches;
   if (first > 0)
-    for (std::size_t l = 0; l < rig.limbs.size(); ++l) follow(tracks[l], skeleton, rig.limbs[l], hinges[l], global, first - 1);
-  for (int f = first; f < end; ++f) {
+    for (std::size_t l = 0; l < rig.limbs.size(); ++l)
+      reaches.follow(global, first - 1, skeleton, rig.limbs[l], hinges[l], tracks[l]);
+  for (int f = first; f < end; ++f)
     for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
       const Limb& limb = rig.limbs[l];
       const dvec3 a = global.position(f, limb.upper), fk = global.position(f, limb.end);
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(global, f, limb));
-      solve_limb_tracked(local, skeleton, f, limb, target, hinges[l], &tracks[l], global, f);
+      reaches.solve(global, f, skeleton, limb, hinges[l], target, &tracks[l], f);
     }
-    if (feet) forward_kinematics_frame(skeleton, local, f, global, moved);
-  }
+  reaches.run(local);
+  if (feet)
+    for (int f = first; f < end; ++f) forward_kinematics_frame(skeleton, local, f, global, moved);
 
   if (feet) {
     const std::vector<FootTouch> touches = foot_touches(global, rig, settings);
@@ -633,18 +686,20 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
       HingeTrack track;
-      if (first > 0) follow(track, skeleton, leg, hinge, global, first - 1);
+      LimbSolves steps;
+      if (first > 0) steps.follow(global, first - 1, skeleton, leg, hinge, track);
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];
         if (d == dvec2(0.0)) {
-          follow(track, skeleton, leg, hinge, global, f);
+          steps.follow(global, f, skeleton, leg, hinge, track);
           continue;
         }
         const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
         const dvec3 target =
             within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length[static_cast<std::size_t>(f - first)]);
-        solve_limb_tracked(local, skeleton, f, leg, target, hinge, &track, global, f);
+        steps.solve(global, f, skeleton, leg, hinge, target, &track, f);
       }
+      steps.run(local);
     }
   }
 

@@ -6,6 +6,8 @@
 // through .w .x .y .z, never through their memory layout.
 #include "silk/rotation.hpp"
 
+#include "rotation_batch.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -205,16 +207,7 @@ double turn_angle(const dquat& a, const dquat& b) {
 // LaFAN1's utils.quat_slerp, preceded by the normalisation of benchmarks.py and followed by
 // its renormalisation.
 // q = (|v||w| + v·w, v × w) normalised: half the angle between them about v × w.
-dquat shortest_arc(const dvec3& v, const dvec3& w) {
-  const double lvw = std::sqrt(glm::dot(v, v) * glm::dot(w, w));
-  if (!(lvw > 1e-12)) return dquat(1, 0, 0, 0);
-  const double c = glm::dot(v, w);
-  if (c < (-1.0 + 1e-12) * lvw) {  // opposite: half a turn about any perpendicular
-    const dvec3 axis = glm::cross(v, std::abs(v.x) < 0.6 * std::sqrt(glm::dot(v, v)) ? dvec3(1, 0, 0) : dvec3(0, 1, 0));
-    return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
-  }
-  return glm::normalize(dquat(lvw + c, glm::cross(v, w)));
-}
+dquat shortest_arc(const dvec3& v, const dvec3& w) { return shortest_arc_select(v, w); }
 
 dquat slerp_shorter_arc(const dquat& a_in, const dquat& b_in, double t) {
   const dquat a = unit_quat(a_in);  // a zero quaternion counts as the identity

@@ -3,6 +3,7 @@
 // square roots and divisions in a chain; one at a time, a reconstruction waits on their
 // latency, while side by side they fill the vector units. Not public API.
 #pragma once
+#include <cmath>
 #include <vector>
 
 #include "silk/rotation.hpp"
@@ -17,7 +18,25 @@
 #define SILK_INDEPENDENT_ITERATIONS
 #endif
 
+// On a function a loop over many entries calls: inlined, so that the loop can vectorise.
+#if defined(__GNUC__)
+#define SILK_INLINE [[gnu::always_inline]] inline
+#else
+#define SILK_INLINE inline
+#endif
+
 namespace silk {
+
+/// shortest_arc (rotation.hpp) with every case a select, so that a loop calling it vectorises:
+/// (|v||w| + v·w, v × w) normalised; the identity when v or w is zero; half a turn about a
+/// perpendicular (glm::angleAxis(π, ·): w = cos π/2 in double) when they are opposite.
+inline dquat shortest_arc_select(const dvec3& v, const dvec3& w) {
+  const double vv = glm::dot(v, v), lvw = std::sqrt(vv * glm::dot(w, w)), c = glm::dot(v, w);
+  const dvec3 axis = glm::normalize(glm::cross(v, std::abs(v.x) < 0.6 * std::sqrt(vv) ? dvec3(1, 0, 0) : dvec3(0, 1, 0)));
+  const dquat half_turn(6.123233995736766e-17, axis.x, axis.y, axis.z);
+  const dquat arc = glm::normalize(dquat(lvw + c, glm::cross(v, w)));
+  return !(lvw > 1e-12) ? dquat(1, 0, 0, 0) : c < (-1.0 + 1e-12) * lvw ? half_turn : arc;
+}
 
 /// n rotation matrices by entry: entry(r, c)[k] is entry (row r, column c) of matrix k.
 class MatrixBatch {
