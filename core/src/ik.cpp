@@ -280,6 +280,11 @@ class HingeTrack {
 // run as loops over every entry at once, which vectorise; only the tracks walk entry by entry.
 class LimbSolves {
  public:
+  explicit LimbSolves(std::size_t entries = 1) {
+    entries_.reserve(entries);
+    for (auto* v : {&a_, &b_, &c_, &target_, &hint_}) v->reserve(entries);
+    for (auto* q : {&gu_, &gm_, &ge_, &gp_}) q->reserve(entries);
+  }
   void solve(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge,
              const dvec3& target, HingeTrack* track, int frame) {
     add(g, gf, skeleton, limb, hinge, target, {&limb, track, frame, true});
@@ -635,7 +640,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   for (const Foot& foot : rig.feet) legs.push_back(rig.limbs[static_cast<std::size_t>(foot.limb)].upper);
   const std::vector<int> moved = feet ? subtree_joints(skeleton, legs) : std::vector<int>{};
   std::vector<HingeTrack> tracks(rig.limbs.size());
-  LimbSolves reaches;
+  LimbSolves reaches(rig.limbs.size() * static_cast<std::size_t>(end - first + 1));
   if (first > 0)
     for (std::size_t l = 0; l < rig.limbs.size(); ++l)
       reaches.follow(global, first - 1, skeleton, rig.limbs[l], hinges[l], tracks[l]);
@@ -686,7 +691,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
       const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
       HingeTrack track;
-      LimbSolves steps;
+      LimbSolves steps(static_cast<std::size_t>(end - first + 1));
       if (first > 0) steps.follow(global, first - 1, skeleton, leg, hinge, track);
       for (int f = first; f < end; ++f) {
         const dvec2 d = delta[static_cast<std::size_t>(f - first)];

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <string>
 
+#include "rotation_batch.hpp"
 #include "silk/error.hpp"
 
 namespace silk {
@@ -43,10 +44,29 @@ void frame_fk(const Skeleton& skeleton, const Poses& local, int f, Poses& global
 
 }  // namespace
 
+// Joint by joint, every frame at once: a joint's frames are independent of each other, so the
+// loop over them vectorises (the same products as joint_fk's, frame after frame).
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
   check_shape(skeleton, local, "forward_kinematics");
   Poses global(local.frames, local.joints);
-  for (int f = 0; f < local.frames; ++f) frame_fk(skeleton, local, f, global);
+  const int F = local.frames, J = local.joints;
+  const dquat* lr = local.rotations.data();
+  const dvec3* lp = local.positions.data();
+  dquat* gr = global.rotations.data();
+  dvec3* gp = global.positions.data();
+  for (int j = 0; j < J; ++j) {
+    const int p = skeleton.joints[j].parent;
+    if (p < 0) {
+      for (int f = 0; f < F; ++f) gr[f * J + j] = lr[f * J + j], gp[f * J + j] = lp[f * J + j];
+      continue;
+    }
+    SILK_INDEPENDENT_ITERATIONS
+    for (int f = 0; f < F; ++f) {
+      const dquat parent = gr[f * J + p];
+      gr[f * J + j] = parent * lr[f * J + j];
+      gp[f * J + j] = gp[f * J + p] + parent * lp[f * J + j];
+    }
+  }
   return global;
 }
 
