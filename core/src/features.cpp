@@ -593,25 +593,44 @@ void mirror_static_rows(double* rows, int count, const FeatureLayout& layout, co
 void average_rows(std::vector<double>& a, const std::vector<double>& b, const FeatureLayout& layout) {
   require(a.size() == b.size() && a.size() % static_cast<std::size_t>(layout.output_size()) == 0,
           "rows to average must be of one shape");
-  const int J = layout.joints, O = layout.output_size();
-  for (std::size_t t = 0; t < a.size() / static_cast<std::size_t>(O); ++t) {
-    double* x = a.data() + at(static_cast<int>(t), O);
-    const double* y = b.data() + at(static_cast<int>(t), O);
+  const int J = layout.joints, O = layout.output_size(), T = static_cast<int>(a.size() / static_cast<std::size_t>(O));
+  // Every rotation of both sets of rows decoded at once (rotation_batch.hpp), row after row.
+  const int n = T * J;
+  std::vector<const double*> six_a(static_cast<std::size_t>(n)), six_b(static_cast<std::size_t>(n));
+  for (int t = 0; t < T; ++t)
+    for (int j = 0; j < J; ++j) {
+      six_a[static_cast<std::size_t>(t * J + j)] = a.data() + at(t, O) + kRoot + 3 * J + 6 * j;
+      six_b[static_cast<std::size_t>(t * J + j)] = b.data() + at(t, O) + kRoot + 3 * J + 6 * j;
+    }
+  MatrixBatch matrices;
+  std::vector<dquat> p(static_cast<std::size_t>(n)), q(static_cast<std::size_t>(n));
+  batch_from_6d(six_a.data(), n, matrices);
+  batch_to_quat(matrices, p.data());
+  batch_from_6d(six_b.data(), n, matrices);
+  batch_to_quat(matrices, q.data());
+  for (int t = 0; t < T; ++t) {
+    double* x = a.data() + at(t, O);
+    const double* y = b.data() + at(t, O);
     for (int k = 0; k < kRoot + 3 * J; ++k) x[k] = 0.5 * (x[k] + y[k]);
+    SILK_INDEPENDENT_ITERATIONS
     for (int j = 0; j < J; ++j) {
       double* six = x + kRoot + 3 * J + 6 * j;
       const double* other = y + kRoot + 3 * J + 6 * j;
-      const dquat p = mat_to_quat(mat_from_6d(six));
-      dquat q = mat_to_quat(mat_from_6d(other));
+      const dquat& pj = p[static_cast<std::size_t>(t * J + j)];
+      const dquat& qj = q[static_cast<std::size_t>(t * J + j)];
       // The turn halfway from one to the other (the slerp at ½ of unit quaternions on one side
       // is their normalised sum), as sure as the two rows are on average, times how far they
       // agree: cos²(θ/2) = (p · q)² = det((P + Q) / 2) for rotations θ apart, about any axis
       // (the mean matrix's own |c1 × c2| would depend on the axis).
-      double agree = glm::dot(p, q);
-      if (agree < 0.0) q = -q, agree = -agree;
-      const double sure = 0.5 * (span_6d(six) + span_6d(other)) * agree * agree;
-      const auto halfway = mat_to_6d(quat_to_mat(glm::normalize(p + q)));
-      for (int k = 0; k < 6; ++k) six[k] = std::sqrt(sure) * halfway[static_cast<std::size_t>(k)];
+      const double dot = glm::dot(pj, qj), agree = std::abs(dot);
+      const dquat sum = dot < 0.0 ? pj - qj : pj + qj;
+      const double sure = std::sqrt(0.5 * (span_6d(six) + span_6d(other)) * agree * agree);
+      // quat_to_mat's first two columns of the normalised sum (normalised again, as it does).
+      const dquat h = glm::normalize(glm::normalize(sum));
+      const double w = h.w, hx = h.x, hy = h.y, hz = h.z;
+      six[0] = sure * (1 - 2 * (hy * hy + hz * hz)), six[1] = sure * (2 * (hx * hy - w * hz));
+      six[2] = sure * (2 * (hx * hy + w * hz)), six[3] = sure * (1 - 2 * (hx * hx + hz * hz));
+      six[4] = sure * (2 * (hx * hz - w * hy)), six[5] = sure * (2 * (hy * hz + w * hx));
     }
   }
 }
