@@ -237,13 +237,16 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   std::vector<double> x(static_cast<std::size_t>(I));  // the rows of the tokens the network reads
   std::vector<char> read(static_cast<std::size_t>(I));
   for (int k = 0; k < I; ++k) read[static_cast<std::size_t>(k)] = varied(stats.input_std[k]);
-  const double *mean = stats.input_mean.data(), *std = stats.input_std.data();
+  // One division per feature, not per token: (x − mean) · (1 / std).
+  std::vector<double> scale(static_cast<std::size_t>(I));
+  for (int k = 0; k < I; ++k) scale[static_cast<std::size_t>(k)] = 1.0 / stats.input_std[k];
+  const double* mean = stats.input_mean.data();
   for (int t = 0; t < shape.tokens(); ++t) {
     if (t >= shape.context && t < shape.target()) continue;
     input_row(statics.data(), S, shape, mode, t, x.data());
     float* row = out.data() + at(t, I);
     for (int k = 0; k < I; ++k) {  // branch-free, so that it vectorises
-      const float v = normalise(x[static_cast<std::size_t>(k)], mean[k], std[k]);
+      const float v = static_cast<float>((x[static_cast<std::size_t>(k)] - mean[k]) * scale[static_cast<std::size_t>(k)]);
       row[k] = read[static_cast<std::size_t>(k)] ? v : 0.0f;
     }
   }
@@ -645,8 +648,9 @@ struct RootPlacement {
   dvec3 position;
 };
 
-RootPlacement place_root(const double* row, const Trajectory& reference) {
-  return {yaw_mat(reference.yaw + std::atan2(row[3], row[2])), yaw_mat(reference.yaw) * dvec3(row[0], 0.0, row[1]) + ground(reference)};
+// `reference_yaw` is R_y(θ_ref), the same for every row of a window.
+RootPlacement place_root(const double* row, const Trajectory& reference, const dmat3& reference_yaw) {
+  return {yaw_mat(reference.yaw + std::atan2(row[3], row[2])), reference_yaw * dvec3(row[0], 0.0, row[1]) + ground(reference)};
 }
 
 dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
@@ -674,9 +678,10 @@ void reconstruct_rows(const double* static_rows, int count, const Skeleton& skel
   MatrixBatch Q, L(J * count);
   batch_from_6d(six.data(), J * count, Q);
   std::vector<RootPlacement> roots;
+  const dmat3 reference_yaw = yaw_mat(reference.yaw);
   std::vector<double> cos_yaw(static_cast<std::size_t>(count)), sin_yaw(static_cast<std::size_t>(count));
   for (int i = 0; i < count; ++i) {
-    roots.push_back(place_root(static_rows + at(i, S), reference));
+    roots.push_back(place_root(static_rows + at(i, S), reference, reference_yaw));
     cos_yaw[static_cast<std::size_t>(i)] = roots.back().rotation[0][0];  // GLM's m[column][row]
     sin_yaw[static_cast<std::size_t>(i)] = roots.back().rotation[2][0];
   }
@@ -778,9 +783,10 @@ std::vector<dvec3> row_positions(const double* static_rows, int count, int joint
   require(count >= 0 && joints >= 0, "cannot place a negative number of rows or joints");
   const int S = FeatureLayout{joints}.static_size();
   std::vector<dvec3> out(at(count, joints));
+  const dmat3 reference_yaw = yaw_mat(reference.yaw);
   for (int f = 0; f < count; ++f) {
     const double* row = static_rows + at(f, S);
-    const RootPlacement root = place_root(row, reference);
+    const RootPlacement root = place_root(row, reference, reference_yaw);
     for (int j = 0; j < joints; ++j) out[at(f, joints) + static_cast<std::size_t>(j)] = joint_position(root, row, j);
   }
   return out;

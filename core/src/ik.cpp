@@ -553,8 +553,9 @@ std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
     const double below = f > 0 ? -wf : 0.0, above = -wn;
     const double lambda = fidelity / double(std::min(f + 1, n - f));  // λ_f = λ / k_f
     const double diag = wf + wn + lambda - (f > 0 ? below * c[f - 1] : 0.0);
-    c[f] = above / diag;
-    d[f] = (rhs - (f > 0 ? below * d[f - 1] : dvec2(0.0))) / diag;
+    const double inverse = 1.0 / diag;  // one division on the chain from row to row, not three
+    c[f] = above * inverse;
+    d[f] = (rhs - (f > 0 ? below * d[f - 1] : dvec2(0.0))) * inverse;
   }
   for (std::size_t f = n - 1; f-- > 0;) d[f] -= c[f] * d[f + 1];
   return d;

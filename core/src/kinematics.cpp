@@ -89,13 +89,15 @@ void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int 
 }
 
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots) {
+  // Parents come first, so a joint is in a subtree when it is a root or its parent is in one.
+  std::vector<char> in(static_cast<std::size_t>(skeleton.size()), 0);
   std::vector<int> joints;
-  for (int j = 0; j < skeleton.size(); ++j)
-    for (const int root : roots)
-      if (skeleton.is_ancestor(root, j)) {
-        joints.push_back(j);
-        break;
-      }
+  for (int j = 0; j < skeleton.size(); ++j) {
+    const int p = skeleton.joints[static_cast<std::size_t>(j)].parent;
+    in[static_cast<std::size_t>(j)] = std::find(roots.begin(), roots.end(), j) != roots.end() ||
+                                      (p >= 0 && p < j && in[static_cast<std::size_t>(p)]);
+    if (in[static_cast<std::size_t>(j)]) joints.push_back(j);
+  }
   return joints;
 }
 

@@ -262,9 +262,9 @@ double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonP
   const Poses global = forward_kinematics(skeleton, known);
   // A static root above the hip (Bandai Namco's joint_Root) stays on the floor: it is not the body.
   double lowest = std::numeric_limits<double>::infinity();
+  const std::vector<int> body = subtree_joints(skeleton, {profile.hip});
   for (int f = 0; f < global.frames; ++f)
-    for (int j = 0; j < global.joints; ++j)
-      if (skeleton.is_ancestor(profile.hip, j)) lowest = std::min(lowest, global.position(f, j).y);
+    for (const int j : body) lowest = std::min(lowest, global.position(f, j).y);
   const double above = lowest - floor;
   if (!std::isfinite(above) || above <= kFloorClearance) return 0.0;
   return above * std::min(1.0, (above - kFloorClearance) / kFloorClearance);
