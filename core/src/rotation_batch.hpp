@@ -4,6 +4,7 @@
 // latency, while side by side they fill the vector units. Not public API.
 #pragma once
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "silk/rotation.hpp"
@@ -42,18 +43,19 @@ inline dquat shortest_arc_select(const dvec3& v, const dvec3& w) {
 class MatrixBatch {
  public:
   explicit MatrixBatch(int n = 0) { resize(n); }
+  /// Room for n matrices, their entries left unset (whoever fills a batch writes every one).
   void resize(int n) {
     n_ = n;
-    entries_.assign(static_cast<std::size_t>(9) * static_cast<std::size_t>(n), 0.0);
+    entries_.reset(new double[static_cast<std::size_t>(9) * static_cast<std::size_t>(n)]);
   }
   int size() const { return n_; }
-  double* entry(int r, int c) { return entries_.data() + static_cast<std::size_t>(3 * r + c) * n_; }
-  const double* entry(int r, int c) const { return entries_.data() + static_cast<std::size_t>(3 * r + c) * n_; }
+  double* entry(int r, int c) { return entries_.get() + static_cast<std::size_t>(3 * r + c) * n_; }
+  const double* entry(int r, int c) const { return entries_.get() + static_cast<std::size_t>(3 * r + c) * n_; }
   dmat3 matrix(int k) const;  // matrix k as a dmat3
 
  private:
   int n_ = 0;
-  std::vector<double> entries_;
+  std::unique_ptr<double[]> entries_;
 };
 
 /// mat_from_6d of n 6D rotations, the k-th at six[k] (pointers, so the rows may lie anywhere),
