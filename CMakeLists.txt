@@ -64,6 +64,9 @@ endif()
 # No errno from the maths (nothing reads it), so that loops of square roots vectorise.
 target_compile_options(silk_core PRIVATE -fno-math-errno -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# FK of a whole window runs vectorised, of one frame (an edit) one joint at a time; without
+# fused multiply-adds both round each product and sum alike, so the two agree bit for bit.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/kinematics.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 if(EMSCRIPTEN)
   add_subdirectory(wasm)

@@ -34,10 +34,10 @@ void batch_from_6d(const double* const* six, int n, MatrixBatch& out) {
     double ax = m00[k], ay = m10[k], az = m20[k], bx = m01[k], by = m11[k], bz = m21[k];
     // Only directions matter: a column whose squared length would overflow is scaled down.
     const double ma = std::max(std::max(std::abs(ax), std::abs(ay)), std::abs(az));
-    const double sa = (ma > kHuge) & (ma <= kMax) ? 1.0 / ma : 1.0;
+    const double sa = ((ma > kHuge) & (ma <= kMax)) ? 1.0 / ma : 1.0;
     ax *= sa, ay *= sa, az *= sa;
     const double mb = std::max(std::max(std::abs(bx), std::abs(by)), std::abs(bz));
-    const double sb = (mb > kHuge) & (mb <= kMax) ? 1.0 / mb : 1.0;
+    const double sb = ((mb > kHuge) & (mb <= kMax)) ? 1.0 / mb : 1.0;
     bx *= sb, by *= sb, bz *= sb;
     const double a_len = std::sqrt(ax * ax + ay * ay + az * az), ia = 1.0 / a_len;
     const double c0x = ax * ia, c0y = ay * ia, c0z = az * ia;

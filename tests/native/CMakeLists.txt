@@ -30,6 +30,8 @@ foreach(src IN LISTS SILK_TEST_SOURCES)
     target_sources(${name} PRIVATE $<TARGET_OBJECTS:silk_synthetic_rig>)
   endif()
   target_link_libraries(${name} PRIVATE silk_core nlohmann_json::nlohmann_json Catch2::Catch2)
+  # The core's internal headers too (core/src), for the tests of its internal pieces.
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
   target_compile_definitions(${name} PRIVATE
     SILK_SHARED_DATA="${SILK_SHARED_DATA}"

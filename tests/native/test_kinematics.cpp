@@ -1,7 +1,9 @@
 // Forward kinematics, its inverse and the per-joint sign chain, by hand and on real clips.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
@@ -90,6 +92,43 @@ TEST_CASE("global_to_local inverts FK on real clips") {
     CHECK(dp < 1e-9);  // centimetres
     CHECK(dq < 1e-12);
   }
+}
+
+TEST_CASE("FK of one frame, whole or a subtree, is the window's FK bit for bit") {
+  const Clip clip = read_bvh_file(test::shared_data(kLafan));
+  const Poses local = clip.local.slice(100, 24);
+  const Poses global = forward_kinematics(clip.skeleton, local);
+  // Every frame alone, as an edit recomputes it, gives the same bits as the whole window's.
+  Poses each(local.frames, local.joints);
+  for (int f = 0; f < local.frames; ++f) forward_kinematics_frame(clip.skeleton, local, f, each);
+  REQUIRE(each.rotations == global.rotations);
+  REQUIRE(each.positions == global.positions);
+
+  // The subtree of the left thigh, parents first: the leg and nothing else.
+  const int thigh = clip.skeleton.find("LeftUpLeg");
+  REQUIRE(thigh >= 0);
+  const std::vector<int> leg = subtree_joints(clip.skeleton, {thigh});
+  REQUIRE(leg.front() == thigh);
+  for (int j = 0; j < clip.skeleton.size(); ++j) {
+    const bool below = clip.skeleton.is_ancestor(thigh, j);
+    REQUIRE(below == (std::find(leg.begin(), leg.end(), j) != leg.end()));
+  }
+  for (std::size_t i = 1; i < leg.size(); ++i) REQUIRE(leg[i - 1] < leg[i]);
+
+  // Turn the knee in one frame: updating the leg alone gives the full FK's leg, the rest of
+  // the frame as it was.
+  Poses turned = local;
+  const int knee = clip.skeleton.find("LeftLeg"), f = 7;
+  turned.rotation(f, knee) = glm::normalize(dquat(0.9, 0.3, -0.2, 0.1) * turned.rotation(f, knee));
+  Poses updated = global;
+  forward_kinematics_frame(clip.skeleton, turned, f, updated, leg);
+  const Poses full = forward_kinematics(clip.skeleton, turned);
+  for (int j = 0; j < clip.skeleton.size(); ++j) {
+    REQUIRE(updated.rotation(f, j) == full.rotation(f, j));
+    REQUIRE(updated.position(f, j) == full.position(f, j));
+  }
+  REQUIRE(full.position(f, clip.skeleton.find("LeftFoot")) != global.position(f, clip.skeleton.find("LeftFoot")));
+  REQUIRE_THROWS_AS(forward_kinematics_frame(clip.skeleton, turned, f, updated, {clip.skeleton.size()}), Error);
 }
 
 TEST_CASE("LaFAN1 excerpts stand on the floor with their hips at the documented height") {
