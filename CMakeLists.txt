@@ -63,6 +63,11 @@ if(NOT EMSCRIPTEN)
 endif()
 # No errno from the maths (nothing reads it), so that loops of square roots vectorise.
 target_compile_options(silk_core PRIVATE -fno-math-errno -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  # Loops marked as free of overlaps (SILK_INDEPENDENT_ITERATIONS) that a build cannot vectorise
+  # (the fuzzers' instrumented one) are only slower, not wrong.
+  target_compile_options(silk_core PRIVATE -Wno-pass-failed)
+endif()
 set_target_properties(silk_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # FK of a whole window runs vectorised, of one frame (an edit) one joint at a time; without
 # fused multiply-adds both round each product and sum alike, so the two agree bit for bit.

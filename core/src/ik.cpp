@@ -709,8 +709,12 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
     }
   }
 
-  // The sign chain of frame first − 1 (as the reconstruction writes it).
-  for (int j = 0; j < J; ++j) {
+  // The sign chain of frame first − 1 (as the reconstruction writes it), for the joints the IK
+  // turned: the others' chains are as they were.
+  std::vector<int> turned;
+  for (const Limb& limb : rig.limbs)
+    for (const int j : {limb.upper, limb.middle, limb.end}) turned.push_back(j);
+  for (const int j : turned) {
     dquat* q = &local.rotation(first, j);
     if (first > 0) make_continuous(q, end - first, J, local.rotation(first - 1, j));
     else make_continuous(q, end - first, J);

@@ -44,10 +44,8 @@ Poses gap_window(const Poses& filled, const Poses& input, const Gap& gap, int co
   const WindowShape shape{context, gap.length()};
   Poses w(shape.frames(), filled.joints);
   auto copy = [&](const Poses& from, int src, int dst) {
-    for (int j = 0; j < w.joints; ++j) {
-      w.rotation(dst, j) = from.rotation(src, j);
-      w.position(dst, j) = from.position(src, j);
-    }
+    std::copy_n(&from.rotation(src, 0), w.joints, &w.rotation(dst, 0));
+    std::copy_n(&from.position(src, 0), w.joints, &w.position(dst, 0));
   };
   for (int i = 0; i < context; ++i) copy(filled, std::max(0, gap.start_key - context + 1 + i), i);
   for (int i = 0; i < gap.length(); ++i) copy(input, gap.start_key + 1 + i, context + i);  // overwritten
@@ -61,10 +59,8 @@ void take_gap(const Poses& w, const Gap& gap, int context, InbetweenResult& resu
   Poses& out = result.clip.local;
   for (int i = 0; i < gap.length(); ++i) {
     const int f = gap.start_key + 1 + i;
-    for (int j = 0; j < out.joints; ++j) {
-      out.rotation(f, j) = w.rotation(context + i, j);
-      out.position(f, j) = w.position(context + i, j);
-    }
+    std::copy_n(&w.rotation(context + i, 0), out.joints, &out.rotation(f, 0));
+    std::copy_n(&w.position(context + i, 0), out.joints, &out.position(f, 0));
     result.filled[static_cast<std::size_t>(f)] = true;
   }
 }
