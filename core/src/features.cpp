@@ -110,15 +110,22 @@ std::vector<double> static_features(const Poses& global, int first, int count,
     row[1] = r.z;
     row[2] = std::cos(t.yaw - reference.yaw);
     row[3] = std::sin(t.yaw - reference.yaw);
-    // Joints in root space, T⁻¹ [G_j | P_j]; these do not depend on the reference.
-    const dmat3 root_inv = glm::transpose(yaw_mat(t.yaw));
+    // Joints in root space, T⁻¹ [G_j | P_j]; these do not depend on the reference. T⁻¹ turns by
+    // R_y(−θ): (x, y, z) → (cos θ x − sin θ z, y, sin θ x + cos θ z), written out so that the
+    // loop over the joints is a few products each, without a 3×3 product.
+    const double c = std::cos(t.yaw), s = std::sin(t.yaw);
+    const auto root_inv = [c, s](const dvec3& v) { return dvec3(c * v.x - s * v.z, v.y, s * v.x + c * v.z); };
     double* position = row + kRoot;
     double* rotation = row + kRoot + 3 * J;
+    const dvec3 origin = ground(t);
     for (int j = 0; j < J; ++j) {
-      const dvec3 p = root_inv * (global.position(f, j) - ground(t));
-      const std::array<double, 6> six = mat_to_6d(root_inv * quat_to_mat(global.rotation(f, j)));
-      for (int k = 0; k < 3; ++k) position[3 * j + k] = p[k];
-      for (int k = 0; k < 6; ++k) rotation[6 * j + k] = six[static_cast<std::size_t>(k)];
+      const dvec3 p = root_inv(global.position(f, j) - origin);
+      dvec3 c0, c1;
+      quat_columns(unit_quat_select(global.rotation(f, j)), c0, c1);
+      c0 = root_inv(c0), c1 = root_inv(c1);
+      double* six = rotation + 6 * j;
+      position[3 * j] = p.x, position[3 * j + 1] = p.y, position[3 * j + 2] = p.z;
+      six[0] = c0.x, six[1] = c1.x, six[2] = c0.y, six[3] = c1.y, six[4] = c0.z, six[5] = c1.z;
     }
   }
   return out;
@@ -629,11 +636,10 @@ void average_rows(std::vector<double>& a, const std::vector<double>& b, const Fe
       const dquat sum = dot < 0.0 ? pj - qj : pj + qj;
       const double sure = std::sqrt(0.5 * (span_6d(six) + span_6d(other)) * agree * agree);
       // quat_to_mat's first two columns of the normalised sum (normalised again, as it does).
-      const dquat h = glm::normalize(glm::normalize(sum));
-      const double w = h.w, hx = h.x, hy = h.y, hz = h.z;
-      six[0] = sure * (1 - 2 * (hy * hy + hz * hz)), six[1] = sure * (2 * (hx * hy - w * hz));
-      six[2] = sure * (2 * (hx * hy + w * hz)), six[3] = sure * (1 - 2 * (hx * hx + hz * hz));
-      six[4] = sure * (2 * (hx * hz - w * hy)), six[5] = sure * (2 * (hy * hz + w * hx));
+      dvec3 c0, c1;
+      quat_columns(unit_quat_select(glm::normalize(sum)), c0, c1);
+      six[0] = sure * c0.x, six[1] = sure * c1.x, six[2] = sure * c0.y;
+      six[3] = sure * c1.y, six[4] = sure * c0.z, six[5] = sure * c1.z;
     }
   }
 }

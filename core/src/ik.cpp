@@ -371,19 +371,23 @@ void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& l
 // fixed in the upper bone, so the bent frames (the keys and context among them) give it where a
 // straight one cannot.
 dvec3 limb_hinge(const Poses& global, const Limb& limb) {
-  // Per frame the hinge in the upper joint's frame, as long as the bend; each frame's sign is
-  // aligned with the most bent frame's (the surest), so that a straight frame's noise, short
-  // and of either sign, weighs next to nothing.
-  std::vector<dvec3> axes;
-  std::size_t surest = 0;
-  for (int f = 0; f < global.frames; ++f) {
+  // Per frame the hinge in the upper joint's frame, as long as the bend (zero where a bone has
+  // no length), for every frame at once; each frame's sign is then aligned with the most bent
+  // frame's (the surest), so that a straight frame's noise, short and of either sign, weighs
+  // next to nothing.
+  const int F = global.frames;
+  std::vector<dvec3> axes(static_cast<std::size_t>(F));
+  for (int f = 0; f < F; ++f) {
     const dvec3 a = global.position(f, limb.upper), b = global.position(f, limb.middle),
                 c = global.position(f, limb.end);
     const double l1 = glm::length(b - a), l2 = glm::length(c - b);
-    if (!(l1 > kTiny * std::max(l1, 1.0)) || !(l2 > kTiny * std::max(l2, 1.0))) continue;
-    axes.push_back(glm::conjugate(global.rotation(f, limb.upper)) * bend_vector(a, b, c, l1, l2));
-    if (glm::length(axes.back()) > glm::length(axes[surest])) surest = axes.size() - 1;
+    const bool bones = (l1 > kTiny * std::max(l1, 1.0)) & (l2 > kTiny * std::max(l2, 1.0));
+    const dvec3 axis = glm::conjugate(global.rotation(f, limb.upper)) * bend_vector(a, b, c, l1, l2);
+    axes[static_cast<std::size_t>(f)] = bones ? axis : dvec3(0.0);
   }
+  std::size_t surest = 0;
+  for (std::size_t f = 1; f < axes.size(); ++f)
+    if (glm::length(axes[f]) > glm::length(axes[surest])) surest = f;
   dvec3 sum(0.0);
   for (const dvec3& v : axes) sum += glm::dot(v, axes[surest]) < 0.0 ? -v : v;
   return normalise(sum, 1.0) ? sum : dvec3(0.0);
@@ -654,8 +658,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       reaches.solve(global, f, skeleton, limb, hinges[l], target, &tracks[l], f);
     }
   reaches.run(local);
-  if (feet)
-    for (int f = first; f < end; ++f) forward_kinematics_frame(skeleton, local, f, global, moved);
+  if (feet) forward_kinematics_frames(skeleton, local, first, end, global, moved);
 
   if (feet) {
     const std::vector<FootTouch> touches = foot_touches(global, rig, settings);

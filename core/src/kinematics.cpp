@@ -3,6 +3,7 @@
 #include "silk/kinematics.hpp"
 
 #include <algorithm>
+#include <numeric>
 
 #include <cstddef>
 #include <string>
@@ -24,68 +25,65 @@ void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what)
                 " positions, expected " + std::to_string(n) + " of each");
 }
 
-// One frame: G_j = G_p · L_j,  P_j = P_p + G_p · o_j.
-// Joint j of frame f: its parent's transform, already computed, times its local one.
-void joint_fk(const Skeleton& skeleton, const Poses& local, int f, int j, Poses& global) {
-  const int p = skeleton.joints[j].parent;
-  if (p < 0) {
-    global.rotation(f, j) = local.rotation(f, j);
-    global.position(f, j) = local.position(f, j);
-  } else {
-    const dquat& gp = global.rotation(f, p);
-    global.rotation(f, j) = gp * local.rotation(f, j);
-    global.position(f, j) = global.position(f, p) + gp * local.position(f, j);
-  }
-}
-
-void frame_fk(const Skeleton& skeleton, const Poses& local, int f, Poses& global) {
-  for (int j = 0; j < local.joints; ++j) joint_fk(skeleton, local, f, j, global);
-}
-
-}  // namespace
-
-// Joint by joint, every frame at once: a joint's frames are independent of each other, so the
-// loop over them vectorises (the same products as joint_fk's, frame after frame).
-Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
-  check_shape(skeleton, local, "forward_kinematics");
-  Poses global(local.frames, local.joints);
-  const int F = local.frames, J = local.joints;
+// Frames [first, end) of `joints` (parents before children, each one's other ancestors
+// already in `global`): G_j = G_p · L_j, P_j = P_p + G_p · o_j. Joint by joint, every frame at
+// once: a joint's frames are independent of each other, so the loop over them vectorises.
+void fk_frames(const Skeleton& skeleton, const Poses& local, int first, int end, const std::vector<int>& joints,
+               Poses& global) {
+  const int J = local.joints;
   const dquat* lr = local.rotations.data();
   const dvec3* lp = local.positions.data();
   dquat* gr = global.rotations.data();
   dvec3* gp = global.positions.data();
-  for (int j = 0; j < J; ++j) {
+  for (const int j : joints) {
     const int p = skeleton.joints[j].parent;
     if (p < 0) {
-      for (int f = 0; f < F; ++f) gr[f * J + j] = lr[f * J + j], gp[f * J + j] = lp[f * J + j];
+      for (int f = first; f < end; ++f) gr[f * J + j] = lr[f * J + j], gp[f * J + j] = lp[f * J + j];
       continue;
     }
     SILK_INDEPENDENT_ITERATIONS
-    for (int f = 0; f < F; ++f) {
+    for (int f = first; f < end; ++f) {
       const dquat parent = gr[f * J + p];
       gr[f * J + j] = parent * lr[f * J + j];
       gp[f * J + j] = gp[f * J + p] + parent * lp[f * J + j];
     }
   }
+}
+
+std::vector<int> every_joint(int joints) {
+  std::vector<int> all(static_cast<std::size_t>(joints));
+  std::iota(all.begin(), all.end(), 0);
+  return all;
+}
+
+void check_frames(const Poses& local, int first, int end, const Poses& global) {
+  if (first < 0 || end > local.frames || first > end || global.frames != local.frames || global.joints != local.joints)
+    throw Error("forward_kinematics_frame: frames [" + std::to_string(first) + ", " + std::to_string(end) +
+                ") or the global poses do not fit the local ones");
+}
+
+}  // namespace
+
+Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
+  check_shape(skeleton, local, "forward_kinematics");
+  Poses global(local.frames, local.joints);
+  fk_frames(skeleton, local, 0, local.frames, every_joint(local.joints), global);
   return global;
 }
 
 void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global) {
   check_shape(skeleton, local, "forward_kinematics_frame");
-  if (frame < 0 || frame >= local.frames || global.frames != local.frames || global.joints != local.joints)
-    throw Error("forward_kinematics_frame: frame " + std::to_string(frame) + " or the global poses do not fit the local ones");
-  frame_fk(skeleton, local, frame, global);
+  check_frames(local, frame, frame + 1, global);
+  fk_frames(skeleton, local, frame, frame + 1, every_joint(local.joints), global);
 }
 
-void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global,
-                              const std::vector<int>& joints) {
+void forward_kinematics_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global,
+                               const std::vector<int>& joints) {
   check_shape(skeleton, local, "forward_kinematics_frame");
-  if (frame < 0 || frame >= local.frames || global.frames != local.frames || global.joints != local.joints)
-    throw Error("forward_kinematics_frame: frame " + std::to_string(frame) + " or the global poses do not fit the local ones");
-  for (const int j : joints) {
+  check_frames(local, first, end, global);
+  for (const int j : joints)
     if (j < 0 || j >= local.joints) throw Error("forward_kinematics_frame: joint " + std::to_string(j) + " is not in the skeleton");
-    joint_fk(skeleton, local, frame, j, global);
-  }
+  fk_frames(skeleton, local, first, end, joints, global);
 }
 
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots) {

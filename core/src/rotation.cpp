@@ -52,13 +52,7 @@ double angle_deg(double y, double x) {
 // q / |q|, also where |q|² overflows or underflows: GLM's normalize turns a quaternion of norm
 // 1e200 into zero and one of norm 1e-170 into the identity. Those are scaled first; any other
 // quaternion is normalised exactly as GLM does. The zero quaternion gives the identity.
-dquat unit_quat(const dquat& q) {
-  const double d = glm::dot(q, q);
-  if (d > 1e-280 && d < 1e280) return glm::normalize(q);
-  const double m = std::max({std::abs(q.w), std::abs(q.x), std::abs(q.y), std::abs(q.z)});
-  if (!(m > 0.0) || !std::isfinite(m)) return glm::normalize(q);  // zero: identity; inf, NaN: NaN
-  return glm::normalize(q / m);
-}
+dquat unit_quat(const dquat& q) { return unit_quat_select(q); }
 
 // The largest magnitude of a vector's components.
 double max_abs(const dvec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
@@ -109,14 +103,9 @@ dmat3 quat_to_mat(const dquat& q_in) {
   const dquat q = unit_quat(q_in);
   const double w = q.w, x = q.x, y = q.y, z = q.z;
   dmat3 m;
-  at(m, 0, 0) = 1 - 2 * (y * y + z * z);
-  at(m, 0, 1) = 2 * (x * y - w * z);
+  quat_columns(q, m[0], m[1]);  // GLM's m[column]
   at(m, 0, 2) = 2 * (x * z + w * y);
-  at(m, 1, 0) = 2 * (x * y + w * z);
-  at(m, 1, 1) = 1 - 2 * (x * x + z * z);
   at(m, 1, 2) = 2 * (y * z - w * x);
-  at(m, 2, 0) = 2 * (x * z - w * y);
-  at(m, 2, 1) = 2 * (y * z + w * x);
   at(m, 2, 2) = 1 - 2 * (x * x + y * y);
   return m;
 }

@@ -3,7 +3,9 @@
 // square roots and divisions in a chain; one at a time, a reconstruction waits on their
 // latency, while side by side they fill the vector units. Not public API.
 #pragma once
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -37,6 +39,23 @@ inline dquat shortest_arc_select(const dvec3& v, const dvec3& w) {
   const dquat half_turn(6.123233995736766e-17, axis.x, axis.y, axis.z);
   const dquat arc = glm::normalize(dquat(lvw + c, glm::cross(v, w)));
   return !(lvw > 1e-12) ? dquat(1, 0, 0, 0) : c < (-1.0 + 1e-12) * lvw ? half_turn : arc;
+}
+
+/// q / |q| (rotation.cpp's unit_quat) with selects: one of squared norm beyond 1e±280 is scaled
+/// by its largest component first; zero gives the identity, inf or NaN gives NaN.
+SILK_INLINE dquat unit_quat_select(const dquat& q) {
+  const double d = glm::dot(q, q);
+  const double m = std::max(std::max(std::abs(q.w), std::abs(q.x)), std::max(std::abs(q.y), std::abs(q.z)));
+  const bool scale = !((d > 1e-280) & (d < 1e280)) & (m > 0.0) & (m <= std::numeric_limits<double>::max());
+  return glm::normalize(scale ? q * (1.0 / m) : q);
+}
+
+/// The first two columns of quat_to_mat(q) for a unit quaternion q: where the bones point
+/// (column 0) and the 6D's second column.
+SILK_INLINE void quat_columns(const dquat& q, dvec3& c0, dvec3& c1) {
+  const double w = q.w, x = q.x, y = q.y, z = q.z;
+  c0 = dvec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
+  c1 = dvec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
 }
 
 /// n rotation matrices by entry: entry(r, c)[k] is entry (row r, column c) of matrix k.

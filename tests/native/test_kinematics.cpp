@@ -121,14 +121,15 @@ TEST_CASE("FK of one frame, whole or a subtree, is the window's FK bit for bit")
   const int knee = clip.skeleton.find("LeftLeg"), f = 7;
   turned.rotation(f, knee) = glm::normalize(dquat(0.9, 0.3, -0.2, 0.1) * turned.rotation(f, knee));
   Poses updated = global;
-  forward_kinematics_frame(clip.skeleton, turned, f, updated, leg);
+  forward_kinematics_frames(clip.skeleton, turned, f, f + 1, updated, leg);
   const Poses full = forward_kinematics(clip.skeleton, turned);
   for (int j = 0; j < clip.skeleton.size(); ++j) {
     REQUIRE(updated.rotation(f, j) == full.rotation(f, j));
     REQUIRE(updated.position(f, j) == full.position(f, j));
   }
   REQUIRE(full.position(f, clip.skeleton.find("LeftFoot")) != global.position(f, clip.skeleton.find("LeftFoot")));
-  REQUIRE_THROWS_AS(forward_kinematics_frame(clip.skeleton, turned, f, updated, {clip.skeleton.size()}), Error);
+  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, turned, f, f + 1, updated, {clip.skeleton.size()}), Error);
+  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, turned, f, local.frames + 1, updated, leg), Error);
 }
 
 TEST_CASE("LaFAN1 excerpts stand on the floor with their hips at the documented height") {
