@@ -381,7 +381,8 @@ dvec3 limb_hinge(const Poses& global, const Limb& limb) {
     const dvec3 a = global.position(f, limb.upper), b = global.position(f, limb.middle),
                 c = global.position(f, limb.end);
     const double l1 = glm::length(b - a), l2 = glm::length(c - b);
-    const bool bones = (l1 > kTiny * std::max(l1, 1.0)) & (l2 > kTiny * std::max(l2, 1.0));
+    const bool upper_bone = l1 > kTiny * std::max(l1, 1.0), lower_bone = l2 > kTiny * std::max(l2, 1.0);
+    const bool bones = upper_bone && lower_bone;
     const dvec3 axis = glm::conjugate(global.rotation(f, limb.upper)) * bend_vector(a, b, c, l1, l2);
     axes[static_cast<std::size_t>(f)] = bones ? axis : dvec3(0.0);
   }
