@@ -54,9 +54,6 @@ double angle_deg(double y, double x) {
 // quaternion is normalised exactly as GLM does. The zero quaternion gives the identity.
 dquat unit_quat(const dquat& q) { return unit_quat_select(q); }
 
-// The largest magnitude of a vector's components.
-double max_abs(const dvec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
-
 }  // namespace
 
 dquat axis_quat(Axis axis, double degrees) {
@@ -110,60 +107,16 @@ dmat3 quat_to_mat(const dquat& q_in) {
   return m;
 }
 
-// Shepperd's method: take the square root of the largest of 4w², 4x², 4y², 4z² (read off
-// the trace and diagonal), so the division below is always by a well-conditioned number.
-dquat mat_to_quat(const dmat3& m) {
-  const double m00 = at(m, 0, 0), m11 = at(m, 1, 1), m22 = at(m, 2, 2);
-  const double trace = m00 + m11 + m22;
-  double w, x, y, z;
-  if (trace >= m00 && trace >= m11 && trace >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + trace)), s = 1.0 / r;  // 4w
-    w = 0.25 * r;
-    x = (at(m, 2, 1) - at(m, 1, 2)) * s;
-    y = (at(m, 0, 2) - at(m, 2, 0)) * s;
-    z = (at(m, 1, 0) - at(m, 0, 1)) * s;
-  } else if (m00 >= m11 && m00 >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 + m00 - m11 - m22)), s = 1.0 / r;  // 4x
-    w = (at(m, 2, 1) - at(m, 1, 2)) * s;
-    x = 0.25 * r;
-    y = (at(m, 0, 1) + at(m, 1, 0)) * s;
-    z = (at(m, 0, 2) + at(m, 2, 0)) * s;
-  } else if (m11 >= m22) {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 + m11 - m22)), s = 1.0 / r;  // 4y
-    w = (at(m, 0, 2) - at(m, 2, 0)) * s;
-    x = (at(m, 0, 1) + at(m, 1, 0)) * s;
-    y = 0.25 * r;
-    z = (at(m, 1, 2) + at(m, 2, 1)) * s;
-  } else {
-    const double r = 2.0 * std::sqrt(std::max(0.0, 1.0 - m00 - m11 + m22)), s = 1.0 / r;  // 4z
-    w = (at(m, 1, 0) - at(m, 0, 1)) * s;
-    x = (at(m, 0, 2) + at(m, 2, 0)) * s;
-    y = (at(m, 1, 2) + at(m, 2, 1)) * s;
-    z = 0.25 * r;
-  }
-  const dquat q = glm::normalize(dquat(w, x, y, z));
-  return q.w < 0.0 ? -q : q;
-}
+// Shepperd's method, written once with selects so that batches of it vectorise
+// (rotation_batch.hpp); the square root it divides by is always of a well-conditioned number.
+dquat mat_to_quat(const dmat3& m) { return mat_to_quat_select(m); }
 
 std::array<double, 6> mat_to_6d(const dmat3& m) {
   return {at(m, 0, 0), at(m, 0, 1), at(m, 1, 0), at(m, 1, 1), at(m, 2, 0), at(m, 2, 1)};
 }
 
 dmat3 mat_from_6d(const double* six) {
-  dvec3 a(six[0], six[2], six[4]);  // column 0
-  dvec3 b(six[1], six[3], six[5]);  // column 1
-  // Only directions matter: columns whose squared length would overflow are scaled down
-  // first, or their normalisation would give zero columns rather than a rotation.
-  if (const double m = max_abs(a); m > 1e150 && std::isfinite(m)) a /= m;
-  if (const double m = max_abs(b); m > 1e150 && std::isfinite(m)) b /= m;
-  const double a_len = glm::length(a);
-  if (!(a_len > 1e-12)) return dmat3(1.0);
-  const dvec3 c0 = a * (1.0 / a_len);
-  const dvec3 b_perp = b - glm::dot(c0, b) * c0;
-  const double b_len = glm::length(b_perp);
-  if (!(b_len > 1e-12)) return dmat3(1.0);
-  const dvec3 c1 = b_perp * (1.0 / b_len);
-  return dmat3(c0, c1, glm::cross(c0, c1));  // GLM's constructor takes columns
+  return mat_from_columns_select(dvec3(six[0], six[2], six[4]), dvec3(six[1], six[3], six[5]));  // row-interleaved
 }
 
 std::string axis_name(const dvec3& v) {

@@ -58,6 +58,43 @@ SILK_INLINE void quat_columns(const dquat& q, dvec3& c0, dvec3& c1) {
   c1 = dvec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
 }
 
+/// mat_from_6d (rotation.hpp) with selects, from the 6D's two columns: Gram-Schmidt, a column
+/// whose squared length would overflow scaled down first, the identity where it degenerates
+/// (a column of length 1e-12 or less, or not finite).
+SILK_INLINE dmat3 mat_from_columns_select(dvec3 a, dvec3 b) {
+  constexpr double kHuge = 1e150, kTiny = 1e-12, kMax = std::numeric_limits<double>::max();
+  const double ma = std::max(std::max(std::abs(a.x), std::abs(a.y)), std::abs(a.z));
+  const double mb = std::max(std::max(std::abs(b.x), std::abs(b.y)), std::abs(b.z));
+  a *= ((ma > kHuge) & (ma <= kMax)) ? 1.0 / ma : 1.0;
+  b *= ((mb > kHuge) & (mb <= kMax)) ? 1.0 / mb : 1.0;
+  const double a_len = glm::length(a);
+  const dvec3 c0 = a * (1.0 / a_len);
+  const dvec3 b_perp = b - glm::dot(c0, b) * c0;
+  const double b_len = glm::length(b_perp);
+  const dvec3 c1 = b_perp * (1.0 / b_len);
+  const bool ok = (a_len > kTiny) & (b_len > kTiny);  // false for NaN too
+  return ok ? dmat3(c0, c1, glm::cross(c0, c1)) : dmat3(1.0);  // GLM's constructor takes columns
+}
+
+/// mat_to_quat (rotation.hpp) with selects: Shepperd's method, the square root of the largest
+/// of 4w², 4x², 4y², 4z² (read off the trace and diagonal), normalised as glm::normalize does,
+/// w ≥ 0.
+SILK_INLINE dquat mat_to_quat_select(const dmat3& m) {
+  // GLM's m[column][row]: e_rc = m[c][r].
+  const double m00 = m[0][0], m11 = m[1][1], m22 = m[2][2], trace = m00 + m11 + m22;
+  const bool cw = trace >= m00 && trace >= m11 && trace >= m22;
+  const bool cx = !cw && m00 >= m11 && m00 >= m22;
+  const bool cy = !cw && !cx && m11 >= m22;
+  const double t = cw ? 1.0 + trace : cx ? 1.0 + m00 - m11 - m22 : cy ? 1.0 - m00 + m11 - m22 : 1.0 - m00 - m11 + m22;
+  const double r = 2.0 * std::sqrt(std::max(0.0, t)), s = 1.0 / r, big = 0.25 * r;
+  const double a = (m[1][2] - m[2][1]) * s, b = (m[2][0] - m[0][2]) * s, c = (m[0][1] - m[1][0]) * s;
+  const double d = (m[1][0] + m[0][1]) * s, e = (m[2][0] + m[0][2]) * s, f = (m[2][1] + m[1][2]) * s;
+  const dquat q(cw ? big : cx ? a : cy ? b : c, cw ? a : cx ? big : cy ? d : e, cw ? b : cx ? d : cy ? big : f,
+                cw ? c : cx ? e : cy ? f : big);
+  const dquat unit = glm::normalize(q);  // the identity for a zero quaternion
+  return unit.w < 0.0 ? -unit : unit;
+}
+
 /// n rotation matrices by entry: entry(r, c)[k] is entry (row r, column c) of matrix k.
 class MatrixBatch {
  public:
