@@ -337,6 +337,12 @@ def train(args):
                 args.snapshot_every = saved.get("snapshot_every") or 0
             args.hold_out_styles = saved.get("hold_out_styles")
             say(f"resuming {path} at step {resume['step']}")
+    # The schedule is the preset's once the preset is known: a resumed run keeps its own total
+    # (unless --steps says otherwise), a fresh run or stage takes its preset's.
+    sched = SCHEDULES[args.preset]
+    args.steps = args.steps or (resume["args"].get("steps") if args.resume else None) or sched["steps"]
+    args.warmup = args.warmup or sched["warmup"]
+    args.base_lr = args.base_lr or sched["base_lr"]
 
     core = import_core(args.core_path)
     train_files, val_files = split_files(core, bvh_files(args.data), args.dataset)
@@ -721,10 +727,6 @@ def main(argv=None):
 
     args = p.parse_args(argv)
     if args.command == "train":
-        sched = SCHEDULES[args.preset]
-        args.warmup = args.warmup or sched["warmup"]
-        args.base_lr = args.base_lr or sched["base_lr"]
-        args.steps = args.steps or sched["steps"]
         train(args)
     elif args.command == "average":
         cmd_average(args)

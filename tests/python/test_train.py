@@ -263,6 +263,11 @@ def test_resume_is_bit_for_bit(tmp_path):
     steps = [s for s, _ in losses(b)]
     assert steps == sorted(set(steps)) and steps[-1] == 16  # the log goes on, no duplicate rows
     assert losses(a)[-1] == losses(b)[-1]
+    # Resumed with neither --preset nor --steps, a run keeps its own preset and total: it is
+    # finished, so nothing trains (the command line's default preset would run on to its 40,000).
+    r = run(TRAINER, "train", "--data", SAMPLES, "--out", b, "--batch", "16", "--threads", "1", "--resume", timeout=60)
+    assert "step 17" not in r.stdout + r.stderr and losses(b)[-1] == losses(a)[-1]
+    assert torch.load(b / "last.pt", map_location="cpu", weights_only=False)["step"] == 16
 
 
 def test_two_processes_train_validate_and_resume(tmp_path, data_with_validation):
