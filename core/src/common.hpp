@@ -1,6 +1,8 @@
 // Small helpers that the core's sources (and the Python extension) share; not public API.
 #pragma once
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <string>
 #include <type_traits>
 
@@ -21,5 +23,18 @@ void require(bool ok, const Message& message) {
 /// The offset of row `row` in a row-major array of rows of `width` numbers, in size_t so
 /// that large feature arrays do not overflow int.
 inline std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
+
+/// True when none of v[0, n) is an infinity or a NaN: a float is not finite when its exponent
+/// bits are all ones. Branch-free, so that it vectorises; a caller that finds a bad value
+/// searches for the first one only then, to name it.
+inline bool all_finite(const float* v, std::size_t n) {
+  std::uint32_t bad = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::uint32_t bits;
+    std::memcpy(&bits, v + k, sizeof bits);
+    bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
+  }
+  return bad == 0;
+}
 
 }  // namespace silk

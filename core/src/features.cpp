@@ -23,6 +23,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "common.hpp"
@@ -242,8 +244,10 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   const int S = layout.static_size(), I = layout.input_size();
   std::vector<float> out(at(shape.tokens(), I), 0.0f);  // missing tokens stay 0: the mean, in raw units
   std::vector<double> x(static_cast<std::size_t>(I));  // the rows of the tokens the network reads
-  std::vector<char> read(static_cast<std::size_t>(I));
-  for (int k = 0; k < I; ++k) read[static_cast<std::size_t>(k)] = varied(stats.input_std[k]);
+  // A feature the statistics saw constant is 0 in every token: its bits are masked off, so that
+  // the loop below has no branch and vectorises.
+  std::vector<std::uint32_t> keep(static_cast<std::size_t>(I));
+  for (int k = 0; k < I; ++k) keep[static_cast<std::size_t>(k)] = varied(stats.input_std[k]) ? ~0u : 0u;
   // One division per feature, not per token: (x − mean) · (1 / std).
   std::vector<double> scale(static_cast<std::size_t>(I));
   for (int k = 0; k < I; ++k) scale[static_cast<std::size_t>(k)] = 1.0 / stats.input_std[k];
@@ -252,9 +256,12 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
     if (t >= shape.context && t < shape.target()) continue;
     input_row(statics.data(), S, shape, mode, t, x.data());
     float* row = out.data() + at(t, I);
-    for (int k = 0; k < I; ++k) {  // branch-free, so that it vectorises
+    for (int k = 0; k < I; ++k) {
       const float v = static_cast<float>((x[static_cast<std::size_t>(k)] - mean[k]) * scale[static_cast<std::size_t>(k)]);
-      row[k] = read[static_cast<std::size_t>(k)] ? v : 0.0f;
+      std::uint32_t bits;
+      std::memcpy(&bits, &v, sizeof bits);
+      bits &= keep[static_cast<std::size_t>(k)];
+      std::memcpy(row + k, &bits, sizeof bits);
     }
   }
   return out;
@@ -525,16 +532,17 @@ void limit_root_turn(std::vector<double>& rows, const std::vector<double>& stati
   const int O = layout.output_size(), M = shape.missing;
   if (M < 1) return;
   std::vector<double> theta(static_cast<std::size_t>(M + 2)), span(static_cast<std::size_t>(M + 2), 1.0);
+  const auto row_of = [&](int i) {
+    return i == 0 ? statics.data() + at(shape.context - 1, O)
+                  : i == M + 1 ? statics.data() + at(shape.target(), O) : rows.data() + at(i - 1, O);
+  };
   bool any = false;
-  for (int i = 0; i < M + 2; ++i) {
-    const double* row = i == 0       ? statics.data() + at(shape.context - 1, O)
-                        : i == M + 1 ? statics.data() + at(shape.target(), O)
-                                     : rows.data() + at(i - 1, O);
-    theta[i] = std::atan2(row[3], row[2]);
-    if (i > 0 && i <= M) span[i] = std::hypot(row[2], row[3]);
+  for (int i = 1; i <= M; ++i) {
+    span[i] = std::hypot(row_of(i)[2], row_of(i)[3]);
     any = any || span[i] < kDegenerate;
   }
   if (!any) return;  // nearly every gap
+  for (int i = 0; i < M + 2; ++i) theta[i] = std::atan2(row_of(i)[3], row_of(i)[2]);
   const double pi = 3.14159265358979323846;
   const auto step = [&](int k) { return std::remainder(theta[k + 1] - theta[k], 2.0 * pi); };
   const auto turn = [&](int a, int b) {  // the network's own turn from a to b, unwrapped
@@ -646,9 +654,10 @@ void average_rows(std::vector<double>& a, const std::vector<double>& b, const Fe
 
 namespace {
 
-// A static row's root back in the world: θ = θ_ref + atan2(ŝ, ĉ) (atan2 is blind to the length
-// of (ĉ, ŝ), so it renormalises) and r = R_y(θ_ref) r̂ + r_ref; the row's joint j lies at
-// R_y(θ) p̂_j + r.
+// A static row's root back in the world: θ = θ_ref + atan2(ŝ, ĉ) and r = R_y(θ_ref) r̂ + r_ref;
+// the row's joint j lies at R_y(θ) p̂_j + r. θ is taken without trigonometry, by the angle sum
+// of (cos θ_ref, sin θ_ref) and (ĉ, ŝ) / |(ĉ, ŝ)|: renormalised, as atan2 is blind to the
+// length (and (0, 0) is no turn, as atan2(0, 0) = 0).
 struct RootPlacement {
   dmat3 rotation;
   dvec3 position;
@@ -656,7 +665,10 @@ struct RootPlacement {
 
 // `reference_yaw` is R_y(θ_ref), the same for every row of a window.
 RootPlacement place_root(const double* row, const Trajectory& reference, const dmat3& reference_yaw) {
-  return {yaw_mat(reference.yaw + std::atan2(row[3], row[2])), reference_yaw * dvec3(row[0], 0.0, row[1]) + ground(reference)};
+  const double n = std::sqrt(row[2] * row[2] + row[3] * row[3]);
+  const double c = n == 0.0 ? 1.0 : row[2] / n, s = n == 0.0 ? 0.0 : row[3] / n;
+  const double cr = reference_yaw[0][0], sr = reference_yaw[2][0];  // GLM's m[column][row]
+  return {yaw_mat(cr * c - sr * s, sr * c + cr * s), reference_yaw * dvec3(row[0], 0.0, row[1]) + ground(reference)};
 }
 
 dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {

@@ -64,7 +64,12 @@ Poses frame_global(const Poses& local, const Skeleton& skeleton, int f) {
   return forward_kinematics(skeleton, local.slice(f, 1));
 }
 
-double horizontal_distance(const dvec3& a, const dvec3& b) { return std::hypot(a.x - b.x, a.z - b.z); }
+double horizontal_distance(const dvec3& a, const dvec3& b) {
+  const double x = a.x - b.x, z = a.z - b.z;
+  // Not hypot: a step beyond 1e154 overflows to inf here, a speed that touches no more than
+  // hypot's finite one does, and hypot costs several times more.
+  return std::sqrt(x * x + z * z);
+}
 
 
 }  // namespace
@@ -172,8 +177,9 @@ namespace {
 // turned past ⊥ the hint was turned about its line at once (the upper arm 86° in a frame on a
 // LaFAN1 sprint, 120° with no target to reach); a blend of a limb bent against the hint
 // passes near zero, which HingeTrack bounds in apply_ik.
-SILK_INLINE dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge) {
-  const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
+// l1 = |b − a| and l2 = |c − b| are given: the solves measure them once.
+SILK_INLINE dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& hinge, double l1, double l2) {
+  const double scale = std::max({l1, l2, 1.0});
   const dvec3 u_old = unit_or(c - a, scale, (b - a) * (1.0 / l1));
   const dvec3 bent = bend_vector(a, b, c, l1, l2);
   const double bend = glm::length(bent);
@@ -191,10 +197,10 @@ SILK_INLINE dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, con
   return has_own && has_hint ? m : has_hint ? hint : has_own ? own : any;
 }
 
-// Two-bone IK about the hinge m (any vector not along the limb's line; the swing above).
+// Two-bone IK about the hinge m (any vector not along the limb's line; the swing above), the
+// bones' lengths l1, l2 given.
 SILK_INLINE void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
-                 dquat& upper_rotation, dquat& middle_rotation) {
-  const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+                             double l1, double l2, dquat& upper_rotation, dquat& middle_rotation) {
   const double scale = std::max({l1, l2, 1.0});
   const double inv_l1 = 1.0 / l1;
   const dvec3 x = (b - a) * inv_l1;
@@ -293,32 +299,40 @@ class LimbSolves {
     add(g, gf, skeleton, limb, hinge, dvec3(0.0), {&limb, &track, -1, false});
   }
 
+  // Solves every entry and writes the solving ones into `local`; once per object.
   void run(Poses& local) {
     const std::size_t n = entries_.size();
     std::vector<dvec3> m(n);
-    for (std::size_t k = 0; k < n; ++k) m[k] = limb_plane(a_[k], b_[k], c_[k], hint_[k]);
+    std::vector<double> l1(n), l2(n);
+    SILK_INDEPENDENT_ITERATIONS
+    for (std::size_t k = 0; k < n; ++k) {
+      l1[k] = glm::length(b_[k] - a_[k]), l2[k] = glm::length(c_[k] - b_[k]);
+      m[k] = limb_plane(a_[k], b_[k], c_[k], hint_[k], l1[k], l2[k]);
+    }
     // The tracks, entry by entry. A limb with a bone of zero length is solved apart
-    // (solve_degenerate) and leaves its track as it is.
-    std::vector<char> degenerate(n, 0);
+    // (solve_degenerate, from the rotations as they were) and leaves its track as it is.
+    std::vector<std::pair<std::size_t, std::array<dquat, 2>>> degenerate;
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = entries_[k];
-      const double l1 = glm::length(b_[k] - a_[k]), l2 = glm::length(c_[k] - b_[k]), scale = std::max({l1, l2, 1.0});
       if (!e.solves) {
-        if (l1 > kTiny && l2 > kTiny) e.track->next(glm::conjugate(gp_[k]) * m[k]);
+        if (l1[k] > kTiny && l2[k] > kTiny) e.track->next(glm::conjugate(gp_[k]) * m[k]);
         continue;
       }
-      degenerate[k] = !(l1 > kTiny * scale) || !(l2 > kTiny * scale);
-      if (!degenerate[k] && e.track) m[k] = gp_[k] * e.track->next(glm::conjugate(gp_[k]) * m[k]);
+      const double scale = std::max({l1[k], l2[k], 1.0});
+      if (!(l1[k] > kTiny * scale) || !(l2[k] > kTiny * scale)) degenerate.push_back({k, {gu_[k], gm_[k]}});
+      else if (e.track) m[k] = gp_[k] * e.track->next(glm::conjugate(gp_[k]) * m[k]);
     }
-    std::vector<dquat> gu = gu_, gm = gm_;
-    for (std::size_t k = 0; k < n; ++k) solve_about(a_[k], b_[k], c_[k], target_[k], m[k], gu[k], gm[k]);
+    // Solved in place: gu_ and gm_ become the solved global rotations of the upper and middle joints.
+    SILK_INDEPENDENT_ITERATIONS
+    for (std::size_t k = 0; k < n; ++k) solve_about(a_[k], b_[k], c_[k], target_[k], m[k], l1[k], l2[k], gu_[k], gm_[k]);
+    for (auto& [k, rotations] : degenerate) {
+      gu_[k] = rotations[0], gm_[k] = rotations[1];
+      solve_degenerate(a_[k], b_[k], c_[k], target_[k], gu_[k], gm_[k]);
+    }
+    const std::vector<dquat> &gu = gu_, &gm = gm_;
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = entries_[k];
       if (!e.solves) continue;
-      if (degenerate[k]) {
-        gu[k] = gu_[k], gm[k] = gm_[k];
-        solve_degenerate(a_[k], b_[k], c_[k], target_[k], gu[k], gm[k]);
-      }
       // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
       local.rotation(e.frame, e.limb->upper) = glm::normalize(glm::conjugate(gp_[k]) * gu[k]);
       local.rotation(e.frame, e.limb->middle) = glm::normalize(glm::conjugate(gu[k]) * gm[k]);
@@ -354,8 +368,9 @@ class LimbSolves {
 
 void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
                     dquat& upper_rotation, dquat& middle_rotation) {
-  if (!solve_degenerate(a, b, c, target, upper_rotation, middle_rotation))
-    solve_about(a, b, c, target, limb_plane(a, b, c, hinge), upper_rotation, middle_rotation);
+  if (solve_degenerate(a, b, c, target, upper_rotation, middle_rotation)) return;
+  const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+  solve_about(a, b, c, target, limb_plane(a, b, c, hinge, l1, l2), l1, l2, upper_rotation, middle_rotation);
 }
 
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
@@ -484,86 +499,75 @@ namespace {
 // the hip at its height. Frames outside the gap are never touched, and only rotations change:
 // bone lengths stay exact.
 
-// What foot_steps reads of a foot that the hold rounds (apply_ik) leave as it is: per
-// transition t (frame t − 1 → t) of frames [first, end] and foot joint (ankle, toe), how surely
-// the joint touches τ_j(t), its skating weight k(h_j(t)) and its horizontal step d_j(t).
-struct FootMotion {
-  struct Joint {
-    bool present = false;
-    double touch = 0.0, skate = 0.0;
-    dvec2 step{0.0};
-  };
-  std::vector<char> read;  // a transition into frame 0 or past the window has none
-  std::vector<std::array<Joint, 2>> joints;  // ankle, toe
+// What the hold rounds (apply_ik) read of a foot and never change, per transition t (frame
+// t − 1 → t) of frames [first, end]. A joint's weight is linear in the frame's hold factor h,
+// w_j = skate_weight k_j + h τ_j (contact_weight − skate_weight k_j) (foot placement, above),
+// so W(t) (with the smoothness term, a step of 0 with weight S) and Σ_j w_j d_j are each kept
+// as the part without h and the part per unit of h. A transition into frame 0 or past the
+// window has no terms (W = 0).
+struct FootTerms {
+  std::vector<double> free_weight, held_weight;
+  std::vector<dvec2> free_step, held_step;
 };
 
-FootMotion foot_motion(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i, const Foot& foot,
-                       int first, int end, const IkSettings& settings) {
+FootTerms foot_terms(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i, const Foot& foot,
+                     int first, int end, const IkSettings& settings) {
   const std::size_t n = static_cast<std::size_t>(end - first + 1);
-  FootMotion out{std::vector<char>(n, 0), std::vector<std::array<FootMotion::Joint, 2>>(n)};
-  for (int t = first; t <= end && t < global.frames; ++t) {
-    if (t == 0) continue;
+  FootTerms out{std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), std::vector<dvec2>(n, dvec2(0.0)),
+                std::vector<dvec2>(n, dvec2(0.0))};
+  for (int t = std::max(first, 1); t <= end && t < global.frames; ++t) {
     const FootTouch& touch = touches[static_cast<std::size_t>(t) * feet + i];
     const std::size_t k = static_cast<std::size_t>(t - first);
-    out.read[k] = 1;
+    out.free_weight[k] = settings.smoothness;
     for (const bool toe : {false, true}) {
       const int joint = toe ? foot.toe : foot.ankle;
       if (joint < 0) continue;
       const double h = global.position(t, joint).y - (toe ? foot.toe_ground : foot.ankle_ground);
       const dvec3 d = global.position(t, joint) - global.position(t - 1, joint);
-      out.joints[k][toe] = {true, toe ? touch.toe : touch.ankle, skating_weight(h, settings.skate_height), dvec2(d.x, d.z)};
+      const double skate = settings.skate_weight * skating_weight(h, settings.skate_height);
+      const double held = (toe ? touch.toe : touch.ankle) * (settings.contact_weight - skate);
+      out.free_weight[k] += skate;
+      out.held_weight[k] += held;
+      out.free_step[k] += skate * dvec2(d.x, d.z);
+      out.held_step[k] += held * dvec2(d.x, d.z);
     }
   }
   return out;
 }
 
-// Per transition of the foot's motion: the weight W(t) of the foot's horizontal speed and the
-// weighted mean step m(t) of its joints (foot placement, above), each touch scaled by the
-// frame's hold factor, the smoothness term folded in (a step of 0 with weight S).
-struct FootSteps {
-  std::vector<double> weight;
-  std::vector<dvec2> step;
-};
-
-FootSteps foot_steps(const FootMotion& motion, const std::vector<double>& hold, const IkSettings& settings) {
-  const std::size_t n = motion.read.size();
-  FootSteps out{std::vector<double>(n, 0.0), std::vector<dvec2>(n, dvec2(0.0))};
-  for (std::size_t k = 0; k < n; ++k) {
-    if (!motion.read[k]) continue;
-    for (const FootMotion::Joint& joint : motion.joints[k]) {
-      if (!joint.present) continue;
-      const double on = hold[k] * joint.touch;
-      const double w = settings.contact_weight * on + settings.skate_weight * joint.skate * (1.0 - on);
-      out.weight[k] += w;
-      out.step[k] += w * joint.step;
-    }
-    out.weight[k] += settings.smoothness;  // a term with a step of 0: W m² + S 0² = (W + S) m'²
-    if (out.weight[k] > 0.0) out.step[k] /= out.weight[k];
+// Per transition, for the frames' hold factors: the weight W(t) of the foot's horizontal speed
+// and the weighted mean step m(t) of its joints, into `weight` and `step` (sized as the terms).
+void foot_steps(const FootTerms& terms, const std::vector<double>& hold, std::vector<double>& weight,
+                std::vector<dvec2>& step) {
+  for (std::size_t k = 0; k < weight.size(); ++k) {
+    const double w = terms.free_weight[k] + hold[k] * terms.held_weight[k];
+    weight[k] = w;
+    step[k] = w > 0.0 ? (terms.free_step[k] + hold[k] * terms.held_step[k]) * (1.0 / w) : dvec2(0.0);
   }
-  return out;
 }
 
-// The foot's horizontal correction Δ(f), f in [first, end), with Δ(first − 1) = Δ(end) = 0:
-// the minimiser of Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (above), whose
-// gradient is zero where
+// The foot's horizontal correction Δ(f), f in [first, end), into `delta` (c: scratch of the
+// same size), with Δ(first − 1) = Δ(end) = 0: the minimiser of
+// Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (above), whose gradient is zero where
 //   (W_f + W_{f+1} + λ_f) Δ_f − W_f Δ_{f−1} − W_{f+1} Δ_{f+1} = W_{f+1} m_{f+1} − W_f m_f:
 // tridiagonal and strictly diagonally dominant (λ_f > 0), solved by the Thomas algorithm.
-std::vector<dvec2> foot_correction(const FootSteps& s, double fidelity) {
-  const std::size_t n = s.weight.size() - 1;
-  std::vector<double> c(n, 0.0);
-  std::vector<dvec2> d(n, dvec2(0.0));
+void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& step, double fidelity,
+                     std::vector<double>& c, std::vector<dvec2>& delta) {
+  // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1}. The
+  // elimination is a chain from row to row: it carries the last row's c and Δ in registers and
+  // costs one division a row, not three.
+  const std::size_t n = weight.size() - 1;
+  double c_last = 0.0;
+  dvec2 delta_last(0.0);
   for (std::size_t f = 0; f < n; ++f) {
-    const double wf = s.weight[f], wn = s.weight[f + 1];
-    const dvec2 rhs = wn * s.step[f + 1] - wf * s.step[f];
-    const double below = f > 0 ? -wf : 0.0, above = -wn;
+    const double wf = weight[f], wn = weight[f + 1];
+    const dvec2 rhs = wn * step[f + 1] - wf * step[f];
     const double lambda = fidelity / double(std::min(f + 1, n - f));  // λ_f = λ / k_f
-    const double diag = wf + wn + lambda - (f > 0 ? below * c[f - 1] : 0.0);
-    const double inverse = 1.0 / diag;  // one division on the chain from row to row, not three
-    c[f] = above * inverse;
-    d[f] = (rhs - (f > 0 ? below * d[f - 1] : dvec2(0.0))) * inverse;
+    const double inverse = 1.0 / (wf + wn + lambda + wf * c_last);
+    c[f] = c_last = -wn * inverse;
+    delta[f] = delta_last = (rhs + wf * delta_last) * inverse;
   }
-  for (std::size_t f = n - 1; f-- > 0;) d[f] -= c[f] * d[f + 1];
-  return d;
+  for (std::size_t f = n - 1; f-- > 0;) delta[f] -= c[f] * delta[f + 1];
 }
 
 // A limb's length in frame f of global poses: upper to middle to end.
@@ -600,8 +604,10 @@ constexpr int kReleaseRounds = 8;
 // A held foot is half released where the leg would have to be straighter than kStraightLeg of
 // its length (or than the prediction's) to reach it, fully kReleaseWidth of the leg beyond.
 constexpr double kStraightLeg = 0.999, kReleaseWidth = 0.02;
-double hold_factor(const dvec3& hip, const dvec3& ankle, const dvec3& held, double length) {
-  const double reach = std::max(kStraightLeg * length, glm::length(ankle - hip));
+double hold_reach(const dvec3& hip, const dvec3& ankle, double length) {
+  return std::max(kStraightLeg * length, glm::length(ankle - hip));
+}
+double hold_factor(const dvec3& hip, const dvec3& held, double reach, double length) {
   return ramp((reach - glm::length(held - hip)) / (kReleaseWidth * length));
 }
 // The ankle's target moved horizontally toward the hip (it keeps its height) to soft_reach's
@@ -671,21 +677,27 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
       // beyond the leg's reach is released (hold_factor) and Δ solved again, until none is.
       // Clamped to the reach instead, such a hold straightened the leg for frames and let go
       // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
-      std::vector<double> hold(static_cast<std::size_t>(end - first + 1), 1.0);
-      std::vector<double> leg_length(static_cast<std::size_t>(end - first));
-      for (int f = first; f < end; ++f) leg_length[static_cast<std::size_t>(f - first)] = limb_length(global, f, leg);
-      const FootMotion motion = foot_motion(global, touches, N, i, foot, first, end, settings);
-      std::vector<dvec2> delta;
+      const std::size_t n = static_cast<std::size_t>(end - first);
+      std::vector<double> hold(n + 1, 1.0), leg_length(n), reach(n), weight(n + 1), c(n);
+      std::vector<dvec2> step(n + 1), delta(n);
+      std::vector<char> touched(n);
+      for (int f = first; f < end; ++f) {
+        const std::size_t k = static_cast<std::size_t>(f - first);
+        const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
+        leg_length[k] = limb_length(global, f, leg);
+        reach[k] = hold_reach(global.position(f, leg.upper), global.position(f, foot.ankle), leg_length[k]);
+        touched[k] = touch.ankle != 0.0 || touch.toe != 0.0;
+      }
+      const FootTerms terms = foot_terms(global, touches, N, i, foot, first, end, settings);
       for (int round = 0; round < kReleaseRounds; ++round) {
-        delta = foot_correction(foot_steps(motion, hold, settings), settings.fidelity);
+        foot_steps(terms, hold, weight, step);
+        foot_correction(weight, step, settings.fidelity, c, delta);
         bool more = false;
         for (int f = first; f < end; ++f) {
           const std::size_t k = static_cast<std::size_t>(f - first);
-          const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
-          if (hold[k] == 0.0 || (touch.ankle == 0.0 && touch.toe == 0.0)) continue;
-          const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
-          const dvec3 held = ankle + dvec3(delta[k].x, 0.0, delta[k].y);
-          const double factor = hold_factor(hip, ankle, held, leg_length[k]);
+          if (hold[k] == 0.0 || !touched[k]) continue;
+          const dvec3 held = global.position(f, foot.ankle) + dvec3(delta[k].x, 0.0, delta[k].y);
+          const double factor = hold_factor(global.position(f, leg.upper), held, reach[k], leg_length[k]);
           if (factor < hold[k]) {
             hold[k] = factor;
             more = true;

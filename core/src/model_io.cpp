@@ -3,8 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <limits>
 #include <string>
 
@@ -123,23 +121,12 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
                 "keys needs a causal-mode model");
   std::vector<float> input = normalised_input(statics, layout, shape, mode, stats);
   // Finite doubles can still overflow float32 (a position of 1e39 cm): the network would then
-  // turn the whole window into NaN, so the frame is named here instead. The missing tokens are
-  // zero; the others are screened at once (a float is not finite when its exponent bits are all
-  // ones), and only a window with such a value is searched for its first one.
+  // turn the whole window into NaN, so the frame is named here instead (the missing tokens are
+  // zero).
   const int width = layout.input_size();
-  bool overflow = false;
-  for (int t = 0; t < shape.tokens(); ++t) {
-    if (t >= shape.context && t < shape.target()) continue;
-    const float* row = input.data() + at(t, width);
-    std::uint32_t all_ones = 0;
-    for (int k = 0; k < width; ++k) {
-      std::uint32_t bits;
-      std::memcpy(&bits, row + k, sizeof bits);
-      all_ones |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
-    }
-    overflow = overflow || all_ones != 0;
-  }
-  if (overflow)
+  const float* target_rows = input.data() + at(shape.target(), width);
+  if (!all_finite(input.data(), at(shape.context, width)) ||
+      !all_finite(target_rows, at(shape.tokens() - shape.target(), width)))
     for (std::size_t k = 0; k < input.size(); ++k)
       if (!std::isfinite(input[k]))
         throw Error("frame " + std::to_string(k / static_cast<std::size_t>(width)) +
@@ -179,11 +166,13 @@ std::vector<double> decoded_gap(const Poses& local_window, const Skeleton& skele
     return "the window's last context frame (frame " + std::to_string(C - 1) +
            ") is not finite: the prediction is placed relative to it";
   });
-  for (int f = C; f < C + M; ++f)
-    for (std::size_t k = at(f, layout.output_size()); k < at(f + 1, layout.output_size()); ++k)
-      require(std::isfinite(output_rows[k]), [&] {
-        return "the network's output for frame " + std::to_string(f) + " of the window is not finite; nothing was changed";
-      });
+  const float* gap_output = output_rows + at(C, layout.output_size());
+  if (!all_finite(gap_output, at(M, layout.output_size())))
+    for (int f = C; f < C + M; ++f)
+      for (std::size_t k = at(f, layout.output_size()); k < at(f + 1, layout.output_size()); ++k)
+        require(std::isfinite(output_rows[k]), [&] {
+          return "the network's output for frame " + std::to_string(f) + " of the window is not finite; nothing was changed";
+        });
   // The residual mode's blend reads the rows of the start key and the target alone.
   std::vector<double> own_keys;
   if (mode != OutputMode::Absolute && !measured)
@@ -195,7 +184,7 @@ std::vector<double> decoded_gap(const Poses& local_window, const Skeleton& skele
         return "frame " + std::to_string(f) + " of the window is not finite: the network's output is a correction to the blend of frames " +
                std::to_string(C - 1) + " and " + std::to_string(shape.target());
       });
-  return decode_gap(output_rows + at(C, layout.output_size()), keys, layout, shape, stats, mode);
+  return decode_gap(gap_output, keys, layout, shape, stats, mode);
 }
 
 // The gap's rows into the window's missing frames (see apply_model_output).

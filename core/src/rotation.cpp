@@ -127,8 +127,9 @@ std::string axis_name(const dvec3& v) {
   return text;
 }
 
-dmat3 yaw_mat(double radians) {
-  const double c = std::cos(radians), s = std::sin(radians);
+dmat3 yaw_mat(double radians) { return yaw_mat(std::cos(radians), std::sin(radians)); }
+
+dmat3 yaw_mat(double c, double s) {
   dmat3 m(1.0);
   at(m, 0, 0) = c;
   at(m, 0, 2) = s;

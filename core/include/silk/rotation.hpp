@@ -50,8 +50,10 @@ dmat3 mat_from_6d(const double* six);
 /// three decimals.
 std::string axis_name(const dvec3& v);
 
-/// Rotation about +Y by `radians`: R_y(θ) e_x = (cos θ, 0, −sin θ).
+/// Rotation about +Y by `radians`: R_y(θ) e_x = (cos θ, 0, −sin θ). The second form takes the
+/// angle's cosine and sine.
 dmat3 yaw_mat(double radians);
+dmat3 yaw_mat(double cos_yaw, double sin_yaw);
 dquat yaw_quat(double radians);
 
 /// The angle of the turn from a to b, in radians within [0, π]: 2 atan2(|v|, |w|) of a⁻¹ b, a
