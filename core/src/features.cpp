@@ -28,6 +28,7 @@
 #include <string>
 
 #include "common.hpp"
+#include "gap_rotations.hpp"
 #include "rotation_batch.hpp"
 #include "silk/error.hpp"
 #include "silk/mirror.hpp"
@@ -359,7 +360,7 @@ class KeyToKey {
 };
 
 void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
-                      const WindowShape& shape) {
+                      const WindowShape& shape, MatrixBatch& R) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
   const int P = M + 2, n = J * P;  // per joint: the start key, the gap, the target
@@ -370,7 +371,6 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
     const KeyToKey path(rows, statics, layout, shape, j);
     for (int i = 0; i < P; ++i) sixes[static_cast<std::size_t>(j * P + i)] = path[i];
   }
-  MatrixBatch R;
   batch_from_6d(sixes.data(), n, R);
   // Each row's step from the row before, for every row at once (a joint's first row has none):
   // the bone's turn cos = a0 · a1, and the twist turn_about(a1, S b0, b1) as its sine and
@@ -444,6 +444,7 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
       const dvec3 bone = R.matrix(j * P + i + 1)[0];
       const dvec3 b = glm::angleAxis(turn, bone) * dvec3(six[1], six[3], six[5]);
       six[1] = b.x, six[3] = b.y, six[5] = b.z;
+      R.set(j * P + i + 1, mat_from_6d(six));
     }
   }
 }
@@ -492,7 +493,7 @@ void bridge_unsure(int M, const std::vector<double>& span, const Turn& turn, con
 double span_6d(const double* r) { return glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))); }
 
 void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
-                     const WindowShape& shape) {
+                     const WindowShape& shape, MatrixBatch& R) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
   std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
@@ -514,6 +515,7 @@ void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& stati
         q[k] = slerp_shorter_arc(q[a], q[b], double(k - a) / double(b - a));
         const auto m = mat_to_6d(quat_to_mat(q[k]));
         std::copy(m.begin(), m.end(), six + at(k - 1, O));
+        R.set(j * (M + 2) + k, mat_from_6d(six + at(k - 1, O)));
       }
     });
   }
@@ -565,6 +567,14 @@ void limit_root_turn(std::vector<double>& rows, const std::vector<double>& stati
 std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
                                const FeatureLayout& layout, const WindowShape& shape,
                                const FeatureStats& stats, OutputMode mode) {
+  GapRotations unused;
+  return decode_gap(missing_rows, statics, layout, shape, stats, mode, unused);
+}
+
+std::vector<double> decode_gap(const float* missing_rows, const std::vector<double>& statics,
+                               const FeatureLayout& layout, const WindowShape& shape, const FeatureStats& stats,
+                               OutputMode mode, GapRotations& decoded) {
+  decoded.missing = -1;
   if (mode == OutputMode::Absolute) return denormalise_output(missing_rows, shape.missing, layout, stats);
   check_stats(stats, layout);
   const int O = layout.output_size();
@@ -575,15 +585,24 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
     const float* residual = missing_rows + at(t, O);
     for (int k = 0; k < O; ++k) row[k] += static_cast<double>(residual[k]) * std[k];
   }
-  bridge_unsure_rows(out, statics, layout, shape);
+  bridge_unsure_rows(out, statics, layout, shape, decoded);
   return out;
 }
 
 void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
                         const WindowShape& shape) {
+  GapRotations unused;
+  bridge_unsure_rows(rows, statics, layout, shape, unused);
+}
+
+void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
+                        const WindowShape& shape, GapRotations& decoded) {
   require(rows.size() == at(shape.missing, layout.output_size()), "the gap's rows are not of the window's shape");
-  limit_twist_rate(rows, statics, layout, shape);
-  limit_turn_rate(rows, statics, layout, shape);
+  decoded.missing = -1;
+  if (shape.missing < 1) return;  // no rows to bridge
+  limit_twist_rate(rows, statics, layout, shape, decoded.matrices);
+  limit_turn_rate(rows, statics, layout, shape, decoded.matrices);
+  decoded.missing = shape.missing;
   limit_root_turn(rows, statics, layout, shape);
 }
 
@@ -683,18 +702,26 @@ dvec3 joint_position(const RootPlacement& root, const double* row, int joint) {
 // yaw cancels between a joint and its parent: L_j = (R_y Q_p)ᵀ R_y Q_j = Q_pᵀ Q_j, and only the
 // root's rotation, L = R_y Q, and the hip's ancestors' positions see it. The global positions
 // P are only needed for the hip's ancestors (the hip's own is predicted); no other is computed.
+// `decoded`: the rows' rotations as the bridges left them, or null.
 void reconstruct_rows(const double* static_rows, int count, const Skeleton& skeleton, const SkeletonProfile& profile,
-                      const Trajectory& reference, const dvec3* offsets_of, std::size_t stride, Poses& local, int first) {
+                      const Trajectory& reference, const dvec3* offsets_of, std::size_t stride, Poses& local, int first,
+                      const GapRotations* decoded) {
   const int J = skeleton.size();
   const FeatureLayout layout{J};
   const int S = layout.static_size();
   const std::vector<int> parent = skeleton.parents();
   const auto k_of = [count](int i, int j) { return static_cast<std::size_t>(j) * count + i;  };  // batch index
-  std::vector<const double*> six(static_cast<std::size_t>(J) * count);
-  for (int j = 0; j < J; ++j)
-    for (int i = 0; i < count; ++i) six[k_of(i, j)] = static_rows + at(i, S) + kRoot + 3 * J + 6 * j;
-  MatrixBatch Q, L(J * count);
-  batch_from_6d(six.data(), J * count, Q);
+  MatrixBatch own, L(J * count);
+  const bool given = decoded && decoded->missing == count;
+  if (!given) {
+    std::vector<const double*> six(static_cast<std::size_t>(J) * count);
+    for (int j = 0; j < J; ++j)
+      for (int i = 0; i < count; ++i) six[k_of(i, j)] = static_rows + at(i, S) + kRoot + 3 * J + 6 * j;
+    batch_from_6d(six.data(), J * count, own);
+  }
+  // Q_j of row i: a gap's paths hold the keys' rows too, before and after the gap's.
+  const MatrixBatch& Q = given ? decoded->matrices : own;
+  const auto q_of = [&](int i, int j) { return given ? static_cast<std::size_t>(j) * (count + 2) + 1 + i : k_of(i, j); };
   std::vector<RootPlacement> roots;
   const dmat3 reference_yaw = yaw_mat(reference.yaw);
   std::vector<double> cos_yaw(static_cast<std::size_t>(count)), sin_yaw(static_cast<std::size_t>(count));
@@ -705,11 +732,11 @@ void reconstruct_rows(const double* static_rows, int count, const Skeleton& skel
   }
   for (int j = 0; j < J; ++j) {
     const int p = parent[static_cast<std::size_t>(j)];
-    const std::size_t k0 = k_of(0, j), p0 = p < 0 ? 0 : k_of(0, p);
+    const std::size_t k0 = k_of(0, j), j0 = q_of(0, j), p0 = p < 0 ? 0 : q_of(0, p);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) {
         double* out = L.entry(r, c) + k0;
-        const double *q0 = Q.entry(0, c) + k0, *q1 = Q.entry(1, c) + k0, *q2 = Q.entry(2, c) + k0;
+        const double *q0 = Q.entry(0, c) + j0, *q1 = Q.entry(1, c) + j0, *q2 = Q.entry(2, c) + j0;
         if (p < 0) {  // R_y = [[cos, 0, sin], [0, 1, 0], [−sin, 0, cos]]
           const double *cy = cos_yaw.data(), *sy = sin_yaw.data();
           SILK_INDEPENDENT_ITERATIONS
@@ -747,7 +774,7 @@ void reconstruct_rows(const double* static_rows, int count, const Skeleton& skel
       }
       const dmat3 parent_inv = p < 0 ? dmat3(1.0) : glm::transpose(G[static_cast<std::size_t>(p)]);
       const dvec3 parent_position = p < 0 ? dvec3(0.0) : P[static_cast<std::size_t>(p)];
-      G[static_cast<std::size_t>(j)] = root.rotation * Q.matrix(static_cast<int>(k_of(i, j)));
+      G[static_cast<std::size_t>(j)] = root.rotation * Q.matrix(static_cast<int>(q_of(i, j)));
       dvec3& pos = P[static_cast<std::size_t>(j)];
       if (j == profile.hip) {
         pos = joint_position(root, static_rows + at(i, S), j);
@@ -780,12 +807,13 @@ Poses reconstruct(const double* static_rows, int count, const Skeleton& skeleton
     return "reconstruction needs one offset per joint (" + std::to_string(J) + "), got " + std::to_string(offsets.size());
   });
   Poses local(count, J);
-  reconstruct_rows(static_rows, count, skeleton, profile, reference, offsets.data(), 0, local, 0);
+  reconstruct_rows(static_rows, count, skeleton, profile, reference, offsets.data(), 0, local, 0, nullptr);
   return local;
 }
 
-void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
-                      const SkeletonProfile& profile, const Trajectory& reference) {
+namespace {
+void reconstruct_checked(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                         const SkeletonProfile& profile, const Trajectory& reference, const GapRotations* decoded) {
   const int J = skeleton.size();
   check_reconstruct(count, J, profile);
   require(local.joints == J && first >= 0 && first + count <= local.frames, [&] {
@@ -794,7 +822,18 @@ void reconstruct_into(Poses& local, int first, const double* static_rows, int co
   });
   if (count > 0)
     reconstruct_rows(static_rows, count, skeleton, profile, reference, &local.position(first, 0),
-                     static_cast<std::size_t>(J), local, first);
+                     static_cast<std::size_t>(J), local, first, decoded);
+}
+}  // namespace
+
+void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                      const SkeletonProfile& profile, const Trajectory& reference) {
+  reconstruct_checked(local, first, static_rows, count, skeleton, profile, reference, nullptr);
+}
+
+void reconstruct_into(Poses& local, int first, const double* static_rows, int count, const Skeleton& skeleton,
+                      const SkeletonProfile& profile, const Trajectory& reference, const GapRotations& decoded) {
+  reconstruct_checked(local, first, static_rows, count, skeleton, profile, reference, &decoded);
 }
 
 std::vector<dvec3> row_positions(const double* static_rows, int count, int joints, const Trajectory& reference) {

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common.hpp"
+#include "gap_rotations.hpp"
 #include "silk/error.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/rotation.hpp"
@@ -150,10 +151,12 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
 namespace {
 
 // The network's output for the window's gap, checked and decoded: shape.missing rows relative
-// to `reference` (the window's, from `measured` when given). Nothing is written.
+// to `reference` (the window's, from `measured` when given), their rotations left in
+// `decoded`. Nothing is written.
 std::vector<double> decoded_gap(const Poses& local_window, const Skeleton& skeleton, const SkeletonProfile& profile,
                                 const WindowShape& shape, const float* output_rows, const FeatureStats& stats,
-                                OutputMode mode, const WindowFeatures* measured, Trajectory& reference) {
+                                OutputMode mode, const WindowFeatures* measured, Trajectory& reference,
+                                GapRotations& decoded) {
   check_window(local_window, skeleton, shape);
   const int J = skeleton.size();
   require(profile.hip >= 0 && profile.hip < J, "the skeleton profile has no valid hip joint");
@@ -184,12 +187,13 @@ std::vector<double> decoded_gap(const Poses& local_window, const Skeleton& skele
         return "frame " + std::to_string(f) + " of the window is not finite: the network's output is a correction to the blend of frames " +
                std::to_string(C - 1) + " and " + std::to_string(shape.target());
       });
-  return decode_gap(gap_output, keys, layout, shape, stats, mode);
+  return decode_gap(gap_output, keys, layout, shape, stats, mode, decoded);
 }
 
 // The gap's rows into the window's missing frames (see apply_model_output).
 void write_gap(Poses& local_window, const Skeleton& skeleton, const SkeletonProfile& profile, const WindowShape& shape,
-               const std::vector<double>& rows, const Trajectory& reference, std::vector<dvec3>* predicted_positions) {
+               const std::vector<double>& rows, const GapRotations& decoded, const Trajectory& reference,
+               std::vector<dvec3>* predicted_positions) {
   const int J = skeleton.size(), hip = profile.hip, C = shape.context, M = shape.missing;
   // reconstruct() takes every joint's local position from `offsets` and solves only the hip's;
   // giving it the frame's own positions keeps the hip's ancestors (Bandai's joint_Root, which
@@ -202,7 +206,7 @@ void write_gap(Poses& local_window, const Skeleton& skeleton, const SkeletonProf
         return "joint " + skeleton.joints[static_cast<std::size_t>(a)].name + " has no finite position in frame " +
                std::to_string(f) + ": the hip's position is solved against it";
       });
-  reconstruct_into(local_window, C, rows.data(), M, skeleton, profile, reference);
+  reconstruct_into(local_window, C, rows.data(), M, skeleton, profile, reference, decoded);
   if (M > 0)
     for (int j = 0; j < J; ++j)
       make_continuous(&local_window.rotation(C, j), M, J, local_window.rotation(C - 1, j));
@@ -216,9 +220,10 @@ void apply_model_output(Poses& local_window, const Skeleton& skeleton,
                         const float* output_rows, const FeatureStats& stats, OutputMode mode,
                         std::vector<dvec3>* predicted_positions, const WindowFeatures* measured) {
   Trajectory reference;
+  GapRotations decoded;
   const std::vector<double> rows =
-      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, measured, reference);
-  write_gap(local_window, skeleton, profile, shape, rows, reference, predicted_positions);
+      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, measured, reference, decoded);
+  write_gap(local_window, skeleton, profile, shape, rows, decoded, reference, predicted_positions);
 }
 
 void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_window, const Skeleton& skeleton,
@@ -227,15 +232,16 @@ void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_wind
                                  const MirrorRig& rig, const WindowFeatures& measured,
                                  const WindowFeatures& mirrored_measured, std::vector<dvec3>* predicted_positions) {
   Trajectory reference, mirrored_reference;
+  GapRotations decoded;  // each pass's, then the average's
   std::vector<double> rows =
-      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, &measured, reference);
+      decoded_gap(local_window, skeleton, profile, shape, output_rows, stats, mode, &measured, reference, decoded);
   std::vector<double> back = decoded_gap(mirrored_window, skeleton, profile, shape, mirrored_output_rows, stats, mode,
-                                         &mirrored_measured, mirrored_reference);
+                                         &mirrored_measured, mirrored_reference, decoded);
   const FeatureLayout layout{skeleton.size()};
   mirror_static_rows(back.data(), shape.missing, layout, rig);
   average_rows(rows, back, layout);
-  bridge_unsure_rows(rows, measured.statics, layout, shape);  // from the window's own keys
-  write_gap(local_window, skeleton, profile, shape, rows, reference, predicted_positions);
+  bridge_unsure_rows(rows, measured.statics, layout, shape, decoded);  // from the window's own keys
+  write_gap(local_window, skeleton, profile, shape, rows, decoded, reference, predicted_positions);
 }
 
 double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,

@@ -13,6 +13,11 @@ dmat3 MatrixBatch::matrix(int k) const {
   return m;
 }
 
+void MatrixBatch::set(int k, const dmat3& m) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) entry(r, c)[k] = m[c][r];
+}
+
 // The loops below call the select forms of mat_from_6d and mat_to_quat (the very functions
 // those call) over arrays that do not overlap, so that the compiler vectorises them.
 

@@ -108,6 +108,7 @@ class MatrixBatch {
   double* entry(int r, int c) { return entries_.get() + static_cast<std::size_t>(3 * r + c) * n_; }
   const double* entry(int r, int c) const { return entries_.get() + static_cast<std::size_t>(3 * r + c) * n_; }
   dmat3 matrix(int k) const;  // matrix k as a dmat3
+  void set(int k, const dmat3& m);
 
  private:
   int n_ = 0;
