@@ -65,7 +65,9 @@ int main(int argc, char** argv) {
     options.mirror = false;
     options.ik = silk::IkMode::Off;
     silk::Inbetweener without_ik(options);
-    silk::Transformer network(model.network, model.tensors, 10 + 45 + 1);
+    // The network alone as the in-betweener holds it: sized for its longest gap (a network's
+    // speed at a window depends a little on the capacity it was built with).
+    silk::Transformer network(model.network, model.tensors, silk::WindowShape{model.context, options.max_gap}.tokens());
     nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"full_ik_off_ms", {}}, {"full_mirror_ms", {}}, {"network_ms", {}}};
     for (int L : {5, 15, 30, 45}) {
       // One gap at the start of the clip, on a clip cut to the window: exactly one in-between.

@@ -322,6 +322,9 @@ std::vector<double> denormalise_output(const float* rows, int count, const Featu
 
 namespace {
 
+// How sure a 6D row is: |c1 × c2|, 1 for a rotation, toward 0 as the output collapses.
+double span_6d(const double* r) { return glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))); }
+
 // How fast each decoded rotation twists about its first column (the joint's bone: the model's
 // skeleton lays every bone along its joint's +X) is limited to kTwistRate per frame. The
 // network's second column can pass close to its first, where its twist is noise: on motion
@@ -359,8 +362,10 @@ class KeyToKey {
   const double *start_, *gap_, *target_;
 };
 
+// R and span: every path's rows decoded (GapRotations' layout) and how sure each is, kept
+// equal to the rows as they are rewritten.
 void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
-                      const WindowShape& shape, MatrixBatch& R) {
+                      const WindowShape& shape, MatrixBatch& R, std::vector<double>& span) {
   const int O = layout.output_size(), J = layout.joints, M = shape.missing;
   if (M < 1) return;
   const int P = M + 2, n = J * P;  // per joint: the start key, the gap, the target
@@ -371,18 +376,37 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
     const KeyToKey path(rows, statics, layout, shape, j);
     for (int i = 0; i < P; ++i) sixes[static_cast<std::size_t>(j * P + i)] = path[i];
   }
-  batch_from_6d(sixes.data(), n, R);
-  // Each row's step from the row before, for every row at once (a joint's first row has none):
+  span.resize(static_cast<std::size_t>(n));
+  batch_from_6d(sixes.data(), n, R, span.data());
+  // A step from row k − 1 to row k turns the joint by θ, cos θ = (tr(R_{k−1}ᵀ R_k) − 1) / 2, and
+  // about its bone by at most θ (the cosines of the swing's and the twist's half-angles multiply
+  // to cos θ/2). A joint whose every step turns within kTwistRate (with a margin for rounding),
+  // nearly every one, cannot twist faster: its twist is not measured.
+  std::vector<double> turn_cos(static_cast<std::size_t>(n), 1.0);
+  {
+    const double* e[9];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) e[3 * r + c] = R.entry(r, c);
+    double* out = turn_cos.data();
+    SILK_INDEPENDENT_ITERATIONS
+    for (int k = 1; k < n; ++k) {
+      double trace = 0.0;
+      for (int m = 0; m < 9; ++m) trace += e[m][k - 1] * e[m][k];
+      out[k] = 0.5 * (trace - 1.0);
+    }
+  }
+  static const double cos_surely_slow = std::cos(0.95 * kTwistRate);
+  // Each row's step from the row before (a joint's first row has none), for rows [begin, end):
   // the bone's turn cos = a0 · a1, and the twist turn_about(a1, S b0, b1) as its sine and
   // cosine, S the swing: the shortest arc from a0 to a1, normalised as glm::normalize does and
   // turning b0 as GLM's q * v does.
   std::vector<double> along(static_cast<std::size_t>(n)), sine(static_cast<std::size_t>(n)), cosine(static_cast<std::size_t>(n));
-  {
+  const auto measure_steps = [&](int begin, int end) {
     const double *ax = R.entry(0, 0), *ay = R.entry(1, 0), *az = R.entry(2, 0);
     const double *bx = R.entry(0, 1), *by = R.entry(1, 1), *bz = R.entry(2, 1);
     double *out_along = along.data(), *out_sine = sine.data(), *out_cosine = cosine.data();
     SILK_INDEPENDENT_ITERATIONS
-    for (int k = 1; k < n; ++k) {
+    for (int k = begin; k < end; ++k) {
       const dvec3 a0(ax[k - 1], ay[k - 1], az[k - 1]), a1(ax[k], ay[k], az[k]);
       const dvec3 b0(bx[k - 1], by[k - 1], bz[k - 1]), b1(bx[k], by[k], bz[k]);
       const double c = glm::dot(a0, a1);
@@ -399,11 +423,15 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
       out_sine[k] = sc.x;
       out_cosine[k] = sc.y;
     }
-  }
+  };
   std::vector<dvec2> steps(static_cast<std::size_t>(M + 1));
   std::vector<double> twist(static_cast<std::size_t>(M)), path;
   static const double tan_rate = std::tan(kTwistRate);
   for (int j = 0; j < J; ++j) {
+    bool slow = true;  // NaN turns are not surely slow
+    for (int i = 1; i <= M + 1; ++i) slow = slow && turn_cos[static_cast<std::size_t>(j * P + i)] >= cos_surely_slow;
+    if (slow) continue;
+    measure_steps(j * P + 1, j * P + P);
     bool usable = true, fast = false;
     for (int i = 1; i <= M + 1; ++i) {
       const std::size_t k = static_cast<std::size_t>(j * P + i);
@@ -445,6 +473,7 @@ void limit_twist_rate(std::vector<double>& rows, const std::vector<double>& stat
       const dvec3 b = glm::angleAxis(turn, bone) * dvec3(six[1], six[3], six[5]);
       six[1] = b.x, six[3] = b.y, six[5] = b.z;
       R.set(j * P + i + 1, mat_from_6d(six));
+      span[static_cast<std::size_t>(j * P + i + 1)] = span_6d(six);
     }
   }
 }
@@ -489,26 +518,22 @@ void bridge_unsure(int M, const std::vector<double>& span, const Turn& turn, con
   }
 }
 
-// How sure a 6D row is: |c1 × c2|, 1 for a rotation, toward 0 as the output collapses.
-double span_6d(const double* r) { return glm::length(glm::cross(dvec3(r[0], r[2], r[4]), dvec3(r[1], r[3], r[5]))); }
-
-void limit_turn_rate(std::vector<double>& rows, const std::vector<double>& statics, const FeatureLayout& layout,
-                     const WindowShape& shape, MatrixBatch& R) {
-  const int O = layout.output_size(), J = layout.joints, M = shape.missing;
+// R and spans: as limit_twist_rate leaves them.
+void limit_turn_rate(std::vector<double>& rows, const FeatureLayout& layout, const WindowShape& shape, MatrixBatch& R,
+                     const std::vector<double>& spans) {
+  const int O = layout.output_size(), J = layout.joints, M = shape.missing, P = M + 2;
   if (M < 1) return;
-  std::vector<dquat> q(static_cast<std::size_t>(M + 2));  // start key, the gap, the target
-  std::vector<double> span(static_cast<std::size_t>(M + 2));
+  std::vector<dquat> q(static_cast<std::size_t>(P));  // start key, the gap, the target
+  std::vector<double> span(static_cast<std::size_t>(P));
   for (int j = 0; j < J; ++j) {
     double* six = rows.data() + kRoot + 3 * J + 6 * j;
-    const KeyToKey path(rows, statics, layout, shape, j);
     bool any = false;
-    for (int i = 0; i < M + 2; ++i) {
-      const double* r = path[i];
-      span[i] = span_6d(r);  // the keys span 1
+    for (int i = 0; i < P; ++i) {
+      span[i] = spans[static_cast<std::size_t>(j * P + i)];  // the keys span 1
       any = any || span[i] < kDegenerate;
     }
     if (!any) continue;  // a sure joint (nearly every one) keeps every row: no rotations to build
-    for (int i = 0; i < M + 2; ++i) q[i] = mat_to_quat(mat_from_6d(path[i]));
+    for (int i = 0; i < P; ++i) q[i] = mat_to_quat(R.matrix(j * P + i));
     // The slerp from a to b in between.
     bridge_unsure(M, span, [&](int a, int b) { return turn_angle(q[a], q[b]); }, [&](int a, int b) {
       for (int k = a + 1; k < b; ++k) {
@@ -600,8 +625,9 @@ void bridge_unsure_rows(std::vector<double>& rows, const std::vector<double>& st
   require(rows.size() == at(shape.missing, layout.output_size()), "the gap's rows are not of the window's shape");
   decoded.missing = -1;
   if (shape.missing < 1) return;  // no rows to bridge
-  limit_twist_rate(rows, statics, layout, shape, decoded.matrices);
-  limit_turn_rate(rows, statics, layout, shape, decoded.matrices);
+  std::vector<double> span;
+  limit_twist_rate(rows, statics, layout, shape, decoded.matrices, span);
+  limit_turn_rate(rows, layout, shape, decoded.matrices, span);
   decoded.missing = shape.missing;
   limit_root_turn(rows, statics, layout, shape);
 }

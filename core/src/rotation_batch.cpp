@@ -21,7 +21,7 @@ void MatrixBatch::set(int k, const dmat3& m) {
 // The loops below call the select forms of mat_from_6d and mat_to_quat (the very functions
 // those call) over arrays that do not overlap, so that the compiler vectorises them.
 
-void batch_from_6d(const double* const* six, int n, MatrixBatch& out) {
+void batch_from_6d(const double* const* six, int n, MatrixBatch& out, double* span) {
   out.resize(n);
   double *m00 = out.entry(0, 0), *m10 = out.entry(1, 0), *m20 = out.entry(2, 0);
   double *m01 = out.entry(0, 1), *m11 = out.entry(1, 1), *m21 = out.entry(2, 1);
@@ -31,6 +31,11 @@ void batch_from_6d(const double* const* six, int n, MatrixBatch& out) {
   for (int k = 0; k < n; ++k) {
     const double* r = six[k];
     m00[k] = r[0], m01[k] = r[1], m10[k] = r[2], m11[k] = r[3], m20[k] = r[4], m21[k] = r[5];
+  }
+  if (span) {
+    SILK_INDEPENDENT_ITERATIONS
+    for (int k = 0; k < n; ++k)
+      span[k] = glm::length(glm::cross(dvec3(m00[k], m10[k], m20[k]), dvec3(m01[k], m11[k], m21[k])));
   }
   SILK_INDEPENDENT_ITERATIONS
   for (int k = 0; k < n; ++k) {

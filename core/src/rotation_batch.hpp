@@ -116,8 +116,9 @@ class MatrixBatch {
 };
 
 /// mat_from_6d of n 6D rotations, the k-th at six[k] (pointers, so the rows may lie anywhere),
-/// into `out` (resized to n): the same Gram-Schmidt, the identity where it degenerates.
-void batch_from_6d(const double* const* six, int n, MatrixBatch& out);
+/// into `out` (resized to n): the same Gram-Schmidt, the identity where it degenerates. With
+/// `span` (n numbers), also how sure each is: |c1 × c2| of its two columns as given.
+void batch_from_6d(const double* const* six, int n, MatrixBatch& out, double* span = nullptr);
 
 /// mat_to_quat of every matrix of the batch (Shepperd's method, w ≥ 0), into q[0, n).
 void batch_to_quat(const MatrixBatch& m, dquat* q);
