@@ -749,6 +749,7 @@ void reconstruct_rows(const double* static_rows, int count, const Skeleton& skel
   const MatrixBatch& Q = given ? decoded->matrices : own;
   const auto q_of = [&](int i, int j) { return given ? static_cast<std::size_t>(j) * (count + 2) + 1 + i : k_of(i, j); };
   std::vector<RootPlacement> roots;
+  roots.reserve(static_cast<std::size_t>(count));
   const dmat3 reference_yaw = yaw_mat(reference.yaw);
   std::vector<double> cos_yaw(static_cast<std::size_t>(count)), sin_yaw(static_cast<std::size_t>(count));
   for (int i = 0; i < count; ++i) {
@@ -795,7 +796,7 @@ void reconstruct_rows(const double* static_rows, int count, const Skeleton& skel
     for (int j = 0; j < J; ++j) {  // parents come first
       const int p = parent[static_cast<std::size_t>(j)];
       if (j != profile.hip && !above_hip[static_cast<std::size_t>(j)]) {
-        local.position(f, j) = offsets[j];
+        if (offsets != &local.position(f, 0)) local.position(f, j) = offsets[j];  // reconstruct_into's are in place
         continue;
       }
       const dmat3 parent_inv = p < 0 ? dmat3(1.0) : glm::transpose(G[static_cast<std::size_t>(p)]);

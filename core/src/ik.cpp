@@ -551,23 +551,30 @@ void foot_steps(const FootTerms& terms, const std::vector<double>& hold, std::ve
 // Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (above), whose gradient is zero where
 //   (W_f + W_{f+1} + λ_f) Δ_f − W_f Δ_{f−1} − W_{f+1} Δ_{f+1} = W_{f+1} m_{f+1} − W_f m_f:
 // tridiagonal and strictly diagonally dominant (λ_f > 0), solved by the Thomas algorithm.
-void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& step, double fidelity,
+// `lambda`: λ_f for every f (fidelities).
+void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& step, const std::vector<double>& lambda,
                      std::vector<double>& c, std::vector<dvec2>& delta) {
-  // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1}. The
-  // elimination is a chain from row to row: it carries the last row's c and Δ in registers and
-  // costs one division a row, not three.
+  // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1}. Both
+  // sweeps are chains from row to row: they carry the last row's c and Δ in registers, and the
+  // elimination costs one division a row.
   const std::size_t n = weight.size() - 1;
   double c_last = 0.0;
   dvec2 delta_last(0.0);
   for (std::size_t f = 0; f < n; ++f) {
     const double wf = weight[f], wn = weight[f + 1];
     const dvec2 rhs = wn * step[f + 1] - wf * step[f];
-    const double lambda = fidelity / double(std::min(f + 1, n - f));  // λ_f = λ / k_f
-    const double inverse = 1.0 / (wf + wn + lambda + wf * c_last);
+    const double inverse = 1.0 / (wf + wn + lambda[f] + wf * c_last);
     c[f] = c_last = -wn * inverse;
     delta[f] = delta_last = (rhs + wf * delta_last) * inverse;
   }
-  for (std::size_t f = n - 1; f-- > 0;) delta[f] -= c[f] * delta[f + 1];
+  for (std::size_t f = n - 1; f-- > 0;) delta[f] = delta_last = delta[f] - c[f] * delta_last;
+}
+
+// λ_f = fidelity / k_f, k_f the frames from f to the nearest known frame, for the n frames of a gap.
+std::vector<double> fidelities(double fidelity, std::size_t n) {
+  std::vector<double> lambda(n);
+  for (std::size_t f = 0; f < n; ++f) lambda[f] = fidelity / double(std::min(f + 1, n - f));
+  return lambda;
 }
 
 // A limb's length in frame f of global poses: upper to middle to end.
@@ -689,9 +696,10 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
         touched[k] = touch.ankle != 0.0 || touch.toe != 0.0;
       }
       const FootTerms terms = foot_terms(global, touches, N, i, foot, first, end, settings);
+      const std::vector<double> lambda = fidelities(settings.fidelity, n);
       for (int round = 0; round < kReleaseRounds; ++round) {
         foot_steps(terms, hold, weight, step);
-        foot_correction(weight, step, settings.fidelity, c, delta);
+        foot_correction(weight, step, lambda, c, delta);
         bool more = false;
         for (int f = first; f < end; ++f) {
           const std::size_t k = static_cast<std::size_t>(f - first);
