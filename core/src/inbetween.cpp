@@ -427,8 +427,7 @@ void InbetweenSteps::prepare() {
   if (!retarget_) {
     const WindowShape shape{model_.context, gap.length()};
     window_ = gap_window(result_.clip.local, input_.local, gap, model_.context);
-    lower_window(input_.skeleton, shape);
-    tokens_ = model_input(window_, input_.skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+    window_tokens(input_.skeleton, shape);
     prepare_mirrored(input_.skeleton, shape);
     return;
   }
@@ -454,8 +453,7 @@ void InbetweenSteps::prepare() {
   put(result_.clip.local, gap.target, shape.target());
   put(input_.local, gap.target + step_, shape.target() + 1);
   make_rotations_continuous(window_);
-  lower_window(ms, shape);
-  tokens_ = model_input(window_, ms, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+  window_tokens(ms, shape);
   prepare_mirrored(ms, shape);
 }
 
@@ -479,8 +477,14 @@ dvec3 lift_seen_by_hip(const Poses& window, const Skeleton& skeleton, int hip, i
 }
 }  // namespace
 
+void InbetweenSteps::window_tokens(const Skeleton& skeleton, const WindowShape& shape) {
+  tokens_ = model_input(window_, skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+  lower_window(skeleton, shape);
+  if (lift_ != 0.0) tokens_ = model_input(window_, skeleton, profile_, shape, model_.velocity_mode, model_.stats, &features_);
+}
+
 void InbetweenSteps::lower_window(const Skeleton& skeleton, const WindowShape& shape) {
-  lift_ = window_lift(window_, skeleton, profile_, shape, floor_);
+  lift_ = window_lift(features_, skeleton, profile_, shape, floor_);  // the same as of window_, without its FK
   if (lift_ == 0.0) return;
   const int hip = profile_.hip;
   hip_position_.resize(static_cast<std::size_t>(window_.frames));

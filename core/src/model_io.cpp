@@ -71,6 +71,13 @@ bool row_finite(const std::vector<double>& rows, int row, int width) {
 
 bool finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
+// window_lift of a window whose lowest body joint stands at `lowest`.
+double lift_above(double lowest, double floor) {
+  const double above = lowest - floor;
+  if (!std::isfinite(above) || above <= kFloorClearance) return 0.0;
+  return above * std::min(1.0, (above - kFloorClearance) / kFloorClearance);
+}
+
 }  // namespace
 
 Trajectory window_reference(const Poses& local, const Skeleton& skeleton,
@@ -260,9 +267,25 @@ double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonP
   const std::vector<int> body = subtree_joints(skeleton, {profile.hip});
   for (int f = 0; f < global.frames; ++f)
     for (const int j : body) lowest = std::min(lowest, global.position(f, j).y);
-  const double above = lowest - floor;
-  if (!std::isfinite(above) || above <= kFloorClearance) return 0.0;
-  return above * std::min(1.0, (above - kFloorClearance) / kFloorClearance);
+  return lift_above(lowest, floor);
+}
+
+double window_lift(const WindowFeatures& measured, const Skeleton& skeleton, const SkeletonProfile& profile,
+                   const WindowShape& shape, double floor) {
+  const FeatureLayout layout{skeleton.size()};
+  const int S = layout.static_size();
+  require(measured.statics.size() == at(shape.frames(), S), "the window's measured features are not of this window's shape");
+  require(profile.hip >= 0 && profile.hip < skeleton.size(), "the skeleton profile has no valid hip joint");
+  // A row's joint positions are in root space, whose turn is about +Y and whose origin is on
+  // the ground: their heights are the world's, to the bit.
+  double lowest = std::numeric_limits<double>::infinity();
+  const std::vector<int> body = subtree_joints(skeleton, {profile.hip});
+  for (int f = 0; f < shape.frames(); ++f) {
+    if (f >= shape.context && f < shape.target()) continue;
+    const double* row = measured.statics.data() + at(f, S);
+    for (const int j : body) lowest = std::min(lowest, row[layout.position_of(j) + 1]);
+  }
+  return lift_above(lowest, floor);
 }
 
 void rebase_statics(double* rows, int count, const FeatureLayout& layout, int reference_row) {

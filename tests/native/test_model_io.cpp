@@ -342,4 +342,18 @@ TEST_CASE("window_lift: 0 on the floor, onto the floor from a platform, easing i
   Poses landing = raised(80.0);
   for (int j = 0; j < s.size(); ++j) landing.position(kShape.target() + 1, j) = m.clip.local.position(40 + kShape.target() + 1, j);
   CHECK(window_lift(landing, s, m.profile, kShape, floor) == 0.0);
+
+  // Read off model_input's features of the window (no FK of its own), the lift is the same, to
+  // the bit: on the floor, raised, easing in, with the gap poisoned, with one frame landed.
+  const FeatureStats stats = clip_stats(m, VelocityMode::Causal);
+  const auto from_features = [&](const Poses& w) {
+    WindowFeatures measured;
+    model_input(w, s, m.profile, kShape, VelocityMode::Causal, stats, &measured);
+    return window_lift(measured, s, m.profile, kShape, floor);
+  };
+  for (const Poses& w : {m.clip.local.slice(40, kShape.frames()), raised(floor + 80.0 - lowest),
+                         raised(floor + 1.5 * kFloorClearance - lowest), dipped, landing}) {
+    CHECK(from_features(w) == window_lift(w, s, m.profile, kShape, floor));
+  }
+  CHECK(from_features(raised(floor + 80.0 - lowest)) == Approx(80.0).margin(1e-9));
 }

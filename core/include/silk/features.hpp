@@ -31,6 +31,7 @@ struct FeatureLayout {
   int static_size() const { return 9 * joints + 4; }
   int input_size() const { return 18 * joints + 8; }
   int output_size() const { return static_size(); }
+  int position_of(int joint) const { return 4 + 3 * joint; }  // joint's x, y, z in a static row
 };
 
 /// Where a window's root features are measured from: a ground position and a yaw.

@@ -179,9 +179,11 @@ class InbetweenSteps {
   void prepare();  // the window and tokens of gap next_
   void prepare_mirrored(const Skeleton& skeleton, const WindowShape& shape);  // and its mirror's
   void take_retargeted_gap();  // the clip's gap frames from the model's window
-  // A window standing above the floor (window_lift) is lowered onto it for the network and
-  // the IK, and raised back before its gap is taken.
-  void lower_window(const Skeleton& skeleton, const WindowShape& shape);
+  // The window's tokens and features_ (model_input), of the window lowered first where it stands
+  // above the floor: a window standing there (window_lift) is lowered onto it for the network
+  // and the IK, and raised back before its gap is taken.
+  void window_tokens(const Skeleton& skeleton, const WindowShape& shape);
+  void lower_window(const Skeleton& skeleton, const WindowShape& shape);  // by window_lift of features_
   void raise_window(const Skeleton& skeleton, const WindowShape& shape);
 
   const SilkModel& model_;

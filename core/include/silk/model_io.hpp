@@ -84,6 +84,10 @@ void apply_mirrored_model_output(Poses& local_window, const Poses& mirrored_wind
 /// window stands that high.
 double window_lift(const Poses& local, const Skeleton& skeleton, const SkeletonProfile& profile,
                    const WindowShape& shape, double floor);
+/// The same from model_input's `measured` features of the window, whose rows hold every joint's
+/// height as it stands (no FK).
+double window_lift(const WindowFeatures& measured, const Skeleton& skeleton, const SkeletonProfile& profile,
+                   const WindowShape& shape, double floor);
 /// Model units (cm). Some joint of a standing, walking or running body comes lower within a
 /// third of a second: on every window of the Bandai Namco takes, one is within 2.5 cm of the
 /// standing toe (4.2 cm).
