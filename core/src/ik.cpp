@@ -554,22 +554,43 @@ void foot_steps(const FootTerms& terms, const std::vector<double>& hold, std::ve
 // `lambda`: λ_f for every f (fidelities).
 void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& step, const std::vector<double>& lambda,
                      std::vector<double>& c, std::vector<dvec2>& delta) {
-  // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1}. Both
-  // sweeps are chains from row to row: they carry the last row's c and Δ in registers, and the
-  // elimination costs one division a row.
-  const std::size_t n = weight.size() - 1;
-  double c_last = 0.0;
-  dvec2 delta_last(0.0);
-  for (std::size_t f = 0; f < n; ++f) {
-    const double wf = weight[f], wn = weight[f + 1];
-    const dvec2 rhs = wn * step[f + 1] - wf * step[f];
-    const double inverse = 1.0 / (wf + wn + lambda[f] + wf * c_last);
-    c[f] = c_last = -wn * inverse;
-    delta[f] = delta_last = (rhs + wf * delta_last) * inverse;
+  // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1} (none in
+  // the last row: Δ(end) = 0). Eliminated from both ends toward the middle row m at once, a
+  // chain from each end (twisted factorisation): the two chains, of one division a row, run
+  // side by side, half as long as one from the top. c holds each row's multiplier of its
+  // neighbour toward the end it was eliminated from, delta its eliminated right-hand side.
+  const std::size_t n = weight.size() - 1, m = (n - 1) / 2;  // m rows above m, n − 1 − m ≥ m below
+  const auto below = [&](std::size_t f) { return f > 0 ? -weight[f] : 0.0; };
+  const auto above = [&](std::size_t f) { return f + 1 < n ? -weight[f + 1] : 0.0; };
+  const auto diagonal = [&](std::size_t f) { return weight[f] + weight[f + 1] + lambda[f]; };
+  const auto rhs = [&](std::size_t f) { return weight[f + 1] * step[f + 1] - weight[f] * step[f]; };
+  double c_top = 0.0, c_bottom = 0.0;
+  dvec2 d_top(0.0), d_bottom(0.0);
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::size_t t = k, b = n - 1 - k;  // rows t < m < b
+    const double it = 1.0 / (diagonal(t) - below(t) * c_top), ib = 1.0 / (diagonal(b) - above(b) * c_bottom);
+    c[t] = c_top = above(t) * it;
+    delta[t] = d_top = (rhs(t) - below(t) * d_top) * it;
+    c[b] = c_bottom = below(b) * ib;
+    delta[b] = d_bottom = (rhs(b) - above(b) * d_bottom) * ib;
   }
-  for (std::size_t f = n - 1; f-- > 0;) delta[f] = delta_last = delta[f] - c[f] * delta_last;
+  // The row below m left when n is even; then row m meets both chains.
+  for (std::size_t b = n - 1 - m; b > m; --b) {
+    const double ib = 1.0 / (diagonal(b) - above(b) * c_bottom);
+    c[b] = c_bottom = below(b) * ib;
+    delta[b] = d_bottom = (rhs(b) - above(b) * d_bottom) * ib;
+  }
+  const double top = m > 0 ? c[m - 1] : 0.0, bottom = m + 1 < n ? c[m + 1] : 0.0;
+  const dvec2 from_top = m > 0 ? delta[m - 1] : dvec2(0.0), from_bottom = m + 1 < n ? delta[m + 1] : dvec2(0.0);
+  delta[m] = (rhs(m) - below(m) * from_top - above(m) * from_bottom) /
+             (diagonal(m) - below(m) * top - above(m) * bottom);
+  dvec2 up = delta[m], down = delta[m];
+  for (std::size_t k = 1; k <= m; ++k) {
+    delta[m - k] = up = delta[m - k] - c[m - k] * up;
+    if (m + k < n) delta[m + k] = down = delta[m + k] - c[m + k] * down;
+  }
+  for (std::size_t f = 2 * m + 1; f < n; ++f) delta[f] = down = delta[f] - c[f] * down;
 }
-
 // λ_f = fidelity / k_f, k_f the frames from f to the nearest known frame, for the n frames of a gap.
 std::vector<double> fidelities(double fidelity, std::size_t n) {
   std::vector<double> lambda(n);

@@ -101,11 +101,13 @@ std::vector<float> model_input(const Poses& local_window, const Skeleton& skelet
                                const SkeletonProfile& profile, const WindowShape& shape,
                                VelocityMode mode, const FeatureStats& stats, WindowFeatures* measured) {
   check_window(local_window, skeleton, shape);
-  // The tokens the network sees read frames [0, C] and T, T + 1 (their velocities: features.hpp);
-  // the gap's later frames feed only the missing tokens, which are zero.
+  // The tokens the network sees read frames [0, C) and T, T + 1 (their velocities: features.hpp),
+  // and frame C in the paper mode (the start key's velocity); the gap's frames feed only the
+  // missing tokens, which are zero.
   std::vector<int> frames;
+  const int read_to = mode == VelocityMode::Paper ? shape.context : shape.context - 1;
   for (int f = 0; f < shape.frames(); ++f)
-    if (f <= shape.context || f >= shape.target()) frames.push_back(f);
+    if (f <= read_to || f >= shape.target()) frames.push_back(f);
   // The reference from the same FK (that of frame C − 1 alone, as window_reference's).
   Trajectory reference;
   std::vector<double> statics = statics_of(local_window, skeleton, profile, shape, frames, reference, true);
