@@ -455,10 +455,12 @@ double joint_touch(const Poses& global, int joint, double ground, int f, const I
 
 }  // namespace
 
-std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const IkSettings& settings) {
+namespace {
+// foot_touches of frames [first, end) alone (the others' touches 0).
+std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const IkSettings& settings, int first, int end) {
   const int F = global.frames, N = static_cast<int>(rig.feet.size());
   std::vector<FootTouch> touches(static_cast<std::size_t>(F) * N);
-  for (int f = 0; f < F; ++f)
+  for (int f = std::max(first, 0); f < std::min(end, F); ++f)
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
       FootTouch& t = touches[static_cast<std::size_t>(f) * N + i];
@@ -466,6 +468,11 @@ std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const
       if (foot.toe >= 0) t.toe = joint_touch(global, foot.toe, foot.toe_ground, f, settings);
     }
   return touches;
+}
+}  // namespace
+
+std::vector<FootTouch> foot_touches(const Poses& global, const IkRig& rig, const IkSettings& settings) {
+  return foot_touches(global, rig, settings, 0, global.frames);
 }
 
 namespace {
@@ -696,7 +703,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   if (feet) forward_kinematics_frames(skeleton, local, first, end, global, moved);
 
   if (feet) {
-    const std::vector<FootTouch> touches = foot_touches(global, rig, settings);
+    const std::vector<FootTouch> touches = foot_touches(global, rig, settings, first, end + 1);  // all the feet read
     const int N = static_cast<int>(rig.feet.size());
     for (int i = 0; i < N; ++i) {
       const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
