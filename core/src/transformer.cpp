@@ -103,15 +103,15 @@ Transformer::Transformer(const TransformerConfig& config, const TensorMap& weigh
   head_ = linear_of("head", dm, c.d_out);
 
   const int T = max_tokens_, R = 2 * max_tokens_ - 1, nr = kernel::panel_width();
-  ld_logits_ = T;
-  ld_qr_ = R + nr;  // q·r(δ) from a panel boundary at or below the first δ (see attention())
   x_.resize(count(T, dm));
   h_.resize(count(T, dm));
   y_.resize(count(T, dm));
   qkv_.resize(count(T, 3 * dm));
   ff_.resize(count(T, c.d_ff));
-  logits_.resize(count(T, ld_logits_));
-  qr_.resize(count(T, ld_qr_));
+  // One head's logits and q·r(δ), laid out for the tokens of each forward (attention()); q·r
+  // starts at a panel boundary at or below the first δ, so a row holds up to R + nr columns.
+  logits_.resize(count(T, T));
+  qr_.resize(count(T, R + nr));
   k_t_.resize(kernel::packed_size(dh, T));
   v_.resize(kernel::packed_size(T, dh));
 
@@ -158,17 +158,19 @@ void Transformer::attention(int T) {
   // qr_(i, c) = q_i·r(δ) with δ at table column from + c; logit (i, j) wants δ = j − i, at
   // table column max_tokens − 1 + j − i.
   const int offset = max_tokens_ - 1 - from;
+  // Rows as long as this forward's, not the capacity's: a short window's rows then lie close.
+  const int ld_logits = T, ld_qr = columns;
   const kernel::Epilogue plain;
   for (int head = 0; head < config_.heads; ++head) {
     const float* q = qkv_.data() + head * dh;  // row stride 3·d_model; scaled by 1/√d_head
     const float* k = q + dm;
     const float* v = q + 2 * dm;
     kernel::pack(k, 1, ld, dh, T, k_t_.data());  // kᵀ: (d, j) = k[j][d]
-    kernel::gemm(T, T, dh, q, ld, k_t_.data(), logits_.data(), ld_logits_, plain, threads_);
-    kernel::gemm(T, columns, dh, q, ld, rel_t, qr_.data(), ld_qr_, plain, threads_);
-    kernel::relative_softmax(logits_.data(), ld_logits_, qr_.data(), ld_qr_, offset, T);
+    kernel::gemm(T, T, dh, q, ld, k_t_.data(), logits_.data(), ld_logits, plain, threads_);
+    kernel::gemm(T, columns, dh, q, ld, rel_t, qr_.data(), ld_qr, plain, threads_);
+    kernel::relative_softmax(logits_.data(), ld_logits, qr_.data(), ld_qr, offset, T);
     kernel::pack(v, ld, 1, T, dh, v_.data());
-    kernel::gemm(T, dh, T, logits_.data(), ld_logits_, v_.data(), y_.data() + head * dh, dm, plain, threads_);
+    kernel::gemm(T, dh, T, logits_.data(), ld_logits, v_.data(), y_.data() + head * dh, dm, plain, threads_);
   }
 }
 

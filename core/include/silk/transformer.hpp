@@ -75,7 +75,6 @@ class Transformer {
   // Buffers, sized for max_tokens_ once: the residual stream x, the normed h, q|k|v, the heads'
   // outputs y, the feed-forward's hidden ff, one head's logits and q·r and its packed kᵀ and v.
   std::vector<float> x_, h_, qkv_, y_, ff_, logits_, qr_, k_t_, v_;
-  int ld_logits_ = 0, ld_qr_ = 0;
 };
 
 }  // namespace silk
