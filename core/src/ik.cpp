@@ -329,14 +329,13 @@ class LimbSolves {
       gu_[k] = rotations[0], gm_[k] = rotations[1];
       solve_degenerate(a_[k], b_[k], c_[k], target_[k], gu_[k], gm_[k]);
     }
-    const std::vector<dquat> &gu = gu_, &gm = gm_;
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = entries_[k];
       if (!e.solves) continue;
       // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
-      local.rotation(e.frame, e.limb->upper) = glm::normalize(glm::conjugate(gp_[k]) * gu[k]);
-      local.rotation(e.frame, e.limb->middle) = glm::normalize(glm::conjugate(gu[k]) * gm[k]);
-      local.rotation(e.frame, e.limb->end) = glm::normalize(glm::conjugate(gm[k]) * ge_[k]);
+      local.rotation(e.frame, e.limb->upper) = glm::normalize(glm::conjugate(gp_[k]) * gu_[k]);
+      local.rotation(e.frame, e.limb->middle) = glm::normalize(glm::conjugate(gu_[k]) * gm_[k]);
+      local.rotation(e.frame, e.limb->end) = glm::normalize(glm::conjugate(gm_[k]) * ge_[k]);
     }
   }
 
