@@ -113,7 +113,7 @@ IkRig ik_rig(const Skeleton& skeleton, const BodyMapping& mapping, const Poses& 
     Foot foot;
     foot.ankle = side->foot;
     foot.ankle_ground = standing_height(global, side->foot);
-    if (side->toe >= 0) {
+    if (side->toe >= 0 && skeleton.is_ancestor(side->foot, side->toe)) {  // it moves with the ankle
       foot.toe = side->toe;
       foot.toe_ground = standing_height(global, side->toe);
     }
@@ -197,6 +197,21 @@ SILK_INLINE dvec3 limb_plane(const dvec3& a, const dvec3& b, const dvec3& c, con
   return has_own && has_hint ? m : has_hint ? hint : has_own ? own : any;
 }
 
+// Where a solve puts the end: c' = a + d u, the target's direction u from a and its distance d
+// clamped to what the bones span; a target at a keeps the old direction u_old = (c − a)/|c − a|
+// (the upper bone's x where c lies at a).
+struct EndPlacement {
+  dvec3 u;
+  double d;
+};
+SILK_INLINE EndPlacement end_placement(const dvec3& a, const dvec3& target, const dvec3& u_old, double l1, double l2) {
+  const double scale = std::max({l1, l2, 1.0});
+  double d = glm::length(target - a);
+  d = std::clamp(d, std::abs(l1 - l2), l1 + l2);
+  d = std::max(d, kTiny * scale);  // l1 = l2 and a target at a: the limb folds onto itself
+  return {unit_or(target - a, scale, u_old), d};
+}
+
 // Two-bone IK about the hinge m (any vector not along the limb's line; the swing above), the
 // bones' lengths l1, l2 given.
 SILK_INLINE void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3& target, const dvec3& hinge,
@@ -206,12 +221,7 @@ SILK_INLINE void solve_about(const dvec3& a, const dvec3& b, const dvec3& c, con
   const dvec3 x = (b - a) * inv_l1;
   const dvec3 u_old = unit_or(c - a, scale, x);
   const dvec3 m = unit_or(perpendicular_part(hinge, u_old), 1.0, any_perpendicular(u_old));
-
-  // The target's direction u and clamped distance d; a target at a keeps the old direction.
-  const dvec3 u = unit_or(target - a, scale, u_old);
-  double d = glm::length(target - a);
-  d = std::clamp(d, std::abs(l1 - l2), l1 + l2);
-  d = std::max(d, kTiny * scale);  // l1 = l2 and a target at a: the limb folds onto itself
+  const auto [u, d] = end_placement(a, target, u_old, l1, l2);
 
   // Only the swing changes: the hinge is carried by the shortest arc from u_old to u, and the
   // middle joint bends to the side n = u × m' (n_old when u = u_old).
@@ -291,13 +301,36 @@ class LimbSolves {
     for (auto* v : {&a_, &b_, &c_, &target_, &hint_}) v->reserve(entries);
     for (auto* q : {&gu_, &gm_, &ge_, &gp_}) q->reserve(entries);
   }
-  void solve(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge,
-             const dvec3& target, HingeTrack* track, int frame) {
+  // Returns the entry's index, for retarget and the reads below.
+  std::size_t solve(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge,
+                    const dvec3& target, HingeTrack* track, int frame) {
     add(g, gf, skeleton, limb, hinge, target, {&limb, track, frame, true});
+    return entries_.size() - 1;
   }
   void follow(const Poses& g, int gf, const Skeleton& skeleton, const Limb& limb, const dvec3& hinge, HingeTrack& track) {
     add(g, gf, skeleton, limb, hinge, dvec3(0.0), {&limb, &track, -1, false});
   }
+
+  // A solving entry's target, changed before run.
+  void retarget(std::size_t k, const dvec3& target) { target_[k] = target; }
+  // Where run will put a solving entry's end (its joints below move with it, the end keeping its
+  // global rotation), its upper joint's position and its limb's length, as the entry read them.
+  dvec3 reached(std::size_t k) const {
+    const dvec3 &a = a_[k], &b = b_[k], &c = c_[k];
+    const double l1 = glm::length(b - a), l2 = glm::length(c - b), scale = std::max({l1, l2, 1.0});
+    const bool upper_bone = l1 > kTiny * scale, lower_bone = l2 > kTiny * scale;
+    if (upper_bone && lower_bone) {
+      const auto [u, d] = end_placement(a, target_[k], unit_or(c - a, scale, (b - a) * (1.0 / l1)), l1, l2);
+      return a + d * u;
+    }
+    // solve_degenerate: the bone that has a length turns toward the target about its joint.
+    if (!upper_bone && !lower_bone) return c;
+    const dvec3& pivot = upper_bone ? a : b;
+    const double bone = upper_bone ? l1 : l2;
+    return pivot + bone * unit_or(target_[k] - pivot, scale, (c - pivot) * (1.0 / bone));
+  }
+  const dvec3& upper(std::size_t k) const { return a_[k]; }
+  double length(std::size_t k) const { return glm::length(b_[k] - a_[k]) + glm::length(c_[k] - b_[k]); }
 
   // Solves every entry and writes the solving ones into `local`; once per object.
   void run(Poses& local) {
@@ -658,6 +691,66 @@ dvec3 within_reach(const dvec3& hip, const dvec3& ankle, dvec3 target, double le
   return target;
 }
 
+// The feet's stage of apply_ik (foot placement, above): moves each leg's target in the gap by
+// its foot's correction Δ. The legs' solves (`entries`: per frame of the gap and limb, its
+// index in `solves`) have not run: the stage reads each ankle where its solve will put it and
+// the foot below moved with it, as the ankle keeps its global rotation, writing both into
+// `global`. So a leg is solved once, toward where its foot is placed.
+void place_feet(Poses& global, const IkRig& rig, int first, int end, const IkSettings& settings, LimbSolves& solves,
+                const std::vector<std::size_t>& entries) {
+  const int N = static_cast<int>(rig.feet.size());
+  const std::size_t n = static_cast<std::size_t>(end - first), limbs = rig.limbs.size();
+  const auto entry = [&](int f, const Foot& foot) { return entries[static_cast<std::size_t>(f - first) * limbs + foot.limb]; };
+  for (const Foot& foot : rig.feet)
+    for (int f = first; f < end; ++f) {
+      const dvec3 moved = solves.reached(entry(f, foot)) - global.position(f, foot.ankle);
+      global.position(f, foot.ankle) += moved;
+      if (foot.toe >= 0) global.position(f, foot.toe) += moved;
+    }
+  const std::vector<FootTouch> touches = foot_touches(global, rig, settings, first, end + 1);  // all the feet read
+  const std::vector<double> lambda = fidelities(settings.fidelity, n);
+  for (int i = 0; i < N; ++i) {
+    const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
+    // A foot is held only while the leg reaches it: a frame whose held ankle lies near or
+    // beyond the leg's reach is released (hold_factor) and Δ solved again, until none is.
+    // Clamped to the reach instead, such a hold straightened the leg for frames and let go
+    // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
+    std::vector<double> hold(n + 1, 1.0), leg_length(n), reach(n), weight(n + 1), c(n);
+    std::vector<dvec2> step(n + 1), delta(n);
+    std::vector<char> touched(n);
+    for (int f = first; f < end; ++f) {
+      const std::size_t k = static_cast<std::size_t>(f - first), e = entry(f, foot);
+      const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
+      leg_length[k] = solves.length(e);
+      reach[k] = hold_reach(solves.upper(e), global.position(f, foot.ankle), leg_length[k]);
+      touched[k] = touch.ankle != 0.0 || touch.toe != 0.0;
+    }
+    const FootTerms terms = foot_terms(global, touches, N, i, foot, first, end, settings);
+    for (int round = 0; round < kReleaseRounds; ++round) {
+      foot_steps(terms, hold, weight, step);
+      foot_correction(weight, step, lambda, c, delta);
+      bool more = false;
+      for (int f = first; f < end; ++f) {
+        const std::size_t k = static_cast<std::size_t>(f - first);
+        if (hold[k] == 0.0 || !touched[k]) continue;
+        const dvec3 held = global.position(f, foot.ankle) + dvec3(delta[k].x, 0.0, delta[k].y);
+        const double factor = hold_factor(solves.upper(entry(f, foot)), held, reach[k], leg_length[k]);
+        if (factor < hold[k]) {
+          hold[k] = factor;
+          more = true;
+        }
+      }
+      if (!more) break;
+    }
+    // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
+    for (int f = first; f < end; ++f) {
+      const std::size_t k = static_cast<std::size_t>(f - first), e = entry(f, foot);
+      const dvec3 ankle = global.position(f, foot.ankle);
+      solves.retarget(e, within_reach(solves.upper(e), ankle, ankle + dvec3(delta[k].x, 0.0, delta[k].y), leg_length[k]));
+    }
+  }
+}
+
 }  // namespace
 
 void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int first, int end,
@@ -678,87 +771,24 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // further from the upper joint than soft_reach allows. Each limb's hinge track starts from
-  // the frame before the gap. A frame's limbs read its FK as it stands (the IK changes one
-  // frame at a time); the feet's stage below reads the legs after them, so a solved frame's
-  // legs are brought up to date when there are feet to place (the arms' FK is not read again).
-  const bool feet = mode == IkMode::LimbsFeet && !rig.feet.empty();
-  std::vector<int> legs;  // the feet's stage reads the legs alone
-  for (const Foot& foot : rig.feet) legs.push_back(rig.limbs[static_cast<std::size_t>(foot.limb)].upper);
-  const std::vector<int> moved = feet ? subtree_joints(skeleton, legs) : std::vector<int>{};
-  std::vector<HingeTrack> tracks(rig.limbs.size());
-  LimbSolves reaches(rig.limbs.size() * static_cast<std::size_t>(end - first + 1));
+  // the frame before the gap. Every limb of a frame reads its FK as it stands: no limb turns
+  // another's joints.
+  const std::size_t limbs = rig.limbs.size();
+  std::vector<HingeTrack> tracks(limbs);
+  LimbSolves solves(limbs * static_cast<std::size_t>(end - first + 1));
   if (first > 0)
-    for (std::size_t l = 0; l < rig.limbs.size(); ++l)
-      reaches.follow(global, first - 1, skeleton, rig.limbs[l], hinges[l], tracks[l]);
+    for (std::size_t l = 0; l < limbs; ++l) solves.follow(global, first - 1, skeleton, rig.limbs[l], hinges[l], tracks[l]);
+  std::vector<std::size_t> entries;  // per frame of the gap and limb, its solve
   for (int f = first; f < end; ++f)
-    for (std::size_t l = 0; l < rig.limbs.size(); ++l) {
+    for (std::size_t l = 0; l < limbs; ++l) {
       const Limb& limb = rig.limbs[l];
       const dvec3 a = global.position(f, limb.upper), fk = global.position(f, limb.end);
       const dvec3& predicted_end = predicted[static_cast<std::size_t>(f - first) * J + limb.end];
       const dvec3 target = soft_target(a, fk, fk + settings.limb_blend * (predicted_end - fk), limb_length(global, f, limb));
-      reaches.solve(global, f, skeleton, limb, hinges[l], target, &tracks[l], f);
+      entries.push_back(solves.solve(global, f, skeleton, limb, hinges[l], target, &tracks[l], f));
     }
-  reaches.run(local);
-  if (feet) forward_kinematics_frames(skeleton, local, first, end, global, moved);
-
-  if (feet) {
-    const std::vector<FootTouch> touches = foot_touches(global, rig, settings, first, end + 1);  // all the feet read
-    const int N = static_cast<int>(rig.feet.size());
-    for (int i = 0; i < N; ++i) {
-      const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
-      const Limb& leg = rig.limbs[static_cast<std::size_t>(foot.limb)];
-      // A foot is held only while the leg reaches it: a frame whose held ankle lies near or
-      // beyond the leg's reach is released (hold_factor) and Δ solved again, until none is.
-      // Clamped to the reach instead, such a hold straightened the leg for frames and let go
-      // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
-      const std::size_t n = static_cast<std::size_t>(end - first);
-      std::vector<double> hold(n + 1, 1.0), leg_length(n), reach(n), weight(n + 1), c(n);
-      std::vector<dvec2> step(n + 1), delta(n);
-      std::vector<char> touched(n);
-      for (int f = first; f < end; ++f) {
-        const std::size_t k = static_cast<std::size_t>(f - first);
-        const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
-        leg_length[k] = limb_length(global, f, leg);
-        reach[k] = hold_reach(global.position(f, leg.upper), global.position(f, foot.ankle), leg_length[k]);
-        touched[k] = touch.ankle != 0.0 || touch.toe != 0.0;
-      }
-      const FootTerms terms = foot_terms(global, touches, N, i, foot, first, end, settings);
-      const std::vector<double> lambda = fidelities(settings.fidelity, n);
-      for (int round = 0; round < kReleaseRounds; ++round) {
-        foot_steps(terms, hold, weight, step);
-        foot_correction(weight, step, lambda, c, delta);
-        bool more = false;
-        for (int f = first; f < end; ++f) {
-          const std::size_t k = static_cast<std::size_t>(f - first);
-          if (hold[k] == 0.0 || !touched[k]) continue;
-          const dvec3 held = global.position(f, foot.ankle) + dvec3(delta[k].x, 0.0, delta[k].y);
-          const double factor = hold_factor(global.position(f, leg.upper), held, reach[k], leg_length[k]);
-          if (factor < hold[k]) {
-            hold[k] = factor;
-            more = true;
-          }
-        }
-        if (!more) break;
-      }
-      // The leg's IK moves the ankle by Δ and keeps its global rotation: the whole foot moves.
-      const dvec3& hinge = hinges[static_cast<std::size_t>(foot.limb)];
-      HingeTrack track;
-      LimbSolves steps(static_cast<std::size_t>(end - first + 1));
-      if (first > 0) steps.follow(global, first - 1, skeleton, leg, hinge, track);
-      for (int f = first; f < end; ++f) {
-        const dvec2 d = delta[static_cast<std::size_t>(f - first)];
-        if (d == dvec2(0.0)) {
-          steps.follow(global, f, skeleton, leg, hinge, track);
-          continue;
-        }
-        const dvec3 hip = global.position(f, leg.upper), ankle = global.position(f, foot.ankle);
-        const dvec3 target =
-            within_reach(hip, ankle, ankle + dvec3(d.x, 0.0, d.y), leg_length[static_cast<std::size_t>(f - first)]);
-        steps.solve(global, f, skeleton, leg, hinge, target, &track, f);
-      }
-      steps.run(local);
-    }
-  }
+  if (mode == IkMode::LimbsFeet) place_feet(global, rig, first, end, settings, solves, entries);
+  solves.run(local);
 
   // The sign chain of frame first − 1 (as the reconstruction writes it), for the joints the IK
   // turned: the others' chains are as they were.

@@ -3,7 +3,6 @@
 #include "silk/kinematics.hpp"
 
 #include <algorithm>
-#include <numeric>
 
 #include <cstddef>
 #include <string>
@@ -25,17 +24,15 @@ void check_shape(const Skeleton& skeleton, const Poses& poses, const char* what)
                 " positions, expected " + std::to_string(n) + " of each");
 }
 
-// Frames [first, end) of `joints` (parents before children, each one's other ancestors
-// already in `global`): G_j = G_p · L_j, P_j = P_p + G_p · o_j. Joint by joint, every frame at
+// Frames [first, end): G_j = G_p · L_j, P_j = P_p + G_p · o_j. Joint by joint, every frame at
 // once: a joint's frames are independent of each other, so the loop over them vectorises.
-void fk_frames(const Skeleton& skeleton, const Poses& local, int first, int end, const std::vector<int>& joints,
-               Poses& global) {
+void fk_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global) {
   const int J = local.joints;
   const dquat* lr = local.rotations.data();
   const dvec3* lp = local.positions.data();
   dquat* gr = global.rotations.data();
   dvec3* gp = global.positions.data();
-  for (const int j : joints) {
+  for (int j = 0; j < J; ++j) {
     const int p = skeleton.joints[j].parent;
     if (p < 0) {
       for (int f = first; f < end; ++f) gr[f * J + j] = lr[f * J + j], gp[f * J + j] = lp[f * J + j];
@@ -50,12 +47,6 @@ void fk_frames(const Skeleton& skeleton, const Poses& local, int first, int end,
   }
 }
 
-std::vector<int> every_joint(int joints) {
-  std::vector<int> all(static_cast<std::size_t>(joints));
-  std::iota(all.begin(), all.end(), 0);
-  return all;
-}
-
 void check_frames(const Poses& local, int first, int end, const Poses& global) {
   if (first < 0 || end > local.frames || first > end || global.frames != local.frames || global.joints != local.joints)
     throw Error("forward_kinematics_frame: frames [" + std::to_string(first) + ", " + std::to_string(end) +
@@ -67,23 +58,14 @@ void check_frames(const Poses& local, int first, int end, const Poses& global) {
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
   check_shape(skeleton, local, "forward_kinematics");
   Poses global(local.frames, local.joints);
-  fk_frames(skeleton, local, 0, local.frames, every_joint(local.joints), global);
+  fk_frames(skeleton, local, 0, local.frames, global);
   return global;
 }
 
 void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global) {
   check_shape(skeleton, local, "forward_kinematics_frame");
   check_frames(local, frame, frame + 1, global);
-  fk_frames(skeleton, local, frame, frame + 1, every_joint(local.joints), global);
-}
-
-void forward_kinematics_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global,
-                               const std::vector<int>& joints) {
-  check_shape(skeleton, local, "forward_kinematics_frame");
-  check_frames(local, first, end, global);
-  for (const int j : joints)
-    if (j < 0 || j >= local.joints) throw Error("forward_kinematics_frame: joint " + std::to_string(j) + " is not in the skeleton");
-  fk_frames(skeleton, local, first, end, joints, global);
+  fk_frames(skeleton, local, frame, frame + 1, global);
 }
 
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots) {

@@ -94,7 +94,7 @@ TEST_CASE("global_to_local inverts FK on real clips") {
   }
 }
 
-TEST_CASE("FK of one frame, whole or a subtree, is the window's FK bit for bit") {
+TEST_CASE("FK of one frame is the window's FK bit for bit and a subtree is the joints below its root") {
   const Clip clip = read_bvh_file(test::shared_data(kLafan));
   const Poses local = clip.local.slice(100, 24);
   const Poses global = forward_kinematics(clip.skeleton, local);
@@ -114,22 +114,6 @@ TEST_CASE("FK of one frame, whole or a subtree, is the window's FK bit for bit")
     REQUIRE(below == (std::find(leg.begin(), leg.end(), j) != leg.end()));
   }
   for (std::size_t i = 1; i < leg.size(); ++i) REQUIRE(leg[i - 1] < leg[i]);
-
-  // Turn the knee in one frame: updating the leg alone gives the full FK's leg, the rest of
-  // the frame as it was.
-  Poses turned = local;
-  const int knee = clip.skeleton.find("LeftLeg"), f = 7;
-  turned.rotation(f, knee) = glm::normalize(dquat(0.9, 0.3, -0.2, 0.1) * turned.rotation(f, knee));
-  Poses updated = global;
-  forward_kinematics_frames(clip.skeleton, turned, f, f + 1, updated, leg);
-  const Poses full = forward_kinematics(clip.skeleton, turned);
-  for (int j = 0; j < clip.skeleton.size(); ++j) {
-    REQUIRE(updated.rotation(f, j) == full.rotation(f, j));
-    REQUIRE(updated.position(f, j) == full.position(f, j));
-  }
-  REQUIRE(full.position(f, clip.skeleton.find("LeftFoot")) != global.position(f, clip.skeleton.find("LeftFoot")));
-  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, turned, f, f + 1, updated, {clip.skeleton.size()}), Error);
-  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, turned, f, local.frames + 1, updated, leg), Error);
 }
 
 TEST_CASE("LaFAN1 excerpts stand on the floor with their hips at the documented height") {

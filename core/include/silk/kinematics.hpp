@@ -14,12 +14,6 @@ Poses forward_kinematics(const Skeleton& skeleton, const Poses& local);
 /// `local`, bit for bit as forward_kinematics computes it: the one frame an edit changed.
 void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global);
 
-/// Frames [first, end) of `joints` alone (parents before children), bit for bit as
-/// forward_kinematics computes them: the subtrees an edit turned, whose other ancestors
-/// `global` holds already.
-void forward_kinematics_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global,
-                               const std::vector<int>& joints);
-
 /// The joints of the subtrees below `roots` (the roots among them), parents before children.
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots);
 
