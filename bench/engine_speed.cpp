@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,17 +25,29 @@
 
 namespace {
 
-template <typename F>
-double median_ms(int runs, F&& f) {
-  for (int i = 0; i < std::max(5, runs / 10); ++i) f();  // warm caches and branch predictors
-  std::vector<double> ms;
-  for (int i = 0; i < runs; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+// The median time of each of `tasks` over `runs` runs, taken in blocks: each task runs a
+// block of its runs in turn (a few untimed first: its caches and branch predictors warm), and
+// the blocks cycle until every task has its runs. A machine whose speed drifts then slows each
+// task's runs alike, so the ratios between the medians hold where medians taken one task after
+// the other would not; a block keeps its task's data warm, as repeated use of one does.
+std::vector<double> block_medians_ms(int runs, const std::vector<std::function<void()>>& tasks) {
+  const int blocks = std::min(runs, 8), warm = std::max(3, runs / blocks / 4);
+  std::vector<std::vector<double>> ms(tasks.size());
+  for (int b = 0; b < blocks; ++b)
+    for (std::size_t t = 0; t < tasks.size(); ++t) {
+      for (int i = 0; i < warm; ++i) tasks[t]();
+      for (int i = b * runs / blocks; i < (b + 1) * runs / blocks; ++i) {
+        const auto start = std::chrono::steady_clock::now();
+        tasks[t]();
+        ms[t].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      }
+    }
+  std::vector<double> medians;
+  for (std::vector<double>& m : ms) {
+    std::nth_element(m.begin(), m.begin() + runs / 2, m.end());
+    medians.push_back(m[static_cast<std::size_t>(runs / 2)]);
   }
-  std::nth_element(ms.begin(), ms.begin() + runs / 2, ms.end());
-  return ms[static_cast<std::size_t>(runs / 2)];
+  return medians;
 }
 
 }  // namespace
@@ -76,16 +89,16 @@ int main(int argc, char** argv) {
       std::vector<int> keys;
       for (int k = 0; k < 10; ++k) keys.push_back(k);
       keys.push_back(10 + L);
-      out["full_ms"][std::to_string(L)] = median_ms(runs, [&] { inbetweener.run(window, keys); });
-      out["full_ik_off_ms"][std::to_string(L)] = median_ms(runs, [&] { without_ik.run(window, keys); });
-      out["full_mirror_ms"][std::to_string(L)] = median_ms(runs, [&] { mirrored.run(window, keys); });
-
       const silk::WindowShape shape{10, L};
       const std::vector<float> tokens =
           silk::model_input(window.local, clip.skeleton, model.profile(), shape, model.velocity_mode, model.stats);
       std::vector<float> prediction(static_cast<std::size_t>(shape.tokens() * model.network.d_out));
-      out["network_ms"][std::to_string(L)] =
-          median_ms(runs, [&] { network.forward(tokens.data(), shape.tokens(), prediction.data()); });
+      const std::vector<double> ms = block_medians_ms(
+          runs, {[&] { inbetweener.run(window, keys); }, [&] { without_ik.run(window, keys); },
+                 [&] { mirrored.run(window, keys); },
+                 [&] { network.forward(tokens.data(), shape.tokens(), prediction.data()); }});
+      const std::string l = std::to_string(L);
+      out["full_ms"][l] = ms[0], out["full_ik_off_ms"][l] = ms[1], out["full_mirror_ms"][l] = ms[2], out["network_ms"][l] = ms[3];
     }
     rusage usage{};
     getrusage(RUSAGE_SELF, &usage);

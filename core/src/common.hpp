@@ -36,5 +36,15 @@ inline bool all_finite(const float* v, std::size_t n) {
   }
   return bad == 0;
 }
+/// The same for doubles (an exponent of eleven ones).
+inline bool all_finite(const double* v, std::size_t n) {
+  std::uint64_t bad = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::uint64_t bits;
+    std::memcpy(&bits, v + k, sizeof bits);
+    bad |= static_cast<std::uint64_t>((bits & 0x7ff0000000000000u) == 0x7ff0000000000000u);
+  }
+  return bad == 0;
+}
 
 }  // namespace silk

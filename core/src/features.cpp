@@ -268,8 +268,11 @@ std::vector<float> normalised_input(const std::vector<double>& statics, const Fe
   return out;
 }
 
-std::vector<double> interpolated_gap(const std::vector<double>& statics, const FeatureLayout& layout,
-                                     const WindowShape& shape) {
+namespace {
+// interpolated_gap's rows, each number k plus residual[k] · scale[k] where a residual (the
+// network's normalised rows) is given: the blend and the correction in one pass.
+std::vector<double> blended_rows(const std::vector<double>& statics, const FeatureLayout& layout,
+                                 const WindowShape& shape, const float* residual, const double* scale) {
   check_shape(shape);
   const int O = layout.output_size();
   require(statics.size() >= at(shape.tokens(), O),
@@ -280,9 +283,23 @@ std::vector<double> interpolated_gap(const std::vector<double>& statics, const F
   for (int i = 0; i < shape.missing; ++i) {
     const double w = static_cast<double>(i + 1) / (shape.missing + 1);
     double* row = out.data() + at(i, O);
-    for (int k = 0; k < O; ++k) row[k] = start[k] + w * (end[k] - start[k]);
+    if (!residual) {
+      for (int k = 0; k < O; ++k) row[k] = start[k] + w * (end[k] - start[k]);
+      continue;
+    }
+    const float* r = residual + at(i, O);
+    for (int k = 0; k < O; ++k) {
+      const double blend = start[k] + w * (end[k] - start[k]);
+      row[k] = blend + static_cast<double>(r[k]) * scale[k];
+    }
   }
   return out;
+}
+}  // namespace
+
+std::vector<double> interpolated_gap(const std::vector<double>& statics, const FeatureLayout& layout,
+                                     const WindowShape& shape) {
+  return blended_rows(statics, layout, shape, nullptr, nullptr);
 }
 
 std::vector<float> normalised_output(const std::vector<double>& statics, const FeatureLayout& layout,
@@ -602,14 +619,7 @@ std::vector<double> decode_gap(const float* missing_rows, const std::vector<doub
   decoded.missing = -1;
   if (mode == OutputMode::Absolute) return denormalise_output(missing_rows, shape.missing, layout, stats);
   check_stats(stats, layout);
-  const int O = layout.output_size();
-  std::vector<double> out = interpolated_gap(statics, layout, shape);
-  const double* std = stats.output_std.data();
-  for (int t = 0; t < shape.missing; ++t) {
-    double* row = out.data() + at(t, O);
-    const float* residual = missing_rows + at(t, O);
-    for (int k = 0; k < O; ++k) row[k] += static_cast<double>(residual[k]) * std[k];
-  }
+  std::vector<double> out = blended_rows(statics, layout, shape, missing_rows, stats.output_std.data());
   bridge_unsure_rows(out, statics, layout, shape, decoded);
   return out;
 }

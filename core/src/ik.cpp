@@ -365,10 +365,11 @@ class LimbSolves {
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = entries_[k];
       if (!e.solves) continue;
-      // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e.
-      local.rotation(e.frame, e.limb->upper) = glm::normalize(glm::conjugate(gp_[k]) * gu_[k]);
-      local.rotation(e.frame, e.limb->middle) = glm::normalize(glm::conjugate(gu_[k]) * gm_[k]);
-      local.rotation(e.frame, e.limb->end) = glm::normalize(glm::conjugate(gm_[k]) * ge_[k]);
+      // Back to local: L_j = G_p(j)⁻¹ G_j; the end keeps its global rotation G_e. Products of
+      // unit quaternions (solve_about normalises what it turns), so unit to rounding.
+      local.rotation(e.frame, e.limb->upper) = glm::conjugate(gp_[k]) * gu_[k];
+      local.rotation(e.frame, e.limb->middle) = glm::conjugate(gu_[k]) * gm_[k];
+      local.rotation(e.frame, e.limb->end) = glm::conjugate(gm_[k]) * ge_[k];
     }
   }
 
@@ -549,11 +550,12 @@ struct FootTerms {
   std::vector<dvec2> free_step, held_step;
 };
 
-FootTerms foot_terms(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i, const Foot& foot,
-                     int first, int end, const IkSettings& settings) {
+// Into `out`, resized to the transitions.
+void foot_terms(const Poses& global, const std::vector<FootTouch>& touches, int feet, int i, const Foot& foot, int first,
+                int end, const IkSettings& settings, FootTerms& out) {
   const std::size_t n = static_cast<std::size_t>(end - first + 1);
-  FootTerms out{std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), std::vector<dvec2>(n, dvec2(0.0)),
-                std::vector<dvec2>(n, dvec2(0.0))};
+  out.free_weight.assign(n, 0.0), out.held_weight.assign(n, 0.0);
+  out.free_step.assign(n, dvec2(0.0)), out.held_step.assign(n, dvec2(0.0));
   for (int t = std::max(first, 1); t <= end && t < global.frames; ++t) {
     const FootTouch& touch = touches[static_cast<std::size_t>(t) * feet + i];
     const std::size_t k = static_cast<std::size_t>(t - first);
@@ -571,17 +573,16 @@ FootTerms foot_terms(const Poses& global, const std::vector<FootTouch>& touches,
       out.held_step[k] += held * dvec2(d.x, d.z);
     }
   }
-  return out;
 }
 
 // Per transition, for the frames' hold factors: the weight W(t) of the foot's horizontal speed
-// and the weighted mean step m(t) of its joints, into `weight` and `step` (sized as the terms).
+// and its joints' weighted steps W(t) m(t) = Σ_j w_j d_j (all the solve reads of m), into
+// `weight` and `pull` (sized as the terms).
 void foot_steps(const FootTerms& terms, const std::vector<double>& hold, std::vector<double>& weight,
-                std::vector<dvec2>& step) {
+                std::vector<dvec2>& pull) {
   for (std::size_t k = 0; k < weight.size(); ++k) {
-    const double w = terms.free_weight[k] + hold[k] * terms.held_weight[k];
-    weight[k] = w;
-    step[k] = w > 0.0 ? (terms.free_step[k] + hold[k] * terms.held_step[k]) * (1.0 / w) : dvec2(0.0);
+    weight[k] = terms.free_weight[k] + hold[k] * terms.held_weight[k];
+    pull[k] = terms.free_step[k] + hold[k] * terms.held_step[k];
   }
 }
 
@@ -590,8 +591,8 @@ void foot_steps(const FootTerms& terms, const std::vector<double>& hold, std::ve
 // Σ_t W(t) |Δ(t) − Δ(t − 1) + m(t)|² + Σ_f λ_f |Δ(f)|² (above), whose gradient is zero where
 //   (W_f + W_{f+1} + λ_f) Δ_f − W_f Δ_{f−1} − W_{f+1} Δ_{f+1} = W_{f+1} m_{f+1} − W_f m_f:
 // tridiagonal and strictly diagonally dominant (λ_f > 0), solved by the Thomas algorithm.
-// `lambda`: λ_f for every f (fidelities).
-void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& step, const std::vector<double>& lambda,
+// `pull`: W(t) m(t) (foot_steps), `lambda`: λ_f for every f (fidelities).
+void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>& pull, const std::vector<double>& lambda,
                      std::vector<double>& c, std::vector<dvec2>& delta) {
   // Row f: below −W_f (none in row 0), diagonal W_f + W_{f+1} + λ_f, above −W_{f+1} (none in
   // the last row: Δ(end) = 0). Eliminated from both ends toward the middle row m at once, a
@@ -602,7 +603,7 @@ void foot_correction(const std::vector<double>& weight, const std::vector<dvec2>
   const auto below = [&](std::size_t f) { return f > 0 ? -weight[f] : 0.0; };
   const auto above = [&](std::size_t f) { return f + 1 < n ? -weight[f + 1] : 0.0; };
   const auto diagonal = [&](std::size_t f) { return weight[f] + weight[f + 1] + lambda[f]; };
-  const auto rhs = [&](std::size_t f) { return weight[f + 1] * step[f + 1] - weight[f] * step[f]; };
+  const auto rhs = [&](std::size_t f) { return pull[f + 1] - pull[f]; };
   double c_top = 0.0, c_bottom = 0.0;
   dvec2 d_top(0.0), d_bottom(0.0);
   for (std::size_t k = 0; k < m; ++k) {
@@ -709,15 +710,17 @@ void place_feet(Poses& global, const IkRig& rig, int first, int end, const IkSet
     }
   const std::vector<FootTouch> touches = foot_touches(global, rig, settings, first, end + 1);  // all the feet read
   const std::vector<double> lambda = fidelities(settings.fidelity, n);
+  std::vector<double> hold(n + 1), leg_length(n), reach(n), weight(n + 1), c(n);
+  std::vector<dvec2> pull(n + 1), delta(n);
+  std::vector<char> touched(n);
+  FootTerms terms;
   for (int i = 0; i < N; ++i) {
     const Foot& foot = rig.feet[static_cast<std::size_t>(i)];
     // A foot is held only while the leg reaches it: a frame whose held ankle lies near or
     // beyond the leg's reach is released (hold_factor) and Δ solved again, until none is.
     // Clamped to the reach instead, such a hold straightened the leg for frames and let go
     // in one, the knee bending 24° in a frame (a 60-frame gap of a Bandai Namco walk).
-    std::vector<double> hold(n + 1, 1.0), leg_length(n), reach(n), weight(n + 1), c(n);
-    std::vector<dvec2> step(n + 1), delta(n);
-    std::vector<char> touched(n);
+    std::fill(hold.begin(), hold.end(), 1.0);
     for (int f = first; f < end; ++f) {
       const std::size_t k = static_cast<std::size_t>(f - first), e = entry(f, foot);
       const FootTouch& touch = touches[static_cast<std::size_t>(f) * N + i];
@@ -725,10 +728,10 @@ void place_feet(Poses& global, const IkRig& rig, int first, int end, const IkSet
       reach[k] = hold_reach(solves.upper(e), global.position(f, foot.ankle), leg_length[k]);
       touched[k] = touch.ankle != 0.0 || touch.toe != 0.0;
     }
-    const FootTerms terms = foot_terms(global, touches, N, i, foot, first, end, settings);
+    foot_terms(global, touches, N, i, foot, first, end, settings, terms);
     for (int round = 0; round < kReleaseRounds; ++round) {
-      foot_steps(terms, hold, weight, step);
-      foot_correction(weight, step, lambda, c, delta);
+      foot_steps(terms, hold, weight, pull);
+      foot_correction(weight, pull, lambda, c, delta);
       bool more = false;
       for (int f = first; f < end; ++f) {
         const std::size_t k = static_cast<std::size_t>(f - first);
@@ -779,6 +782,7 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
   if (first > 0)
     for (std::size_t l = 0; l < limbs; ++l) solves.follow(global, first - 1, skeleton, rig.limbs[l], hinges[l], tracks[l]);
   std::vector<std::size_t> entries;  // per frame of the gap and limb, its solve
+  entries.reserve(limbs * static_cast<std::size_t>(end - first));
   for (int f = first; f < end; ++f)
     for (std::size_t l = 0; l < limbs; ++l) {
       const Limb& limb = rig.limbs[l];

@@ -64,9 +64,7 @@ std::vector<int> first_frames(int n) {
 }
 
 bool row_finite(const std::vector<double>& rows, int row, int width) {
-  for (std::size_t k = at(row, width); k < at(row + 1, width); ++k)
-    if (!std::isfinite(rows[k])) return false;
-  return true;
+  return all_finite(rows.data() + at(row, width), static_cast<std::size_t>(width));
 }
 
 bool finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
