@@ -141,7 +141,7 @@ void reach(Clip& clip, const BodyMapping& mapping, int frame, LimbEnd end, const
               " has joints between its parts, and two-bone IK needs a chain of two bones");
   // The limb's usual bend plane, from the clip's own motion, keeps a near-straight limb from
   // bending to a side it never bends to.
-  const dvec3 hinge = limb_hinge(sampled_global(clip, 256), limb);
+  const dvec3 hinge = limb_hinge(clip.local, limb);
   solve_limb(clip.local, s, frame, limb, target, hinge);
 }
 

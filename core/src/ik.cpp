@@ -342,19 +342,26 @@ class LimbSolves {
       l1[k] = glm::length(b_[k] - a_[k]), l2[k] = glm::length(c_[k] - b_[k]);
       m[k] = limb_plane(a_[k], b_[k], c_[k], hint_[k], l1[k], l2[k]);
     }
-    // The tracks, entry by entry. A limb with a bone of zero length is solved apart
-    // (solve_degenerate, from the rotations as they were) and leaves its track as it is.
+    // The tracks, entry by entry, on each hinge as its upper joint's parent sees it (turned
+    // there and back in loops of their own, which vectorise). A limb with a bone of zero
+    // length is solved apart (solve_degenerate, from the rotations as they were) and leaves
+    // its track as it is.
+    std::vector<dvec3> seen(n);
+    SILK_INDEPENDENT_ITERATIONS
+    for (std::size_t k = 0; k < n; ++k) seen[k] = glm::conjugate(gp_[k]) * m[k];
     std::vector<std::pair<std::size_t, std::array<dquat, 2>>> degenerate;
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = entries_[k];
       if (!e.solves) {
-        if (l1[k] > kTiny && l2[k] > kTiny) e.track->next(glm::conjugate(gp_[k]) * m[k]);
+        if (l1[k] > kTiny && l2[k] > kTiny) e.track->next(seen[k]);
         continue;
       }
       const double scale = std::max({l1[k], l2[k], 1.0});
       if (!(l1[k] > kTiny * scale) || !(l2[k] > kTiny * scale)) degenerate.push_back({k, {gu_[k], gm_[k]}});
-      else if (e.track) m[k] = gp_[k] * e.track->next(glm::conjugate(gp_[k]) * m[k]);
+      else if (e.track) seen[k] = e.track->next(seen[k]);
     }
+    SILK_INDEPENDENT_ITERATIONS
+    for (std::size_t k = 0; k < n; ++k) m[k] = gp_[k] * seen[k];
     // Solved in place: gu_ and gm_ become the solved global rotations of the upper and middle joints.
     SILK_INDEPENDENT_ITERATIONS
     for (std::size_t k = 0; k < n; ++k) solve_about(a_[k], b_[k], c_[k], target_[k], m[k], l1[k], l2[k], gu_[k], gm_[k]);
@@ -417,21 +424,22 @@ void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& l
 // of gu⁻¹ (b − a) × (c − b) / (l1 l2) (each weighted by its bend and sign-aligned with the most
 // bent frame's), turned by the frame's upper global rotation gu. A knee or an elbow is a hinge
 // fixed in the upper bone, so the bent frames (the keys and context among them) give it where a
-// straight one cannot.
-dvec3 limb_hinge(const Poses& global, const Limb& limb) {
+// straight one cannot. In the upper joint's frame the bones are local: gu⁻¹ (b − a) = o_m, the
+// middle joint's local position, and gu⁻¹ (c − b) = L_m o_e, the end's turned by the middle
+// joint's local rotation; so the hinge needs no FK.
+dvec3 limb_hinge(const Poses& local, const Limb& limb) {
   // Per frame the hinge in the upper joint's frame, as long as the bend (zero where a bone has
   // no length), for every frame at once; each frame's sign is then aligned with the most bent
   // frame's (the surest), so that a straight frame's noise, short and of either sign, weighs
   // next to nothing.
-  const int F = global.frames;
+  const int F = local.frames;
   std::vector<dvec3> axes(static_cast<std::size_t>(F));
   for (int f = 0; f < F; ++f) {
-    const dvec3 a = global.position(f, limb.upper), b = global.position(f, limb.middle),
-                c = global.position(f, limb.end);
-    const double l1 = glm::length(b - a), l2 = glm::length(c - b);
+    const dvec3 upper = local.position(f, limb.middle), lower = local.rotation(f, limb.middle) * local.position(f, limb.end);
+    const double l1 = glm::length(upper), l2 = glm::length(lower);
     const bool upper_bone = l1 > kTiny * std::max(l1, 1.0), lower_bone = l2 > kTiny * std::max(l2, 1.0);
     const bool bones = upper_bone && lower_bone;
-    const dvec3 axis = glm::conjugate(global.rotation(f, limb.upper)) * bend_vector(a, b, c, l1, l2);
+    const dvec3 axis = glm::cross(upper, lower) * (1.0 / (l1 * l2));
     axes[static_cast<std::size_t>(f)] = bones ? axis : dvec3(0.0);
   }
   std::size_t surest = 0;
@@ -768,9 +776,11 @@ void apply_ik(Poses& local, const Skeleton& skeleton, const IkRig& rig, int firs
 
   // Each limb's hinge in its upper joint's frame, from the whole window as it is (the keys and
   // context bend it surely): the bend plane of a nearly straight limb in the gap.
-  Poses global = forward_kinematics(skeleton, local);
   std::vector<dvec3> hinges;
-  for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(global, limb));
+  for (const Limb& limb : rig.limbs) hinges.push_back(limb_hinge(local, limb));
+  // The stages below read the frames from the one before the gap to the one after it.
+  Poses global(local.frames, J);
+  forward_kinematics_frames(skeleton, local, std::max(first - 1, 0), std::min(end + 1, local.frames), global);
 
   // Limbs: each end toward the network's predicted position, c_fk + w (c_pred − c_fk), no
   // further from the upper joint than soft_reach allows. Each limb's hinge track starts from

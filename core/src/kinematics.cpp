@@ -49,7 +49,7 @@ void fk_frames(const Skeleton& skeleton, const Poses& local, int first, int end,
 
 void check_frames(const Poses& local, int first, int end, const Poses& global) {
   if (first < 0 || end > local.frames || first > end || global.frames != local.frames || global.joints != local.joints)
-    throw Error("forward_kinematics_frame: frames [" + std::to_string(first) + ", " + std::to_string(end) +
+    throw Error("forward_kinematics_frames: frames [" + std::to_string(first) + ", " + std::to_string(end) +
                 ") or the global poses do not fit the local ones");
 }
 
@@ -62,10 +62,10 @@ Poses forward_kinematics(const Skeleton& skeleton, const Poses& local) {
   return global;
 }
 
-void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global) {
-  check_shape(skeleton, local, "forward_kinematics_frame");
-  check_frames(local, frame, frame + 1, global);
-  fk_frames(skeleton, local, frame, frame + 1, global);
+void forward_kinematics_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global) {
+  check_shape(skeleton, local, "forward_kinematics_frames");
+  check_frames(local, first, end, global);
+  fk_frames(skeleton, local, first, end, global);
 }
 
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots) {

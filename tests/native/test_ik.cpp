@@ -241,12 +241,12 @@ TEST_CASE("a limb's hinge from a real walk: the same in every part of it, and no
   const IkRig rig = ik_rig(clip.skeleton, map_skeleton(clip), sampled_global(clip, 1 << 20));
   const Poses global = forward_kinematics(clip.skeleton, clip.local);
   for (const Limb& leg : {rig.limbs[rig.feet[0].limb], rig.limbs[rig.feet[1].limb]}) {
-    const dvec3 whole = limb_hinge(global, leg);
+    const dvec3 whole = limb_hinge(clip.local, leg);
     CHECK(glm::length(whole) == Approx(1.0));
     // A knee is a hinge in the thigh's frame: every window of the walk gives the same axis, and
     // every clearly bent frame's own hinge is near it.
     for (int start = 0; start + 60 <= global.frames; start += 60) {
-      const dvec3 part = limb_hinge(global.slice(start, 60), leg);
+      const dvec3 part = limb_hinge(clip.local.slice(start, 60), leg);
       INFO(clip.skeleton.joints[leg.upper].name << ", frames from " << start);
       CHECK(glm::dot(part, whole) > std::cos(glm::radians(5.0)));
     }
@@ -260,8 +260,8 @@ TEST_CASE("a limb's hinge from a real walk: the same in every part of it, and no
     }
   }
   const Skeleton s = chain_skeleton(40, 35);
-  CHECK(limb_hinge(forward_kinematics(s, chain_pose(s, 0)), kChain) == dvec3(0.0));
-  CHECK(glm::length(limb_hinge(forward_kinematics(s, chain_pose(s, 30)), kChain) - dvec3(0, 0, 1)) < 1e-12);
+  CHECK(limb_hinge(chain_pose(s, 0), kChain) == dvec3(0.0));
+  CHECK(glm::length(limb_hinge(chain_pose(s, 30), kChain) - dvec3(0, 0, 1)) < 1e-12);
 }
 
 TEST_CASE("IK modes parse by name; the rig comes from the mapping, its feet's heights from the clip") {

@@ -94,15 +94,27 @@ TEST_CASE("global_to_local inverts FK on real clips") {
   }
 }
 
-TEST_CASE("FK of one frame is the window's FK bit for bit and a subtree is the joints below its root") {
+TEST_CASE("FK of some frames is the window's FK of them bit for bit and a subtree is the joints below its root") {
   const Clip clip = read_bvh_file(test::shared_data(kLafan));
   const Poses local = clip.local.slice(100, 24);
   const Poses global = forward_kinematics(clip.skeleton, local);
-  // Every frame alone, as an edit recomputes it, gives the same bits as the whole window's.
+  // Every frame alone gives the same bits as the whole window's, and so does a range of them,
+  // which leaves the frames outside it as they were.
   Poses each(local.frames, local.joints);
-  for (int f = 0; f < local.frames; ++f) forward_kinematics_frame(clip.skeleton, local, f, each);
+  for (int f = 0; f < local.frames; ++f) forward_kinematics_frames(clip.skeleton, local, f, f + 1, each);
   REQUIRE(each.rotations == global.rotations);
   REQUIRE(each.positions == global.positions);
+  Poses part(local.frames, local.joints);
+  const Poses untouched = part;
+  forward_kinematics_frames(clip.skeleton, local, 5, 17, part);
+  for (int f = 0; f < local.frames; ++f)
+    for (int j = 0; j < local.joints; ++j) {
+      const bool inside = f >= 5 && f < 17;
+      REQUIRE(part.rotation(f, j) == (inside ? global : untouched).rotation(f, j));
+      REQUIRE(part.position(f, j) == (inside ? global : untouched).position(f, j));
+    }
+  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, local, 5, local.frames + 1, part), Error);
+  REQUIRE_THROWS_AS(forward_kinematics_frames(clip.skeleton, local, 7, 6, part), Error);
 
   // The subtree of the left thigh, parents first: the leg and nothing else.
   const int thigh = clip.skeleton.find("LeftUpLeg");

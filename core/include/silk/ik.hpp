@@ -79,9 +79,9 @@ void solve_two_bone(const dvec3& a, const dvec3& b, const dvec3& c, const dvec3&
 void solve_limb(Poses& local, const Skeleton& skeleton, int frame, const Limb& limb, const dvec3& target,
                 const dvec3& hinge = dvec3(0.0));
 
-/// The hinge of a limb over the frames of global poses, in its upper joint's frame: a unit
+/// The hinge of a limb over the frames of local poses, in its upper joint's frame: a unit
 /// vector, or zero when no frame bends the limb.
-dvec3 limb_hinge(const Poses& global, const Limb& limb);
+dvec3 limb_hinge(const Poses& local, const Limb& limb);
 
 /// How surely each joint of a foot touches the ground in a frame: 0 (in the air or moving) to 1.
 struct FootTouch {

@@ -10,9 +10,9 @@ namespace silk {
 /// Global poses of every frame.
 Poses forward_kinematics(const Skeleton& skeleton, const Poses& local);
 
-/// Frame `frame` of `global` (poses of as many joints) recomputed from frame `frame` of
-/// `local`, bit for bit as forward_kinematics computes it: the one frame an edit changed.
-void forward_kinematics_frame(const Skeleton& skeleton, const Poses& local, int frame, Poses& global);
+/// Frames [first, end) of `global` (poses of as many frames and joints) computed from those of
+/// `local`, bit for bit as forward_kinematics computes them: the frames a step reads.
+void forward_kinematics_frames(const Skeleton& skeleton, const Poses& local, int first, int end, Poses& global);
 
 /// The joints of the subtrees below `roots` (the roots among them), parents before children.
 std::vector<int> subtree_joints(const Skeleton& skeleton, const std::vector<int>& roots);
