@@ -1,7 +1,8 @@
 // Latency of one in-between with the C++ engine: features + network + reconstruction + the
 // default IK (limbs+feet), the same with the IK off, the default IK with mirror averaging (two
 // network passes), and the network alone, single thread, at
-// L = 5, 15, 30, 45. Prints one JSON object; the driver bench/engine-speed runs it beside ONNX
+// L = 5, 15, 30, 45, and each in-between's time relative to the network's, paired by block
+// (block_timings). Prints one JSON object; the driver bench/engine-speed runs it beside ONNX
 // Runtime and PyTorch and prints the ratios.
 //
 //   engine_speed --model M.safetensors --clip C.bvh [--runs 200]
@@ -25,29 +26,44 @@
 
 namespace {
 
-// The median time of each of `tasks` over `runs` runs, taken in blocks: each task runs a
-// block of its runs in turn (a few untimed first: its caches and branch predictors warm), and
-// the blocks cycle until every task has its runs. A machine whose speed drifts then slows each
-// task's runs alike, so the ratios between the medians hold where medians taken one task after
-// the other would not; a block keeps its task's data warm, as repeated use of one does.
-std::vector<double> block_medians_ms(int runs, const std::vector<std::function<void()>>& tasks) {
-  const int blocks = std::min(runs, 8), warm = std::max(3, runs / blocks / 4);
-  std::vector<std::vector<double>> ms(tasks.size());
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Each task's median time over `runs` runs, and its time relative to the last task's: the
+// median over blocks of the ratio of the two tasks' medians in that block. The runs are taken
+// in blocks: each task runs a block of its runs in turn (a few untimed first, so that its
+// caches and branch predictors are warm, as in repeated use), and the blocks cycle until every
+// task has its runs. This machine's speed drifts by a few per cent over seconds; a ratio of
+// blocks run side by side pairs runs taken at the same speed, where one of medians taken one
+// task after the other would carry the drift.
+struct Timings {
+  std::vector<double> median_ms, relative;
+};
+Timings block_timings(int runs, const std::vector<std::function<void()>>& tasks) {
+  const int blocks = std::max(1, std::min(runs / 10, 20)), warm = 3;
+  std::vector<std::vector<double>> ms(tasks.size()), block_ms(tasks.size());
   for (int b = 0; b < blocks; ++b)
     for (std::size_t t = 0; t < tasks.size(); ++t) {
       for (int i = 0; i < warm; ++i) tasks[t]();
+      std::vector<double> block;
       for (int i = b * runs / blocks; i < (b + 1) * runs / blocks; ++i) {
         const auto start = std::chrono::steady_clock::now();
         tasks[t]();
-        ms[t].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+        block.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
       }
+      ms[t].insert(ms[t].end(), block.begin(), block.end());
+      block_ms[t].push_back(median(block));
     }
-  std::vector<double> medians;
-  for (std::vector<double>& m : ms) {
-    std::nth_element(m.begin(), m.begin() + runs / 2, m.end());
-    medians.push_back(m[static_cast<std::size_t>(runs / 2)]);
+  Timings out;
+  for (std::size_t t = 0; t < tasks.size(); ++t) {
+    out.median_ms.push_back(median(ms[t]));
+    std::vector<double> ratios;
+    for (int b = 0; b < blocks; ++b) ratios.push_back(block_ms[t][b] / block_ms.back()[b]);
+    out.relative.push_back(median(ratios));
   }
-  return medians;
+  return out;
 }
 
 }  // namespace
@@ -81,7 +97,8 @@ int main(int argc, char** argv) {
     // The network alone as the in-betweener holds it: sized for its longest gap (a network's
     // speed at a window depends a little on the capacity it was built with).
     silk::Transformer network(model.network, model.tensors, silk::WindowShape{model.context, options.max_gap}.tokens());
-    nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"full_ik_off_ms", {}}, {"full_mirror_ms", {}}, {"network_ms", {}}};
+    nlohmann::json out = {{"engine", std::string("silk C++ (") + silk::Transformer::kernels() + " kernels)"}, {"threads", 1}, {"full_ms", {}}, {"full_ik_off_ms", {}}, {"full_mirror_ms", {}}, {"network_ms", {}},
+                          {"full_per_network", {}}, {"full_ik_off_per_network", {}}, {"full_mirror_per_network", {}}};
     for (int L : {5, 15, 30, 45}) {
       // One gap at the start of the clip, on a clip cut to the window: exactly one in-between.
       silk::Clip window = clip;
@@ -93,12 +110,15 @@ int main(int argc, char** argv) {
       const std::vector<float> tokens =
           silk::model_input(window.local, clip.skeleton, model.profile(), shape, model.velocity_mode, model.stats);
       std::vector<float> prediction(static_cast<std::size_t>(shape.tokens() * model.network.d_out));
-      const std::vector<double> ms = block_medians_ms(
+      const Timings t = block_timings(
           runs, {[&] { inbetweener.run(window, keys); }, [&] { without_ik.run(window, keys); },
                  [&] { mirrored.run(window, keys); },
                  [&] { network.forward(tokens.data(), shape.tokens(), prediction.data()); }});
       const std::string l = std::to_string(L);
-      out["full_ms"][l] = ms[0], out["full_ik_off_ms"][l] = ms[1], out["full_mirror_ms"][l] = ms[2], out["network_ms"][l] = ms[3];
+      out["full_ms"][l] = t.median_ms[0], out["full_ik_off_ms"][l] = t.median_ms[1];
+      out["full_mirror_ms"][l] = t.median_ms[2], out["network_ms"][l] = t.median_ms[3];
+      out["full_per_network"][l] = t.relative[0], out["full_ik_off_per_network"][l] = t.relative[1];
+      out["full_mirror_per_network"][l] = t.relative[2];
     }
     rusage usage{};
     getrusage(RUSAGE_SELF, &usage);
