@@ -24,25 +24,19 @@ void require(bool ok, const Message& message) {
 /// that large feature arrays do not overflow int.
 inline std::size_t at(int row, int width) { return static_cast<std::size_t>(row) * width; }
 
-/// True when none of v[0, n) is an infinity or a NaN: a float is not finite when its exponent
-/// bits are all ones. Branch-free, so that it vectorises; a caller that finds a bad value
-/// searches for the first one only then, to name it.
-inline bool all_finite(const float* v, std::size_t n) {
-  std::uint32_t bad = 0;
+/// True when none of v[0, n) (floats or doubles) is an infinity or a NaN: a number is not
+/// finite when its exponent bits are all ones. Branch-free, so that it vectorises; a caller
+/// that finds a bad value searches for the first one only then, to name it.
+template <typename Real>
+bool all_finite(const Real* v, std::size_t n) {
+  static_assert(std::is_same_v<Real, float> || std::is_same_v<Real, double>);
+  using Bits = std::conditional_t<std::is_same_v<Real, float>, std::uint32_t, std::uint64_t>;
+  constexpr Bits exponent = static_cast<Bits>(std::is_same_v<Real, float> ? 0x7f800000u : 0x7ff0000000000000u);
+  Bits bad = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    std::uint32_t bits;
+    Bits bits;
     std::memcpy(&bits, v + k, sizeof bits);
-    bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
-  }
-  return bad == 0;
-}
-/// The same for doubles (an exponent of eleven ones).
-inline bool all_finite(const double* v, std::size_t n) {
-  std::uint64_t bad = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    std::uint64_t bits;
-    std::memcpy(&bits, v + k, sizeof bits);
-    bad |= static_cast<std::uint64_t>((bits & 0x7ff0000000000000u) == 0x7ff0000000000000u);
+    bad |= static_cast<Bits>((bits & exponent) == exponent);
   }
   return bad == 0;
 }
