@@ -25,6 +25,7 @@
 #include <set>
 #include <unordered_map>
 
+#include "common.hpp"
 #include "silk/error.hpp"
 
 // write_bvh_file's no-overwrite case needs an operation that fails when the name exists:
@@ -392,7 +393,8 @@ MotionHeader read_motion_header(Parser& in) {
   in.expect("Frame", "after the Frames: line");
   in.expect("Time:", "after Frame");
   h.frame_time = in.number("Frame Time:");
-  if (!(h.frame_time > 0.0)) in.fail("expected a positive Frame Time:, found " + quoted(in.last()));
+  if (!usable_frame_time(h.frame_time))
+    in.fail("expected a Frame Time: " + frame_time_range() + ", found " + quoted(in.last()));
   return h;
 }
 
@@ -618,8 +620,7 @@ void check_writable(const Clip& clip) {
            std::to_string(p.joints) + " joints, " + std::to_string(p.rotations.size()) +
            " rotations and " + std::to_string(p.positions.size()) + " positions for " +
            std::to_string(p.frames) + " frames");
-  if (!(clip.frame_time > 0.0) || !std::isfinite(clip.frame_time))
-    refuse("expected a positive frame time, found " + std::to_string(clip.frame_time));
+  if (!usable_frame_time(clip.frame_time)) refuse(unusable_frame_time(clip.frame_time));
   std::set<std::string> names;
   std::size_t channels = 0;
   for (const Joint& j : s.joints) {

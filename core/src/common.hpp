@@ -1,11 +1,13 @@
 // Small helpers that the core's sources (and the Python extension) share; not public API.
 #pragma once
 #include <cstddef>
+#include <cstdio>
 #include <cstdint>
 #include <cstring>
 #include <string>
 #include <type_traits>
 
+#include "silk/clip.hpp"
 #include "silk/error.hpp"
 
 namespace silk {
@@ -18,6 +20,20 @@ void require(bool ok, const Message& message) {
   if (ok) return;
   if constexpr (std::is_invocable_v<const Message&>) throw Error(message());
   else throw Error(message);
+}
+
+/// The range usable_frame_time accepts, for the errors that refuse a frame time outside it.
+inline std::string frame_time_range() {
+  char text[64];
+  std::snprintf(text, sizeof text, "from %g to %g s", kShortestFrameTime, kLongestFrameTime);
+  return text;
+}
+
+/// The sentence that refuses `seconds` as a clip's frame time.
+inline std::string unusable_frame_time(double seconds) {
+  char found[32];
+  std::snprintf(found, sizeof found, "%g", seconds);
+  return "expected a frame time " + frame_time_range() + ", found " + found;
 }
 
 /// The offset of row `row` in a row-major array of rows of `width` numbers, in size_t so

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "common.hpp"
@@ -146,10 +147,19 @@ void reach(Clip& clip, const BodyMapping& mapping, int frame, LimbEnd end, const
 }
 
 Clip resample(const Clip& clip, double frame_time) {
-  require(frame_time > 0.0 && std::isfinite(frame_time), "resample: the frame time must be positive");
+  for (double t : {clip.frame_time, frame_time})
+    require(usable_frame_time(t), [&] { return "resample: " + unusable_frame_time(t); });
   require(clip.frames() >= 1, "resample: the clip has no frames");
   const double duration = (clip.frames() - 1) * clip.frame_time;
-  const int frames = 1 + static_cast<int>(std::floor(duration / frame_time + 1e-9));
+  // A rate far above the clip's would make more frames than memory holds: at most a million
+  // (over 9 hours at 30 fps).
+  const double count = 1.0 + std::floor(duration / frame_time + 1e-9);
+  require(count <= 1e6, [&] {
+    char text[160];
+    std::snprintf(text, sizeof text, "resample: %.0f frames of %g s would be more than a million", count, frame_time);
+    return std::string(text);
+  });
+  const int frames = static_cast<int>(count);
   const int J = clip.skeleton.size();
   Clip out;
   out.skeleton = clip.skeleton;

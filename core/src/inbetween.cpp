@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -211,7 +212,11 @@ void check_keys(const std::vector<int>& keys, int frames) {
 }
 
 int model_gap_length(const Gap& gap, double frame_time) {
-  return static_cast<int>(std::max(0L, std::lround((gap.target - gap.start_key) * (frame_time * kModelFps)) - 1));
+  // In doubles, saturating: a long gap at a long frame time passes an int (and wasm's 32-bit
+  // long), and then no limit takes it.
+  const double frames = std::round(double(gap.target - gap.start_key) * (frame_time * kModelFps)) - 1.0;
+  if (!(frames < double(INT_MAX))) return INT_MAX;
+  return frames > 0.0 ? static_cast<int>(frames) : 0;
 }
 
 std::vector<Gap> find_gaps(const std::vector<int>& keys) {
@@ -403,8 +408,8 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
       result_.skipped.push_back(g);  // its frames stay the clip's
     } else {
       char limit[200];
-      std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %ld frames of this clip; it was trained on up to 30)",
-                    max_gap, max_gap / 30.0, std::lround(max_gap / rate));
+      std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %.0f frames of this clip; it was trained on up to 30)",
+                    max_gap, max_gap / 30.0, std::round(max_gap / rate));
       throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
                   std::to_string(g.length()) + " frames; " + limit + ": add a key inside it");
     }

@@ -1,17 +1,18 @@
 #include "silk/plan.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 
+#include "common.hpp"
 #include "silk/error.hpp"
 #include "silk/features.hpp"
 
 namespace silk {
 
 ClipLimits clip_limits(double frame_time, int context, int max_gap) {
-  if (!(frame_time > 0.0) || !std::isfinite(frame_time))
-    throw Error("a frame time of " + std::to_string(frame_time) + " s has no frames per second");
+  if (!usable_frame_time(frame_time)) throw Error(unusable_frame_time(frame_time));
   const double rate = frame_time * kModelFps;  // model frames per clip frame
   ClipLimits limits;
   limits.fps = 1.0 / frame_time;
@@ -19,9 +20,11 @@ ClipLimits clip_limits(double frame_time, int context, int max_gap) {
   // The longest gap the core accepts, found with the core's own test: model_gap_length grows
   // with the gap, so step from an estimate to the last length within max_gap.
   const auto fits = [&](int length) { return model_gap_length(Gap{0, length + 1}, frame_time) <= max_gap; };
-  int longest = std::max(0, static_cast<int>(std::floor((max_gap + 1.5) / rate)) - 1);
+  // Capped where Gap{0, length + 1} would pass an int: a limit longer than any clip.
+  constexpr int cap = INT_MAX - 2;
+  int longest = static_cast<int>(std::clamp(std::floor((max_gap + 1.5) / rate) - 1.0, 0.0, double(cap)));
   while (longest > 0 && !fits(longest)) --longest;
-  while (fits(longest + 1)) ++longest;
+  while (longest < cap && fits(longest + 1)) ++longest;
   limits.max_gap = longest;
   return limits;
 }

@@ -352,7 +352,9 @@ TEST_CASE("a clip holding NaN or infinity is refused by the writer, naming frame
   CHECK_THROWS_WITH(silk::write_bvh(clip), Catch::Contains("non-zero rotation at frame 1 of Spine"));
   clip = small_clip(3, 1.0);
   clip.frame_time = std::numeric_limits<double>::infinity();
-  CHECK_THROWS_WITH(silk::write_bvh(clip), Catch::Contains("positive frame time"));
+  CHECK_THROWS_WITH(silk::write_bvh(clip), Catch::Contains("expected a frame time from 1e-05 to 3600 s, found inf"));
+  clip.frame_time = 1e-300;
+  CHECK_THROWS_WITH(silk::write_bvh(clip), Catch::Contains("found 1e-300"));
 }
 
 // --- Zero-length bones and degenerate rotations --------------------------------------------

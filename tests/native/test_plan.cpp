@@ -4,6 +4,7 @@
 // 120 fps CMU take.
 #include <catch2/catch.hpp>
 
+#include <climits>
 #include <memory>
 
 #include "silk/bvh.hpp"
@@ -46,7 +47,28 @@ TEST_CASE("SILK's limits in a clip's frames follow its frame rate, with the core
     CHECK(model_gap_length(Gap{5, 5 + l.max_gap + 1}, 1.0 / fps) <= 45);
     CHECK(model_gap_length(Gap{5, 5 + l.max_gap + 2}, 1.0 / fps) > 45);
   }
-  CHECK_THROWS_WITH(clip_limits(0.0, 10, 120), Catch::Contains("frame time of 0"));
+  CHECK_THROWS_WITH(clip_limits(0.0, 10, 120), Catch::Contains("expected a frame time from 1e-05 to 3600 s, found 0"));
+  CHECK_THROWS_WITH(clip_limits(1e300, 10, 120), Catch::Contains("found 1e+300"));
+}
+
+TEST_CASE("gap lengths on the model's time saturate at the edges of the frame times a clip may have") {
+  // The longest gap at the longest frame time is past an int of model frames: no limit takes it.
+  CHECK(model_gap_length(Gap{0, INT_MAX}, kLongestFrameTime) == INT_MAX);
+  CHECK(model_gap_length(Gap{0, 2}, kLongestFrameTime) == 2 * 3600 * 30 - 1);
+  CHECK(model_gap_length(Gap{0, 2}, kShortestFrameTime) == 0);
+  // At 100,000 fps a limit of every int of model frames is longer than any clip: capped, not overflowed.
+  const ClipLimits fast = clip_limits(kShortestFrameTime, 10, INT_MAX);
+  CHECK(fast.max_gap > 1'000'000'000);
+  CHECK(model_gap_length(Gap{0, fast.max_gap + 1}, kShortestFrameTime) <= INT_MAX);
+  const ClipLimits slow = clip_limits(kLongestFrameTime, 10, kDefaultMaxGap);
+  CHECK(slow.max_gap == 0);
+  CHECK(slow.context == 1);
+  // A gap of one frame at one frame an hour is refused as too long, with the numbers of that clip.
+  InbetweenOptions options;
+  options.model = tiny_model();
+  Clip clip = bandai_clip();
+  clip.frame_time = kLongestFrameTime;
+  CHECK_THROWS_WITH(Inbetweener(options).run(clip, {0, 2}), Catch::Contains("SILK fills at most 120 model frames"));
 }
 
 TEST_CASE("the plan says which gaps SILK can fill, why not, and what their context reads") {

@@ -55,7 +55,8 @@ test("the core's limits and defaults: the package restates none of them", async 
   assert.deepEqual([at120.context, at120.maxGap], [40, 485]);
   const short = await createSilk({ modelBytes: null, maxGap: 45 });
   assert.equal(short.limitsFor(0.008333).maxGap, 185);
-  assert.throws(() => silk.limitsFor(0), { message: 'a frame time of 0.000000 s has no frames per second' });
+  assert.throws(() => silk.limitsFor(0), { message: 'expected a frame time from 1e-05 to 3600 s, found 0' });
+  assert.throws(() => silk.limitsFor(1e300), { message: 'expected a frame time from 1e-05 to 3600 s, found 1e+300' });
 });
 
 test('limits in the clip\'s frames and in seconds: a 120 fps take', () => {

@@ -58,6 +58,16 @@ struct Poses {
   std::size_t index(int f, int j) const { return static_cast<std::size_t>(f) * joints + j; }
 };
 
+/// The frame times a clip may have, in seconds: from 100,000 frames a second to one frame an
+/// hour. No capture lies outside them, and inside them every count of frames on the model's
+/// 30 fps time stays far from the limits of an int.
+inline constexpr double kShortestFrameTime = 1e-5;
+inline constexpr double kLongestFrameTime = 3600.0;
+/// Whether a clip may have this frame time (NaN and infinity may not).
+inline bool usable_frame_time(double seconds) {
+  return seconds >= kShortestFrameTime && seconds <= kLongestFrameTime;
+}
+
 /// A motion clip: the skeleton and its local poses. A joint's local position is its
 /// position channels where it has them (BVH position channels replace the OFFSET) and its
 /// OFFSET otherwise; its local rotation is the product of its rotation channels.
