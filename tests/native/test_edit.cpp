@@ -229,6 +229,12 @@ TEST_CASE("resample keeps the motion at the times both rates share") {
       REQUIRE(glm::length(back.local.position(f, j) - clip.local.position(f, j)) < 1e-9);
     }
   CHECK(resample(clip, 1.0 / 24.0).frames() == 1 + static_cast<int>(std::floor((clip.frames() - 1) * 24.0 / 30.0 + 1e-9)));
+  // Rates no clip has, and one that would make more frames than memory holds, are refused.
+  CHECK_THROWS_WITH(resample(clip, 0.0), Catch::Contains("resample: expected a frame time from 1e-05 to 3600 s, found 0"));
+  CHECK_THROWS_WITH(resample(clip, 1e-300), Catch::Contains("found 1e-300"));
+  Clip slow = clip;
+  slow.frame_time = 1.0;  // a minute or more of frames a second apart, at 100,000 fps
+  CHECK_THROWS_WITH(resample(slow, 1e-5), Catch::Contains("would be more than a million"));
 }
 
 TEST_CASE("join_clips places the second take where and facing as the first ends, and SILK fills the transition") {
