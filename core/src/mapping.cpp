@@ -64,24 +64,24 @@ std::string neutral_name(const std::string& name) {
 }
 
 // Usual names of each part, side marks removed, across the conventions of Bandai Namco, LaFAN1,
-// CMU, Mixamo, Xsens MVN, Perception Neuron, the Unreal mannequin, Daz, Rigify and Character
-// Creator. Names confirm and explain: a part's reason says whether its name follows one of them
+// CMU (its BVH conversions and its ASF skeletons' bone names), Mixamo, Xsens MVN, Perception
+// Neuron, OptiTrack Motive, the Unreal mannequin, Daz, Rigify and Character Creator. Names confirm and explain: a part's reason says whether its name follows one of them
 // or names another part.
 const std::map<std::string, std::vector<std::string>>& usual_names() {
   static const std::map<std::string, std::vector<std::string>> names = {
       {"hips", {"hips", "hip", "pelvis"}},
       {"spine", {"spine", "chest", "upperchest", "abdomen", "abdomenlower", "abdomenupper", "chestlower",
-                 "chestupper", "lowerback", "upperback", "torso", "waist", "stomach", "ab"}},
+                 "chestupper", "lowerback", "upperback", "thorax", "torso", "waist", "stomach", "ab"}},
       {"neck", {"neck", "lowerneck", "upperneck", "neckup", "necklower", "neckupper"}},
       {"head", {"head"}},
       {"clavicle", {"shoulder", "clavicle", "collar", "collarbone"}},
-      {"upper arm", {"arm", "upperarm", "uparm", "shldr", "shldrbend", "shoulder"}},
-      {"forearm", {"forearm", "lowerarm", "elbow", "forearmbend", "lowarm"}},
+      {"upper arm", {"arm", "upperarm", "uparm", "uarm", "humerus", "shldr", "shldrbend", "shoulder"}},
+      {"forearm", {"forearm", "lowerarm", "elbow", "forearmbend", "lowarm", "farm", "radius"}},
       {"hand", {"hand", "wrist"}},
-      {"thigh", {"upleg", "upperleg", "thigh", "thighbend", "hip", "leg"}},
-      {"shin", {"leg", "lowerleg", "shin", "calf", "knee", "lowleg"}},
+      {"thigh", {"upleg", "upperleg", "thigh", "thighbend", "femur", "hip", "leg"}},
+      {"shin", {"leg", "lowerleg", "shin", "calf", "knee", "lowleg", "tibia"}},
       {"foot", {"foot", "ankle"}},
-      {"toe", {"toe", "toes", "toebase", "ball", "toe"}},
+      {"toe", {"toe", "toes", "toebase", "ball", "metatarsals"}},
   };
   return names;
 }
@@ -330,6 +330,13 @@ int name_side(const std::string& name) {
     if (n.size() > 2 && (n[0] == 'l' || n[0] == 'r') && std::isupper(static_cast<unsigned char>(n[1])) &&
         std::islower(static_cast<unsigned char>(n[2])))
       side = n[0] == 'l' ? 1 : -1;
+    // CMU's ASF bones glue it to a lowercase name: "lfemur", "rhumerus" (a usual name after the l/r).
+    const bool lowercase = std::none_of(n.begin(), n.end(), [](char c) { return std::isupper(static_cast<unsigned char>(c)); });
+    if (side == 0 && lowercase && n.size() > 2 && (n[0] == 'l' || n[0] == 'r')) {
+      const std::string rest = neutral_name(n.substr(1));
+      for (const auto& [part, names] : usual_names())
+        if (std::find(names.begin(), names.end(), rest) != names.end()) side = n[0] == 'l' ? 1 : -1;
+    }
   }
   return side == 2 ? 0 : side;
 }

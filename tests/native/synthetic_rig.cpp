@@ -233,6 +233,15 @@ std::vector<std::string> convention_names(RigNames names) {
               "LeftShoulder", "LeftArm", "LeftForeArm",  "LeftHand",  "RightShoulder", "RightArm",
               "RightForeArm", "RightHand", "LeftUpLeg",  "LeftLeg",   "LeftFoot",    "LeftToeBase",
               "RightUpLeg", "RightLeg",  "RightFoot",    "RightToeBase"};
+    case RigNames::CmuAsf:  // the ASF skeleton's bones: the side glued in lowercase, the root is the hips
+      return {"",          "root",      "lowerback", "thorax",    "lowerneck", "head",
+              "lclavicle", "lhumerus",  "lradius",   "lwrist",    "rclavicle", "rhumerus",
+              "rradius",   "rwrist",    "lfemur",    "ltibia",    "lfoot",     "ltoes",
+              "rfemur",    "rtibia",    "rfoot",     "rtoes"};
+    case RigNames::OptiTrack:  // Motive's skeleton: a capital side glued to a short word
+      return {"",          "Hip",   "Ab",    "Chest",     "Neck",   "Head",  "LShoulder", "LUArm",
+              "LFArm",     "LHand", "RShoulder", "RUArm", "RFArm",  "RHand", "LThigh",    "LShin",
+              "LFoot",     "LToe",  "RThigh",    "RShin", "RFoot",  "RToe"};
     case RigNames::Unreal:
       return {"root",        "pelvis",     "spine_01",   "spine_02", "neck_01",     "head",
               "clavicle_l",  "upperarm_l", "lowerarm_l", "hand_l",   "clavicle_r",  "upperarm_r",
@@ -301,6 +310,8 @@ std::string added_name(RigNames names, const std::string& base, int side) {
     case RigNames::Neuron:
     case RigNames::Misleading: return word + base;
     case RigNames::Daz: return (side > 0 ? "l" : side < 0 ? "r" : "") + base;
+    case RigNames::CmuAsf: return (side > 0 ? "l" : side < 0 ? "r" : "") + snake_case(base);
+    case RigNames::OptiTrack: return (side > 0 ? "L" : side < 0 ? "R" : "") + base;
     case RigNames::Biped: return "Bip01 " + std::string(side > 0 ? "L " : side < 0 ? "R " : "") + base;
     case RigNames::CharacterCreator: return "CC_Base_" + std::string(side > 0 ? "L_" : side < 0 ? "R_" : "") + base;
     case RigNames::Rigify: return "DEF-" + snake_case(base) + (side > 0 ? ".L" : side < 0 ? ".R" : "");
@@ -453,6 +464,18 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
     for (int side : {1, -1}) {
       const int toe = rig.find_source(side > 0 ? "Toes_L" : "Toes_R", bandai);
       add_child(rig, toe, added_name(names, "Toe_End", side), {side * 6.0, 0.0, 0.0}, still, dvec3(0.0));
+    }
+  }
+  if (names == RigNames::CmuAsf) {  // zero-length hip joints, and the hand past the wrist
+    add_zero_length(rig, rig.find_source("UpperLeg_L", bandai), "lhipjoint");
+    add_zero_length(rig, rig.find_source("UpperLeg_R", bandai), "rhipjoint");
+    split_bone(rig, rig.find_source("Head", bandai), "upperneck", 0.5, 0.5);
+    for (int side : {1, -1}) {
+      const int wrist = rig.find_source(side > 0 ? "Hand_L" : "Hand_R", bandai);
+      const double s = side;
+      const int hand = add_child(rig, wrist, side > 0 ? "lhand" : "rhand", {s * 3.0, 0.0, 0.0}, still, dvec3(0.0));
+      add_child(rig, hand, side > 0 ? "lfingers" : "rfingers", {s * 3.0, 0.0, 0.0}, still, {s * 2.5, 0.0, 0.0});
+      add_child(rig, wrist, side > 0 ? "lthumb" : "rthumb", {s * 2.0, 0.0, 2.5}, still, {s * 2.5, 0.0, 0.0});
     }
   }
   if (names == RigNames::Cmu) {
@@ -695,6 +718,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("bandai", [](RigSpec& s) { s.orders = RigOrders::Bandai, s.six_channels = true; });
   add("mixamo", [](RigSpec& s) { s.names = RigNames::Mixamo; });
   add("cmu", [](RigSpec& s) { s.names = RigNames::Cmu; });
+  add("cmu-asf", [](RigSpec& s) { s.names = RigNames::CmuAsf, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Xyz; });
   add("unreal", [](RigSpec& s) { s.names = RigNames::Unreal, s.orders = RigOrders::Xyz; });
   add("daz", [](RigSpec& s) { s.names = RigNames::Daz, s.zero_pose = ZeroPose::TPose, s.fingers = true; });
   add("character-creator", [](RigSpec& s) { s.names = RigNames::CharacterCreator, s.zero_pose = ZeroPose::TPose; });
@@ -704,6 +728,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
     s.names = RigNames::Neuron, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Yxz, s.six_channels = true;
     s.fingers = true;
   });
+  add("optitrack", [](RigSpec& s) { s.names = RigNames::OptiTrack, s.zero_pose = ZeroPose::TPose, s.unit = 0.01; });
   add("biped", [](RigSpec& s) { s.names = RigNames::Biped, s.zero_pose = ZeroPose::TPose, s.fingers = true; });
   add("misleading", [](RigSpec& s) { s.names = RigNames::Misleading; });
   add("numbered", [](RigSpec& s) { s.names = RigNames::Numbered; });

@@ -2,8 +2,9 @@
 // clip (the model's own skeleton) written onto another skeleton that moves exactly as it
 // does. Each transformation changes one thing a real rig may do differently, and none moves a
 // joint that stands for a Bandai Namco joint:
-//   names       Mixamo, CMU, Unreal mannequin, Daz, Character Creator, Rigify, Xsens MVN,
-//               Perception Neuron, 3ds Max Biped (names with spaces), misleading ones, or none
+//   names       Mixamo, CMU (its BVH conversions' names and its ASF bones'), Unreal mannequin,
+//               Daz, Character Creator, Rigify, Xsens MVN, Perception Neuron, OptiTrack
+//               Motive, 3ds Max Biped (names with spaces), misleading ones, or none
 //               (j0, j1, ...), each with the joints
 //               its convention adds (helper and twist bones, a pelvis apart from the hip, face
 //               bones, fingers) and without those it lacks (Neuron's toes);
@@ -26,7 +27,9 @@
 
 namespace silk::test {
 
-enum class RigNames { Bandai, Mixamo, Cmu, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, Biped, Misleading, Numbered };
+enum class RigNames {
+  Bandai, Mixamo, Cmu, CmuAsf, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, OptiTrack, Biped, Misleading, Numbered
+};
 enum class ZeroPose { Bandai, TPose, AlongX, ArmsUp };
 // Bandai: Bandai Namco's Z X Y; Mixed: each joint another of the six orders.
 enum class RigOrders { Bandai, Zyx, Xyz, Yxz, Mixed };

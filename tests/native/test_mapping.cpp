@@ -121,6 +121,25 @@ TEST_CASE("on every synthetic rig the mapping finds the Bandai Namco original's 
   CHECK(rigs >= 20);
 }
 
+TEST_CASE("each convention's names tell left from right and are known for every part") {
+  const Clip bandai = bandai_walk();
+  int rigs = 0;
+  for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
+    if (spec.names == test::RigNames::Numbered || spec.names == test::RigNames::Misleading) continue;
+    INFO("rig " << spec.kind);
+    ++rigs;
+    for (const BodyMapping::Part& part : map_skeleton(test::make_synthetic_rig(bandai, spec).clip).parts) {
+      INFO(part.name << ": " << part.reason);
+      if (part.name == "left thigh" || part.name == "left clavicle") CHECK_THAT(part.reason, Catch::Contains("from the names"));
+      // The limbs' parts; a convention's spine, neck and head may use its own words (Rigify's
+      // neck is "DEF-spine.004").
+      const bool limb = part.name.rfind("left ", 0) == 0 || part.name.rfind("right ", 0) == 0;
+      if (limb) CHECK_THAT(part.reason, Catch::Contains("a usual one"));
+    }
+  }
+  CHECK(rigs >= 30);
+}
+
 TEST_CASE("a rig without usable names is mapped from its motion, and misleading names are overruled") {
   const Clip bandai = bandai_walk();
   for (const char* kind : {"numbered", "misleading"}) {
