@@ -8,10 +8,12 @@
 #include <cstring>
 #include <utility>
 
+#include "common.hpp"
 #include "silk/baselines.hpp"
 #include "silk/error.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/model_io.hpp"
+#include "silk/plan.hpp"
 #include "silk/profile.hpp"
 #include "silk/transformer.hpp"
 
@@ -102,6 +104,7 @@ double model_rate(const Clip& clip) { return clip.frame_time * kModelFps; }
 void check_run(const SilkModel& model, const Clip& clip, const std::vector<int>& keys, int max_gap) {
   check_model_inbetweens(model, max_gap);
   check_keys(keys, clip.frames());
+  if (!usable_frame_time(clip.frame_time)) throw Error(unusable_frame_time(clip.frame_time));
 }
 
 template <typename T>
@@ -407,11 +410,16 @@ InbetweenSteps::InbetweenSteps(const SilkModel& model, const Clip& clip, const s
     } else if (options.skip_long_gaps) {
       result_.skipped.push_back(g);  // its frames stay the clip's
     } else {
-      char limit[200];
-      std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %.0f frames of this clip; it was trained on up to 30)",
-                    max_gap, max_gap / 30.0, std::round(max_gap / rate));
+      const int longest = clip_limits(clip.frame_time, model.context, max_gap).max_gap;
+      char limit[240];
+      if (longest > 0)
+        std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s, %d frames of this clip; it was trained on up to 30): add a key inside it",
+                      max_gap, max_gap / 30.0, longest);
+      else  // frames further apart than the longest gap: no gap of this clip can be filled
+        std::snprintf(limit, sizeof limit, "SILK fills at most %d model frames (%.3g s), less than one frame of this clip (%g s apart)",
+                      max_gap, max_gap / 30.0, clip.frame_time);
       throw Error("the gap between keys " + std::to_string(g.start_key) + " and " + std::to_string(g.target) + " is " +
-                  std::to_string(g.length()) + " frames; " + limit + ": add a key inside it");
+                  std::to_string(g.length()) + " frames; " + limit);
     }
   }
   result_.gaps = std::move(gaps);

@@ -68,7 +68,16 @@ TEST_CASE("gap lengths on the model's time saturate at the edges of the frame ti
   options.model = tiny_model();
   Clip clip = bandai_clip();
   clip.frame_time = kLongestFrameTime;
-  CHECK_THROWS_WITH(Inbetweener(options).run(clip, {0, 2}), Catch::Contains("SILK fills at most 120 model frames"));
+  CHECK_THROWS_WITH(Inbetweener(options).run(clip, {0, 2}),
+                    Catch::Contains("SILK fills at most 120 model frames (4 s), less than one frame of this clip (3600 s apart)"));
+  // A clip made in code, not read, with a frame time no reader takes is refused as the reader refuses it.
+  clip.frame_time = 1e-300;
+  CHECK_THROWS_WITH(Inbetweener(options).run(clip, {0, 2}), Catch::Contains("expected a frame time from 1e-05 to 3600 s, found 1e-300"));
+  // The longest gap a refusal names is the one clip_limits gives.
+  clip.frame_time = 1.0 / 60;  // the clip's 273 frames hold the longest gap at 60 fps
+  const int longest = clip_limits(clip.frame_time, options.model->context, kDefaultMaxGap).max_gap;
+  CHECK_THROWS_WITH(Inbetweener(options).run(clip, {0, longest + 2}),
+                    Catch::Contains("4 s, " + std::to_string(longest) + " frames of this clip"));
 }
 
 TEST_CASE("the plan says which gaps SILK can fill, why not, and what their context reads") {
