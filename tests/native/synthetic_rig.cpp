@@ -466,29 +466,24 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
       add_child(rig, toe, added_name(names, "Toe_End", side), {side * 6.0, 0.0, 0.0}, still, dvec3(0.0));
     }
   }
-  if (names == RigNames::CmuAsf) {  // zero-length hip joints, and the hand past the wrist
-    add_zero_length(rig, rig.find_source("UpperLeg_L", bandai), "lhipjoint");
-    add_zero_length(rig, rig.find_source("UpperLeg_R", bandai), "rhipjoint");
-    split_bone(rig, rig.find_source("Head", bandai), "upperneck", 0.5, 0.5);
-    for (int side : {1, -1}) {
-      const int wrist = rig.find_source(side > 0 ? "Hand_L" : "Hand_R", bandai);
-      const double s = side;
-      const int hand = add_child(rig, wrist, side > 0 ? "lhand" : "rhand", {s * 3.0, 0.0, 0.0}, still, dvec3(0.0));
-      add_child(rig, hand, side > 0 ? "lfingers" : "rfingers", {s * 3.0, 0.0, 0.0}, still, {s * 2.5, 0.0, 0.0});
-      add_child(rig, wrist, side > 0 ? "lthumb" : "rthumb", {s * 2.0, 0.0, 2.5}, still, {s * 2.5, 0.0, 0.0});
-    }
-  }
-  if (names == RigNames::Cmu) {
-    add_zero_length(rig, rig.find_source("UpperLeg_L", bandai), "LHipJoint");
-    add_zero_length(rig, rig.find_source("UpperLeg_R", bandai), "RHipJoint");
-    add_zero_length(rig, rig.find_source("Spine", bandai), "LowerBack");
-    split_bone(rig, rig.find_source("Head", bandai), "Neck1", 0.5, 0.5);
+  if (names == RigNames::Cmu || names == RigNames::CmuAsf) {
+    // The ASF skeleton's bones and its BVH conversions' names for them: zero-length hip joints,
+    // the neck in two, a hand past the wrist with its fingers, and a thumb.
+    const bool asf = names == RigNames::CmuAsf;
+    const auto named = [&](int side, const char* bone, const char* converted) {
+      return asf ? std::string(side > 0 ? "l" : "r") + bone : added_name(names, converted, side);
+    };
+    for (int side : {1, -1}) add_zero_length(rig, rig.find_source(side > 0 ? "UpperLeg_L" : "UpperLeg_R", bandai),
+                                             asf ? named(side, "hipjoint", "") : side > 0 ? "LHipJoint" : "RHipJoint");
+    if (!asf) add_zero_length(rig, rig.find_source("Spine", bandai), "LowerBack");
+    split_bone(rig, rig.find_source("Head", bandai), asf ? "upperneck" : "Neck1", 0.5, 0.5);
     for (int side : {1, -1}) {
       const int hand = rig.find_source(side > 0 ? "Hand_L" : "Hand_R", bandai);
       const double s = side;
-      const int base = add_child(rig, hand, added_name(names, "FingerBase", side), {s * 3.0, 0.0, 0.0}, still, dvec3(0.0));
-      add_child(rig, base, added_name(names, "HandIndex1", side), {s * 3.0, 0.0, 0.0}, still, {s * 2.5, 0.0, 0.0});
-      add_child(rig, hand, side > 0 ? "LThumb" : "RThumb", {s * 2.0, 0.0, 2.5}, still, {s * 2.5, 0.0, 0.0});
+      const int base = add_child(rig, hand, named(side, "hand", "FingerBase"), {s * 3.0, 0.0, 0.0}, still, dvec3(0.0));
+      add_child(rig, base, named(side, "fingers", "HandIndex1"), {s * 3.0, 0.0, 0.0}, still, {s * 2.5, 0.0, 0.0});
+      add_child(rig, hand, asf ? named(side, "thumb", "") : side > 0 ? "LThumb" : "RThumb", {s * 2.0, 0.0, 2.5}, still,
+                {s * 2.5, 0.0, 0.0});
     }
   }
 }
