@@ -65,8 +65,9 @@ std::string neutral_name(const std::string& name) {
 
 // Usual names of each part, side marks removed, across the conventions of Bandai Namco, LaFAN1,
 // CMU (its BVH conversions and its ASF skeletons' bone names), Mixamo, Xsens MVN, Perception
-// Neuron, OptiTrack Motive, the Unreal mannequin, Daz, Rigify and Character Creator. Names confirm and explain: a part's reason says whether its name follows one of them
-// or names another part.
+// Neuron, OptiTrack Motive, the Unreal mannequin, Daz, Rigify and Character Creator. Names
+// confirm and explain: a part's reason says whether its name follows one of them or names
+// another part.
 const std::map<std::string, std::vector<std::string>>& usual_names() {
   static const std::map<std::string, std::vector<std::string>> names = {
       {"hips", {"hips", "hip", "pelvis"}},
