@@ -342,12 +342,12 @@ int name_side(const std::string& name) {
   return side == 2 ? 0 : side;
 }
 
-BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
-  if (s.size() < 1 || g.frames < 1) throw Error("not a humanoid: the skeleton has no joints or no pose");
-  const Tree tree(s);
-  const MeanPose mean = mean_pose(s, g);
+namespace {
+
+// The mapping of a body standing along `up`.
+BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, const MeanPose& mean, const dvec3& up) {
   BodyMapping m;
-  m.up = find_up(mean, s);
+  m.up = up;
   const auto height = [&](const dvec3& p) { return glm::dot(p, m.up); };
 
   std::vector<int> leaves;
@@ -562,6 +562,33 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   return m;
 }
 
+bool head_above_feet(const BodyMapping& m, const MeanPose& mean) {
+  const auto height = [&](int j) { return glm::dot(mean.joint[j], m.up); };
+  return height(m.head) > 0.5 * (height(m.left.foot) + height(m.right.foot));
+}
+
+}  // namespace
+
+BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
+  if (s.size() < 1 || g.frames < 1) throw Error("not a humanoid: the skeleton has no joints or no pose");
+  const Tree tree(s);
+  const MeanPose mean = mean_pose(s, g);
+  const dvec3 up = find_up(mean, s);
+  try {
+    return map_standing(s, g, tree, mean, up);
+  } catch (const Error&) {
+    // find_up's sign takes the ground to lie near the origin. A root without position channels
+    // holds the hips there instead, the feet below it and most chain ends too, so the body can
+    // read as upside down: read the other way up, it may stand with its head above its feet.
+    try {
+      BodyMapping flipped = map_standing(s, g, tree, mean, -up);
+      if (head_above_feet(flipped, mean)) return flipped;
+    } catch (const Error&) {
+    }
+    throw;
+  }
+}
+
 
 BodyMapping map_skeleton(const Clip& clip) {
   if (clip.frames() < 1) throw Error("not a humanoid: the clip has no frames");
@@ -636,7 +663,12 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
     m.up = axes.at(up);
   }
   const Poses g = sampled_global(clip, 64);
-  if (!j.contains("up")) m.up = find_up(mean_pose(s, g), s);
+  if (!j.contains("up")) {
+    // The axis as found, its sign the one that stands the given head above the given feet.
+    const MeanPose mean = mean_pose(s, g);
+    m.up = find_up(mean, s);
+    if (!head_above_feet(m, mean)) m.up = -m.up;
+  }
   m.forward = hips_forward(m, g, source);
   const auto add = [&](const std::string& part, int jt) {
     if (jt >= 0) m.parts.push_back({part, jt, "given by " + source});

@@ -760,6 +760,17 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   return kinds;
 }
 
+Clip rotations_only(const Clip& clip) {
+  Clip out = clip;
+  for (int j = 0; j < out.skeleton.size(); ++j) {
+    std::vector<Channel>& channels = out.skeleton.joints[j].channels;
+    channels.erase(std::remove_if(channels.begin(), channels.end(), [](const Channel& c) { return c.kind == Channel::Kind::Position; }),
+                   channels.end());
+    for (int f = 0; f < out.frames(); ++f) out.local.position(f, j) = out.skeleton.joints[j].offset;
+  }
+  return parse_bvh(write_bvh(out), "rotations-only.bvh");
+}
+
 SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   Rig rig = rig_of(resample(bandai, spec.fps));
   if (spec.long_end_sites) extend_hands(rig, bandai.skeleton);

@@ -76,6 +76,11 @@ struct SyntheticRig {
 /// Writes the Bandai Namco clip `bandai` onto the rig `spec` describes.
 SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec);
 
+/// Any clip as an exporter writes it "in place": its position channels dropped, so every joint
+/// stays at its offset and a root that is the hips never leaves the origin (the feet hang
+/// below it). Written with write_bvh and read back, as the rigs are.
+Clip rotations_only(const Clip& clip);
+
 /// Part name ("hips", "spine 1", "left thigh", ...) -> joint name, as BodyMapping::parts has them.
 std::map<std::string, std::string> parts_by_name(const BodyMapping& mapping, const Skeleton& skeleton);
 

@@ -15,6 +15,7 @@
 #include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
 #include "silk/mapping.hpp"
+#include "silk/metrics.hpp"
 #include "silk/model_file.hpp"
 #include "silk/rotation.hpp"
 #include "synthetic_rig.hpp"
@@ -340,6 +341,33 @@ TEST_CASE("at 120 fps the clip's frames between two model frames follow a curve 
   INFO("mean acceleration at model frames " << at_model_frames << ", between them " << between);
   CHECK(between > 0.0);
   CHECK(at_model_frames < 2.0 * between);
+}
+
+TEST_CASE("SILK in-betweens CMU clips written without position channels and turns no joint much more than the capture") {
+  // Exported in place, the hips never move: the network gets a walk on the spot, and its
+  // in-between must still be a motion, with no joint spinning.
+  InbetweenOptions options;
+  options.model = shipped_model();
+  for (const char* name : {"cmu/131_01.bvh", "cmu/131_03.bvh"}) {
+    INFO(name);
+    const Clip clip = test::rotations_only(read_bvh_file(test::shared_data(name)));
+    const std::vector<int> keys = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 130, 250, 490};
+    const InbetweenResult result = inbetween(clip, keys, options);
+    CHECK_THAT(result.retargeting, Catch::StartsWith("retargeted onto the model's skeleton"));
+    for (const Gap& g : result.gaps) {
+      INFO("gap " << g.start_key << "-" << g.target);
+      const double made = rotation_step(result.clip.local, g.start_key, g.target);
+      const double own = rotation_step(clip.local, g.start_key, g.target);
+      CHECK(made > 0.0);
+      CHECK(made <= std::max(1.5 * own, own + 10.0));
+    }
+    // Nothing moves the hips: no channel could carry it into the file.
+    double moved = 0.0;
+    for (int f = 0; f < clip.frames(); ++f)
+      for (int j = 0; j < clip.skeleton.size(); ++j)
+        moved = std::max(moved, glm::length(result.clip.local.position(f, j) - clip.skeleton.joints[j].offset));
+    CHECK(moved < 1e-9);
+  }
 }
 
 TEST_CASE("a LaFAN1 excerpt of 10 frames: a short gap is filled, no context before the clip needed") {

@@ -338,6 +338,25 @@ TEST_CASE("assimp's Boxing_Toes maps its LeftShoulder as the upper arm and its E
     if (part.name == "spine 1") CHECK_THAT(part.reason, Catch::Contains("its name is a usual one for it"));
 }
 
+TEST_CASE("a clip without position channels maps as it does with them and stands up") {
+  // CMU's root is its hips, at the origin when nothing moves it: the feet and most chain ends
+  // lie below the origin, which reads as a body upside down by where the ground would be.
+  for (const std::string& file : {test::source_path("samples/bandai/dataset-2_walk_normal_001.bvh"),
+                                  test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"),
+                                  test::shared_data("cmu/131_01.bvh"), test::shared_data("cmu/131_03.bvh")}) {
+    INFO(file);
+    const Clip clip = read_bvh_file(file);
+    const Clip still = test::rotations_only(clip);
+    const BodyMapping m = map_skeleton(clip);
+    const BodyMapping s = map_skeleton(still);
+    CHECK(joints_of(s) == joints_of(m));
+    CHECK(s.up == m.up);
+    // A mapping given without its up axis stands the given head above the given feet.
+    const BodyMapping given = mapping_from_json(edited(m, clip.skeleton, [](nlohmann::json& j) { j.erase("up"); }), "m.json", still);
+    CHECK(given.up == m.up);
+  }
+}
+
 TEST_CASE("a mapping written as JSON reads back as the same joints") {
   std::vector<Clip> clips = {bandai_walk(), read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh")),
                              read_bvh_file(test::shared_data("cmu/131_02.bvh"))};
