@@ -248,7 +248,8 @@ int cmd_inbetween(const std::vector<std::string>& args) {
                 g.start_key, g.target);
     filled += g.length();
   }
-  std::printf("in-betweened %d frames in %zu gaps in %.1f ms; wrote %s\n", filled, result.gaps.size(), ms, out.c_str());
+  std::printf("in-betweened %d frame%s in %zu gap%s in %.1f ms; wrote %s\n", filled, filled == 1 ? "" : "s", result.gaps.size(),
+              result.gaps.size() == 1 ? "" : "s", ms, out.c_str());
   return 0;
 }
 

@@ -114,7 +114,10 @@ TEST_CASE("silk inbetween writes the clip with its gaps filled and every other l
   INFO(r.out);
   REQUIRE(r.status == 0);
   CHECK_THAT(r.out, Catch::Contains("gap 10-39: 30 frames") && Catch::Contains("gap 41-79: 39 frames") &&
-                        Catch::Contains("ms"));
+                        Catch::Contains("in-betweened 69 frames in 2 gaps in ") && Catch::Contains("ms"));
+  // One gap of one frame is said in the singular.
+  const Run one = run("inbetween " + quoted(in) + " --keys 0-9,11 --model " + quoted(model) + " -o " + quoted((dir / "one.bvh").string()));
+  CHECK_THAT(one.out, Catch::Contains("in-betweened 1 frame in 1 gap in "));
   const std::string source = silk::test::read_text(in), written = silk::test::read_text(out);
   auto lines = [](const std::string& text) {
     std::vector<std::string> v;
