@@ -14,6 +14,7 @@
 #include "silk/bvh.hpp"
 #include "silk/error.hpp"
 #include "silk/ik.hpp"
+#include "silk/inbetween.hpp"
 #include "silk/kinematics.hpp"
 
 namespace silk {
@@ -80,10 +81,30 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, std::shar
       protocol.lengths.push_back(own);
       label[own] = L;
     }
+    // Rounded to the clip's frames, a gap may take a model frame more than its L (at 20 fps,
+    // L = 45 is 30 frames, keys 1.55 s apart against 1.53): the network is sized for the
+    // longest the clip's gaps take.
+    int model_gap = bandai.lengths.back();
+    for (int own : protocol.lengths) model_gap = std::max(model_gap, model_gap_length(Gap{0, own + 1}, first.frame_time));
     protocol.stats_window = clip_frames(bandai.stats_window, rate);
     protocol.stats_offset = clip_frames(bandai.stats_offset, rate);
     protocol.test_window = clip_frames(bandai.test_window, rate);
     protocol.test_offset = clip_frames(bandai.test_offset, rate);
+
+    // RMIB's windows start at i with i + W < frames: a group without a clip that long would
+    // have no window to score.
+    int longest = 0;
+    for (const Clip& c : g.clips) longest = std::max(longest, c.frames());
+    if (longest <= protocol.test_window) {
+      std::string names;
+      for (const std::string& p : g.paths) names += (names.empty() ? "" : ", ") + p;
+      throw Error(names + ": " + (g.clips.size() == 1 ? "" : "at most ") + std::to_string(longest) +
+                  " frames, too short for the benchmark, whose windows need clips of at least " +
+                  std::to_string(bandai.test_window + 1) + " frames at 30 fps" +
+                  (protocol.test_window == bandai.test_window
+                       ? std::string()
+                       : " (" + std::to_string(protocol.test_window + 1) + " at this clip's rate)"));
+    }
 
     Dataset data;
     data.skeleton = first.skeleton;
@@ -113,7 +134,7 @@ BenchmarkResult benchmark_clips(const std::vector<std::string>& paths, std::shar
     if (windows.empty()) continue;
     std::vector<std::pair<std::string, Method>> methods = baseline_methods(data.profile);
     if (model)
-      for (auto& m : silk_methods(model, data.skeleton, bandai.lengths.back(), threads, retarget,
+      for (auto& m : silk_methods(model, data.skeleton, model_gap, threads, retarget,
                                   first.frame_time))
         methods.push_back(std::move(m));
     const BenchmarkResult r = evaluate(data, windows, stats, protocol, methods, progress);

@@ -10,8 +10,10 @@
 
 #include "silk/benchmark.hpp"
 #include "silk/bvh.hpp"
+#include "silk/edit.hpp"
 #include "silk/error.hpp"
 #include "silk/kinematics.hpp"
+#include "silk/model_file.hpp"
 #include "test_support.hpp"
 
 using namespace silk;
@@ -240,4 +242,57 @@ TEST_CASE("the benchmark scores the truth as 0, also with flipped quaternion sig
   const Method vandal = [](Poses& w, int, int) { w.rotation(0, 0) = dquat(1, 0, 0, 0); };
   CHECK_THROWS_WITH(evaluate(test, windows, stats, protocol, {{"vandal", vandal}}),
                     Catch::Contains("outside the gap"));
+}
+
+TEST_CASE("the clips benchmark counts its windows and gaps in 30 fps frames whatever the clip's rate") {
+  // LaFAN1's walk (30 fps) and the same resampled to 20 and 60 fps: the windows lie at the same
+  // times, so their counts and interpolation's scores barely move with the rate.
+  const test::TempFolder folder("silk-clips-benchmark");
+  const Clip walk = read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
+  std::map<int, BenchmarkResult> by_fps;
+  for (int fps : {30, 20, 60}) {
+    const std::string path = folder.file("walk-" + std::to_string(fps) + ".bvh");
+    write_bvh_file(fps == 30 ? walk : resample(walk, 1.0 / fps), path);
+    by_fps[fps] = benchmark_clips({path}, nullptr);
+  }
+  const BenchmarkResult& at30 = by_fps.at(30);
+  for (const auto& [fps, r] : by_fps) {
+    INFO(fps << " fps");
+    CHECK(r.protocol == "clips");
+    CHECK(r.default_method == "interp");
+    CHECK(std::abs(r.windows - at30.windows) <= 2);
+    REQUIRE(r.methods.size() == 2);
+    CHECK(r.methods[0].method == "zerov");
+    CHECK(r.methods[1].method == "interp");
+    for (int L : {5, 15, 30, 45}) {
+      INFO("L = " << L);
+      REQUIRE(r.methods[1].by_length.count(L) == 1);
+      const Scores& interp = r.methods[1].by_length.at(L);
+      CHECK(interp.l2p < r.methods[0].by_length.at(L).l2p);
+      CHECK(interp.l2p == Approx(at30.methods[1].by_length.at(L).l2p).epsilon(0.15));
+      CHECK(interp.l2q == Approx(at30.methods[1].by_length.at(L).l2q).epsilon(0.15));
+    }
+  }
+}
+
+TEST_CASE("the clips benchmark runs SILK at 20 fps where L = 45 rounds to a longer gap") {
+  // 46 frames at 30 fps are 30.7 at 20: the gap of 30 frames between keys 1.55 s apart takes
+  // 46 model frames, one more than L.
+  const test::TempFolder folder("silk-clips-benchmark");
+  const std::string path = folder.file("walk-20.bvh");
+  write_bvh_file(resample(read_bvh_file(test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh")), 1.0 / 20), path);
+  const auto model = std::make_shared<const SilkModel>(read_model_file(test::source_path("models/silk-small-bandai.safetensors")));
+  const BenchmarkResult r = benchmark_clips({path}, model);
+  CHECK(r.default_method == default_silk_method());
+  const auto row = [&](const std::string& name) {
+    const auto m = std::find_if(r.methods.begin(), r.methods.end(), [&](const MethodScores& s) { return s.method == name; });
+    REQUIRE(m != r.methods.end());
+    return m->by_length;
+  };
+  const auto interp = row("interp"), silk = row(default_silk_method());
+  for (int L : {5, 15, 30, 45}) {
+    INFO("L = " << L);
+    CHECK(silk.at(L).l2p < interp.at(L).l2p);
+    CHECK(silk.at(L).l2q < interp.at(L).l2q);
+  }
 }

@@ -286,6 +286,34 @@ TEST_CASE("the shipped model beats interpolation on Bandai Namco test-takes at e
       }
 }
 
+TEST_CASE("silk benchmark clips scores clips of two rigs and rates in one JSON and refuses a clip too short") {
+  const std::string cmu = quoted(silk::test::shared_data("cmu/131_01.bvh"));
+  const std::string lafan = quoted(silk::test::shared_data("lafan1-excerpts/walk1_subject1__frames0-1799.bvh"));
+  const auto scored = [](const std::string& files) {
+    const Run r = run("benchmark clips " + files + " --json", false);
+    REQUIRE(r.status == 0);
+    return nlohmann::json::parse(r.out);
+  };
+  const nlohmann::json both = scored(cmu + " " + lafan);
+  CHECK(both["protocol"] == "clips");
+  CHECK(both["default_method"] == "interp");
+  CHECK(both["methods"].size() == 2);
+  for (const char* L : {"5", "15", "30", "45"}) {
+    INFO("L = " << L);
+    for (const char* method : {"zerov", "interp"})
+      for (const char* metric : {"L2P", "L2Q", "NPSS", "FS", "KA", "RS", "POP"}) CHECK(both["methods"][method][metric][L].is_number());
+    for (const char* metric : {"FS", "KA", "RS"}) CHECK(both["ground_truth"][metric][L].get<double>() > 0.0);
+    CHECK(both["methods"]["interp"]["L2P"][L].get<double>() < both["methods"]["zerov"]["L2P"][L].get<double>());
+  }
+  // Each rig and rate is windowed on its own, and the groups merged.
+  CHECK(both["windows"].get<int>() == scored(cmu)["windows"].get<int>() + scored(lafan)["windows"].get<int>());
+
+  const std::string tiny = silk::test::shared_data("lafan1-excerpts/dance1_subject2__frames0-9.bvh");
+  const Run short_clip = run("benchmark clips " + quoted(tiny));
+  CHECK(short_clip.status == 1);
+  CHECK_THAT(short_clip.out, Catch::Contains(tiny + ": 10 frames, too short for the benchmark") && Catch::Contains("66 frames at 30 fps"));
+}
+
 // The retargeting issue's first measure: the Bandai Namco model, through the retargeting, on
 // another rig's benchmark (the README's LaFAN1 table). Mirror averaging is what makes the
 // default beat interpolation in L2Q at L = 45 there (one pass ties it), so both are pinned.

@@ -132,7 +132,9 @@ std::string default_silk_method();
 /// The model's rows, each in-betweened as `silk inbetween --ik ... --mirror ...` does: "silk"
 /// (IK off, one pass: the network alone, as the Python evaluation scores it), "silk+mirror"
 /// (IK off, mirror averaged), then one per IK setting on the default mirroring
-/// ("silk+mirror+limbs", "silk+mirror+limbs+feet"). `max_gap`: the protocol's longest L.
+/// ("silk+mirror+limbs", "silk+mirror+limbs+feet"). `max_gap`: the longest gap the windows
+/// hold, in model frames (the protocol's longest L, or more where its gaps, rounded to a
+/// clip's frames, take longer).
 /// A skeleton other than the model's goes through `retarget` (inbetween.hpp), at `frame_time`.
 std::vector<std::pair<std::string, Method>> silk_methods(std::shared_ptr<const SilkModel> model, const Skeleton& skeleton,
                                                          int max_gap, int threads = 1, std::shared_ptr<const Retarget> retarget = nullptr,
