@@ -22,6 +22,8 @@ constexpr double kSameRig = 10.0 * 3.14159265358979 / 180.0;
 // How far a clavicle's median elevation moves with the motion on one rig: a Bandai Namco run
 // carries the left one 11-14 degrees above a walk, and above the model's training mean.
 constexpr double kClavicleMotion = 15.0 * 3.14159265358979 / 180.0;
+// A joint that turns less than this in a whole clip is one the rig holds still.
+constexpr double kStill = 1e-3 * 3.14159265358979 / 180.0;
 
 // The parts whose frames and swings the retargeting uses, on one skeleton. `primary` runs
 // from joint `from` to joint `to`; the secondary is the body's forward, or its left (`lateral`).
@@ -422,8 +424,20 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   }
   shares_.erase(std::remove_if(shares_.begin(), shares_.end(), [](const Share& share) { return share.sharing == 0; }),
                 shares_.end());
+  // A mapped joint the clip holds still in every frame (within kStill of its first: CMU's
+  // clavicles and LaFAN1's toes, which their captures never solved) is one the rig does not
+  // move, and the model's motion there is not the rig's: it is filled as the joints the mapping
+  // leaves are, between its keys (still where they agree). The model still reads it, and the
+  // joints below it follow the model.
+  still_.assign(cs.joints.size(), false);
+  for (int j = 0; j < cs.size(); ++j) {
+    bool still = link_of_clip_[j] >= 0 && clip.frames() > 1;
+    for (int f = 1; f < clip.frames() && still; ++f)
+      still = turn_angle(clip.local.rotation(0, j), clip.local.rotation(f, j)) < kStill;
+    still_[static_cast<std::size_t>(j)] = still;
+  }
   reads_start_.assign(cs.joints.size(), false);
-  for (int j = 0; j < cs.size(); ++j) reads_start_[static_cast<std::size_t>(j)] = link_of_clip_[j] < 0;
+  for (int j = 0; j < cs.size(); ++j) reads_start_[static_cast<std::size_t>(j)] = link_of_clip_[j] < 0 || still_[j];
   for (const Share& share : shares_) reads_start_[static_cast<std::size_t>(share.below)] = true;
 
   // The joint whose position channels carry the hips.
@@ -549,7 +563,7 @@ void Retarget::from_model(const dquat* model_r, const dvec3* model_p, dquat* rot
     const dquat pg = parent < 0 ? up_ : g[parent];
     p[j] = parent < 0 ? up_ * positions[j] : p[parent] + g[parent] * positions[j];
     const int li = link_of_clip_[j];
-    if (li < 0) {
+    if (li < 0 || still_[static_cast<std::size_t>(j)]) {
       g[j] = pg * rotations[j];
       continue;
     }

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "silk/bvh.hpp"
@@ -367,6 +368,35 @@ TEST_CASE("SILK in-betweens CMU clips written without position channels and turn
       for (int j = 0; j < clip.skeleton.size(); ++j)
         moved = std::max(moved, glm::length(result.clip.local.position(f, j) - clip.skeleton.joints[j].offset));
     CHECK(moved < 1e-9);
+  }
+}
+
+TEST_CASE("a mapped joint the clip never moves stays still in SILK's in-between") {
+  // CMU's clavicles and LaFAN1's toes hold one rotation through every frame of their captures;
+  // the model's clavicles and toes move. The joints below them still follow the model.
+  InbetweenOptions options;
+  options.model = shipped_model();
+  InbetweenOptions interp = options;
+  interp.method = InbetweenMethod::Interp;
+  for (const auto& [file, held, below] : {std::tuple<const char*, const char*, const char*>{"cmu/131_02.bvh", "LeftCollar", "LeftShoulder"},
+                                          {"lafan1-excerpts/walk1_subject1__frames0-1799.bvh", "RightToe", "RightFoot"}}) {
+    INFO(file);
+    const Clip clip = read_bvh_file(test::shared_data(file));
+    const int scale = static_cast<int>(std::lround(1.0 / (30.0 * clip.frame_time)));
+    std::vector<int> keys;
+    for (int f = 0; f < 10 * scale; ++f) keys.push_back(f);
+    keys.push_back(40 * scale), keys.push_back(80 * scale);
+    const int j = clip.skeleton.find(held), follows = clip.skeleton.find(below);
+    REQUIRE(j >= 0);
+    REQUIRE(follows >= 0);
+    const InbetweenResult r = inbetween(clip, keys, options), between = inbetween(clip, keys, interp);
+    double moved = 0.0, off_interp = 0.0;
+    for (int f = keys[9] + 1; f < keys.back(); ++f) {
+      moved = std::max(moved, turn_angle(r.clip.local.rotation(f, j), clip.local.rotation(0, j)));
+      off_interp = std::max(off_interp, turn_angle(r.clip.local.rotation(f, follows), between.clip.local.rotation(f, follows)));
+    }
+    CHECK(moved < 1e-6);
+    CHECK(off_interp > 0.02);  // the model's, not interpolation's
   }
 }
 

@@ -33,14 +33,14 @@ class Retarget {
   void to_model(const dquat* rotations, const dvec3* positions, dquat* model_rotations, dvec3* model_positions) const;
 
   /// One local pose of the model's skeleton back onto the clip's: `rotations`, `positions` hold
-  /// the clip's pose to start from and receive the result. Unmapped joints keep their rotation,
-  /// but those between two mapped ones (extra spine, twist bones) share the model's turn evenly.
+  /// the clip's pose to start from and receive the result. Unmapped joints, and mapped ones the
+  /// clip never moves, keep their rotation, but those between two mapped ones (extra spine,
+  /// twist bones) share the model's turn evenly.
   void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
 
-  /// True when the clip's joint follows the model (from_model ignores its input rotation).
-  bool covers(int clip_joint) const { return link_of_clip_[static_cast<std::size_t>(clip_joint)] >= 0; }
-  /// True when from_model reads the joint's input rotation: it does not cover the joint, or the
-  /// joint ends a chain of joints that share its turn.
+  /// True when from_model reads the joint's input rotation: it does not cover the joint, the
+  /// clip holds the joint still in every frame (a joint the rig does not move stays still), or
+  /// the joint ends a chain of joints that share its turn.
   bool reads_start(int clip_joint) const { return reads_start_[static_cast<std::size_t>(clip_joint)]; }
 
   /// Model units per clip unit (the legs' length ratio).
@@ -77,6 +77,7 @@ class Retarget {
   std::vector<Link> links_;           // in the model's joint order
   std::vector<Share> shares_;
   std::vector<bool> reads_start_;     // per clip joint
+  std::vector<bool> still_;           // per clip joint: mapped, and the same in every frame of the clip
   std::vector<int> link_of_clip_;     // clip joint -> link index or -1
   std::vector<int> link_of_model_;    // model joint -> link index or -1
   std::vector<dquat> model_rest_local_;  // unmapped model joints: their mean local rotation
