@@ -428,10 +428,12 @@ Retarget::Retarget(const Clip& clip, const BodyMapping& mapping, std::shared_ptr
   // clavicles and LaFAN1's toes, which their captures never solved) is one the rig does not
   // move, and the model's motion there is not the rig's: it is filled as the joints the mapping
   // leaves are, between its keys (still where they agree). The model still reads it, and the
-  // joints below it follow the model.
+  // joints below it follow the model. Not the hips, which place the whole body: a rig whose
+  // hips hold still turns the body in a joint above them, and the in-between still turns it
+  // as the model does.
   still_.assign(cs.joints.size(), false);
   for (int j = 0; j < cs.size(); ++j) {
-    bool still = link_of_clip_[j] >= 0 && clip.frames() > 1;
+    bool still = link_of_clip_[j] >= 0 && j != mapping.hips && clip.frames() > 1;
     for (int f = 1; f < clip.frames() && still; ++f)
       still = turn_angle(clip.local.rotation(0, j), clip.local.rotation(f, j)) < kStill;
     still_[static_cast<std::size_t>(j)] = still;

@@ -194,8 +194,9 @@ int add_zero_length(Rig& rig, int child, const std::string& name) { return split
 
 // The root above the hips (Bandai Namco's joint_Root, still on the floor) carries the hips'
 // place on the ground and their heading, as a game engine's root motion does: the hips' own
-// channels then move only against it. With `all`, it carries the hips' whole translation, 5 cm
-// below them. It no longer stands for the still joint_Root.
+// channels then move only against it. With `all`, it carries the hips' whole motion, 5 cm
+// below them in their axes: the hips hold still against it. It no longer stands for the still
+// joint_Root.
 void carry_root_motion(Rig& rig, const Skeleton& bandai, bool all) {
   RigJoint& root = rig.joints[rig.find_source("joint_Root", bandai)];
   root.source = -1;
@@ -205,8 +206,9 @@ void carry_root_motion(Rig& rig, const Skeleton& bandai, bool all) {
   const double yaw0 = std::atan2(forward0.x, forward0.z);
   for (int f = 0; f < rig.frames(); ++f) {
     const dvec3 forward = hips.rotation[f] * dvec3(0, 0, 1);
-    root.rotation[f] = glm::angleAxis(std::atan2(forward.x, forward.z) - yaw0, dvec3(0, 1, 0));
-    root.position[f] = all ? hips.position[f] - dvec3(0.0, 5.0, 0.0) : dvec3(hips.position[f].x, 0.0, hips.position[f].z);
+    root.rotation[f] = all ? hips.rotation[f] : glm::angleAxis(std::atan2(forward.x, forward.z) - yaw0, dvec3(0, 1, 0));
+    root.position[f] = all ? hips.position[f] - hips.rotation[f] * dvec3(0.0, 5.0, 0.0)
+                           : dvec3(hips.position[f].x, 0.0, hips.position[f].z);
   }
 }
 

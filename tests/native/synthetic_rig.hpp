@@ -49,7 +49,8 @@ struct RigSpec {
   bool prop = false;          // a sword held in the right hand: two bones past it, 80 cm on
   bool long_end_sites = false;  // the hands' End Sites as long as a hand (Xsens's, assimp's Boxing_Toes)
   // The root joint carries the hips' ground track and heading (a game export's root motion),
-  // or, with hips_on_root, all of their translation: the hips then have no position channels.
+  // or, with hips_on_root, all of their motion: the hips then have no position channels, and
+  // their rotation channels hold still.
   bool root_motion = false;
   bool hips_on_root = false;
 };
