@@ -391,10 +391,12 @@ TEST_CASE("a mapped joint the clip never moves stays still in SILK's in-between"
     REQUIRE(follows >= 0);
     const InbetweenResult r = inbetween(clip, keys, options), between = inbetween(clip, keys, interp);
     double moved = 0.0, off_interp = 0.0;
-    for (int f = keys[9] + 1; f < keys.back(); ++f) {
-      moved = std::max(moved, turn_angle(r.clip.local.rotation(f, j), clip.local.rotation(0, j)));
-      off_interp = std::max(off_interp, turn_angle(r.clip.local.rotation(f, follows), between.clip.local.rotation(f, follows)));
-    }
+    REQUIRE(r.gaps.size() == 2);
+    for (const Gap& g : r.gaps)
+      for (int f = g.start_key + 1; f < g.target; ++f) {
+        moved = std::max(moved, turn_angle(r.clip.local.rotation(f, j), clip.local.rotation(0, j)));
+        off_interp = std::max(off_interp, turn_angle(r.clip.local.rotation(f, follows), between.clip.local.rotation(f, follows)));
+      }
     CHECK(moved < 1e-6);
     CHECK(off_interp > 0.02);  // the model's, not interpolation's
   }

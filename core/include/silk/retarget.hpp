@@ -39,7 +39,7 @@ class Retarget {
   void from_model(const dquat* model_rotations, const dvec3* model_positions, dquat* rotations, dvec3* positions) const;
 
   /// True when from_model reads the joint's input rotation: it does not cover the joint, the
-  /// clip holds the joint still in every frame (a joint the rig does not move stays still), or
+  /// clip holds the joint (not the hips) still in every frame: the rig does not move it, or
   /// the joint ends a chain of joints that share its turn.
   bool reads_start(int clip_joint) const { return reads_start_[static_cast<std::size_t>(clip_joint)]; }
 
@@ -77,7 +77,7 @@ class Retarget {
   std::vector<Link> links_;           // in the model's joint order
   std::vector<Share> shares_;
   std::vector<bool> reads_start_;     // per clip joint
-  std::vector<bool> still_;           // per clip joint: mapped, and the same in every frame of the clip
+  std::vector<bool> still_;           // per clip joint: mapped, not the hips, the same in every frame
   std::vector<int> link_of_clip_;     // clip joint -> link index or -1
   std::vector<int> link_of_model_;    // model joint -> link index or -1
   std::vector<dquat> model_rest_local_;  // unmapped model joints: their mean local rotation
