@@ -235,10 +235,11 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
   if (n > 0) len[n - 1] = glm::length(s.joints[chain[n - 1]].end_site);
   const auto in_line = [&](int i, int previous) {  // bone i continues bone `previous` in every frame
     if (!merge_twists || i + 1 >= n) return false;
-    // A joint named a twist (Daz's lShldrTwist, lForearmTwist) joins its bone in a clip too
-    // short or too still to show that it only twists.
+    // A joint named a twist (Daz's lShldrTwist, lForearmTwist) joins the bone that ends at it
+    // in a clip too short or too still to show that it only twists. One at its parent's place
+    // (a game rig's upper arm, then its twist joint carrying the bone) ends no bone to join.
     const std::vector<std::string> words = name_words(s.joints[chain[i]].name);
-    if (std::find(words.begin(), words.end(), "twist") != words.end()) return true;
+    if (previous == i - 1 && std::find(words.begin(), words.end(), "twist") != words.end()) return true;
     if (g.frames < 10) return false;
     for (int f = 0; f < g.frames; ++f) {
       const dvec3 a = glm::normalize(g.position(f, chain[previous + 1]) - g.position(f, chain[previous]));
@@ -278,7 +279,33 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
     }
   }
   if (best < 0) return {};
-  return {seg[best].first, seg[best + 1].first, seg[best + 1].last + 1, seg[best].length, seg[best + 1].length};
+  // A joint split in two at one place (a zero-length bone to its only child): the part is the
+  // last of them that turns against the one before, as the bone after them turns with it. A
+  // game rig's foot under a twist joint at the ankle is the foot; CMU's LeftWrist, not the
+  // still lhand under it, is the hand. In a still clip, the first of them. A hand whose fingers
+  // and thumb start at its own place (CMU's LeftFingerBase and LThumb) is not split.
+  const auto moves = [&](int i) {
+    const int a = chain[i - 1], b = chain[i];
+    const dquat first = glm::conjugate(g.rotation(0, a)) * g.rotation(0, b);
+    for (int f = 1; f < g.frames; ++f)
+      if (std::abs(glm::dot(first, glm::conjugate(g.rotation(f, a)) * g.rotation(f, b))) < std::cos(0.5 * 0.01 * 3.14159265358979 / 180.0))
+        return true;
+    return false;
+  };
+  std::vector<int> children(static_cast<std::size_t>(s.size()), 0);
+  for (const Joint& joint : s.joints)
+    if (joint.parent >= 0) ++children[static_cast<std::size_t>(joint.parent)];
+  const auto split = [&](int i) { return len[i] <= 0.0 && children[static_cast<std::size_t>(chain[i])] == 1; };
+  const auto at_place = [&](int i) {
+    int first = i, last = i;
+    while (first > 0 && split(first - 1)) --first;
+    while (last + 1 < n && split(last)) ++last;
+    for (int k = last; k > first; --k)
+      if (moves(k)) return k;
+    return first;
+  };
+  return {at_place(seg[best].first), at_place(seg[best + 1].first), at_place(seg[best + 1].last + 1), seg[best].length,
+          seg[best + 1].length};
 }
 
 // Twist joints merged where that leaves two long bones; a limb that never bends in the clip
@@ -485,7 +512,14 @@ BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, co
     limb[k].upper_arm = arm[ab.upper];
     limb[k].forearm = arm[ab.lower];
     limb[k].hand = arm[ab.end];
-    if (ab.upper >= 1) limb[k].clavicle = arm[ab.upper - 1];
+    // The clavicle: of the joints between the chest and the upper arm, the one whose bone is
+    // the longest. A game rig's scapula bone between the clavicle and the upper arm is short,
+    // and so is a joint at the chest's place whose bone only reaches the clavicle's.
+    double clavicle_length = 0.0;
+    for (int c = 0; c < ab.upper; ++c) {
+      const double length = glm::length(s.joints[arm[c + 1]].offset);
+      if (length > clavicle_length) clavicle_length = length, limb[k].clavicle = arm[c];
+    }
   }
 
   // Sides: names, when every named limb joint of one chain agrees and the two chains differ.

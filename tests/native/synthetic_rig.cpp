@@ -536,6 +536,40 @@ void add_forearm_twist(Rig& rig, const Skeleton& bandai, RigNames names) {
     split_bone(rig, rig.find_source(side > 0 ? "Hand_L" : "Hand_R", bandai), added_name(names, "ForeArmTwist", side), 0.5, 0.5);
 }
 
+// A game rig's helpers. Each upper arm is two joints at one place: the first named as the upper
+// arm, turned halfway from the scapula, and under it a twist joint that carries the bone. Each
+// foot hangs from a twist joint at the ankle, turned halfway from the shin. And a scapula bone
+// bends, still, between each clavicle and upper arm, 3 cm off the clavicle's line.
+void add_game_helpers(Rig& rig, const Skeleton& bandai, RigNames names) {
+  const auto halfway = [&](int child, const std::string& name) {  // at the child's place, above it
+    RigJoint r;
+    r.name = name;
+    r.parent = rig.joints[child].parent;
+    r.side = rig.joints[child].side;
+    r.region = rig.joints[child].region;
+    r.order = rig.joints[child].order - 0.5;
+    for (int f = 0; f < rig.frames(); ++f) {
+      r.rotation.push_back(slerp_shorter_arc(rig.joints[r.parent].rotation[f], rig.joints[child].rotation[f], 0.5));
+      r.position.push_back(rig.joints[child].position[f]);
+    }
+    rig.joints.push_back(std::move(r));
+    rig.joints[child].parent = static_cast<int>(rig.joints.size()) - 1;
+  };
+  for (int side : {1, -1}) {
+    const int upper = rig.find_source(side > 0 ? "UpperArm_L" : "UpperArm_R", bandai);
+    const int clavicle = rig.joints[upper].parent;
+    const dquat axes = rig.joints[clavicle].rotation[0];
+    const dvec3 bone = glm::conjugate(axes) * (rig.joints[upper].position[0] - rig.joints[clavicle].position[0]);
+    const dvec3 off = glm::normalize(glm::cross(bone, glm::conjugate(axes) * dvec3(0, 1, 0)));
+    const int scapula = add_child(rig, clavicle, added_name(names, "Scapula", side), 0.7 * bone + 3.0 * off,
+                                  [](int) { return dquat(1, 0, 0, 0); }, dvec3(0.0));
+    rig.joints[upper].parent = scapula;
+    halfway(upper, rig.joints[upper].name);
+    rig.joints[upper].name = added_name(names, "ArmTwist", side);
+    halfway(rig.find_source(side > 0 ? "Foot_L" : "Foot_R", bandai), added_name(names, "FootTwist", side));
+  }
+}
+
 // `count` joints splitting the bone from Spine to Chest in equal parts, from Spine up.
 void add_spine_joints(Rig& rig, const Skeleton& bandai, RigNames names, int count) {
   const int chest = rig.find_source("Chest", bandai);
@@ -746,6 +780,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("z-up", [](RigSpec& s) { s.z_up = true; });
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
   add("root-motion", [](RigSpec& s) { s.names = RigNames::Unreal, s.root_motion = true; });
+  add("game-helpers", [](RigSpec& s) { s.names = RigNames::Mixamo, s.game_helpers = true; });
   add("hips-on-root", [](RigSpec& s) { s.names = RigNames::Mixamo, s.root_motion = s.hips_on_root = true; });
   add("everything-daz", [](RigSpec& s) {
     s.names = RigNames::Daz, s.zero_pose = ZeroPose::ArmsUp, s.orders = RigOrders::Mixed, s.unit = 1.0 / 2.54;
@@ -783,6 +818,7 @@ SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   if (spec.fingers) add_fingers(rig, bandai.skeleton, spec.names);
   if (spec.prop) add_prop(rig, bandai.skeleton, spec.names);
   rename(rig, bandai.skeleton, spec.names);
+  if (spec.game_helpers) add_game_helpers(rig, bandai.skeleton, spec.names);
   set_zero_pose(rig, spec.zero_pose);
   turn_world(rig, world_turn(spec));
   scale_units(rig, spec.unit);

@@ -13,7 +13,8 @@
 //   layout      rotation orders, position channels on every joint, metres or inches;
 //   time        24, 60, 120 or 240 fps, the 30 fps clip resampled by slerp;
 //   extra       fingers (moving or still), a twist joint halfway along each forearm that turns
-//               only about the bone, more spine joints, the world turned to Z up.
+//               only about the bone, more spine joints, the world turned to Z up, a game
+//               rig's helpers (twist joints at a joint's own place, a scapula bone).
 // The rig is written with silk::write_bvh and read back with silk::parse_bvh, so the tests
 // run the whole path a user's file takes. docs/retargeting.md describes what the core does
 // with such rigs.
@@ -48,6 +49,9 @@ struct RigSpec {
   bool z_up = false;          // the whole world turned so that up is +Z
   bool prop = false;          // a sword held in the right hand: two bones past it, 80 cm on
   bool long_end_sites = false;  // the hands' End Sites as long as a hand (Xsens's, assimp's Boxing_Toes)
+  // A game rig's helpers: twist joints at the upper arms' and the ankles' own places, the arms'
+  // carrying the bone, and a short scapula bone between each clavicle and upper arm.
+  bool game_helpers = false;
   // The root joint carries the hips' ground track and heading (a game export's root motion),
   // or, with hips_on_root, all of their motion: the hips then have no position channels, and
   // their rotation channels hold still.

@@ -126,6 +126,8 @@ TEST_CASE("each convention's names tell left from right and are known for every 
   int rigs = 0;
   for (const test::RigSpec& spec : test::synthetic_rig_kinds()) {
     if (spec.names == test::RigNames::Numbered || spec.names == test::RigNames::Misleading) continue;
+    // A game rig's upper arm is the twist joint under it, which carries the bone.
+    if (spec.game_helpers) continue;
     INFO("rig " << spec.kind);
     ++rigs;
     for (const BodyMapping::Part& part : map_skeleton(test::make_synthetic_rig(bandai, spec).clip).parts) {
@@ -336,6 +338,23 @@ TEST_CASE("assimp's Boxing_Toes maps its LeftShoulder as the upper arm and its E
   CHECK(m.up == dvec3(0, 1, 0));
   for (const BodyMapping::Part& part : m.parts)
     if (part.name == "spine 1") CHECK_THAT(part.reason, Catch::Contains("its name is a usual one for it"));
+}
+
+TEST_CASE("joints at one place: the hand is the joint that turns and the one its fingers start from") {
+  // CMU 131's LeftWrist carries a still lhand at its own place, and the fingers hang from that;
+  // Debian's CMU 01_01 and 01_03 start both LeftFingerBase and LThumb at LeftHand's place, and
+  // LeftFingerBase turns. The hand is LeftWrist and LeftHand: the wrist is not split in two.
+  const std::vector<std::pair<std::string, std::string>> clips = {
+      {test::shared_data("cmu/131_01.bvh"), "Wrist"},
+      {"/usr/share/assimp/models/BVH/01_01.bvh", "Hand"},
+      {"/usr/share/assimp/models/BVH/01_03.bvh", "Hand"}};
+  for (const auto& [path, hand] : clips) {
+    INFO(path);
+    const Clip clip = read_bvh_file(path);
+    const std::map<std::string, std::string> parts = test::parts_by_name(map_skeleton(clip), clip.skeleton);
+    CHECK(parts.at("left hand") == "Left" + hand);
+    CHECK(parts.at("right hand") == "Right" + hand);
+  }
 }
 
 TEST_CASE("a clip without position channels maps as it does with them and stands up") {
