@@ -382,7 +382,7 @@ BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, co
     if (tree.leaf(j)) leaves.push_back(j);
   if (leaves.size() < 5)
     throw Error("not a humanoid: the skeleton has " + std::to_string(leaves.size()) +
-                " chain ends, and a body needs five (head, two hands, two feet)");
+                (leaves.size() == 1 ? " chain end" : " chain ends") + ", and a body needs five (head, two hands, two feet)");
   std::sort(leaves.begin(), leaves.end(), [&](int a, int b) { return height(mean.tip[a]) < height(mean.tip[b]); });
   double top = -1e300, bottom = 1e300;
   for (int j : leaves) top = std::max(top, height(mean.tip[j])), bottom = std::min(bottom, height(mean.tip[j]));

@@ -468,7 +468,7 @@ TEST_CASE("a skeleton that is no humanoid is refused in one sentence naming what
     const Clip* clip;
     std::vector<std::string> says;
   } cases[] = {
-      {"a chain of three joints", &chain, {"not a humanoid", "1 chain ends", "head, two hands, two feet"}},
+      {"a chain of three joints", &chain, {"not a humanoid", "1 chain end,", "head, two hands, two feet"}},
       {"one leg", &one_leg, {"not a humanoid", "4 chain ends", "two feet"}},
       {"no neck and head", &no_head, {"not a humanoid", "4 chain ends", "head"}},
       {"one arm", &one_arm, {"not a humanoid", "4 chain ends", "two hands"}},
