@@ -190,18 +190,23 @@ MeanPose mean_pose(const Skeleton& s, const Poses& g) {
   return m;
 }
 
-// The world's up axis: the coordinate axis along which the mean pose is tallest, pointing to
-// the side the body stands on (a character is above its ground, so the chain ends' centroid
-// lies on the positive side). +Y unless another axis is clearly taller: BVH files are Y-up
-// almost always.
-dvec3 find_up(const MeanPose& m, const Skeleton& s) {
+// The size of the box around the mean pose's chain ends, along each axis.
+dvec3 tip_extent(const MeanPose& m, const Skeleton& s) {
   std::vector<bool> leaf(s.joints.size(), true);
   for (const Joint& j : s.joints)
     if (j.parent >= 0) leaf[j.parent] = false;
   dvec3 lo(1e300), hi(-1e300);
   for (int j = 0; j < s.size(); ++j)
     if (leaf[j]) lo = glm::min(lo, m.tip[j]), hi = glm::max(hi, m.tip[j]);
-  const dvec3 extent = hi - lo;
+  return hi - lo;
+}
+
+// The world's up axis: the coordinate axis along which the mean pose is tallest, pointing to
+// the side the body stands on (a character is above its ground, so the chain ends' centroid
+// lies on the positive side). +Y unless another axis is clearly taller: BVH files are Y-up
+// almost always.
+dvec3 find_up(const MeanPose& m, const Skeleton& s) {
+  const dvec3 extent = tip_extent(m, s);
   int axis = 1;
   for (int a : {0, 2})
     if (extent[a] > 1.5 * extent[axis]) axis = a;
@@ -601,6 +606,18 @@ bool head_above_feet(const BodyMapping& m, const MeanPose& mean) {
   return height(m.head) > 0.5 * (height(m.left.foot) + height(m.right.foot));
 }
 
+// A body read another way up than find_up's: its head above its feet, and each foot below its
+// thigh by at least 30 % of the leg (a seated body's feet are half a leg below), so that a body
+// read lying on its side, legs level, is none.
+bool stands(const BodyMapping& m, const MeanPose& mean) {
+  if (!head_above_feet(m, mean)) return false;
+  for (const LimbJoints* l : {&m.left, &m.right}) {
+    const double leg = glm::length(mean.joint[l->shin] - mean.joint[l->thigh]) + glm::length(mean.joint[l->foot] - mean.joint[l->shin]);
+    if (glm::dot(mean.joint[l->thigh] - mean.joint[l->foot], m.up) < 0.3 * leg) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
@@ -611,13 +628,28 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
   try {
     return map_standing(s, g, tree, mean, up);
   } catch (const Error&) {
-    // find_up's sign takes the ground to lie near the origin. A root without position channels
-    // holds the hips there instead, the feet below it and most chain ends too, so the body can
-    // read as upside down: read the other way up, it may stand with its head above its feet.
-    try {
-      BodyMapping flipped = map_standing(s, g, tree, mean, -up);
-      if (head_above_feet(flipped, mean)) return flipped;
-    } catch (const Error&) {
+    // find_up can mislead both ways. Its sign takes the ground to lie near the origin, but a
+    // root without position channels holds the hips there instead, the feet below it and most
+    // chain ends too, so the body can read as upside down. Its axis takes the body to be
+    // tallest along it, but a Z-up rig in a T-pose is as wide along its arms as it is tall.
+    // Read the other way up, then along the other axes (the longer first), a body may stand.
+    const int axis = up.x != 0.0 ? 0 : up.y != 0.0 ? 1 : 2;
+    std::array<int, 2> others = {(axis + 1) % 3, (axis + 2) % 3};
+    const dvec3 extent = tip_extent(mean, s);
+    if (extent[others[1]] > extent[others[0]]) std::swap(others[0], others[1]);
+    std::vector<dvec3> ups = {-up};
+    for (int a : others)
+      for (double sign : {1.0, -1.0}) {
+        dvec3 other(0.0);
+        other[a] = sign;
+        ups.push_back(other);
+      }
+    for (const dvec3& other : ups) {
+      try {
+        BodyMapping m = map_standing(s, g, tree, mean, other);
+        if (stands(m, mean)) return m;
+      } catch (const Error&) {
+      }
     }
     throw;
   }

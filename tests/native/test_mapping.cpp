@@ -4,6 +4,7 @@
 
 #include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -190,6 +191,37 @@ TEST_CASE("a Z-up rig is read with +Z up and the original's parts") {
     INFO("rig " << spec.kind);
     CHECK(mapping_problem(test::make_synthetic_rig(bandai, spec), original) == "");
   }
+}
+
+// The Bandai Namco walk with both upper arms turned out level in every frame, as a T-pose
+// holds them: arms as wide as the body is tall.
+Clip arms_out(Clip clip) {
+  const Skeleton& s = clip.skeleton;
+  const Poses g = forward_kinematics(s, clip.local);
+  for (int f = 0; f < clip.frames(); ++f) {
+    const dvec3 left = glm::normalize(g.position(f, s.find("UpperArm_L")) - g.position(f, s.find("UpperArm_R")));
+    for (const auto& [upper, lower, side] : {std::tuple<const char*, const char*, double>{"UpperArm_L", "LowerArm_L", 1.0},
+                                             {"UpperArm_R", "LowerArm_R", -1.0}}) {
+      const int u = s.find(upper), parent = s.joints[u].parent;
+      const dvec3 bone = glm::normalize(g.position(f, s.find(lower)) - g.position(f, u));
+      const dquat raised = shortest_arc(bone, side * left) * g.rotation(f, u);
+      clip.local.rotation(f, u) = glm::normalize(glm::conjugate(g.rotation(f, parent)) * raised);
+    }
+  }
+  return clip;
+}
+
+// Read Z-up with its arms out, the walk is wider along X than deep along Y and not 1.5 times
+// taller along Z than wide: the tallest-axis rule reads X as up, and no body stands that way.
+// Read along the other axes, it stands on +Z.
+TEST_CASE("a Z-up rig holding its arms out as wide as it is tall is read with +Z up") {
+  const Clip bandai = arms_out(bandai_walk());
+  const BodyMapping original = map_skeleton(bandai);
+  test::RigSpec spec;
+  spec.kind = "z-up-arms-out";
+  spec.names = test::RigNames::Mixamo;
+  spec.z_up = true;
+  CHECK(mapping_problem(test::make_synthetic_rig(bandai, spec), original) == "");
 }
 
 // map_skeleton gives the spine every joint from the hips to the chest, five on a rig like the
