@@ -606,6 +606,23 @@ bool head_above_feet(const BodyMapping& m, const MeanPose& mean) {
   return height(m.head) > 0.5 * (height(m.left.foot) + height(m.right.foot));
 }
 
+// The six ways up in the order they are tried: find_up's, the other way, then the other two
+// axes, the one the mean pose is longer along first, each both ways.
+std::vector<dvec3> ways_up(const dvec3& up, const MeanPose& mean, const Skeleton& s) {
+  const int axis = up.x != 0.0 ? 0 : up.y != 0.0 ? 1 : 2;
+  std::array<int, 2> others = {(axis + 1) % 3, (axis + 2) % 3};
+  const dvec3 extent = tip_extent(mean, s);
+  if (extent[others[1]] > extent[others[0]]) std::swap(others[0], others[1]);
+  std::vector<dvec3> ups = {up, -up};
+  for (int a : others)
+    for (double sign : {1.0, -1.0}) {
+      dvec3 other(0.0);
+      other[a] = sign;
+      ups.push_back(other);
+    }
+  return ups;
+}
+
 // A body read another way up than find_up's: its head above its feet, and each foot below its
 // thigh by at least 30 % of the leg (a seated body's feet are half a leg below), so that a body
 // read lying on its side, legs level, is none.
@@ -633,18 +650,9 @@ BodyMapping map_skeleton(const Skeleton& s, const Poses& g) {
     // chain ends too, so the body can read as upside down. Its axis takes the body to be
     // tallest along it, but a Z-up rig in a T-pose is as wide along its arms as it is tall.
     // Read the other way up, then along the other axes (the longer first), a body may stand.
-    const int axis = up.x != 0.0 ? 0 : up.y != 0.0 ? 1 : 2;
-    std::array<int, 2> others = {(axis + 1) % 3, (axis + 2) % 3};
-    const dvec3 extent = tip_extent(mean, s);
-    if (extent[others[1]] > extent[others[0]]) std::swap(others[0], others[1]);
-    std::vector<dvec3> ups = {-up};
-    for (int a : others)
-      for (double sign : {1.0, -1.0}) {
-        dvec3 other(0.0);
-        other[a] = sign;
-        ups.push_back(other);
-      }
-    for (const dvec3& other : ups) {
+    const std::vector<dvec3> ups = ways_up(up, mean, s);
+    for (std::size_t k = 1; k < ups.size(); ++k) {
+      const dvec3& other = ups[k];
       try {
         BodyMapping m = map_standing(s, g, tree, mean, other);
         if (stands(m, mean)) return m;
@@ -730,10 +738,20 @@ BodyMapping mapping_from_json(std::string_view text, const std::string& source, 
   }
   const Poses g = sampled_global(clip, 64);
   if (!j.contains("up")) {
-    // The axis as found, its sign the one that stands the given head above the given feet.
+    // The first way up the given body stands (as map_skeleton tries them), else find_up's
+    // axis with the sign that stands the given head above the given feet.
     const MeanPose mean = mean_pose(s, g);
-    m.up = find_up(mean, s);
-    if (!head_above_feet(m, mean)) m.up = -m.up;
+    const std::vector<dvec3> ups = ways_up(find_up(mean, s), mean, s);
+    m.up = ups[0];
+    if (!head_above_feet(m, mean)) m.up = ups[1];
+    for (const dvec3& up : ups) {
+      BodyMapping standing = m;
+      standing.up = up;
+      if (stands(standing, mean)) {
+        m.up = up;
+        break;
+      }
+    }
   }
   m.forward = hips_forward(m, g, source);
   const auto add = [&](const std::string& part, int jt) {

@@ -221,7 +221,12 @@ TEST_CASE("a Z-up rig holding its arms out as wide as it is tall is read with +Z
   spec.kind = "z-up-arms-out";
   spec.names = test::RigNames::Mixamo;
   spec.z_up = true;
-  CHECK(mapping_problem(test::make_synthetic_rig(bandai, spec), original) == "");
+  const test::SyntheticRig rig = test::make_synthetic_rig(bandai, spec);
+  REQUIRE(mapping_problem(rig, original) == "");
+  // A mapping given without its up axis stands on the same one.
+  const BodyMapping m = map_skeleton(rig.clip);
+  const BodyMapping given = mapping_from_json(edited(m, rig.clip.skeleton, [](nlohmann::json& j) { j.erase("up"); }), "m.json", rig.clip);
+  CHECK(given.up == dvec3(0, 0, 1));
 }
 
 // map_skeleton gives the spine every joint from the hips to the chest, five on a rig like the
