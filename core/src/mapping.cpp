@@ -65,7 +65,8 @@ std::string neutral_name(const std::string& name) {
 
 // Usual names of each part, side marks removed, across the conventions of Bandai Namco, LaFAN1,
 // CMU (its BVH conversions and its ASF skeletons' bone names), Mixamo, Xsens MVN, Perception
-// Neuron, OptiTrack Motive, the Unreal mannequin, Daz, Rigify and Character Creator. Names
+// Neuron, OptiTrack Motive, the Unreal mannequin, Daz, Rigify, Character Creator and SMPL
+// (whose toe is "Foot": its reason names the foot). Names
 // confirm and explain: a part's reason says whether its name follows one of them or names
 // another part.
 const std::map<std::string, std::vector<std::string>>& usual_names() {

@@ -280,6 +280,10 @@ std::vector<std::string> convention_names(RigNames names) {
               "Bip01 L Clavicle", "Bip01 L UpperArm", "Bip01 L Forearm",  "Bip01 L Hand",   "Bip01 R Clavicle", "Bip01 R UpperArm",
               "Bip01 R Forearm",  "Bip01 R Hand",     "Bip01 L Thigh",    "Bip01 L Calf",   "Bip01 L Foot",     "Bip01 L Toe0",
               "Bip01 R Thigh",    "Bip01 R Calf",     "Bip01 R Foot",     "Bip01 R Toe0"};
+    case RigNames::Smpl:  // the body model's 24 joints: three spine joints, the toe called Foot
+      return {"",         "Pelvis",     "Spine1",  "Spine3",  "Neck",     "Head",    "L_Collar", "L_Shoulder",
+              "L_Elbow",  "L_Wrist",    "R_Collar", "R_Shoulder", "R_Elbow", "R_Wrist", "L_Hip",    "L_Knee",
+              "L_Ankle",  "L_Foot",     "R_Hip",   "R_Knee",  "R_Ankle",  "R_Foot"};
     case RigNames::Misleading:  // each name a usual one for another part
       return {"Hips",         "Spine",        "Chest",       "Neck",         "Head",      "Jaw",
               "LeftChest",    "LeftShoulder", "LeftArm",     "LeftForeArm",  "RightChest", "RightShoulder",
@@ -314,6 +318,7 @@ std::string added_name(RigNames names, const std::string& base, int side) {
     case RigNames::Daz: return (side > 0 ? "l" : side < 0 ? "r" : "") + base;
     case RigNames::CmuAsf: return (side > 0 ? "l" : side < 0 ? "r" : "") + snake_case(base);
     case RigNames::OptiTrack: return (side > 0 ? "L" : side < 0 ? "R" : "") + base;
+    case RigNames::Smpl: return (side > 0 ? "L_" : side < 0 ? "R_" : "") + base;
     case RigNames::Biped: return "Bip01 " + std::string(side > 0 ? "L " : side < 0 ? "R " : "") + base;
     case RigNames::CharacterCreator: return "CC_Base_" + std::string(side > 0 ? "L_" : side < 0 ? "R_" : "") + base;
     case RigNames::Rigify: return "DEF-" + snake_case(base) + (side > 0 ? ".L" : side < 0 ? ".R" : "");
@@ -449,6 +454,14 @@ void add_convention_joints(Rig& rig, const Skeleton& bandai, RigNames names) {
     }
   }
   if (names == RigNames::Xsens) split_spine({"L3", "T12"});
+  if (names == RigNames::Smpl) {
+    split_spine({"Spine2"});
+    for (int side : {1, -1}) {  // L_Hand: a still leaf a palm past the wrist, where the fingers would start
+      const int hand = source(sided(side, "Hand_L", "Hand_R"));
+      const dvec3 along = glm::normalize(rig.joints[hand].position[0] - rig.joints[rig.joints[hand].parent].position[0]);
+      add_still(rig, hand, side > 0 ? "L_Hand" : "R_Hand", 8.0 * along, dvec3(0.0));
+    }
+  }
   if (names == RigNames::Biped) {
     const int head = source("Head");
     add_still(rig, head, "Bip01 HeadNub", dvec3(0.0, 15.0, 0.0), dvec3(0.0));
@@ -760,6 +773,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
     s.fingers = true;
   });
   add("optitrack", [](RigSpec& s) { s.names = RigNames::OptiTrack, s.zero_pose = ZeroPose::TPose, s.unit = 0.01; });
+  add("smpl", [](RigSpec& s) { s.names = RigNames::Smpl, s.zero_pose = ZeroPose::TPose, s.orders = RigOrders::Xyz, s.unit = 0.01; });
   add("biped", [](RigSpec& s) { s.names = RigNames::Biped, s.zero_pose = ZeroPose::TPose, s.fingers = true; });
   add("misleading", [](RigSpec& s) { s.names = RigNames::Misleading; });
   add("numbered", [](RigSpec& s) { s.names = RigNames::Numbered; });

@@ -4,7 +4,8 @@
 // joint that stands for a Bandai Namco joint:
 //   names       Mixamo, CMU (its BVH conversions' names and its ASF bones'), Unreal mannequin,
 //               Daz, Character Creator, Rigify, Xsens MVN, Perception Neuron, OptiTrack
-//               Motive, 3ds Max Biped (names with spaces), misleading ones, or none
+//               Motive, 3ds Max Biped (names with spaces), SMPL (the body model's joints, as
+//               pose estimators and motion generators write them), misleading ones, or none
 //               (j0, j1, ...), each with the joints
 //               its convention adds (helper and twist bones, a pelvis apart from the hip, face
 //               bones, fingers) and without those it lacks (Neuron's toes);
@@ -29,7 +30,8 @@
 namespace silk::test {
 
 enum class RigNames {
-  Bandai, Mixamo, Cmu, CmuAsf, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, OptiTrack, Biped, Misleading, Numbered
+  Bandai, Mixamo, Cmu, CmuAsf, Unreal, Daz, CharacterCreator, Rigify, Xsens, Neuron, OptiTrack, Biped, Smpl, Misleading,
+  Numbered
 };
 enum class ZeroPose { Bandai, TPose, AlongX, ArmsUp };
 // Bandai: Bandai Namco's Z X Y; Mixed: each joint another of the six orders.

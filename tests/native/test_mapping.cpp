@@ -137,7 +137,9 @@ TEST_CASE("each convention's names tell left from right and are known for every 
       // The limbs' parts; a convention's spine, neck and head may use its own words (Rigify's
       // neck is "DEF-spine.004").
       const bool limb = part.name.rfind("left ", 0) == 0 || part.name.rfind("right ", 0) == 0;
-      if (limb) CHECK_THAT(part.reason, Catch::Contains("a usual one"));
+      // SMPL calls its toe "Foot" (and its foot "Ankle").
+      const bool smpl_toe = spec.names == test::RigNames::Smpl && part.name.find("toe") != std::string::npos;
+      if (limb && !smpl_toe) CHECK_THAT(part.reason, Catch::Contains("a usual one"));
     }
   }
   CHECK(rigs >= 30);
