@@ -508,9 +508,25 @@ BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, co
     limb[k].thigh = leg[lb.upper];
     limb[k].shin = leg[lb.lower];
     limb[k].foot = leg[lb.end];
-    // The toe: the next joint past the foot that stands apart from it.
-    for (int t = lb.end + 1; t < static_cast<int>(leg.size()) && limb[k].toe < 0; ++t)
-      if (glm::length(s.joints[leg[t]].offset) > 0.0) limb[k].toe = leg[t];
+    // The toe: the next joint past the foot that stands apart from it, toward the chain end
+    // below the foot that turns furthest away from the shin's line. A heel beside the toe lies
+    // below the ankle, near that line, and may be the leg's lowest end, which the chain followed.
+    const auto away_from_shin = [&](int d) {  // the mean over the frames of the angle's cosine, negated
+      double sum = 0.0;
+      for (int f = 0; f < g.frames; ++f) {
+        const dvec3 ankle = g.position(f, limb[k].foot);
+        const dvec3 v = g.position(f, d) + g.rotation(f, d) * s.joints[d].end_site - ankle, shin = ankle - g.position(f, limb[k].shin);
+        if (glm::length(v) > 0.0 && glm::length(shin) > 0.0) sum -= glm::dot(glm::normalize(v), glm::normalize(shin));
+      }
+      return sum / std::max(1, g.frames);
+    };
+    int tip = -1;
+    for (int d = 0; d < s.size(); ++d)
+      if (tree.leaf(d) && d != limb[k].foot && s.is_ancestor(limb[k].foot, d) && (tip < 0 || away_from_shin(d) > away_from_shin(tip)))
+        tip = d;
+    if (tip >= 0)
+      for (int t : tree.path(limb[k].foot, tip))
+        if (limb[k].toe < 0 && glm::length(s.joints[t].offset) > 0.0) limb[k].toe = t;
 
     const std::vector<int>& arm = arms_of[k];
     const LongBones& ab = arm_bones[k];

@@ -583,6 +583,25 @@ void add_game_helpers(Rig& rig, const Skeleton& bandai, RigNames names) {
   }
 }
 
+// A heel under each foot: a still leaf beside the toe, at the back of the sole, the lowest joint
+// of the foot. Placed where the foot stands flat (its lowest frame): 6 cm behind the ankle and
+// 3 cm below the toe joint.
+void add_heels(Rig& rig, const Skeleton& bandai, RigNames names) {
+  for (int side : {1, -1}) {
+    const int foot = rig.find_source(side > 0 ? "Foot_L" : "Foot_R", bandai), toe = rig.find_source(side > 0 ? "Toes_L" : "Toes_R", bandai);
+    const RigJoint& f = rig.joints[foot];
+    int flat = 0;
+    for (int k = 1; k < rig.frames(); ++k)
+      if (f.position[k].y < f.position[flat].y) flat = k;
+    const dvec3 ankle = f.position[flat], ball = rig.joints[toe].position[flat];
+    dvec3 forward = ball - ankle;
+    forward.y = 0.0;
+    const dvec3 heel = dvec3(ankle.x, ball.y - 3.0, ankle.z) - 6.0 * glm::normalize(forward);
+    const dvec3 local = glm::conjugate(f.rotation[flat]) * (heel - ankle);
+    add_still(rig, foot, added_name(names, "Heel", side), f.rotation[0] * local, dvec3(0.0));
+  }
+}
+
 // `count` joints splitting the bone from Spine to Chest in equal parts, from Spine up.
 void add_spine_joints(Rig& rig, const Skeleton& bandai, RigNames names, int count) {
   const int chest = rig.find_source("Chest", bandai);
@@ -790,6 +809,7 @@ std::vector<RigSpec> synthetic_rig_kinds() {
   add("fingers", [](RigSpec& s) { s.fingers = true; });
   add("twist", [](RigSpec& s) { s.twist = true; });
   add("prop", [](RigSpec& s) { s.names = RigNames::Xsens, s.prop = s.fingers = true; });
+  add("heels", [](RigSpec& s) { s.names = RigNames::Cmu, s.heels = true; });
   add("second-spine", [](RigSpec& s) { s.extra_spine = 1; });
   add("z-up", [](RigSpec& s) { s.z_up = true; });
   add("long-end-sites", [](RigSpec& s) { s.long_end_sites = true; });
@@ -831,6 +851,7 @@ SyntheticRig make_synthetic_rig(const Clip& bandai, const RigSpec& spec) {
   if (spec.twist) add_forearm_twist(rig, bandai.skeleton, spec.names);
   if (spec.fingers) add_fingers(rig, bandai.skeleton, spec.names);
   if (spec.prop) add_prop(rig, bandai.skeleton, spec.names);
+  if (spec.heels) add_heels(rig, bandai.skeleton, spec.names);
   rename(rig, bandai.skeleton, spec.names);
   if (spec.game_helpers) add_game_helpers(rig, bandai.skeleton, spec.names);
   set_zero_pose(rig, spec.zero_pose);

@@ -15,7 +15,8 @@
 //   time        24, 60, 120 or 240 fps, the 30 fps clip resampled by slerp;
 //   extra       fingers (moving or still), a twist joint halfway along each forearm that turns
 //               only about the bone, more spine joints, the world turned to Z up, a game
-//               rig's helpers (twist joints at a joint's own place, a scapula bone).
+//               rig's helpers (twist joints at a joint's own place, a scapula bone), a heel
+//               under each foot.
 // The rig is written with silk::write_bvh and read back with silk::parse_bvh, so the tests
 // run the whole path a user's file takes. docs/retargeting.md describes what the core does
 // with such rigs.
@@ -50,6 +51,7 @@ struct RigSpec {
   int extra_spine = 0;        // joints splitting the bone from Spine to Chest in equal parts
   bool z_up = false;          // the whole world turned so that up is +Z
   bool prop = false;          // a sword held in the right hand: two bones past it, 80 cm on
+  bool heels = false;         // a still heel joint under each foot, at the back of the sole
   bool long_end_sites = false;  // the hands' End Sites as long as a hand (Xsens's, assimp's Boxing_Toes)
   // A game rig's helpers: twist joints at the upper arms' and the ankles' own places, the arms'
   // carrying the bone, and a short scapula bone between each clavicle and upper arm.

@@ -197,7 +197,7 @@ test('a skeleton that is not a humanoid: no mapping, SILK refused with the reaso
   const text = chainBvh(30);
   const clip = wasm.parseBvh(text, 'chain.bvh');
   assert.equal(clip.mapping, null);
-  assert.match(clip.mappingError, /^not a humanoid: the skeleton has 1 chain ends, and a body needs five \(head, two hands, two feet\)$/);
+  assert.match(clip.mappingError, /^not a humanoid: the skeleton has 1 chain end, and a body needs five \(head, two hands, two feet\)$/);
   for (const [name, silk] of backends()) {
     await assert.rejects(silk.inbetween(clip, '0-9,29'),
       { message: `SILK cannot run on this clip's skeleton: ${clip.mappingError} (interpolation and zero velocity still work)` }, name);
