@@ -355,6 +355,9 @@ void read_hierarchy(Parser& in, Skeleton& skeleton, int max_joints) {
       if (joint.has_end_site) in.fail("expected at most one End Site in " + owner());
       const std::string label = owner();  // once per joint: End Site comes at most once
       in.expect("Site", "after End in " + label);
+      // Some writers label the End Site on its line (MoDi's "End Site #name: Head"); Blender's
+      // and three.js's readers skip the rest of that line, and so does this one.
+      while (in.more_on_line() && in.peek() != "{") in.next();
       in.expect("{", "after End Site of " + label);
       joint.end_site = read_offset(in, "End Site of " + label);
       joint.has_end_site = true;

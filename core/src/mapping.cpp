@@ -316,9 +316,13 @@ LongBones long_bones(const std::vector<int>& chain, const Skeleton& s, const Pos
 
 // Twist joints merged where that leaves two long bones; a limb that never bends in the clip
 // (a still T-pose) looks like one long twisted bone, so it is read again unmerged.
+// So is a limb whose merged bones are no human's: an elbow held straight through a short clip
+// joins the forearm to the upper arm, and the clavicle would be read as the upper arm.
 LongBones limb_bones(const std::vector<int>& chain, const Skeleton& s, const Poses& g, const LongBones* like = nullptr) {
   const LongBones merged = long_bones(chain, s, g, true, like);
-  return merged.end >= 0 ? merged : long_bones(chain, s, g, false, like);
+  if (merged.end >= 0 && merged.plausible()) return merged;
+  const LongBones unmerged = long_bones(chain, s, g, false, like);
+  return merged.end < 0 || unmerged.plausible() ? unmerged : merged;
 }
 
 // Both limbs of a pair: a limb whose two bones are no human's (a prop's bones past a hand)
@@ -504,7 +508,11 @@ BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, co
   for (int k = 0; k < 2; ++k) {
     const std::vector<int>& leg = legs_of[k];
     const LongBones& lb = leg_bones[k];
-    if (lb.end < 0) throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
+    // A leg whose last two long bones are no thigh and shin (one more than twice the other)
+    // ends in its shin: MoDi's reduced skeleton ends each leg at an End Site below the knee,
+    // and its hip bone (9 cm) would be read as the thigh.
+    if (lb.end < 0 || !lb.plausible())
+      throw Error("no foot: the leg ending at '" + s.joints[feet[k]].name + "' has no joint below its shin");
     limb[k].thigh = leg[lb.upper];
     limb[k].shin = leg[lb.lower];
     limb[k].foot = leg[lb.end];
@@ -530,7 +538,8 @@ BodyMapping map_standing(const Skeleton& s, const Poses& g, const Tree& tree, co
 
     const std::vector<int>& arm = arms_of[k];
     const LongBones& ab = arm_bones[k];
-    if (ab.end < 0) throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
+    if (ab.end < 0 || !ab.plausible())
+      throw Error("no hand: the arm ending at '" + s.joints[hands[k]].name + "' has no joint past its forearm");
     limb[k].upper_arm = arm[ab.upper];
     limb[k].forearm = arm[ab.lower];
     limb[k].hand = arm[ab.end];

@@ -356,6 +356,20 @@ TEST_CASE("joint names with spaces read to the end of their line, and write back
   }
 }
 
+// MoDi's generated clips label their End Sites ("End Site #name: Head"); Blender and three.js
+// read them. The label is skipped, on its line only: a brace missing below it is still refused.
+TEST_CASE("words after End Site on its line are skipped") {
+  const std::string head = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+                           " JOINT Neck\n {\n  OFFSET 0 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                           "  End Site #name: Head\n";
+  const std::string tail = "   OFFSET 0 9 2\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 90 0 0 0 0\n";
+  const Clip clip = silk::parse_bvh(head + "  {\n" + tail, "modi.bvh");
+  CHECK(clip.skeleton.names() == std::vector<std::string>{"Hips", "Neck"});
+  CHECK(clip.skeleton.joints[1].has_end_site);
+  CHECK(clip.skeleton.joints[1].end_site == dvec3(0, 9, 2));
+  CHECK_THROWS_WITH(silk::parse_bvh(head + tail, "modi.bvh"), Catch::Contains("modi.bvh:11") && Catch::Contains("expected '{' after End Site of JOINT Neck, found 'OFFSET'"));
+}
+
 TEST_CASE("numbers read exactly as strtod reads them, short decimals and long ones alike") {
   // The reader has a fast path for plain decimals; every form must give strtod's double.
   std::mt19937_64 random(7);

@@ -525,6 +525,60 @@ TEST_CASE("a skeleton that is no humanoid is refused in one sentence naming what
   CHECK_THAT(refusal(empty), Catch::Contains("no frames"));
 }
 
+// `clip` with a joint called `name` between `child` and its parent, at the parent's place and
+// turning with it (MoDi's zero-length Hips_LeftUpLeg), and `child`'s subtree cut at `cut`
+// with an End Site where `cut` was.
+Clip reduced(const Clip& clip, const std::string& child, const std::string& name, const std::string& cut) {
+  Clip out = without(clip, cut);
+  const int c = out.skeleton.find(child);
+  out.skeleton.joints[out.skeleton.find(clip.skeleton.joints[clip.skeleton.joints[clip.skeleton.find(cut)].parent].name)].end_site =
+      clip.skeleton.joints[clip.skeleton.find(cut)].offset;
+  Joint added;
+  added.name = name;
+  added.parent = out.skeleton.joints[c].parent;
+  added.channels = {{Channel::Kind::Rotation, Axis::Z}, {Channel::Kind::Rotation, Axis::X}, {Channel::Kind::Rotation, Axis::Y}};
+  Clip result = out;
+  result.skeleton.joints.insert(result.skeleton.joints.begin() + c, added);
+  for (std::size_t j = 0; j < result.skeleton.joints.size(); ++j)
+    if (static_cast<int>(j) != c && result.skeleton.joints[j].parent >= c) ++result.skeleton.joints[j].parent;
+  result.skeleton.joints[c + 1].parent = c;
+  result.local = Poses(out.frames(), result.skeleton.size());
+  for (int f = 0; f < out.frames(); ++f)
+    for (int j = 0; j < result.skeleton.size(); ++j) {
+      const int from = j < c ? j : j == c ? -1 : j - 1;
+      result.local.rotation(f, j) = from < 0 ? dquat(1, 0, 0, 0) : out.local.rotation(f, from);
+      result.local.position(f, j) = from < 0 ? dvec3(0.0) : out.local.position(f, from);
+    }
+  return parse_bvh(write_bvh(result), "reduced.bvh");
+}
+
+// An elbow held straight in every frame (as in a short window of a benchmark) puts the forearm
+// in line with the upper arm, so the two join like a bone and its twist joint: the clavicle and
+// that joined bone were read as upper arm and forearm. They are no human's, so the arm is read
+// again without joining.
+TEST_CASE("an arm held straight through the clip maps its upper arm and not its clavicle") {
+  Clip clip = bandai_walk();
+  const int elbow = clip.skeleton.find("LowerArm_R");
+  for (int f = 0; f < clip.frames(); ++f) clip.local.rotation(f, elbow) = dquat(1, 0, 0, 0);
+  const std::map<std::string, std::string> parts = test::parts_by_name(map_skeleton(clip), clip.skeleton);
+  CHECK(parts.at("right clavicle") == "Shoulder_R");
+  CHECK(parts.at("right upper arm") == "UpperArm_R");
+  CHECK(parts.at("right forearm") == "LowerArm_R");
+  CHECK(parts.at("right hand") == "Hand_R");
+}
+
+// MoDi's reduced skeleton ends each leg at an End Site below the knee, under a zero-length joint
+// at the hips: its 7 cm hip bone and 41 cm thigh were read as a thigh and a shin, both thighs at
+// the hips ("no sides: the two thighs coincide in every frame"). It has no foot.
+TEST_CASE("legs that end below the knee under a zero-length hip joint are refused for their feet") {
+  Clip clip = bandai_walk();
+  for (const char* side : {"L", "R"})
+    clip = reduced(clip, std::string("UpperLeg_") + side, std::string("Hips_UpperLeg_") + side, std::string("Foot_") + side);
+  const std::string said = refusal(clip);
+  CHECK_THAT(said, Catch::StartsWith("no foot: the leg ending at 'LowerLeg_"));
+  CHECK(one_sentence(said));
+}
+
 // With fingers the one-legged body has chain ends enough: the lowest other chain end whose
 // chain meets the foot well above it is a fingertip, and the refusal once blamed the spine
 // ("no spine: no chain with a head and two arms rises from where the legs meet").
