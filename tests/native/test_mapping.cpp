@@ -529,10 +529,10 @@ TEST_CASE("a skeleton that is no humanoid is refused in one sentence naming what
 // turning with it (MoDi's zero-length Hips_LeftUpLeg), and `child`'s subtree cut at `cut`
 // with an End Site where `cut` was.
 Clip reduced(const Clip& clip, const std::string& child, const std::string& name, const std::string& cut) {
+  const Joint& cut_joint = clip.skeleton.joints[clip.skeleton.find(cut)];
   Clip out = without(clip, cut);
+  out.skeleton.joints[out.skeleton.find(clip.skeleton.joints[cut_joint.parent].name)].end_site = cut_joint.offset;
   const int c = out.skeleton.find(child);
-  out.skeleton.joints[out.skeleton.find(clip.skeleton.joints[clip.skeleton.joints[clip.skeleton.find(cut)].parent].name)].end_site =
-      clip.skeleton.joints[clip.skeleton.find(cut)].offset;
   Joint added;
   added.name = name;
   added.parent = out.skeleton.joints[c].parent;
